@@ -1,0 +1,93 @@
+"""Benchmark: the paper's 22 s timeline at dt = 1e-4 s, passive controller.
+
+Times the compiled engine (cold = first call in this process, including JIT compilation or
+loading numba's cache; warm = best of several further calls) and, in the same run, a
+straightforward SciPy implementation of the same model: the five-state ODE (1)-(3) in a Python
+right-hand side, the same road (sampled from the same PaperRoad), ``solve_ivp`` (RK45,
+rtol=1e-6, atol=1e-9, output on the same 1e-4 s grid). Prints both, their ratio and how far the
+two solutions are apart.
+
+Run: ``python benchmarks/bench_engine.py`` (add ``--repeat N`` for more warm runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+def scipy_paper_run(road, car, damper, duration, dt, rtol=1e-6, atol=1e-9):
+    """The same model as semiactive's engine, written the obvious SciPy way (passive, v = 0)."""
+    m1, m2, c, k1, k2 = car.as_array()
+    sa, s0, s1, s2, sb, a0 = damper.kernel_params()
+    grid = np.arange(int(round(duration / dt)) + 1) * dt
+    t_road = np.arange(2 * grid.size - 1) * (dt / 2)
+    d_road = road.profile(t_road)
+
+    def rhs(t, y):
+        x1, x2, v1, v2, z = y
+        xd = v2 - v1
+        zd = xd - a0 * abs(xd) * z
+        f = sa * z + s1 * zd + s2 * xd  # v = 0
+        d = np.interp(t, t_road, d_road)
+        a1 = (c * (v2 - v1) + k2 * (x2 - x1) + k1 * (d - x1) + f) / m1
+        a2 = (c * (v1 - v2) + k2 * (x1 - x2) - f) / m2
+        return [v1, v2, a1, a2, zd]
+
+    sol = solve_ivp(rhs, (0.0, grid[-1]), np.zeros(5), t_eval=grid, rtol=rtol, atol=atol)
+    return grid, sol
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=10)
+    ap.add_argument("--dt", type=float, default=1e-4)
+    args = ap.parse_args()
+
+    t0 = time.perf_counter()
+    from semiactive import Passive, QuarterCar, default_damper, simulate
+    from semiactive.roads import PaperRoad
+
+    t_import = time.perf_counter() - t0
+    road, car, damper = PaperRoad(seed=0), QuarterCar(), default_damper()
+    duration = PaperRoad.PAPER_DURATION
+
+    t0 = time.perf_counter()
+    res = simulate(road, Passive(), duration=duration, dt=args.dt, car=car, damper=damper)
+    cold = time.perf_counter() - t0
+    warm_times = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        simulate(road, Passive(), duration=duration, dt=args.dt, car=car, damper=damper)
+        warm_times.append(time.perf_counter() - t0)
+    warm = min(warm_times)
+
+    t0 = time.perf_counter()
+    grid, sol = scipy_paper_run(road, car, damper, duration, args.dt)
+    t_scipy = time.perf_counter() - t0
+
+    err = np.max(np.abs(sol.y[1] - res.x2)) / np.max(np.abs(res.x2))
+    steps = res.t.size - 1
+    print(f"paper timeline {duration} s, dt = {args.dt} s ({steps} steps), passive")
+    print(f"import semiactive        : {t_import * 1e3:8.1f} ms")
+    print(
+        f"semiactive cold          : {cold * 1e3:8.1f} ms (first call: JIT compile or cache load)"
+    )
+    print(
+        f"semiactive warm (best of {args.repeat}): {warm * 1e3:8.1f} ms"
+        f"  ({warm / steps * 1e9:.0f} ns/step, median {np.median(warm_times) * 1e3:.1f} ms)"
+    )
+    print(
+        f"scipy solve_ivp RK45     : {t_scipy * 1e3:8.1f} ms  ({sol.nfev} RHS evaluations,"
+        f" status {sol.status})"
+    )
+    print(f"ratio scipy / warm       : {t_scipy / warm:8.0f} x")
+    print(f"ratio scipy / cold       : {t_scipy / cold:8.1f} x")
+    print(f"max |x2 difference| / max|x2| : {err:.2e}")
+
+
+if __name__ == "__main__":
+    main()

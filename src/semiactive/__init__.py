@@ -1,0 +1,38 @@
+"""semiactive: quarter-car MR-damper suspensions — simulate, identify, control.
+
+Implements the adaptive semi-active suspension of the Nonlinear Dynamics paper with DOI
+10.1007/s11071-014-1844-9 (quarter car, modified LuGre MR damper, Lyapunov-based adaptive
+control). Equation numbers ``(n)`` in the code are the paper's.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("semiactive")
+except PackageNotFoundError:  # running from a source tree
+    __version__ = "0.0.0+src"
+
+from . import controllers, dampers, metrics, vehicle  # noqa: E402
+from .controllers import ConstantVoltage, Passive  # noqa: E402
+from .dampers import LinearDamper, ModifiedLuGre, default_damper  # noqa: E402
+from .engine import SimulationResult, simulate  # noqa: E402
+from .errors import InputError  # noqa: E402
+from .vehicle import QuarterCar  # noqa: E402
+
+__all__ = [
+    "ConstantVoltage",
+    "InputError",
+    "LinearDamper",
+    "ModifiedLuGre",
+    "Passive",
+    "QuarterCar",
+    "SimulationResult",
+    "controllers",
+    "dampers",
+    "default_damper",
+    "metrics",
+    "roads",
+    "simulate",
+    "vehicle",
+    "__version__",
+]

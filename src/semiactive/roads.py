@@ -1,0 +1,914 @@
+"""Road profiles for the quarter car, equations (27)-(29) of the paper.
+
+A road gives the vertical road displacement under the tyre, ``d(t)`` [m], as a function of time
+``t`` [s] at the constant forward speed of the car. Every road here implements one small
+interface:
+
+* ``profile(t) -> d``: vectorised ``d(t)`` [m] for any array of finite times [s] (non-uniform,
+  any length, any order);
+* ``to_config() -> dict``: a JSON-serialisable dict with the key ``"road"`` (the name) and every
+  parameter needed to rebuild the road exactly (:func:`road_from_config` does the rebuilding);
+* ``name``: a short string;
+* ``stages() -> dict[str, tuple[float, float]]``: named time windows [s] (only
+  :class:`PaperRoad` has any).
+
+The roads are
+
+* :class:`FilteredWhiteNoiseRoad` — the paper's literal random road (29) ("paper-random");
+* :class:`ISO8608Road` — a standard-conforming ISO 8608 random road, classes A-H ("iso-A" ..);
+* :class:`BumpRoad` and :class:`SineRoad` — the deterministic pieces of (27);
+* :class:`PaperRoad` — the paper's whole 22 s timeline (27) with its adaptation stage ("paper");
+* :class:`CsvRoad` — a measured or designed profile read from a ``t,d`` CSV file.
+
+Random roads are reproducible: the only source of randomness is the ``seed`` field (through
+:func:`numpy.random.default_rng`), and the random process is generated on its own fixed time grid
+``t_start + k dt_road`` and then interpolated linearly, so the realisation does not depend on the
+times asked for, on how many are asked for or on the order of calls.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike
+from scipy.signal import lfilter
+
+from .errors import InputError, check_finite, check_nonnegative, check_positive
+
+__all__ = [
+    "Road",
+    "FilteredWhiteNoiseRoad",
+    "ISO8608Road",
+    "BumpRoad",
+    "SineRoad",
+    "PaperRoad",
+    "CsvRoad",
+    "make_road",
+    "road_from_config",
+    "ROAD_NAMES",
+    "ISO8608_CLASSES",
+    "ISO8608_N0",
+    "PAPER_DURATION",
+]
+
+ISO8608_N0 = 0.1
+"""Reference spatial frequency of ISO 8608, ``n0`` [cycle/m]."""
+
+ISO8608_CLASSES: dict[str, float] = {
+    "A": 16e-6,
+    "B": 64e-6,
+    "C": 256e-6,
+    "D": 1024e-6,
+    "E": 4096e-6,
+    "F": 16384e-6,
+    "G": 65536e-6,
+    "H": 262144e-6,
+}
+"""ISO 8608 road classes: geometric-mean displacement PSD ``Gd(n0)`` [m^3] at ``n0 = 0.1``."""
+
+PAPER_DURATION = 22.0
+"""Length of the paper's road timeline (27) [s]."""
+
+ROAD_NAMES: tuple[str, ...] = ("paper", "paper-random", "bump", "sine") + tuple(
+    f"iso-{c}" for c in ISO8608_CLASSES
+)
+"""Names accepted by :func:`make_road` (besides ``FILE.csv``)."""
+
+_MAX_SAMPLES = 50_000_000
+"""Largest random-road grid generated in one piece (50 000 s at ``dt_road = 1 ms``)."""
+
+
+# -- helpers --------------------------------------------------------------------------------------
+def _times(t: ArrayLike) -> np.ndarray:
+    """``t`` as a float array, or :class:`InputError` if it holds non-finite values."""
+    try:
+        arr = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"road times must be numbers, got {t!r}"[:200]) from None
+    if not np.all(np.isfinite(arr)):
+        bad = arr[~np.isfinite(arr)].flat[0]
+        raise InputError(f"road times must be finite, got {bad!r}")
+    return arr
+
+
+def _check_seed(value: Any) -> int:
+    """Return ``int(value)`` or raise :class:`InputError` unless it is an integer >= 0."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InputError(f"seed must be a non-negative integer, got {value!r}")
+    if value < 0:
+        raise InputError(f"seed must be a non-negative integer, got {value!r}")
+    return int(value)
+
+
+def _child_seeds(seed: int, n: int) -> list[int]:
+    """``n`` independent integer seeds from ``np.random.SeedSequence(seed).spawn(n)``."""
+    children = np.random.SeedSequence(seed).spawn(n)
+    return [int(c.generate_state(1, dtype=np.uint64)[0]) for c in children]
+
+
+def _ou_grid(seed: int, rate: float, variance: float, dt: float, n: int) -> np.ndarray:
+    """``n`` grid values of an Ornstein-Uhlenbeck process started at zero, exact discretisation.
+
+    ``z[0] = 0`` and ``z[k+1] = exp(-rate dt) z[k] + sqrt(variance (1 - exp(-2 rate dt))) e[k]``
+    with ``e = default_rng(seed).standard_normal(n - 1)``. Because numpy draws the normals one
+    after another from one stream and the recursion is causal, the first ``m`` values do not
+    depend on ``n >= m``.
+    """
+    phi = math.exp(-rate * dt)
+    sigma = math.sqrt(variance * -math.expm1(-2.0 * rate * dt))
+    z = np.zeros(n)
+    if n > 1:
+        e = np.random.default_rng(seed).standard_normal(n - 1)
+        z[1:] = lfilter([sigma], [1.0, -phi], e)
+    return z
+
+
+class Road:
+    """Base class of the road profiles: ``d(t)`` [m] under the tyre at time ``t`` [s]."""
+
+    name: str
+
+    def profile(self, t: ArrayLike) -> np.ndarray:
+        """Road displacement ``d(t)`` [m] at the times ``t`` [s] (same shape as ``t``)."""
+        raise NotImplementedError
+
+    def to_config(self) -> dict[str, Any]:
+        """JSON-serialisable parameters, key ``"road"`` = :attr:`name`."""
+        raise NotImplementedError
+
+    def stages(self) -> dict[str, tuple[float, float]]:
+        """Named time windows ``{name: (t_from, t_to)}`` [s]; none for this road."""
+        return {}
+
+
+class _OURoad(Road):
+    """Shared machinery of the Ornstein-Uhlenbeck (first-order filtered white noise) roads.
+
+    Subclasses are frozen dataclasses with the fields ``seed``, ``dt_road``, ``t_start`` and a
+    private ``_cache`` field, and the properties :attr:`rate` and :attr:`variance`.
+    """
+
+    seed: int
+    dt_road: float
+    t_start: float
+    _cache: np.ndarray | None
+
+    @property
+    def rate(self) -> float:  # pragma: no cover - overridden
+        """Rate ``a`` [1/s] of ``zr' + a zr = ...``."""
+        raise NotImplementedError
+
+    @property
+    def variance(self) -> float:  # pragma: no cover - overridden
+        """Stationary variance of ``zr`` [m^2]."""
+        raise NotImplementedError
+
+    def _grid(self, n: int) -> np.ndarray:
+        """At least ``n`` grid values ``zr(t_start + k dt_road)``, cached and grown by doubling."""
+        if n > _MAX_SAMPLES:
+            t_max = self.t_start + (n - 1) * self.dt_road
+            raise InputError(
+                f"road {self.name!r}: t up to {t_max:g} s needs {n} samples of dt_road = "
+                f"{self.dt_road:g} s (at most {_MAX_SAMPLES}); increase dt_road"
+            )
+        cache = self._cache
+        if cache is None or cache.size < n:
+            old = 0 if cache is None else cache.size
+            size = min(max(n, 2 * old, 4096), max(n, _MAX_SAMPLES))
+            cache = _ou_grid(self.seed, self.rate, self.variance, self.dt_road, size)
+            object.__setattr__(self, "_cache", cache)
+        return cache
+
+    def profile(self, t: ArrayLike) -> np.ndarray:
+        """``zr(t)`` [m], linear interpolation of the grid; 0 for ``t <= t_start``.
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s], finite, any shape and order.
+
+        Returns
+        -------
+        ndarray
+            Road displacement [m], same shape as ``t``.
+        """
+        t = _times(t)
+        s = (t.ravel() - self.t_start) / self.dt_road  # position on the grid, in steps
+        smax = float(s.max(initial=0.0))
+        z = self._grid(int(np.floor(smax)) + 2)
+        return _interp_uniform(z, s).reshape(t.shape)
+
+
+@njit(cache=True)
+def _interp_uniform(z: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Linear interpolation of grid values ``z[k]`` at fractional positions ``s`` (0 for s <= 0).
+
+    Same as ``np.interp(s, arange(len(z)), z, left=0)`` for ``0 <= s <= len(z) - 1``, without
+    the search (the grid is uniform).
+    """
+    out = np.zeros(s.shape[0])
+    for i in range(s.shape[0]):
+        si = s[i]
+        if si > 0.0:
+            k = int(np.floor(si))
+            frac = si - k
+            out[i] = (1.0 - frac) * z[k] + frac * z[k + 1]
+    return out
+
+
+def _ou_fields(obj: Any) -> None:
+    """Validate and normalise the fields ``seed``, ``dt_road``, ``t_start`` of an OU road."""
+    object.__setattr__(obj, "seed", _check_seed(obj.seed))
+    object.__setattr__(obj, "dt_road", check_positive("dt_road", obj.dt_road))
+    object.__setattr__(obj, "t_start", check_nonnegative("t_start", obj.t_start))
+
+
+# -- random roads ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FilteredWhiteNoiseRoad(_OURoad):
+    """The paper's random road: white noise through the first-order filter (28)-(29).
+
+    .. math::
+
+        \\dot z_r(t) + 2 \\pi u n_0\\, z_r(t) = \\sqrt{G_q u}\\; w(t)          \\qquad (29)
+
+    **White-noise convention.** ``w`` has unit two-sided spectral density,
+    ``E[w(t) w(t + tau)] = delta(tau)`` (an Euler scheme would draw ``w`` samples with variance
+    ``1/dt``). The process is generated with the *exact* discretisation of this
+    Ornstein-Uhlenbeck process on the grid ``t_k = t_start + k dt_road``: with
+    ``a = 2 pi u n0`` and stationary variance ``var = Gq u / (2 a) = Gq / (4 pi n0)``,
+
+    .. math::
+
+        z_r[k+1] = e^{-a\\,dt} z_r[k] + \\sqrt{\\mathrm{var}\\,(1 - e^{-2 a\\,dt})}\\; N(0, 1),
+        \\qquad z_r[0] = z_r(t_{start}) = 0,
+
+    and ``d(t)`` is the linear interpolation of the grid, ``d = 0`` for ``t <= t_start``. The
+    autocorrelation is ``exp(-a |tau|)`` and the one-sided spatial PSD (``n = f/u``) is
+    ``Gq / (2 pi^2 (n^2 + n0^2))`` [m^3]: flat below ``n0``, not an ISO 8608 spectrum.
+
+    **Gap/Decision.** The paper calls this road "C-grade", but ``Gq = 16e-6 m^3`` at
+    ``n0 = 0.1 cycle/m`` is the mean of ISO 8608 class *A* (class C is ``256e-6 m^3``). This class
+    keeps the paper's literal form and values; :class:`ISO8608Road` is the standard-conforming
+    generator.
+
+    Parameters
+    ----------
+    Gq : float
+        Road roughness coefficient ``Gq(Omega0)`` [m^3], > 0.
+    u : float
+        Forward speed [m/s], > 0.
+    n0 : float
+        Reference spatial frequency [cycle/m], > 0 (also sets the filter's corner ``2 pi u n0``).
+    seed : int
+        Seed of the realisation, >= 0.
+    dt_road : float
+        Time step of the generation grid [s], > 0.
+    t_start : float
+        Time at which the road starts from ``zr = 0`` [s], >= 0.
+
+    Examples
+    --------
+    >>> road = FilteredWhiteNoiseRoad(seed=1)
+    >>> round(road.variance / (16e-6 / (4 * np.pi * 0.1)), 12)
+    1.0
+    >>> d = road.profile(np.linspace(0.0, 2.0, 5))
+    >>> d.shape, float(d[0])
+    ((5,), 0.0)
+    """
+
+    Gq: float = 16e-6
+    u: float = 20.0
+    n0: float = 0.1
+    seed: int = 0
+    dt_road: float = 1e-3
+    t_start: float = 0.0
+    _cache: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+
+    name: ClassVar[str] = "paper-random"
+
+    def __post_init__(self) -> None:
+        for name in ("Gq", "u", "n0"):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        _ou_fields(self)
+
+    @property
+    def rate(self) -> float:
+        """Filter rate ``a = 2 pi u n0`` [1/s] of (29)."""
+        return 2.0 * math.pi * self.u * self.n0
+
+    @property
+    def variance(self) -> float:
+        """Stationary variance ``Gq u / (2 a)`` [m^2] for unit two-sided white noise."""
+        return self.Gq * self.u / (2.0 * self.rate)
+
+    def spatial_psd(self, n: ArrayLike) -> np.ndarray:
+        """One-sided spatial displacement PSD ``Gq / (2 pi^2 (n^2 + n0^2))`` [m^3] at ``n``."""
+        n = np.asarray(n, dtype=float)
+        return self.Gq / (2.0 * math.pi**2 * (n**2 + self.n0**2))
+
+    def to_config(self) -> dict[str, Any]:
+        """``{"road": "paper-random", "Gq", "u", "n0", "seed", "dt_road", "t_start"}``."""
+        return {
+            "road": self.name,
+            "Gq": self.Gq,
+            "u": self.u,
+            "n0": self.n0,
+            "seed": self.seed,
+            "dt_road": self.dt_road,
+            "t_start": self.t_start,
+        }
+
+
+@dataclass(frozen=True)
+class ISO8608Road(_OURoad):
+    """ISO 8608 random road of class A-H, a first-order filter in space.
+
+    ISO 8608 gives the one-sided spatial displacement PSD ``Gd(n) = Gd(n0) (n/n0)^-2`` [m^3] with
+    ``n0 = 0.1 cycle/m`` and the class's geometric mean ``Gd(n0)`` (:data:`ISO8608_CLASSES`:
+    A = 16e-6 m^3, each class 4 times the previous). It is realised as white noise through a
+    first-order filter in space with a low cut-off ``n_cut`` well below ``n0``,
+
+    .. math::
+
+        G(n) = \\frac{G_d(n_0)\\, n_0^2}{n^2 + n_{cut}^2}
+        \\;\\approx\\; G_d(n_0) (n/n_0)^{-2} \\quad (n \\gg n_{cut}),
+
+    i.e. ``dz/dx + 2 pi n_cut z = 2 pi n0 sqrt(Gd(n0)/2) w(x)`` with unit two-sided white noise in
+    the distance ``x`` [m]. At the speed ``u`` (``x = u t``) this is an Ornstein-Uhlenbeck
+    process in time with rate ``a = 2 pi n_cut u`` [1/s] and stationary variance
+
+    .. math::
+
+        \\sigma^2 = \\int_0^\\infty G(n)\\, dn = \\frac{\\pi\\, G_d(n_0)\\, n_0^2}{2\\, n_{cut}},
+
+    generated, like :class:`FilteredWhiteNoiseRoad`, by the exact discretisation on the grid
+    ``t_start + k dt_road`` from ``zr(t_start) = 0`` (``d = 0`` before) and interpolated linearly.
+    The default ``n_cut = 0.01 cycle/m`` (100 m wavelength) keeps ``G(n)`` within 4 % of the ISO
+    line for ``n >= 0.05 cycle/m``.
+
+    Parameters
+    ----------
+    road_class : str
+        ISO 8608 class, one letter ``A`` .. ``H`` (case-insensitive; stored upper-case).
+    u : float
+        Forward speed [m/s], > 0.
+    n_cut : float
+        Low cut-off spatial frequency [cycle/m], 0 < n_cut < n0 = 0.1.
+    seed : int
+        Seed of the realisation, >= 0.
+    dt_road : float
+        Time step of the generation grid [s], > 0.
+    t_start : float
+        Time at which the road starts from ``zr = 0`` [s], >= 0.
+
+    Examples
+    --------
+    >>> road = ISO8608Road("c")
+    >>> road.name, round(road.variance ** 0.5, 4)   # m rms
+    ('iso-C', 0.0201)
+    """
+
+    road_class: str = "C"
+    u: float = 20.0
+    n_cut: float = 0.01
+    seed: int = 0
+    dt_road: float = 1e-3
+    t_start: float = 0.0
+    _cache: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        cls = self.road_class
+        key = cls.strip().upper() if isinstance(cls, str) else None
+        if key not in ISO8608_CLASSES:
+            raise InputError(f"road_class must be one of A-H (ISO 8608), got {cls!r}")
+        object.__setattr__(self, "road_class", key)
+        object.__setattr__(self, "u", check_positive("u", self.u))
+        n_cut = check_positive("n_cut", self.n_cut)
+        if n_cut >= ISO8608_N0:
+            raise InputError(f"n_cut must be < n0 = {ISO8608_N0} cycle/m, got {self.n_cut!r}")
+        object.__setattr__(self, "n_cut", n_cut)
+        _ou_fields(self)
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        """``"iso-<class>"``, e.g. ``"iso-C"``."""
+        return f"iso-{self.road_class}"
+
+    @property
+    def gd0(self) -> float:
+        """Class mean ``Gd(n0)`` [m^3] at ``n0 = 0.1 cycle/m``."""
+        return ISO8608_CLASSES[self.road_class]
+
+    @property
+    def rate(self) -> float:
+        """Rate ``a = 2 pi n_cut u`` [1/s] of the equivalent time-domain filter."""
+        return 2.0 * math.pi * self.n_cut * self.u
+
+    @property
+    def variance(self) -> float:
+        """Stationary variance ``pi Gd(n0) n0^2 / (2 n_cut)`` [m^2]."""
+        return math.pi * self.gd0 * ISO8608_N0**2 / (2.0 * self.n_cut)
+
+    def spatial_psd(self, n: ArrayLike) -> np.ndarray:
+        """One-sided spatial PSD of the generator ``Gd(n0) n0^2 / (n^2 + n_cut^2)`` [m^3]."""
+        n = np.asarray(n, dtype=float)
+        return self.gd0 * ISO8608_N0**2 / (n**2 + self.n_cut**2)
+
+    def to_config(self) -> dict[str, Any]:
+        """``{"road": "iso-X", "road_class", "u", "n_cut", "seed", "dt_road", "t_start"}``."""
+        return {
+            "road": self.name,
+            "road_class": self.road_class,
+            "u": self.u,
+            "n_cut": self.n_cut,
+            "seed": self.seed,
+            "dt_road": self.dt_road,
+            "t_start": self.t_start,
+        }
+
+
+# -- deterministic roads --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BumpRoad(Road):
+    """A single one-minus-cosine bump, the first test of (27).
+
+    .. math::
+
+        d(t) = \\frac{h}{2}\\left(1 - \\cos\\frac{2\\pi (t - t_{start})}{T}\\right)
+        \\quad \\text{for } t_{start} < t \\le t_{start} + T, \\quad 0 \\text{ otherwise}.
+
+    With ``h = 0.02 m`` and ``T = 0.25 s`` this is the paper's ``0.01 (1 - cos 8 pi t)`` of (27)
+    (there starting at 11 s).
+
+    Parameters
+    ----------
+    height : float
+        Peak height ``h`` [m], > 0 (reached at ``t_start + T/2``).
+    duration : float
+        Length ``T`` [s], > 0.
+    t_start : float
+        Start time [s], >= 0.
+
+    Examples
+    --------
+    >>> BumpRoad().profile([0.5, 0.625, 0.75]).round(6).tolist()
+    [0.0, 0.02, 0.0]
+    """
+
+    height: float = 0.02
+    duration: float = 0.25
+    t_start: float = 0.5
+
+    name: ClassVar[str] = "bump"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "height", check_positive("height", self.height))
+        object.__setattr__(self, "duration", check_positive("duration", self.duration))
+        object.__setattr__(self, "t_start", check_nonnegative("t_start", self.t_start))
+
+    def profile(self, t: ArrayLike) -> np.ndarray:
+        """Bump height [m] at the times ``t`` [s]."""
+        t = _times(t)
+        tau = t - self.t_start
+        inside = (tau > 0.0) & (tau <= self.duration)
+        shape = 0.5 * self.height * (1.0 - np.cos(2.0 * np.pi * tau / self.duration))
+        return np.where(inside, shape, 0.0)
+
+    def to_config(self) -> dict[str, Any]:
+        """``{"road": "bump", "height", "duration", "t_start"}``."""
+        return {
+            "road": self.name,
+            "height": self.height,
+            "duration": self.duration,
+            "t_start": self.t_start,
+        }
+
+
+@dataclass(frozen=True)
+class SineRoad(Road):
+    """A sine-shaped road, the second test of (27).
+
+    .. math::
+
+        d(t) = A \\sin(2 \\pi f (t - t_{start})) \\quad \\text{for } t_{start} < t \\le t_{end},
+        \\quad 0 \\text{ otherwise}.
+
+    With ``A = 0.006 m`` and ``f = 2 Hz`` this is the paper's ``0.006 sin(4 pi t)`` of (27)
+    (there on ``14 < t <= 16.5``; 14 s is a whole number of periods).
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude ``A`` [m], > 0.
+    frequency : float
+        Frequency ``f`` [Hz], > 0.
+    t_start : float
+        Start time [s], >= 0.
+    t_end : float or None
+        End time [s], > t_start; ``inf`` (or ``None``) for a sine that never ends.
+        :meth:`to_config` writes ``None`` for ``inf`` so that the dict is plain JSON.
+
+    Examples
+    --------
+    >>> SineRoad().profile([0.0, 0.125]).round(6).tolist()
+    [0.0, 0.006]
+    """
+
+    amplitude: float = 0.006
+    frequency: float = 2.0
+    t_start: float = 0.0
+    t_end: float = math.inf
+
+    name: ClassVar[str] = "sine"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitude", check_positive("amplitude", self.amplitude))
+        object.__setattr__(self, "frequency", check_positive("frequency", self.frequency))
+        object.__setattr__(self, "t_start", check_nonnegative("t_start", self.t_start))
+        t_end = self.t_end
+        if t_end is None or (isinstance(t_end, int | float) and t_end == math.inf):
+            t_end = math.inf
+        else:
+            t_end = check_finite("t_end", t_end)
+        if t_end <= self.t_start:
+            raise InputError(f"t_end must be > t_start = {self.t_start!r}, got {self.t_end!r}")
+        object.__setattr__(self, "t_end", t_end)
+
+    def profile(self, t: ArrayLike) -> np.ndarray:
+        """Sine road [m] at the times ``t`` [s]."""
+        t = _times(t)
+        inside = (t > self.t_start) & (t <= self.t_end)
+        wave = self.amplitude * np.sin(2.0 * np.pi * self.frequency * (t - self.t_start))
+        return np.where(inside, wave, 0.0)
+
+    def to_config(self) -> dict[str, Any]:
+        """``{"road": "sine", "amplitude", "frequency", "t_start", "t_end"}`` (inf -> None)."""
+        return {
+            "road": self.name,
+            "amplitude": self.amplitude,
+            "frequency": self.frequency,
+            "t_start": self.t_start,
+            "t_end": None if math.isinf(self.t_end) else self.t_end,
+        }
+
+
+# -- the paper's timeline -------------------------------------------------------------------------
+_RANDOM_RE = re.compile(r"^(paper|iso-([a-h]))$", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class PaperRoad(Road):
+    """The paper's whole road: adaptation on a random road, then the tests of (27).
+
+    .. math::
+
+        d(t) = \\begin{cases}
+        \\text{random (adaptation)} \\cdot w(t) & 0 < t \\le 11 \\\\
+        0.01 (1 - \\cos 8 \\pi t) & 11 < t \\le 11.25 \\\\
+        0 & 11.25 < t \\le 14 \\\\
+        0.006 \\sin(4 \\pi t) & 14 < t \\le 16.5 \\\\
+        0 & 16.5 < t \\le 19 \\\\
+        \\text{C-grade random} & 19 < t \\le 22 \\ (\\text{and beyond})
+        \\end{cases}                                                         \\qquad (27)
+
+    **Decisions** (the paper only says that adaptation runs on a random road before the tests):
+
+    * Adaptation stage ``0 <= t <= 11``: a random-road realisation started from ``zr(0) = 0``,
+      multiplied by the half-cosine fade ``w(t) = (1 + cos(pi (t - 10.5)/0.5))/2`` on
+      ``10.5 < t <= 11`` (``w = 1`` before, ``w(11) = 0``), so ``d`` is continuous when the bump
+      starts at 11 s.
+    * C-grade stage ``t > 19``: an *independent* realisation of the same random road, started at
+      ``t = 19`` from ``zr = 0`` (continuous with ``d = 0`` before); it continues past 22 s if
+      asked.
+    * The two realisations use the two child seeds of ``np.random.SeedSequence(seed).spawn(2)``.
+    * ``random = "paper"`` uses the literal road (29), :class:`FilteredWhiteNoiseRoad` with the
+      paper's values (an ISO class A level, despite the name "C-grade"); ``random = "iso-C"``
+      (or any ``"iso-A"`` .. ``"iso-H"``) uses :class:`ISO8608Road` of that class at 20 m/s.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the whole timeline, >= 0.
+    random : str
+        ``"paper"`` or ``"iso-A"`` .. ``"iso-H"`` (letter case-insensitive; stored as "iso-C").
+
+    Examples
+    --------
+    >>> road = PaperRoad(seed=3)
+    >>> road.profile([11.125, 12.0, 14.125]).round(6).tolist()
+    [0.02, 0.0, 0.006]
+    >>> road.stages()["sine"]
+    (14.0, 19.0)
+    """
+
+    seed: int = 0
+    random: str = "paper"
+    _adaptation: Road = field(init=False, repr=False, compare=False)
+    _cgrade: Road = field(init=False, repr=False, compare=False)
+
+    name: ClassVar[str] = "paper"
+    PAPER_DURATION: ClassVar[float] = PAPER_DURATION
+    T_ADAPT_END: ClassVar[float] = 11.0
+    """End of the adaptation stage and start of the bump [s]."""
+    T_FADE: ClassVar[float] = 0.5
+    """Length of the half-cosine fade-out of the adaptation road [s]."""
+    T_CGRADE: ClassVar[float] = 19.0
+    """Start of the C-grade random stage [s]."""
+
+    def __post_init__(self) -> None:
+        seed = _check_seed(self.seed)
+        object.__setattr__(self, "seed", seed)
+        match = _RANDOM_RE.match(self.random) if isinstance(self.random, str) else None
+        if match is None:
+            raise InputError(f"random must be 'paper' or 'iso-A'..'iso-H', got {self.random!r}")
+        s_adapt, s_cgrade = _child_seeds(seed, 2)
+        if match.group(2) is None:
+            object.__setattr__(self, "random", "paper")
+            adapt: Road = FilteredWhiteNoiseRoad(seed=s_adapt, t_start=0.0)
+            cgrade: Road = FilteredWhiteNoiseRoad(seed=s_cgrade, t_start=self.T_CGRADE)
+        else:
+            letter = match.group(2).upper()
+            object.__setattr__(self, "random", f"iso-{letter}")
+            adapt = ISO8608Road(letter, seed=s_adapt, t_start=0.0)
+            cgrade = ISO8608Road(letter, seed=s_cgrade, t_start=self.T_CGRADE)
+        object.__setattr__(self, "_adaptation", adapt)
+        object.__setattr__(self, "_cgrade", cgrade)
+
+    def stages(self) -> dict[str, tuple[float, float]]:
+        """``{"adaptation": (0, 11), "bump": (11, 14), "sine": (14, 19), "cgrade": (19, 22)}``."""
+        return {
+            "adaptation": (0.0, 11.0),
+            "bump": (11.0, 14.0),
+            "sine": (14.0, 19.0),
+            "cgrade": (19.0, PAPER_DURATION),
+        }
+
+    def profile(self, t: ArrayLike) -> np.ndarray:
+        """The paper's road (27) [m] at the times ``t`` [s]; 0 for ``t <= 0``."""
+        t = _times(t)
+        shape, t = t.shape, t.ravel()
+        if t.size > 1 and not np.all(t[1:] >= t[:-1]):  # unsorted: evaluate sorted, put back
+            order = np.argsort(t, kind="stable")
+            d = np.empty(t.shape)
+            d[order] = self.profile(t[order])
+            return d.reshape(shape)
+        d = np.zeros(t.shape)
+        t1, tf = self.T_ADAPT_END, self.T_FADE
+        # t is sorted: every piece of (27) is a contiguous slice [a, b) of it
+        def cut(lo, hi):  # indices of lo < t <= hi
+            return slice(*np.searchsorted(t, (lo, hi), side="right"))
+
+        pieces = (
+            (cut(-np.inf, t1), self._adaptation.profile),
+            (cut(11.0, 11.25), lambda x: 0.01 * (1.0 - np.cos(8.0 * np.pi * x))),
+            (cut(14.0, 16.5), lambda x: 0.006 * np.sin(4.0 * np.pi * x)),
+            (cut(self.T_CGRADE, np.inf), self._cgrade.profile),
+        )
+        for sl, piece in pieces:
+            if sl.stop > sl.start:
+                d[sl] = piece(t[sl])
+        fade = cut(t1 - tf, t1)
+        d[fade] *= 0.5 * (1.0 + np.cos(np.pi * (t[fade] - (t1 - tf)) / tf))
+        return d.reshape(shape)
+
+    def to_config(self) -> dict[str, Any]:
+        """``{"road": "paper", "seed", "random"}``."""
+        return {"road": self.name, "seed": self.seed, "random": self.random}
+
+
+# -- roads from files -----------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class CsvRoad(Road):
+    """A tabulated road ``d(t)``, usually read from a CSV file by :meth:`from_file`.
+
+    The file has the header ``t,d`` (time [s], road displacement [m]; spaces around the names
+    are allowed) and at least two data rows of finite numbers with strictly increasing ``t``.
+    Blank lines are skipped. :meth:`profile` interpolates linearly and holds the first/last
+    value outside the file's time span.
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s], 1-D, finite, strictly increasing, at least 2 values.
+    d : array_like
+        Road displacement [m] at ``t``, finite, same length.
+    source : str
+        Where the data came from (the file path); names the road and its error messages.
+
+    Examples
+    --------
+    >>> road = CsvRoad([0.0, 1.0], [0.0, 0.01], source="ramp.csv")
+    >>> road.name, road.profile([0.5, 2.0]).tolist()
+    ('ramp.csv', [0.005, 0.01])
+    """
+
+    t: np.ndarray
+    d: np.ndarray
+    source: str = "<array>"
+
+    def __post_init__(self) -> None:
+        src = str(self.source)
+        try:
+            t = np.array(self.t, dtype=float)
+            d = np.array(self.d, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{src}: t and d must be arrays of numbers") from None
+        if t.ndim != 1 or d.shape != t.shape:
+            raise InputError(
+                f"{src}: t and d must be 1-D of equal length, got {t.shape}, {d.shape}"
+            )
+        if t.size < 2:
+            raise InputError(f"{src}: needs at least 2 data rows, got {t.size}")
+        for label, arr in (("t", t), ("d", d)):
+            bad = np.flatnonzero(~np.isfinite(arr))
+            if bad.size:
+                raise InputError(f"{src}: {label}[{bad[0]}] is not finite: {arr[bad[0]]!r}")
+        steps = np.flatnonzero(np.diff(t) <= 0.0)
+        if steps.size:
+            i = steps[0] + 1
+            raise InputError(f"{src}: time does not increase ({t[i]!r} after {t[i - 1]!r})")
+        t.setflags(write=False)
+        d.setflags(write=False)
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "d", d)
+        object.__setattr__(self, "source", src)
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> CsvRoad:
+        """Read a ``t,d`` CSV file; every problem is an :class:`InputError` naming the file.
+
+        Parameters
+        ----------
+        path : str or Path
+            The CSV file.
+
+        Raises
+        ------
+        InputError
+            Missing or unreadable file, wrong header, a row without exactly two values, a value
+            that is not a finite number, time not strictly increasing, fewer than 2 data rows.
+            The message is one line and starts with the file name (and ``line N`` where it
+            applies).
+        """
+        src = str(path)
+        try:
+            with open(path, newline="", encoding="utf-8") as fh:
+                rows = list(csv.reader(fh))
+        except FileNotFoundError:
+            raise InputError(f"{src}: no such file") from None
+        except IsADirectoryError:
+            raise InputError(f"{src}: is a directory, not a CSV file") from None
+        except UnicodeDecodeError:
+            raise InputError(f"{src}: not a UTF-8 text file") from None
+        except (OSError, csv.Error) as exc:
+            reason = str(exc).replace("\n", " ")
+            raise InputError(f"{src}: cannot read ({reason})") from None
+
+        numbered = [(i, row) for i, row in enumerate(rows, start=1) if any(c.strip() for c in row)]
+        header = [c.strip() for c in numbered[0][1]] if numbered else []
+        if header != ["t", "d"]:
+            got = ",".join(numbered[0][1]) if numbered else ""
+            raise InputError(f"{src}: header must be 't,d', got {got!r}")
+        ts: list[float] = []
+        ds: list[float] = []
+        prev_text = ""
+        for lineno, row in numbered[1:]:
+            where = f"{src} line {lineno}"
+            if len(row) != 2:
+                raise InputError(f"{where}: expected 2 values 't,d', got {len(row)}")
+            values = []
+            for label, text in zip(("t", "d"), row, strict=True):
+                try:
+                    x = float(text)
+                except ValueError:
+                    x = math.nan
+                if not math.isfinite(x):
+                    raise InputError(f"{where}: {label} is not a finite number: {text.strip()!r}")
+                values.append(x)
+            if ts and values[0] <= ts[-1]:
+                raise InputError(
+                    f"{where}: time does not increase ({row[0].strip()} after {prev_text})"
+                )
+            prev_text = row[0].strip()
+            ts.append(values[0])
+            ds.append(values[1])
+        if len(ts) < 2:
+            raise InputError(f"{src}: needs at least 2 data rows, got {len(ts)}")
+        return cls(np.array(ts), np.array(ds), source=src)
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        """The file name (without directories)."""
+        return Path(self.source).name
+
+    @property
+    def t_end(self) -> float:
+        """Last time of the table [s]."""
+        return float(self.t[-1])
+
+    def profile(self, t: ArrayLike) -> np.ndarray:
+        """Linear interpolation of the table [m]; first/last value held outside its span."""
+        t = _times(t)
+        return np.interp(t, self.t, self.d)
+
+    def to_config(self) -> dict[str, Any]:
+        """``{"road": "file", "path": source}`` (rebuilt by reading the file again)."""
+        return {"road": "file", "path": self.source}
+
+
+# -- factories ------------------------------------------------------------------------------------
+_UNKNOWN = "unknown road {!r} (choose paper, paper-random, bump, sine, iso-A..iso-H or a FILE.csv)"
+
+
+def make_road(spec: str, seed: int = 0) -> Road:
+    """A road from its command-line name.
+
+    Parameters
+    ----------
+    spec : str
+        ``"paper"`` (:class:`PaperRoad`), ``"paper-random"`` (:class:`FilteredWhiteNoiseRoad`),
+        ``"bump"``, ``"sine"``, ``"iso-A"`` .. ``"iso-H"`` (:class:`ISO8608Road`, letter
+        case-insensitive) or a path ending in ``.csv`` (:meth:`CsvRoad.from_file`).
+    seed : int
+        Seed for the random roads, >= 0 (ignored by the others).
+
+    Raises
+    ------
+    InputError
+        Unknown name, bad seed, or a bad CSV file.
+
+    Examples
+    --------
+    >>> make_road("iso-d", seed=2)
+    ISO8608Road(road_class='D', u=20.0, n_cut=0.01, seed=2, dt_road=0.001, t_start=0.0)
+    """
+    if not isinstance(spec, str):
+        raise InputError(_UNKNOWN.format(spec))
+    s = spec.strip()
+    low = s.lower()
+    if low.endswith(".csv"):
+        return CsvRoad.from_file(s)
+    seed = _check_seed(seed)
+    if low == "paper":
+        return PaperRoad(seed=seed)
+    if low == "paper-random":
+        return FilteredWhiteNoiseRoad(seed=seed)
+    if low == "bump":
+        return BumpRoad()
+    if low == "sine":
+        return SineRoad()
+    m = re.fullmatch(r"iso-([a-h])", low)
+    if m:
+        return ISO8608Road(m.group(1).upper(), seed=seed)
+    raise InputError(_UNKNOWN.format(spec))
+
+
+def road_from_config(config: dict[str, Any]) -> Road:
+    """Rebuild a road from :meth:`Road.to_config` output (the inverse of ``to_config``).
+
+    Unknown keys are rejected with :class:`InputError`, never ignored.
+
+    Examples
+    --------
+    >>> road = ISO8608Road("E", seed=5)
+    >>> road_from_config(road.to_config()) == road
+    True
+    """
+    if not isinstance(config, dict) or "road" not in config:
+        raise InputError(f"road config must be a dict with a 'road' key, got {config!r}"[:200])
+    kind = config["road"]
+    params = {k: v for k, v in config.items() if k != "road"}
+    classes: dict[str, type] = {
+        "paper": PaperRoad,
+        "paper-random": FilteredWhiteNoiseRoad,
+        "bump": BumpRoad,
+        "sine": SineRoad,
+    }
+    if kind == "file":
+        if sorted(params) != ["path"]:
+            got = sorted(params)
+            raise InputError(f"road config 'file' needs exactly the key 'path', got {got}")
+        return CsvRoad.from_file(params["path"])
+    if isinstance(kind, str) and re.fullmatch(r"iso-[A-Ha-h]", kind):
+        params.setdefault("road_class", kind[-1].upper())
+        if str(params["road_class"]).upper() != kind[-1].upper():
+            raise InputError(
+                f"road config {kind!r} has road_class {params['road_class']!r}; they must agree"
+            )
+        cls: type = ISO8608Road
+    elif kind in classes:
+        cls = classes[kind]
+    else:
+        raise InputError(f"unknown road {kind!r} in road config")
+    try:
+        return cls(**params)
+    except TypeError as exc:
+        raise InputError(f"road config {kind!r}: {exc}") from None

@@ -1,0 +1,47 @@
+"""Slow, obvious NumPy/SciPy twins of the compiled kernels (STUMPY style).
+
+They share no code with :mod:`semiactive` beyond parameter containers, so a test comparing a
+kernel with its twin checks the kernel against an independent implementation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+def lugre_force(p, z, xd, v):
+    """Equation (2), written out term by term from the paper."""
+    sa, s0, s1, s2, sb, a0 = p
+    zdot = xd - a0 * abs(xd) * z  # (3)
+    return sa * z + s0 * z * v + s1 * zdot + s2 * xd + sb * xd * v
+
+
+def lugre_response(p, t, x_dot_fn, v_fn, z0=0.0):
+    """Integrate (3) with solve_ivp (tight tolerances) and evaluate (2) at the times ``t``."""
+    a0 = p[5]
+    sol = solve_ivp(
+        lambda tt, z: [x_dot_fn(tt) - a0 * abs(x_dot_fn(tt)) * z[0]],
+        (t[0], t[-1]), [z0], t_eval=t, rtol=1e-10, atol=1e-14, max_step=(t[1] - t[0]),
+    )  # fmt: skip
+    z = sol.y[0]
+    f = np.array([lugre_force(p, zi, x_dot_fn(ti), v_fn(ti)) for ti, zi in zip(t, z, strict=True)])
+    return f, z
+
+
+def quarter_car_lugre(car, p, road_fn, v, t_end, t_eval, rtol=1e-9, atol=1e-12):
+    """The whole plant (1)-(3) as one ODE in (x1, x2, x1', x2', z), solved by solve_ivp."""
+    m1, m2, c, k1, k2 = car
+
+    def rhs(t, y):
+        x1, x2, v1, v2, z = y
+        xd = v2 - v1
+        f = lugre_force(p, z, xd, v)
+        d = road_fn(t)
+        a1 = (c * (v2 - v1) + k2 * (x2 - x1) + k1 * (d - x1) + f) / m1
+        a2 = (c * (v1 - v2) + k2 * (x1 - x2) - f) / m2
+        return [v1, v2, a1, a2, xd - p[5] * abs(xd) * z]
+
+    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(5), t_eval=t_eval, rtol=rtol, atol=atol,
+                    method="DOP853", max_step=1e-3)  # fmt: skip
+    return sol.y

@@ -1,0 +1,119 @@
+"""The command line: outputs, and every bad input -> exit 2, one line, nothing overwritten."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from semiactive.cli import main
+
+
+def run(capsys, *args):
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_writes_all_outputs(tmp_path, capsys):
+    out = tmp_path / "o"
+    args = ["--controller", "constant", "--voltage", "1.5", "--road", "bump", "--duration", "2"]
+    code, stdout, _ = run(capsys, "simulate", *args, "--dt", "2e-4", "--out", str(out))
+    assert code == 0
+    for name in ("timeseries.csv", "metrics.json", "config.json", "signals.png"):
+        assert (out / name).stat().st_size > 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    config = json.loads((out / "config.json").read_text())
+    assert set(metrics) >= {"J1", "J2", "J3", "J4", "J5", "J6"}
+    assert metrics["J6"] == pytest.approx(1.5)
+    assert set(config["car"]) == {"m1", "m2", "c", "k1", "k2"}
+    assert set(config["damper"]) >= {"sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0",
+                                     "v_max"}  # fmt: skip
+    assert config["controller"] == {"controller": "constant", "voltage": 1.5}
+    assert config["dt"] == 2e-4 and config["road"]["road"] == "bump" and "version" in config
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert data.shape == (10001, 10)
+
+
+def test_paper_road_metrics_have_stages(tmp_path, capsys):
+    code, *_ = run(capsys, "simulate", "--road", "paper", "--dt", "5e-4", "--out", str(tmp_path))
+    assert code == 0
+    stages = json.loads((tmp_path / "metrics.json").read_text())["stages"]
+    assert list(stages) == ["adaptation", "bump", "sine", "cgrade"]
+
+
+def test_param_override_is_recorded(tmp_path, capsys):
+    code, *_ = run(capsys, "simulate", "--road", "sine", "--duration", "0.5", "--param", "m2=350",
+                   "--param", "sigma_b=10", "--out", str(tmp_path))  # fmt: skip
+    config = json.loads((tmp_path / "config.json").read_text())
+    assert code == 0 and config["car"]["m2"] == 350.0 and config["damper"]["sigma_b"] == 10.0
+
+
+def _bad_road_files(tmp_path):
+    files = {
+        "header.csv": "time,disp\n0,0\n1,0\n",
+        "nan.csv": "t,d\n0,0\n0.5,nan\n1,0\n",
+        "order.csv": "t,d\n0,0\n1,0\n1,0.1\n",
+        "short.csv": "t,d\n0,0\n",
+    }
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    return files
+
+
+BAD = [
+    (["--dt", "0"], "dt"),
+    (["--dt", "-1e-4"], "dt"),
+    (["--duration", "0"], "duration"),
+    (["--duration", "-3"], "duration"),
+    (["--road", "gravel"], "unknown road"),
+    (["--controller", "skyhook"], "unknown controller"),
+    (["--controller", "constant", "--voltage", "-1"], "voltage"),
+    (["--param", "m2=-300"], "m2"),
+    (["--param", "sigma_0=-1"], "sigma_0"),
+    (["--param", "mass=3"], "unknown parameter"),
+    (["--road", "{tmp}/header.csv"], "header.csv"),
+    (["--road", "{tmp}/nan.csv"], "nan.csv"),
+    (["--road", "{tmp}/order.csv"], "order.csv"),
+    (["--road", "{tmp}/short.csv"], "short.csv"),
+    (["--road", "{tmp}/missing.csv"], "missing.csv"),
+    (["--dt", "abc"], "dt"),
+]
+
+
+@pytest.mark.parametrize("args, needle", BAD)
+def test_bad_input_exit_2_one_line_nothing_overwritten(tmp_path, capsys, args, needle):
+    _bad_road_files(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    sentinel = {n: f"previous {n}" for n in ("timeseries.csv", "metrics.json", "config.json")}
+    for n, text in sentinel.items():
+        (out / n).write_text(text)
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    code, stdout, err = run(capsys, "simulate", "--duration", "0.2", *args, "--out", str(out))
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and lines[0].startswith("semiactive: error:")
+    assert "Traceback" not in err
+    for n, text in sentinel.items():
+        assert (out / n).read_text() == text
+
+
+def test_duration_beyond_road_file_rejected(tmp_path, capsys):
+    (tmp_path / "r.csv").write_text("t,d\n0,0\n1,0.01\n2,0\n")
+    code, _, err = run(capsys, "simulate", "--road", str(tmp_path / "r.csv"), "--duration", "5",
+                       "--out", str(tmp_path / "o"))  # fmt: skip
+    assert code == 2 and "ends at 2.0 s" in err
+    code, *_ = run(capsys, "simulate", "--road", str(tmp_path / "r.csv"), "--out",
+                   str(tmp_path / "o"))  # fmt: skip
+    assert code == 0
+    assert json.loads((tmp_path / "o" / "config.json").read_text())["duration"] == pytest.approx(2)
+
+
+def test_console_script_bad_input_has_no_traceback():
+    """Through a real process: exit status 2 and a single stderr line."""
+    proc = subprocess.run([sys.executable, "-m", "semiactive.cli", "simulate", "--dt", "-1"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "dt must be > 0" in proc.stderr
