@@ -60,6 +60,8 @@ KERNEL_TYPE = types.FunctionType(KERNEL_SIGNATURE)
 def controller_kernel(fn):
     """Decorator: compile ``fn`` as a controller kernel (``@njit(KERNEL_SIGNATURE, cache=True)``).
 
+    Functions defined where numba cannot cache (a notebook cell) are compiled uncached.
+
     Examples
     --------
     >>> @controller_kernel
@@ -68,7 +70,10 @@ def controller_kernel(fn):
     >>> half_volt(0, 0.0, 1e-4, np.zeros(5), np.zeros(0), np.zeros(0), np.zeros((1, 0)))
     0.5
     """
-    return njit(KERNEL_SIGNATURE, cache=True)(fn)
+    try:
+        return njit(KERNEL_SIGNATURE, cache=True)(fn)
+    except RuntimeError:  # no file to cache beside (a notebook, a doctest): compile uncached
+        return njit(KERNEL_SIGNATURE)(fn)
 
 
 class Controller:

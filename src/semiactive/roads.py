@@ -662,6 +662,7 @@ class PaperRoad(Road):
             return d.reshape(shape)
         d = np.zeros(t.shape)
         t1, tf = self.T_ADAPT_END, self.T_FADE
+
         # t is sorted: every piece of (27) is a contiguous slice [a, b) of it
         def cut(lo, hi):  # indices of lo < t <= hi
             return slice(*np.searchsorted(t, (lo, hi), side="right"))
