@@ -27,7 +27,7 @@ def test_negative_parameter_rejected():
         ModifiedLuGre(1e5, -1.0, 1.0, 1.0, 1.0, 100.0)
     with pytest.raises(InputError, match="a0 must be > 0"):
         ModifiedLuGre(1e5, 1.0, 1.0, 1.0, 1.0, 0.0)
-    with pytest.raises(InputError, match="miss key.*a0"):
+    with pytest.raises(InputError, match="missing key.*a0"):
         damper_from_dict({"sigma_a": 1, "sigma_0": 1, "sigma_1": 1, "sigma_2": 1, "sigma_b": 1})
 
 

@@ -74,7 +74,7 @@ def test_body_transmissibility_analytic(freq):
 def test_lugre_engine_matches_solve_ivp_twin():
     """Whole nonlinear plant vs an independent solve_ivp (DOP853) integration of (1)-(3)."""
     road = smooth_random_road(seed=2, fmax=8.0)
-    res = simulate(road, ConstantVoltage(1.5), duration=2.0, dt=5e-5)
+    res = simulate(road, ConstantVoltage(1.5), duration=2.0, dt=5e-5, damper=PLACEHOLDER_LUGRE)
     car = QuarterCar().as_array()
     y = quarter_car_lugre(car, PLACEHOLDER_LUGRE.kernel_params(), lambda t: road.profile(
         np.array([t]))[0], 1.5, 2.0, res.t[::20])  # fmt: skip
@@ -98,7 +98,7 @@ def test_engine_second_order_convergence():
 
 def test_z_stays_bounded_in_closed_loop():
     res = simulate(smooth_random_road(seed=9), ConstantVoltage(5.0), duration=2.0, dt=1e-3)
-    assert np.all(np.abs(res.z) <= 1 / PLACEHOLDER_LUGRE.a0 * (1 + 1e-12))
+    assert np.all(np.abs(res.z) <= 1 / res.damper.a0 * (1 + 1e-12))
 
 
 @controller_kernel
@@ -119,7 +119,7 @@ class Wild(Controller):
 
 def test_engine_clips_voltage_and_records_controller_signals():
     res = simulate(smooth_random_road(), Wild(), duration=0.5, dt=1e-3)
-    assert res.v.min() == 0.0 and res.v.max() == PLACEHOLDER_LUGRE.v_max
+    assert res.v.min() == 0.0 and res.v.max() == res.damper.v_max
     np.testing.assert_array_equal(res.record["x2_seen"], res.x2)
 
 

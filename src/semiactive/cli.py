@@ -86,8 +86,8 @@ def simulate(controller, voltage, road_spec, duration, dt, seed, params, out_dir
     from .engine import simulate as run
     from .errors import check_positive
     from .experiments import stage_indices
-    from .io import write_json_atomic
-    from .plotting import plot_signals, save_figure
+    from .io import write_bytes_atomic, write_json_atomic
+    from .plotting import figure_png, plot_signals
     from .roads import CsvRoad, PaperRoad, make_road
 
     dt = check_positive("--dt", dt)
@@ -117,7 +117,7 @@ def simulate(controller, voltage, road_spec, duration, dt, seed, params, out_dir
         metrics["stages"] = stage_indices(res, stages)
     config = res.config()
     config["seed"] = seed
-    fig = plot_signals(res, title=f"{controller} on {road.name}")
+    png = figure_png(plot_signals(res, title=f"{controller} on {road.name}"))
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -127,7 +127,7 @@ def simulate(controller, voltage, road_spec, duration, dt, seed, params, out_dir
         res.to_csv(tmp)
     write_json_atomic(out / "metrics.json", metrics)
     write_json_atomic(out / "config.json", config)
-    save_figure(fig, out / "signals.png")
+    write_bytes_atomic(out / "signals.png", png)
     j = "  ".join(f"{k}={v:.4g}" for k, v in metrics.items() if k.startswith("J"))
     click.echo(f"{j}\nwrote {out}/timeseries.csv, metrics.json, config.json, signals.png")
 
@@ -140,9 +140,9 @@ def paper(out_dir, seed, dt) -> None:
     """Run the paper's experiment (22 s timeline: adaptation 0-11 s, bump, sine, C-grade)."""
     from .errors import check_positive
     from .experiments import paper_experiment
-    from .io import write_json_atomic, write_text_atomic
+    from .io import write_bytes_atomic, write_json_atomic, write_text_atomic
     from .metrics import format_table
-    from .plotting import plot_compare, save_figure
+    from .plotting import figure_png, plot_compare
     from .roads import PaperRoad
 
     dt = check_positive("--dt", dt)
@@ -158,7 +158,7 @@ def paper(out_dir, seed, dt) -> None:
     }
     windows = [("adaptation stage", 0.0, 11.0), ("test stages", 11.0, 22.0)]
     rendered = {
-        name: plot_compare(results, sig, ylab, windows, scale=sc, title=title)
+        name: figure_png(plot_compare(results, sig, ylab, windows, scale=sc, title=title))
         for name, (sig, ylab, sc, title) in figs.items()
     }
     out = Path(out_dir)
@@ -168,10 +168,94 @@ def paper(out_dir, seed, dt) -> None:
         {"controllers": table, "config": {**any_res.config(), "seed": seed}},
     )
     write_text_atomic(out / "table3.md", md + "\n")
-    for name, fig in rendered.items():
-        save_figure(fig, out / name)
+    for name, png in rendered.items():
+        write_bytes_atomic(out / name, png)
     click.echo(md)
     click.echo(f"wrote {out}/results.json, table3.md, " + ", ".join(figs))
+
+
+def _load_tests(files, current, resistance):
+    from .rigdata import load_test
+
+    if not files:
+        raise InputError("give at least one test file")
+    return [load_test(f, current=current, resistance=resistance) for f in files]
+
+
+@cli.command()
+@click.argument("files", nargs=-1, type=click.Path())
+@click.option("--current", type=float, default=None, help="Coil current [A] (else from names).")
+@click.option("--resistance", type=float, default=5.0, show_default=True, help="Coil [ohm].")
+@click.option("--offset/--no-offset", default=False, show_default=True,
+              help="Fit a constant force offset per test.")  # fmt: skip
+@click.option("--out", "out_file", required=True, type=click.Path(), help="params.toml to write.")
+@click.option("--plots", "plot_dir", default=None, type=click.Path(), help="Directory for plots.")
+@click.option("--source", default="", help="Free text on where the data come from (provenance).")
+def identify(files, current, resistance, offset, out_file, plot_dir, source) -> None:
+    """Identify the modified LuGre model (2)-(3) from rig tests FILES (UTFSM .txt or .csv)."""
+    from .dampers import LUGRE_UNITS, lugre_toml
+    from .identification import LuGreIdentifier, provenance_tables
+    from .io import write_bytes_atomic, write_text_atomic
+
+    tests = _load_tests(files, current, resistance)
+    _echo(f"identifying from {len(tests)} test(s), {sum(t.t.size for t in tests)} samples ...")
+    ident = LuGreIdentifier(offset=offset).fit(tests)
+    tables = provenance_tables(ident, files=[Path(f).name for f in files], resistance=resistance)
+    if source:
+        tables["provenance"]["data_source"] = source
+    text = lugre_toml(ident.params_, **tables)
+    figs = {}
+    if plot_dir:
+        from .plotting import figure_png, plot_identification, plot_loops_by_current
+
+        forces = [ident.predict(t) + ident.offsets_[t.name] for t in tests]
+        figs = {f"{Path(t.name).stem}.png": figure_png(plot_identification(t, f)) for t, f in
+                zip(tests, forces, strict=True)}  # fmt: skip
+        figs["loops.png"] = figure_png(plot_loops_by_current(tests, forces))
+    click.echo(f"{'parameter':10s} {'value':>12s}   {'95 % interval':>27s}  unit")
+    for k in ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0"):
+        lo, hi = ident.ci_[k]
+        v = getattr(ident.params_, k)
+        click.echo(f"{k:10s} {v:12.5g}   [{lo:12.5g}, {hi:12.5g}]  {LUGRE_UNITS[k]}")
+    if ident.at_bound_:
+        click.echo(f"at the bound 0 (interval not meaningful): {', '.join(ident.at_bound_)}")
+    click.echo(f"\n{'file':28s} NRMSE")
+    for name, e in ident.nrmse_.items():
+        click.echo(f"{name:28s} {e:.4f}")
+    click.echo(f"{'mean':28s} {ident.mean_nrmse_:.4f}")
+    write_text_atomic(out_file, text)
+    if plot_dir:
+        Path(plot_dir).mkdir(parents=True, exist_ok=True)
+        for name, png in figs.items():
+            write_bytes_atomic(Path(plot_dir) / name, png)
+    click.echo(f"wrote {out_file}" + (f" and {len(figs)} plots in {plot_dir}" if plot_dir else ""))
+
+
+@cli.command()
+@click.argument("params", type=click.Path())
+@click.argument("files", nargs=-1, type=click.Path())
+@click.option("--current", type=float, default=None, help="Coil current [A] (else from names).")
+@click.option("--resistance", type=float, default=5.0, show_default=True, help="Coil [ohm].")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+def evaluate(params, files, current, resistance, as_json) -> None:
+    """NRMSE of the damper in PARAMS (a params.toml) on rig tests FILES."""
+    import json
+
+    import numpy as np
+
+    from .dampers import load_damper
+    from .identification import evaluate as nrmse_of
+
+    damper = load_damper(params)
+    scores = nrmse_of(damper, _load_tests(files, current, resistance))
+    mean = float(np.mean(list(scores.values())))
+    if as_json:
+        click.echo(json.dumps({"files": scores, "mean": mean}))
+        return
+    click.echo(f"{'file':28s} NRMSE")
+    for name, e in scores.items():
+        click.echo(f"{name:28s} {e:.4f}")
+    click.echo(f"{'mean':28s} {mean:.4f}")
 
 
 def main(argv: list[str] | None = None) -> int:

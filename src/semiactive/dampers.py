@@ -19,6 +19,7 @@ voltage :math:`v \\ge 0`. Every damper here exposes the same interface:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -26,7 +27,14 @@ from numba import njit
 
 from .errors import InputError, check_nonnegative, check_positive
 
-__all__ = ["ModifiedLuGre", "LinearDamper", "PLACEHOLDER_LUGRE", "default_damper", "lugre_response"]
+__all__ = [
+    "ModifiedLuGre",
+    "LinearDamper",
+    "PLACEHOLDER_LUGRE",
+    "default_damper",
+    "load_damper",
+    "lugre_response",
+]
 
 
 @dataclass(frozen=True)
@@ -224,24 +232,69 @@ PLACEHOLDER_LUGRE = ModifiedLuGre(
 )
 """PLACEHOLDER damper parameters (not identified from any data).
 
-Chosen only to be of the RD-1005-3's order of magnitude (yield force about 100 N at 0 V and
-1.2 kN at 5 V, pre-sliding range 1/a0 = 1 mm) until the identification from the measured UTFSM
-data replaces them as the default.
+Of the RD-1005-3's order of magnitude (yield force about 100 N at 0 V and 1.2 kN at 5 V,
+pre-sliding range 1/a0 = 1 mm). No longer the default: :func:`default_damper` is identified
+from measured data. Kept for tests that want a damper independent of the data file.
 """
 
 
+DEFAULT_DAMPER_FILE = "utfsm_lugre.toml"
+"""Package data file of the default damper: identified from the measured UTFSM tests."""
+
+LUGRE_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
+LUGRE_UNITS = {
+    "sigma_a": "N/m",
+    "sigma_0": "N/(m V)",
+    "sigma_1": "N s/m",
+    "sigma_2": "N s/m",
+    "sigma_b": "N s/(m V)",
+    "a0": "1/m",
+    "v_max": "V",
+}
+
+
+@functools.cache
 def default_damper() -> ModifiedLuGre:
-    """The package's default damper (currently :data:`PLACEHOLDER_LUGRE`)."""
-    return PLACEHOLDER_LUGRE
+    """The package's default damper: the modified LuGre model identified from the 20 measured
+    UTFSM rig tests (package data ``utfsm_lugre.toml``, with its provenance)."""
+    from importlib.resources import files
+
+    return load_damper(files("semiactive") / "data" / DEFAULT_DAMPER_FILE)
 
 
-def damper_from_dict(d: dict) -> ModifiedLuGre:
+def damper_from_dict(d: dict, source: str = "damper parameters") -> ModifiedLuGre:
     """Build a :class:`ModifiedLuGre` from a dict, naming a missing key in the error."""
-    keys = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
-    missing = [k for k in keys if k not in d]
+    missing = [k for k in LUGRE_KEYS if k not in d]
     if missing:
-        raise InputError(f"damper parameters miss key(s): {', '.join(missing)}")
-    return ModifiedLuGre(**{k: d[k] for k in keys}, v_max=d.get("v_max", 5.0))
+        raise InputError(f"{source}: missing key(s) {', '.join(missing)}")
+    try:
+        return ModifiedLuGre(**{k: d[k] for k in LUGRE_KEYS}, v_max=d.get("v_max", 5.0))
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
+def load_damper(path) -> ModifiedLuGre:
+    """Read a damper parameter file (TOML with a ``[lugre]`` table, SI units, per volt)."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    if not isinstance(data.get("lugre"), dict):
+        raise InputError(f"{path}: no [lugre] table")
+    return damper_from_dict(data["lugre"], source=f"{path} [lugre]")
+
+
+def lugre_toml(damper: ModifiedLuGre, **tables) -> str:
+    """TOML text of a damper file: ``[lugre]`` with units as comments, then other tables."""
+    from .io import dumps_toml
+
+    head = "# Modified LuGre MR damper, equations (2)-(3); SI units, sigma_0 and sigma_b per volt\n"
+    return head + dumps_toml({"lugre": damper.to_dict(), **tables}, comments=LUGRE_UNITS)
 
 
 # -- compiled kernels ---------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -9,16 +10,29 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ["plot_signals", "plot_compare", "save_figure"]
+__all__ = [
+    "plot_signals",
+    "plot_compare",
+    "plot_identification",
+    "plot_loops_by_current",
+    "figure_png",
+    "save_figure",
+]
+
+
+def figure_png(fig) -> bytes:
+    """Render a figure to PNG bytes and close it (so outputs can be written all at the end)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
 
 
 def save_figure(fig, path: str | Path) -> None:
-    """Save a PNG atomically (temporary name, then rename) and close the figure."""
-    from .io import atomic_path
+    """Save a figure as PNG atomically (temporary name, then rename) and close it."""
+    from .io import write_bytes_atomic
 
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    write_bytes_atomic(path, figure_png(fig))
 
 
 def plot_signals(result, title: str = ""):
@@ -70,5 +84,57 @@ def plot_compare(results: dict, signal: str, ylabel: str, windows, scale: float 
     ax[-1, 0].set_xlabel("time [s]")
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_identification(test, model_force, title: str = ""):
+    """Fig 3 style for one rig test: force over time, force-displacement and force-velocity
+    loops, measured against model."""
+    fig = plt.figure(figsize=(11, 6.5))
+    gs = fig.add_gridspec(2, 2)
+    a0 = fig.add_subplot(gs[0, :])
+    a0.plot(test.t, test.force, lw=0.8, color="0.3", label="measured")
+    a0.plot(test.t, model_force, lw=0.8, color="C3", label="model")
+    a0.set_xlabel("time [s]")
+    a0.set_ylabel("force [N]")
+    a0.legend(fontsize=8, loc="upper right")
+    a1 = fig.add_subplot(gs[1, 0])
+    a2 = fig.add_subplot(gs[1, 1], sharey=a1)
+    for ax, sig, lab in ((a1, 1e3 * test.x, "displacement [mm]"),
+                         (a2, 1e3 * test.x_dot, "velocity [mm/s]")):  # fmt: skip
+        ax.plot(sig, test.force, lw=0.6, color="0.3")
+        ax.plot(sig, model_force, lw=0.6, color="C3")
+        ax.set_xlabel(lab)
+        ax.set_ylabel("force [N]")
+    for ax in (a0, a1, a2):
+        ax.grid(alpha=0.3)
+    fig.suptitle(title or test.name)
+    fig.tight_layout()
+    return fig
+
+
+def plot_loops_by_current(tests, forces, title: str = ""):
+    """Force-displacement and force-velocity loops, one row per coil current (or voltage);
+    measured in grey, model in colour."""
+    groups: dict = {}
+    for test, f in zip(tests, forces, strict=True):
+        key = test.current if test.current is not None else float(test.voltage.mean())
+        groups.setdefault(key, []).append((test, f))
+    keys = sorted(groups)
+    fig, ax = plt.subplots(len(keys), 2, figsize=(10, 2.6 * len(keys)), squeeze=False)
+    for row, key in enumerate(keys):
+        for i, (test, f) in enumerate(groups[key]):
+            for col, sig in enumerate((1e3 * test.x, 1e3 * test.x_dot)):
+                ax[row, col].plot(sig, test.force, lw=0.5, color="0.6")
+                ax[row, col].plot(sig, f, lw=0.7, color=f"C{i}", label=test.name)
+        unit = "A" if groups[key][0][0].current is not None else "V"
+        ax[row, 0].set_ylabel(f"{key:g} {unit}\nforce [N]")
+        ax[row, 1].legend(fontsize=6, loc="lower right")
+    ax[-1, 0].set_xlabel("displacement [mm]")
+    ax[-1, 1].set_xlabel("velocity [mm/s]")
+    for a in ax.ravel():
+        a.grid(alpha=0.3)
+    fig.suptitle(title or "measured (grey) and model (colour) loops by current")
     fig.tight_layout()
     return fig

@@ -1,0 +1,261 @@
+"""Damper test-rig data: loaders for the UTFSM format and a general CSV.
+
+A test is a :class:`RigTest`: time [s], rod displacement [m] and velocity [m/s], measured force
+[N] and the command voltage [V] (from the coil current through the coil resistance,
+``v = R i``, default ``R = 5 ohm``: the RD-1005-3's coil, so 1 A is 5 V).
+
+Formats
+-------
+UTFSM (``*.txt``)
+    Whitespace-separated columns ``t [s], x [mm], x' [mm/s], F [N]``, no header. The coil
+    current is in the file name, ``<amplitude>mm<freq>Hz<current>A.txt`` with ``x`` for the
+    decimal point (``25mm0x5Hz0x75A.txt`` = 0.75 A), or given explicitly.
+CSV (``*.csv``)
+    A header naming the columns with units in brackets, e.g. ``t[s],x[mm],F[N],i[A]``.
+    Columns: ``t`` (s, ms), ``x`` (m, mm), optional ``x_dot`` (m/s, mm/s), ``F`` (N, kN) and
+    optionally ``v`` (V) or ``i`` (A, mA); a constant voltage or current may be given instead.
+    Without ``x_dot``, the velocity is the Savitzky-Golay derivative of ``x`` (cubic, window
+    of about 21 samples; :func:`differentiate`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, check_positive
+
+__all__ = ["RigTest", "load_test", "load_utfsm", "load_csv", "current_from_name", "differentiate"]
+
+DEFAULT_RESISTANCE = 5.0
+"""Coil resistance of the RD-1005-3 [ohm]: ``v = R i``."""
+
+
+@dataclass(frozen=True, eq=False)
+class RigTest:
+    """One damper test (SI units).
+
+    Attributes
+    ----------
+    name : str
+        Short name (the file name).
+    t : ndarray
+        Time [s], uniformly sampled.
+    x, x_dot : ndarray
+        Rod displacement [m] and velocity [m/s].
+    force : ndarray
+        Measured force [N].
+    voltage : ndarray
+        Command voltage [V] at each sample.
+    current : float or None
+        Constant coil current [A] of the test, if it had one.
+    """
+
+    name: str
+    t: np.ndarray
+    x: np.ndarray
+    x_dot: np.ndarray
+    force: np.ndarray
+    voltage: np.ndarray
+    current: float | None = None
+
+    @property
+    def dt(self) -> float:
+        """Sample time [s]."""
+        return float(self.t[1] - self.t[0])
+
+
+_CURRENT_RE = re.compile(r"Hz(\d+(?:x\d+)?)A", re.IGNORECASE)
+
+
+def current_from_name(path: str | Path) -> float | None:
+    """Coil current [A] from a UTFSM file name (``...Hz0x75A.txt`` -> 0.75), or None."""
+    m = _CURRENT_RE.search(Path(path).name)
+    return float(m.group(1).replace("x", ".").replace("X", ".")) if m else None
+
+
+def _read_lines(path: Path) -> list[str]:
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a data file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file") from None
+    return text.splitlines()
+
+
+def _parse_rows(path: Path, lines, start: int, ncol: int, delimiter=None) -> np.ndarray:
+    """Parse numeric rows (blank lines skipped), naming the file and line of any bad one."""
+    try:  # fast path; the loop below finds and names the first bad line
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": reported below
+            data = np.loadtxt(lines[start:], delimiter=delimiter, ndmin=2)
+        if data.shape[0] >= 3 and data.shape[1] == ncol and np.all(np.isfinite(data)):
+            return data
+    except ValueError:
+        pass
+    rows = []
+    for i, line in enumerate(lines[start:], start + 1):
+        parts = line.replace(",", " ").split()
+        if not parts:
+            continue
+        if len(parts) != ncol:
+            raise InputError(f"{path} line {i}: expected {ncol} columns, got {len(parts)}")
+        try:
+            vals = [float(p) for p in parts]
+        except ValueError:
+            raise InputError(f"{path} line {i}: not a number in {line.strip()[:60]!r}") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise InputError(f"{path} line {i}: value is not finite in {line.strip()[:60]!r}")
+        rows.append(vals)
+    if len(rows) < 3:
+        what = "no data rows" if not rows else f"only {len(rows)} data row(s)"
+        raise InputError(f"{path}: {what} (need at least 3)")
+    return np.array(rows)
+
+
+def _check_time(path: Path, t: np.ndarray) -> None:
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.argmax(dt <= 0))
+        raise InputError(f"{path}: time does not increase at data row {k + 2} ({t[k + 1]!r})")
+    if np.max(np.abs(dt - dt.mean())) > 1e-3 * dt.mean():
+        raise InputError(
+            f"{path}: time is not uniformly sampled (steps {dt.min():g}-{dt.max():g} s)"
+        )
+
+
+def _voltage(path, current, voltage, resistance, n):
+    resistance = check_positive("resistance", resistance)
+    if voltage is not None and current is not None:
+        raise InputError(f"{path}: give a current or a voltage, not both")
+    if voltage is not None:
+        return np.full(n, float(voltage)), None
+    if current is None:
+        raise InputError(
+            f"{path}: no coil current in the file name (e.g. '...Hz0x5A.txt'); give --current"
+        )
+    if current < 0:
+        raise InputError(f"{path}: current must be >= 0 A, got {current}")
+    return np.full(n, resistance * float(current)), float(current)
+
+
+def load_utfsm(
+    path: str | Path, current: float | None = None, resistance: float = DEFAULT_RESISTANCE
+) -> RigTest:
+    """Read a UTFSM test file (``t [s], x [mm], x' [mm/s], F [N]``, whitespace separated).
+
+    Parameters
+    ----------
+    path : str or Path
+    current : float, optional
+        Coil current [A]; default: from the file name.
+    resistance : float
+        Coil resistance [ohm] for ``v = R i``.
+    """
+    path = Path(path)
+    data = _parse_rows(path, _read_lines(path), 0, 4)
+    t = data[:, 0]
+    _check_time(path, t)
+    current = current_from_name(path) if current is None else current
+    v, i = _voltage(path, current, None, resistance, t.size)
+    return RigTest(path.name, t, data[:, 1] * 1e-3, data[:, 2] * 1e-3, data[:, 3], v, i)
+
+
+_UNITS = {
+    "t": {"s": 1.0, "ms": 1e-3},
+    "x": {"m": 1.0, "mm": 1e-3},
+    "x_dot": {"m/s": 1.0, "mm/s": 1e-3},
+    "f": {"n": 1.0, "kn": 1e3},
+    "v": {"v": 1.0},
+    "i": {"a": 1.0, "ma": 1e-3},
+}
+_ALIASES = {"xd": "x_dot", "xdot": "x_dot", "x'": "x_dot", "v_x": "x_dot", "force": "f"}
+_HEADER_RE = re.compile(r"^\s*([A-Za-z_']+)\s*(?:\[\s*([^\]]*)\s*\])?\s*$")
+
+
+def load_csv(
+    path: str | Path,
+    current: float | None = None,
+    voltage: float | None = None,
+    resistance: float = DEFAULT_RESISTANCE,
+) -> RigTest:
+    """Read a CSV test with a header of named columns and units, e.g. ``t[s],x[mm],F[N],i[A]``.
+
+    A constant ``current`` [A] or ``voltage`` [V] is used when the file has no ``i``/``v``
+    column. See the module docstring for the accepted columns and units.
+    """
+    path = Path(path)
+    lines = _read_lines(path)
+    if not lines or not lines[0].strip():
+        raise InputError(f"{path}: empty file (expected a header such as 't[s],x[mm],F[N]')")
+    cols, scales = [], []
+    for item in lines[0].split(","):
+        m = _HEADER_RE.match(item)
+        name = _ALIASES.get(m.group(1).lower(), m.group(1).lower()) if m else None
+        if name not in _UNITS:
+            raise InputError(
+                f"{path} line 1: unknown column {item.strip()!r} (use t, x, x_dot, F, v or i)"
+            )
+        unit = (m.group(2) or "").strip().lower()
+        if unit not in _UNITS[name]:
+            raise InputError(
+                f"{path} line 1: column {name!r} needs a unit in brackets, one of "
+                f"{', '.join(_UNITS[name])}; got {unit or 'none'!r}"
+            )
+        cols.append(name)
+        scales.append(_UNITS[name][unit])
+    for need in ("t", "x", "f"):
+        if need not in cols:
+            raise InputError(f"{path} line 1: missing column {need!r}")
+    if "v" in cols and "i" in cols:
+        raise InputError(f"{path} line 1: give a v or an i column, not both")
+    data = _parse_rows(path, lines, 1, len(cols), delimiter=",") * np.array(scales)
+    col = {c: data[:, k] for k, c in enumerate(cols)}
+    t = col["t"]
+    _check_time(path, t)
+    resistance = check_positive("resistance", resistance)
+    if "v" in col or "i" in col:
+        if current is not None or voltage is not None:
+            raise InputError(f"{path}: has a v/i column; do not also give a constant")
+        v = col["v"] if "v" in col else resistance * col["i"]
+        i = None
+        if np.any(v < 0):
+            raise InputError(f"{path}: negative voltage/current in the data")
+    else:
+        v, i = _voltage(path, current, voltage, resistance, t.size)
+    xd = col["x_dot"] if "x_dot" in col else differentiate(col["x"], float(t[1] - t[0]))
+    return RigTest(path.name, t, col["x"], xd, col["f"], v, i)
+
+
+def load_test(
+    path: str | Path, current: float | None = None, resistance: float = DEFAULT_RESISTANCE
+) -> RigTest:
+    """Read a test by its extension: ``.csv`` -> :func:`load_csv`, else :func:`load_utfsm`."""
+    if Path(path).suffix.lower() == ".csv":
+        return load_csv(path, current=current, resistance=resistance)
+    return load_utfsm(path, current=current, resistance=resistance)
+
+
+def differentiate(x: np.ndarray, dt: float, window: int = 21) -> np.ndarray:
+    """Velocity from sampled displacement: Savitzky-Golay derivative (cubic fit).
+
+    A cubic is least-squares fitted over a sliding window of ``window`` samples (odd; reduced
+    for short records) and differentiated at its centre; the ends use the fit of the first and
+    last window. Exact for cubic signals, and it attenuates noise far less than a central
+    difference amplifies it.
+    """
+    from scipy.signal import savgol_filter
+
+    n = x.size
+    w = min(window, n if n % 2 else n - 1)
+    if w < 5:
+        return np.gradient(x, dt)
+    return savgol_filter(x, w, 3, deriv=1, delta=dt, mode="interp")

@@ -1,0 +1,204 @@
+"""Rig-data loaders and the identification of the modified LuGre model."""
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from semiactive import InputError, ModifiedLuGre
+from semiactive.cli import main
+from semiactive.dampers import PLACEHOLDER_LUGRE, default_damper, load_damper
+from semiactive.experiments import rig_experiment
+from semiactive.identification import IdentificationError, LuGreIdentifier, evaluate, nrmse
+from semiactive.rigdata import RigTest, current_from_name, differentiate, load_csv, load_test
+
+DATA = Path(__file__).parent / "data"
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mr-damper-utfsm"
+KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
+TRUE = ModifiedLuGre(4.0e5, 5.5e5, 7.0e3, 1.4e3, 2.1e3, 4.0e3)  # of the identified size
+
+
+# -- loaders ------------------------------------------------------------------------------------
+def test_current_from_name():
+    assert current_from_name("25mm0x5Hz0x75A.txt") == 0.75
+    assert current_from_name("dir/10mm1Hz1A.txt") == 1.0
+    assert current_from_name("mytest.txt") is None
+
+
+def test_utfsm_loader_units_and_voltage():
+    test = load_test(DATA / "25mm0x25Hz0x5A.txt")
+    raw = np.loadtxt(DATA / "25mm0x25Hz0x5A.txt")
+    np.testing.assert_allclose(test.x, raw[:, 1] / 1e3)
+    np.testing.assert_allclose(test.x_dot, raw[:, 2] / 1e3)
+    assert test.current == 0.5 and np.all(test.voltage == 2.5) and test.dt == pytest.approx(5e-3)
+    assert np.all(load_test(DATA / "25mm0x25Hz0x5A.txt", resistance=4.0).voltage == 2.0)
+
+
+def test_csv_loader_units_constant_current_and_differentiator(tmp_path):
+    t = np.arange(0, 4, 1e-3)
+    x = 0.01 * np.sin(2 * np.pi * t)
+    f = 300 * np.tanh(100 * np.cos(2 * np.pi * t))
+    lines = ["t[ms], x[mm], F[kN]"] + [f"{a},{b},{c}" for a, b, c in zip(1e3 * t, 1e3 * x, f / 1e3,
+                                                                          strict=True)]  # fmt: skip
+    (tmp_path / "a.csv").write_text("\n".join(lines) + "\n")
+    test = load_csv(tmp_path / "a.csv", current=0.4)
+    np.testing.assert_allclose(test.t, t, atol=1e-12)
+    np.testing.assert_allclose(test.force, f, rtol=1e-9, atol=1e-9)
+    assert np.all(test.voltage == pytest.approx(2.0))
+    exact = 0.01 * 2 * np.pi * np.cos(2 * np.pi * t)
+    assert np.max(np.abs(test.x_dot - exact)) < 1e-4 * np.max(np.abs(exact))
+
+
+def test_differentiator_is_exact_on_cubics_and_quiet_on_noise():
+    t = np.arange(200) * 0.01
+    np.testing.assert_allclose(differentiate(t**3 - t, 0.01), 3 * t**2 - 1, atol=1e-9)
+    noise = np.random.default_rng(0).normal(size=5000)
+    assert np.std(differentiate(noise, 1.0)) < 0.2 * np.std(np.gradient(noise, 1.0))
+
+
+def test_csv_loader_voltage_column(tmp_path):
+    (tmp_path / "v.csv").write_text("t[s],x[m],x_dot[m/s],F[N],v[V]\n" + "\n".join(
+        f"{k * 0.01},{0.0},{0.1},{10.0},{k % 5}" for k in range(50)))  # fmt: skip
+    test = load_csv(tmp_path / "v.csv")
+    assert test.current is None and test.voltage[:5].tolist() == [0, 1, 2, 3, 4]
+
+
+BAD_FILES = {
+    "malformed25mm0x5Hz1A.txt": ("0 1 2 3\n0.005 1 2 x3\n0.01 1 2 3\n", "line 2"),
+    "nan25mm0x5Hz1A.txt": ("0 1 2 3\n0.005 1 nan 3\n0.01 1 2 3\n", "line 2"),
+    "cols25mm0x5Hz1A.txt": ("0 1 2 3\n0.005 1 2\n0.01 1 2 3\n", "line 2: expected 4 columns"),
+    "empty25mm0x5Hz1A.txt": ("", "no data rows"),
+    "nocurrent.txt": ("0 1 2 3\n0.005 1 2 3\n0.01 1 2 3\n", "no coil current"),
+    "header.csv": ("time,x[mm],F[N]\n0,0,0\n1,0,0\n2,0,0\n", "line 1: unknown column"),
+    "units.csv": ("t[s],x[inch],F[N]\n0,0,0\n1,0,0\n2,0,0\n", "line 1: column 'x' needs a unit"),
+    "empty.csv": ("", "empty file"),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_FILES))
+def test_bad_files_exit_2_naming_file_and_line(tmp_path, capsys, name):
+    text, needle = BAD_FILES[name]
+    (tmp_path / name).write_text(text)
+    out = tmp_path / "p.toml"
+    out.write_text("previous")
+    code = main(["identify", str(tmp_path / name), str(DATA / "25mm0x25Hz0A.txt"), "--out",
+                 str(out)])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert name in err[0] and needle in err[0]
+    assert out.read_text() == "previous"
+
+
+def test_params_file_with_missing_key_exit_2(tmp_path, capsys):
+    p = tmp_path / "p.toml"
+    p.write_text("[lugre]\nsigma_a = 1.0\nsigma_0 = 1.0\n")
+    code = main(["evaluate", str(p), str(DATA / "25mm0x25Hz0A.txt")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "p.toml" in err and "sigma_1" in err and "a0" in err
+    (tmp_path / "q.toml").write_text("[other]\n")
+    assert main(["evaluate", str(tmp_path / "q.toml"), str(DATA / "25mm0x25Hz0A.txt")]) == 2
+
+
+# -- identification --------------------------------------------------------------------------
+def _rel_errors(est: ModifiedLuGre, true: ModifiedLuGre):
+    return {k: getattr(est, k) / getattr(true, k) - 1 for k in KEYS}
+
+
+def test_rig_experiment_noise_free_recovers_parameters():
+    """Paper section 2.1: random displacement + bump, fluctuating voltage; exact model."""
+    test, true = rig_experiment(seed=1, damper=TRUE)
+    ident = LuGreIdentifier().fit([test])
+    errs = _rel_errors(ident.params_, true)
+    assert max(abs(e) for e in errs.values()) < 5e-3, errs
+    assert ident.nrmse_["rig-experiment"] < 1e-3
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_rig_experiment_with_2_percent_noise_within_5_percent(seed):
+    test, true = rig_experiment(seed=seed, noise=0.02, damper=TRUE)
+    ident = LuGreIdentifier().fit([test])
+    errs = _rel_errors(ident.params_, true)
+    assert max(abs(e) for e in errs.values()) < 0.05, errs
+    # the intervals are honest enough to contain the truth (3 standard errors)
+    for k in KEYS:
+        assert abs(getattr(ident.params_, k) - getattr(true, k)) < 3 * ident.stderr_[k], k
+
+
+def test_single_voltage_is_refused_as_ill_posed():
+    with pytest.raises(IdentificationError, match="one voltage"):
+        LuGreIdentifier().fit([load_test(DATA / "25mm0x25Hz1A.txt")])
+
+
+def test_unexcited_term_is_reported_ill_conditioned():
+    """Constant velocity never leaves sliding: z, v z and x', v x' are collinear."""
+    t = np.arange(0, 5, 1e-3)
+    xd = np.full(t.size, 0.05)
+    v = np.where(t < 2.5, 1.0, 3.0)
+    f, _ = TRUE.response(xd, v, 1e-3)
+    test = RigTest("flat", t, 0.05 * t, xd, f, v)
+    with pytest.raises(IdentificationError, match="ill-conditioned"):
+        LuGreIdentifier().fit([test])
+
+
+def test_offset_is_found():
+    test, true = rig_experiment(seed=4, damper=TRUE)
+    shifted = RigTest(test.name, test.t, test.x, test.x_dot, test.force + 37.0, test.voltage)
+    ident = LuGreIdentifier(offset=True).fit([shifted])
+    assert ident.offsets_["rig-experiment"] == pytest.approx(37.0, abs=0.5)
+    assert max(abs(e) for e in _rel_errors(ident.params_, true).values()) < 5e-3
+
+
+def test_nrmse_definition():
+    assert nrmse(np.array([1.0, 1.0]), np.array([0.0, 2.0])) == pytest.approx(0.5)
+
+
+def test_identify_and_evaluate_cli(tmp_path, capsys):
+    files = [str(DATA / n) for n in ("25mm0x25Hz0A.txt", "25mm0x25Hz0x5A.txt", "25mm0x25Hz1A.txt")]
+    out = tmp_path / "params.toml"
+    code = main(["identify", *files, "--out", str(out), "--plots", str(tmp_path / "plots")])
+    stdout = capsys.readouterr().out
+    assert code == 0 and "sigma_0" in stdout and "mean" in stdout
+    data = tomllib.loads(out.read_text())
+    assert set(KEYS) <= set(data["lugre"]) and len(data["provenance"]["files"]) == 3
+    assert (tmp_path / "plots" / "loops.png").stat().st_size > 0
+    assert (tmp_path / "plots" / "25mm0x25Hz1A.png").stat().st_size > 0
+    code = main(["evaluate", str(out), *files, "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0 and set(report["files"]) == {Path(f).name for f in files}
+    assert report["mean"] == pytest.approx(np.mean(list(report["files"].values())))
+    for name, e in report["files"].items():  # evaluate agrees with the fit's own NRMSE
+        assert e == pytest.approx(data["provenance"]["nrmse"][name], rel=1e-9)
+    assert report["mean"] < 0.08
+
+
+def test_default_damper_is_the_identified_one():
+    d = default_damper()
+    assert d != PLACEHOLDER_LUGRE
+    assert d == load_damper(Path(__import__("semiactive").__file__).parent / "data" /
+                            "utfsm_lugre.toml")  # fmt: skip
+    # yield force at 1 A (5 V) of the order of the measured +-1.5 kN
+    assert 500 < (d.sigma_a + 5 * d.sigma_0) / d.a0 < 1500
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="shared data folder not beside the repository")
+def test_packaged_damper_reproduces_from_the_shared_data():
+    """Re-identify from the 20 measured files: same parameters as the package data file,
+    and the target mean NRMSE <= 0.075."""
+    tests = [load_test(p) for p in sorted(SHARED.glob("*.txt"))]
+    assert len(tests) == 20
+    ident = LuGreIdentifier().fit(tests)
+    packaged = default_damper()
+    for k in KEYS:
+        assert getattr(ident.params_, k) == pytest.approx(getattr(packaged, k), rel=1e-6), k
+    assert ident.mean_nrmse_ <= 0.075
+    assert np.mean(list(evaluate(packaged, tests).values())) == pytest.approx(ident.mean_nrmse_)
+
+
+def test_bad_identifier_options():
+    test, _ = rig_experiment(seed=0, duration=5.0)
+    with pytest.raises(InputError, match="weighting"):
+        LuGreIdentifier(weighting="l1").fit([test])
+    with pytest.raises(InputError, match="at least one test"):
+        LuGreIdentifier().fit([])
