@@ -8,7 +8,7 @@ same small interface:
   ``v = kernel(k, t, dt, meas, p, s, rec)``
 
   with the step index ``k``, time ``t`` [s], step ``dt`` [s], the measurements ``meas`` (see
-  :data:`MEAS_NAMES`: ``x1, x2, x1', x2', d`` in m and m/s), the controller's parameters ``p``
+  :data:`MEAS_NAMES`: ``x1, x2, x1', x2', d`` in m and m/s, and a force reading in N), the controller's parameters ``p``
   (read only), its state ``s`` (updated in place) and a record array ``rec`` of shape
   ``(n_samples, len(record_names))`` where it may store internal signals at row ``k``.
   It returns the wanted voltage [V]; the engine clips it to ``[0, v_max]`` (the amplifier).
@@ -42,8 +42,12 @@ __all__ = [
     "make_controller",
 ]
 
-MEAS_NAMES = ("x1", "x2", "x1_dot", "x2_dot", "d")
-"""Order of the measurement vector handed to a kernel (m, m, m/s, m/s, m)."""
+MEAS_NAMES = ("x1", "x2", "x1_dot", "x2_dot", "d", "f_meas")
+"""Order of the measurement vector handed to a kernel (m, m, m/s, m/s, m, N).
+
+The first five are what the paper assumes known; ``f_meas`` is the damper force a load cell
+reads at ``t_k`` while the previous command ``v_(k-1)`` still acts (for controllers that use a
+force sensor)."""
 
 
 _vec = types.float64[::1]
@@ -67,7 +71,7 @@ def controller_kernel(fn):
     >>> @controller_kernel
     ... def half_volt(k, t, dt, meas, p, s, rec):
     ...     return 0.5
-    >>> half_volt(0, 0.0, 1e-4, np.zeros(5), np.zeros(0), np.zeros(0), np.zeros((1, 0)))
+    >>> half_volt(0, 0.0, 1e-4, np.zeros(6), np.zeros(0), np.zeros(0), np.zeros((1, 0)))
     0.5
     """
     try:

@@ -16,8 +16,9 @@ thousands per second, far faster than the car's modes. Each step therefore split
 Strang splitting of two accurately solved parts is second-order accurate: the tests measure the
 observed order and check that J1-J5 change by less than 0.5 % from ``dt`` to ``dt/4``.
 
-The controller is sampled at every step (``v`` held over the step, zero-order hold). At sample
-``k`` the engine records the state, ``z``, the applied ``v_k``, the force ``f_k = f(z_k, x'_k,
+The controller is sampled at every step (``v`` held over the step, zero-order hold); besides
+the paper's measurements it is handed the damper force that a load cell reads at ``t_k`` while
+the previous command still acts. At sample ``k`` the engine records the state, ``z``, the applied ``v_k``, the force ``f_k = f(z_k, x'_k,
 v_k)`` and the body acceleration from (1) with that force.
 """
 
@@ -75,7 +76,8 @@ def _run(x0, z0, d_half, dt, n, car, dp, vmax, ctrl, cp, cs, rec, out):
     a0 = dp[5]
     h = dt
     ez = 1.0
-    meas = np.empty(5)
+    meas = np.empty(6)
+    v = 0.0
     for k in range(n + 1):
         t = k * h
         d = d_half[2 * k]
@@ -84,6 +86,7 @@ def _run(x0, z0, d_half, dt, n, car, dp, vmax, ctrl, cp, cs, rec, out):
         meas[2] = v1
         meas[3] = v2
         meas[4] = d
+        meas[5] = _lugre_force(z, v2 - v1, v, dp)  # load cell, before the new command acts
         v = ctrl(k, t, h, meas, cp, cs, rec)
         if not v > 0.0:  # also catches NaN
             v = 0.0
