@@ -109,12 +109,12 @@ class AdaptiveGains:
         coordinates ``estimate / initial estimate``.
     """
 
-    alpha: tuple[float, float] = (10.0, 10.0)
-    K: tuple[float, float] = (2000.0, 2000.0)
+    alpha: tuple[float, float] = (10.0, 20.0)
+    K: tuple[float, float] = (2000.0, 300.0)
     gamma_phi: tuple[float, ...] = (0.5, 4.0, 2.0e3, 5.0e6, 2.0e5)
     gamma_2: tuple[float, float] = (500.0, 100.0)
     gamma_1: tuple[float, float, float] = (5.0e8, 5.0e8, 1.0e8)
-    beta_min: float = 1.0
+    beta_min: float = 150.0
     filter_rate: float = 20.0
     rls_p0: float = 1.0
 

@@ -61,9 +61,28 @@ def cli() -> None:
     """Semi-active MR-damper quarter-car suspensions: simulate, identify, control."""
 
 
+def _make_controller(name, voltage, car, damper, dt):
+    """A controller by its CLI name; the paper's controllers are built as in the experiment
+    (H-infinity designed on ``car``, adaptive ones starting 15 % / 10 % off)."""
+    from .controllers import make_controller
+    from .paper import CONTROLLER_NAMES, PaperConfig, _build_controllers
+
+    if name in CONTROLLER_NAMES and name != "passive":
+        cfg = PaperConfig(controllers=(name,), car=car, damper=damper, dt=dt)
+        return _build_controllers(cfg, None)[0][name]
+    if name == "passive" or name == "constant":
+        return make_controller(name, **({"voltage": voltage} if name == "constant" else {}))
+    raise InputError(
+        f"unknown controller {name!r} (choose constant, {', '.join(CONTROLLER_NAMES)})"
+    )
+
+
 @cli.command()
 @click.option(
-    "--controller", default="passive", show_default=True, help="passive | constant (voltage)."
+    "--controller",
+    default="passive",
+    show_default=True,
+    help="passive | constant | hinf | adaptive | adaptive-body | adaptive-composite.",
 )
 @click.option("--voltage", type=float, default=2.5, show_default=True, help="[V] for constant.")
 @click.option("--road", "road_spec", default="paper", show_default=True, help=ROAD_HELP)
@@ -82,7 +101,6 @@ def cli() -> None:
 @click.option("--out", "out_dir", default="semiactive-out", show_default=True, type=click.Path())
 def simulate(controller, voltage, road_spec, duration, dt, seed, params, out_dir) -> None:
     """Simulate one controller on one road; write time series, J1-J6, config and a plot."""
-    from .controllers import make_controller
     from .engine import simulate as run
     from .errors import check_positive
     from .experiments import stage_indices
@@ -105,8 +123,8 @@ def simulate(controller, voltage, road_spec, duration, dt, seed, params, out_dir
             f"--duration {duration} s exceeds the road file {road.name}, "
             f"which ends at {road.t_end} s"
         )
-    ctrl = make_controller(controller, **({"voltage": voltage} if controller == "constant" else {}))
     car, damper = _parse_params(params)
+    ctrl = _make_controller(controller, voltage, car, damper, dt)
     _echo(f"simulating {controller} on road {road.name} for {duration} s at dt = {dt} s ...")
     res = run(road, ctrl, duration=duration, dt=dt, car=car, damper=damper)
 
@@ -134,44 +152,57 @@ def simulate(controller, voltage, road_spec, duration, dt, seed, params, out_dir
 
 @cli.command()
 @click.option("--out", "out_dir", default="semiactive-paper", show_default=True, type=click.Path())
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random roads.")
-@click.option("--dt", type=float, default=1e-4, show_default=True, help="Engine step [s].")
-def paper(out_dir, seed, dt) -> None:
-    """Run the paper's experiment (22 s timeline: adaptation 0-11 s, bump, sine, C-grade)."""
-    from .errors import check_positive
-    from .experiments import paper_experiment
-    from .io import write_bytes_atomic, write_json_atomic, write_text_atomic
-    from .metrics import format_table
-    from .plotting import figure_png, plot_compare
-    from .roads import PaperRoad
+@click.option("--config", "config_file", default=None, type=click.Path(),
+              help="TOML file overriding the experiment's configuration.")  # fmt: skip
+@click.option("--seed", type=int, default=None, help="Seed of the random roads [default: 0].")
+@click.option("--dt", type=float, default=None, help="Engine step [s] [default: 1e-4].")
+def paper(out_dir, config_file, seed, dt) -> None:
+    """Run the paper's experiment: adaptation on a random road (0-11 s), then bump, sine and
+    C-grade tests, for passive, H-infinity and the adaptive controllers; Table 3, claims,
+    Figs 3-9 and report.html."""
+    import time
 
-    dt = check_positive("--dt", dt)
-    results, table = paper_experiment(seed=seed, dt=dt, progress=_echo)
-    stages = list(PaperRoad(seed=seed).stages())
-    md = format_table(table, stages)
-    any_res = next(iter(results.values()))
-    figs = {
-        "fig6.png": ("x2_ddot", "body accel. [m/s$^2$]", 1.0, "Fig 6: body acceleration"),
-        "fig7.png": ("x2", "body displacement [mm]", 1e3, "Fig 7: body displacement"),
-        "fig8.png": ("v", "voltage [V]", 1.0, "Fig 8: voltage"),
-        "fig9.png": ("f", "damper force [N]", 1.0, "Fig 9: damper force"),
+    from .experiments import rig_experiment
+    from .identification import LuGreIdentifier
+    from .io import write_bytes_atomic, write_json_atomic, write_text_atomic
+    from .paper import PaperConfig, run_paper
+    from .report import claims_markdown, claims_text, paper_figures, report_html, table3_markdown
+
+    t_start = time.perf_counter()
+    over = {k: v for k, v in (("seed", seed), ("dt", dt)) if v is not None}
+    if dt is not None:
+        from .errors import check_positive
+
+        check_positive("--dt", dt)
+    cfg = PaperConfig.from_toml(config_file, **over) if config_file else PaperConfig(**over)
+    results = run_paper(cfg, progress=_echo)
+    _echo("Fig 3: simulating the rig experiment and identifying the damper ...")
+    test, _ = rig_experiment(seed=cfg.seed, noise=0.02, damper=cfg.damper)
+    ident = LuGreIdentifier().fit([test])
+    _echo("rendering figures ...")
+    figs = paper_figures(results, rig=(test, ident.predict(test)))
+    md = table3_markdown(results.table)
+    doc = results.to_json()
+    doc["rig_identification"] = {
+        "true": cfg.damper.to_dict(),
+        "identified": ident.params_.to_dict(),
+        "nrmse": ident.mean_nrmse_,
     }
-    windows = [("adaptation stage", 0.0, 11.0), ("test stages", 11.0, 22.0)]
-    rendered = {
-        name: figure_png(plot_compare(results, sig, ylab, windows, scale=sc, title=title))
-        for name, (sig, ylab, sc, title) in figs.items()
-    }
+    page = report_html(results, md, figs)
+    table_doc = "# Table 3: performance indices\n\n" + md + "\n## Claims\n\n"
+    table_doc += claims_markdown(results.claims) + "\n"
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(
-        out / "results.json",
-        {"controllers": table, "config": {**any_res.config(), "seed": seed}},
-    )
-    write_text_atomic(out / "table3.md", md + "\n")
-    for name, png in rendered.items():
+    write_json_atomic(out / "results.json", doc)
+    write_text_atomic(out / "table3.md", table_doc)
+    write_text_atomic(out / "report.html", page)
+    for name, png in figs.items():
         write_bytes_atomic(out / name, png)
     click.echo(md)
-    click.echo(f"wrote {out}/results.json, table3.md, " + ", ".join(figs))
+    click.echo("Claims (system.md section 7; 'holds' = the claim's direction is reproduced):")
+    click.echo(claims_text(results.claims))
+    click.echo(f"\nwrote {out}/results.json, table3.md, report.html, " + ", ".join(figs)
+               + f" in {time.perf_counter() - t_start:.1f} s")  # fmt: skip
 
 
 def _load_tests(files, current, resistance):

@@ -8,9 +8,10 @@ same small interface:
   ``v = kernel(k, t, dt, meas, p, s, rec)``
 
   with the step index ``k``, time ``t`` [s], step ``dt`` [s], the measurements ``meas`` (see
-  :data:`MEAS_NAMES`: ``x1, x2, x1', x2', d`` in m and m/s, and a force reading in N), the controller's parameters ``p``
-  (read only), its state ``s`` (updated in place) and a record array ``rec`` of shape
-  ``(n_samples, len(record_names))`` where it may store internal signals at row ``k``.
+  :data:`MEAS_NAMES`: ``x1, x2, x1', x2', d`` in m and m/s, and a force reading in N), the
+  controller's parameters ``p`` (read only), its state ``s`` (updated in place) and a record
+  array ``rec`` of shape ``(n_samples, len(record_names))`` where it may store internal
+  signals at row ``k``.
   It returns the wanted voltage [V]; the engine clips it to ``[0, v_max]`` (the amplifier).
   Compile it with the :func:`controller_kernel` decorator (numba with the fixed signature
   :data:`KERNEL_SIGNATURE`), so that the engine compiles once for all controllers and numba's
@@ -30,10 +31,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, types
 
+from .dampers import _z_relax
 from .errors import check_nonnegative
 
 __all__ = [
     "Controller",
+    "ForceTrackingController",
     "Passive",
     "ConstantVoltage",
     "MEAS_NAMES",
@@ -147,3 +150,89 @@ def make_controller(name: str, **options) -> Controller:
     if name == "constant":
         return ConstantVoltage(**options)
     raise InputError(f"unknown controller {name!r} (choose {', '.join(CONTROLLER_NAMES)})")
+
+
+# -- clipped H-infinity: a linear force controller + inverse LuGre model (34) -----------------
+@controller_kernel
+def _force_tracking_kernel(k, t, dt, meas, p, s, rec):
+    """p = [nk, sa, s0, s1, s2, sb, a0, v_max, Ad (nk*nk), Bd (nk*5), Cd (nk), Dd (5)];
+    s = [x_k (nk), z^, scratch (nk)]. Records the wanted force f_c and z^."""
+    nk = int(p[0])
+    sa, s0, s1, s2, sb, a0, vmax = p[1], p[2], p[3], p[4], p[5], p[6], p[7]
+    ia = 8
+    ib = ia + nk * nk
+    ic = ib + nk * 5
+    idd = ic + nk
+    fc = 0.0
+    for i in range(nk):
+        fc += p[ic + i] * s[i]
+    for j in range(5):
+        fc += p[idd + j] * meas[j]
+    zh = s[nk]
+    xd = meas[3] - meas[2]
+    # inverse model (34) with the observer's z^, clipped to [0, v_max]
+    den = s0 * zh + sb * xd
+    f0 = sa * zh - s1 * a0 * abs(xd) * zh + (s1 + s2) * xd
+    if abs(den) > 1e-12:
+        v = (fc - f0) / den
+    else:
+        v = vmax if (fc - f0) * den > 0.0 else 0.0
+    if not v > 0.0:
+        v = 0.0
+    elif v > vmax:
+        v = vmax
+    rec[k, 0] = fc
+    rec[k, 1] = zh
+    # controller state update x_k+1 = Ad x_k + Bd y_k (y = x1, x2, x1', x2', d)
+    for i in range(nk):
+        acc = 0.0
+        for j in range(nk):
+            acc += p[ia + i * nk + j] * s[j]
+        for j in range(5):
+            acc += p[ib + i * 5 + j] * meas[j]
+        s[nk + 1 + i] = acc  # scratch, copied back once every row is computed
+    for i in range(nk):
+        s[i] = s[nk + 1 + i]
+    s[nk] = _z_relax(zh, xd, a0, np.exp(-a0 * abs(xd) * dt))  # observer (17)
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class ForceTrackingController(Controller):
+    """A discrete linear controller from ``y = [x1, x2, x1', x2', d]`` to a wanted damper force
+    ``f_c``, turned into a voltage by the inverse LuGre model (34) with an observer ``z^`` (17)
+    and clipped to ``[0, v_max]`` ("clipped" semi-active control).
+
+    Parameters
+    ----------
+    Ad, Bd, Cd, Dd : array_like
+        ``x_(k+1) = Ad x_k + Bd y_k``, ``f_c = Cd x_k + Dd y_k`` [N] at the engine's step.
+    damper : ModifiedLuGre
+        The damper model used by the inverse (34) and the observer.
+    name : str
+    """
+
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Cd: np.ndarray
+    Dd: np.ndarray
+    damper: object
+    name: str = "hinf"
+    record_names = ("f_c", "z_hat")
+    kernel = staticmethod(_force_tracking_kernel)
+
+    def params(self) -> np.ndarray:
+        Ad = np.atleast_2d(np.asarray(self.Ad, dtype=float))
+        nk = Ad.shape[0]
+        Bd = np.asarray(self.Bd, dtype=float).reshape(nk, 5)
+        Cd = np.asarray(self.Cd, dtype=float).reshape(nk)
+        Dd = np.asarray(self.Dd, dtype=float).reshape(5)
+        dp = self.damper.kernel_params()
+        return np.concatenate([[nk], dp, [self.damper.v_max], Ad.ravel(), Bd.ravel(), Cd, Dd])
+
+    def initial_state(self) -> np.ndarray:
+        nk = np.atleast_2d(self.Ad).shape[0]
+        return np.zeros(2 * nk + 1)
+
+    def to_config(self) -> dict:
+        return {"controller": self.name, "order": int(np.atleast_2d(self.Ad).shape[0])}

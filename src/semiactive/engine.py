@@ -18,8 +18,9 @@ observed order and check that J1-J5 change by less than 0.5 % from ``dt`` to ``d
 
 The controller is sampled at every step (``v`` held over the step, zero-order hold); besides
 the paper's measurements it is handed the damper force that a load cell reads at ``t_k`` while
-the previous command still acts. At sample ``k`` the engine records the state, ``z``, the applied ``v_k``, the force ``f_k = f(z_k, x'_k,
-v_k)`` and the body acceleration from (1) with that force.
+the previous command still acts. At sample ``k`` the engine records the state, ``z``, the
+applied ``v_k``, the force ``f_k = f(z_k, x'_k, v_k)`` and the body acceleration from (1) with
+that force.
 """
 
 from __future__ import annotations

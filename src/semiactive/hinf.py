@@ -6,13 +6,13 @@ the inverse damper model (34) then turns its wanted force ``f_c`` into a voltage
 no weights, so this module documents its own generalized plant (:func:`quarter_car_hinf_plant`).
 
 Why the synthesis is *verified*: python-control 0.10.2's :func:`control.hinfsyn` calls SLICOT
-``SB10AD`` with ``gamma = 1e100`` and returns the gamma estimate of its internal bisection as
-``gam``; this estimate can be far below the H-infinity norm that the returned controller really
-achieves on the closed loop. :func:`hinf_synthesis` therefore recomputes the closed loop (lower
-LFT, :func:`lft_lower`) and its norm (:func:`hinf_norm`, our own Hamiltonian iteration, not
-``control.norm``/``AB13DD``), and when the claim does not hold it bisects on gamma with the
-fixed-gamma routine ``SB10FD``, keeping only controllers whose closed loop is stable and meets
-the gamma asked for.
+``SB10AD`` (starting from ``gamma = 1e100``) and returns SB10AD's gamma estimate as ``gam``;
+this number can be far below the H-infinity norm that the returned controller really achieves
+on the closed loop (for the default quarter-car plant here: reported 0.100, achieved 0.68).
+:func:`hinf_synthesis` therefore recomputes the closed loop (lower LFT, :func:`lft_lower`) and
+its norm (:func:`hinf_norm`, our own Hamiltonian iteration, not ``control.norm``/``AB13DD``),
+and when the claim does not hold it bisects on gamma with the fixed-gamma routine ``SB10FD``,
+keeping only controllers whose closed loop is stable and meets the gamma asked for.
 
 Conventions (as :func:`control.hinfsyn`): the generalized plant ``P`` maps
 ``[w; u] -> [z; y]``; its *last* ``ncon`` inputs are the controls ``u`` and its *last* ``nmeas``
@@ -44,6 +44,7 @@ __all__ = [
     "SlycotMissingError",
     "HinfResult",
     "HinfWeights",
+    "DEFAULT_WEIGHTS",
     "QuarterCarHinf",
     "ROAD_GQ",
     "ROAD_SPEED",
@@ -53,6 +54,7 @@ __all__ = [
     "closed_loop_norm",
     "verify_gamma",
     "hinf_synthesis",
+    "hinf_fixed_gamma",
     "quarter_car_hinf_plant",
     "design_quarter_car_hinf",
 ]
@@ -127,6 +129,24 @@ def _check_partition(P: Any, nmeas: Any, ncon: Any) -> tuple[int, int]:
             f"nmeas = {nmeas} must be smaller than the plant's {P.noutputs} outputs "
             "(at least one performance output z is needed)"
         )
+    return nmeas, ncon
+
+
+def _check_synthesis_sizes(P: Any, nmeas: Any, ncon: Any) -> tuple[int, int]:
+    """:func:`_check_partition` plus the size conditions of SLICOT SB10AD/SB10FD."""
+    nmeas, ncon = _check_partition(P, nmeas, ncon)
+    if ncon > P.noutputs - nmeas:
+        raise InputError(
+            f"ncon = {ncon} exceeds the {P.noutputs - nmeas} performance outputs: "
+            "D12 cannot have full column rank"
+        )
+    if nmeas > P.ninputs - ncon:
+        raise InputError(
+            f"nmeas = {nmeas} exceeds the {P.ninputs - ncon} exogenous inputs: "
+            "D21 cannot have full row rank"
+        )
+    if P.nstates < 1:
+        raise InputError("P must have at least one state")
     return nmeas, ncon
 
 
@@ -208,7 +228,7 @@ def _hinf_norm_peak(sys, tol: float = 1e-8, *, max_iter: int = 100) -> tuple[flo
         Ri = np.linalg.inv(R)
         Si = np.linalg.inv(S)
         F = A + B @ Ri @ D.T @ C
-        H = np.block([[F, B @ Ri @ B.T], [-C.T @ Si @ C, -F.T]])
+        H = np.block([[F, gamma * (B @ Ri @ B.T)], [-gamma * (C.T @ Si @ C), -F.T]])
         lam = np.linalg.eigvals(H)
         on_axis = np.abs(lam.real) < 1e-6 * np.maximum(1.0, np.abs(lam))
         w = np.unique(np.abs(lam[on_axis].imag))
@@ -247,15 +267,24 @@ def hinf_norm(sys, tol: float = 1e-8) -> float:
        modulus, plus every pole's modulus and imaginary part), at ``omega = 0``, and
        :math:`\\bar\\sigma(D)` (``omega = inf``);
     2. repeat: ``gamma = (1 + 2 tol) lb``; with :math:`R = \\gamma^2 I - D^T D`,
-       :math:`S = \\gamma^2 I - D D^T`,
+       :math:`S = \\gamma^2 I - D D^T` (invertible because ``gamma > sigma_max(D)``) and
+       :math:`F = A + B R^{-1} D^T C`,
 
        .. math::
 
-           H = \\begin{bmatrix} A + B R^{-1} D^T C & B R^{-1} B^T \\\\
-                 -C^T S^{-1} C & -(A + B R^{-1} D^T C)^T \\end{bmatrix};
+           H = \\begin{bmatrix} F & \\gamma B R^{-1} B^T \\\\
+                 -\\gamma C^T S^{-1} C & -F^T \\end{bmatrix};
 
        ``j omega`` is an eigenvalue of ``H`` iff ``gamma`` is a singular value of
-       ``G(j omega)``. Eigenvalues with ``|Re| < 1e-6 max(1, |lambda|)`` are taken as on the
+       ``G(j omega)`` (Boyd, Balakrishnan & Kabamba 1989: eliminate ``u, v`` from
+       ``G(j omega) u = gamma v``, ``G(j omega)^H v = gamma u``). Note the factor ``gamma`` on
+       both off-diagonal blocks: the form without it, ``[[F, B R^-1 B^T], [-C^T S^-1 C, -F^T]]``
+       (as first specified for this module), makes the product of the off-diagonal blocks
+       scale as ``gamma^-4`` instead of ``gamma^-2`` and is right only at ``gamma = 1`` (for
+       ``1/(s + 2)`` its imaginary-axis test switches at ``gamma = 1/sqrt(2)``, not at the
+       norm ``1/2``); the form used here is similar (by ``diag(I, gamma I)``) to
+       ``[[F, B R^-1 B^T], [-gamma^2 C^T S^-1 C, -F^T]]``. Eigenvalues with
+       ``|Re| < 1e-6 max(1, |lambda|)`` are taken as on the
        axis; if there are none, ``sigma_max < gamma`` everywhere and we stop. Otherwise
        ``sigma_max`` is evaluated at those frequencies and at the midpoints of consecutive ones
        (between two consecutive crossings ``sigma_max - gamma`` has one sign, so a true
@@ -489,10 +518,14 @@ def hinf_synthesis(
        with the fixed-gamma central controller of SLICOT ``SB10FD``. A trial gamma is
        *accepted* only if ``SB10FD`` succeeds, the closed loop is stable and its achieved norm
        is ``<= gamma (1 + 1e-6)``. The upper end starts at ``g0`` (or 1 if hinfsyn failed or
-       was unstable) and is doubled until accepted (at most 60 times); the lower end is
-       ``gamma_r`` if that is rejected, else 0. Bisection stops when
-       ``hi - lo <= gamma_tol hi`` or after ``max_bisections`` trials; the accepted controller
-       with the smallest achieved norm is returned (``method = "sb10fd-bisection"``).
+       was unstable) and is doubled until accepted (at most 60 times); ``gamma_r`` is then
+       tried: if rejected it is the lower end, if accepted the upper end (lower end 0).
+       Bisection (which assumes that acceptance is monotone in gamma, as it is in exact
+       arithmetic above the optimum) stops when ``hi - lo <= gamma_tol hi`` or after
+       ``max_bisections`` trials; the accepted controller with the smallest achieved norm is
+       returned (``method = "sb10fd-bisection"``).
+
+    The private keyword ``_force_bisection=True`` (for tests) skips the acceptance of step 1.
 
     Parameters
     ----------
@@ -525,9 +558,7 @@ def hinf_synthesis(
     """
     import control
 
-    nmeas, ncon = _check_partition(P, nmeas, ncon)
-    if P.nstates < 1:
-        raise InputError("P must have at least one state")
+    nmeas, ncon = _check_synthesis_sizes(P, nmeas, ncon)
     gamma_tol = check_positive("gamma_tol", gamma_tol)
     if gamma_tol >= 1.0:
         raise InputError(f"gamma_tol must be < 1, got {gamma_tol!r}")
@@ -550,7 +581,7 @@ def hinf_synthesis(
         g0 = hinf_norm(CL0)
     except ImportError as exc:  # control.exception.ControlSlycot
         raise SlycotMissingError(str(exc)) from exc
-    except Exception:  # noqa: BLE001 - any SLICOT failure falls through to the bisection
+    except Exception:  # any SLICOT/linear-algebra failure falls through to the bisection
         K0 = CL0 = None
     if (
         not _force_bisection
@@ -604,6 +635,51 @@ def hinf_synthesis(
     return HinfResult(K, achieved, reported, CL, "sb10fd-bisection", trials, g0)
 
 
+def hinf_fixed_gamma(P, nmeas: int, ncon: int, gamma: float) -> HinfResult:
+    """Verified central (sub-optimal) H-infinity controller for a given gamma (SLICOT SB10FD).
+
+    For ``gamma`` above the optimum, SB10FD returns the Glover-Doyle central controller; it
+    is accepted only if the closed loop :func:`lft_lower` ``(P, K)`` is stable and its norm
+    (:func:`hinf_norm`) is ``<= gamma (1 + 1e-6)``. As ``gamma`` grows the central controller
+    tends to the H2 (LQG) optimal one, so asking for a ``gamma`` somewhat above the optimum
+    trades worst-case for average (RMS) performance and gives a better-conditioned controller
+    (the near-optimal central controller has very fast poles).
+
+    Parameters
+    ----------
+    P : control.StateSpace
+        Generalized plant (see :func:`hinf_synthesis`).
+    nmeas, ncon : int
+        Numbers of measurements (last outputs) and controls (last inputs).
+    gamma : float
+        Requested bound on the closed-loop norm, > 0.
+
+    Returns
+    -------
+    HinfResult
+        ``method = "sb10fd"``, ``reported_gamma = gamma`` (asked), ``iterations = 1``,
+        ``.gamma`` the verified achieved norm.
+
+    Raises
+    ------
+    InputError
+        Bad arguments.
+    SlycotMissingError
+        ``slycot`` is not installed.
+    HinfSynthesisError
+        SB10FD failed (gamma too small) or its controller did not meet ``gamma``.
+    """
+    nmeas, ncon = _check_synthesis_sizes(P, nmeas, ncon)
+    gamma = check_positive("gamma", gamma)
+    out = _sb10fd_try(P, nmeas, ncon, gamma)
+    if out is None:
+        raise HinfSynthesisError(
+            f"no stabilising SB10FD controller with closed-loop norm <= gamma = {gamma:g}"
+        )
+    K, CL, achieved = out
+    return HinfResult(K, achieved, gamma, CL, "sb10fd", 1, math.nan)
+
+
 # --------------------------------------------------------------------------------------------
 # quarter car
 # --------------------------------------------------------------------------------------------
@@ -614,17 +690,30 @@ class HinfWeights:
     """Constant weights of the quarter-car generalized plant (:func:`quarter_car_hinf_plant`).
 
     Each performance output is a physical signal divided by the size we accept for it, so a
-    closed-loop gain of 1 from the normalised road noise means "every signal at its acceptable
-    size". All weights must be > 0 (``force`` > 0 makes ``D12`` full column rank, the noise
-    scales make ``D21`` full row rank).
+    closed-loop gain of 1 from the normalised road noise ``w`` of (29) means "every signal at
+    its acceptable size". All weights must be > 0 (``force > 0`` makes ``D12`` full column
+    rank, the noise scales make ``D21`` full row rank).
+
+    How the defaults were chosen (the paper gives no weights): start from acceptable sizes
+    (body 5 mm, suspension 20 mm, tyre 5 mm, force 1000 N, acceleration 2 m/s^2), then tune on
+    the ideal (active, unclipped) linear loop driven by the random road (29), comparing the
+    RMS responses with the passive car (``c = 300 N s/m`` plus a 1500 N s/m linear damper)
+    and checking the force on the paper's test road (27). Body displacement (J1) is the
+    paper's first aim, then body acceleration (J4) and rattle space (J2). Tightening the
+    acceleration size from 2 to 1.5 m/s^2 buys ~8 % RMS acceleration for ~2 % of rattle space
+    and ~5 % of tyre deflection; a tighter body size (2.5 mm) reduces J1 further (x 0.15) but
+    makes rattle space worse than passive (x 1.03). With the design back-off of
+    :func:`design_quarter_car_hinf` (1.5) the defaults give, relative to that passive car,
+    RMS body displacement x 0.25, acceleration x 0.90, suspension deflection x 0.98, tyre
+    deflection x 1.09, an RMS force of ~165 N on road (29) and a peak force of ~530 N on
+    the 2 cm bump of (27) -- within the MR damper's range.
 
     Attributes
     ----------
     acc : float
-        Body-acceleration weight [1/(m/s^2)] on ``x2''`` (default 1/(2 m/s^2)).
+        Body-acceleration weight [1/(m/s^2)] on ``x2''`` (default 1/(1.5 m/s^2)).
     body : float
-        Body-displacement weight [1/m] on ``x2`` (default 1/(2.5 mm); the paper's first aim,
-        J1, so it gets the tightest size).
+        Body-displacement weight [1/m] on ``x2`` (default 1/(5 mm)).
     susp : float
         Suspension-deflection (rattle space) weight [1/m] on ``x2 - x1`` (default 1/(20 mm)).
     tyre : float
@@ -639,8 +728,8 @@ class HinfWeights:
         Scale of the measurement noise on ``d`` [m] (default 0.1 mm).
     """
 
-    acc: float = 1.0 / 2.0
-    body: float = 1.0 / 2.5e-3
+    acc: float = 1.0 / 1.5
+    body: float = 1.0 / 5e-3
     susp: float = 1.0 / 20e-3
     tyre: float = 1.0 / 5e-3
     force: float = 1.0 / 1000.0
@@ -662,13 +751,17 @@ class HinfWeights:
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
 
 
+DEFAULT_WEIGHTS = HinfWeights()
+"""The default :class:`HinfWeights` (frozen, so safe as a default argument)."""
+
+
 def _road_filter() -> tuple[float, float]:
     """``(w0, b)`` of the road (29): ``d' = -w0 d + b w``, ``w0 = 2 pi u n0`` [rad/s],
     ``b = sqrt(Gq u)`` [m/sqrt(s)]."""
     return 2.0 * math.pi * ROAD_SPEED * ROAD_N0, math.sqrt(ROAD_GQ * ROAD_SPEED)
 
 
-def quarter_car_hinf_plant(car: QuarterCar | None = None, weights: HinfWeights | None = None):
+def quarter_car_hinf_plant(car: QuarterCar, weights: HinfWeights = DEFAULT_WEIGHTS):
     """Generalized plant for the quarter-car H-infinity design (the paper's baseline, (34)).
 
     States ``x = [x1, x2, x1', x2', d]`` [m, m, m/s, m/s, m]. The car is (1),
@@ -681,12 +774,14 @@ def quarter_car_hinf_plant(car: QuarterCar | None = None, weights: HinfWeights |
 
     with ``Gq = 16e-6 m^3``, ``u = 20 m/s``, ``n0 = 0.1 cycle/m`` (so ``w0 = 12.6 rad/s``).
     *Why this filter*: it weights the disturbance with the road spectrum the controller will
-    see, and it is stable; a pure integrator road (``d' = w``) would put an uncontrollable
-    mode on the imaginary axis and violate the synthesis assumptions.
+    see, and it is stable; a pure integrator road (``d' = w``) would add a mode at ``s = 0``
+    that the force cannot move, so ``(A, B2)`` would not be stabilisable and the synthesis
+    assumptions would fail.
 
     Inputs ``[w, n1..n5, f]``:
 
-    * ``w`` — unit white road noise of (29) [sqrt(s)-normalised];
+    * ``w`` — the unit-intensity white noise of (29) (for the H-infinity problem: any
+      signal of unit energy), so ``d`` has the paper's road spectrum;
     * ``n1..n5`` — normalised measurement noises, ``y = [x1, x2, x1', x2', d] + N n`` with
       ``N = diag(noise_pos, noise_pos, noise_vel, noise_vel, noise_road)``. The paper takes all
       five signals as known; the small noise makes ``D21 = [0, N]`` full row rank (a requirement
@@ -701,14 +796,16 @@ def quarter_car_hinf_plant(car: QuarterCar | None = None, weights: HinfWeights |
       size, and ``D12`` full column rank);
     * ``y = [x1, x2, x1', x2', d] + N n`` (the last five outputs, the measurements).
 
-    ``D11 = 0`` and ``D22 = 0``; the car's own damping ``c > 0`` keeps the open loop stable.
+    ``D11 = 0`` and ``D22 = 0``. With the default car (``c = 300 N s/m``) the open loop is
+    stable, so ``A - j omega I`` is invertible and the rank conditions (A3), (A4) of SLICOT
+    hold (the force row ``W_f f`` never vanishes; all states are measured).
 
     Parameters
     ----------
-    car : QuarterCar, optional
-        Quarter-car parameters (default :class:`~semiactive.vehicle.QuarterCar` ``()``).
+    car : QuarterCar
+        Quarter-car parameters.
     weights : HinfWeights, optional
-        Weights (default :class:`HinfWeights` ``()``).
+        Weights (default :data:`DEFAULT_WEIGHTS` ``= HinfWeights()``).
 
     Returns
     -------
@@ -717,8 +814,6 @@ def quarter_car_hinf_plant(car: QuarterCar | None = None, weights: HinfWeights |
     """
     import control
 
-    car = QuarterCar() if car is None else car
-    weights = HinfWeights() if weights is None else weights
     if not isinstance(car, QuarterCar):
         raise InputError(f"car must be a QuarterCar, got {type(car).__name__}")
     if not isinstance(weights, HinfWeights):
@@ -786,15 +881,24 @@ class QuarterCarHinf:
     ----------
     controller : control.StateSpace
         Continuous controller from the measurements ``y = [x1, x2, x1', x2', d]``
-        [m, m, m/s, m/s, m] to the wanted damper force ``f_c`` [N] (sign of (1)).
+        [m, m, m/s, m/s, m] to the wanted damper force ``f_c`` [N] (sign of (1): ``f > 0``
+        resists extension). 5 inputs, 1 output.
     gamma : float
-        Verified achieved closed-loop H-infinity norm of the weighted plant.
+        Verified achieved closed-loop H-infinity norm of the weighted plant with
+        ``controller`` (``= result.gamma``).
     result : HinfResult
-        The full synthesis result.
+        Synthesis result of ``controller`` (``method = "sb10fd"`` for the backed-off design,
+        that of :func:`hinf_synthesis` when ``backoff = 1``).
     weights : HinfWeights
         The weights used.
     plant : control.StateSpace
         The generalized plant (:func:`quarter_car_hinf_plant`).
+    optimal : HinfResult
+        The (verified) optimal synthesis of :func:`hinf_synthesis`; ``optimal.gamma`` is the
+        optimal gamma ``gamma_opt`` up to its tolerance.
+    backoff : float
+        The factor ``>= 1``: ``controller`` is the central controller for
+        ``gamma = backoff * gamma_opt``.
     """
 
     controller: Any
@@ -802,6 +906,8 @@ class QuarterCarHinf:
     result: HinfResult
     weights: HinfWeights
     plant: Any
+    optimal: HinfResult
+    backoff: float
 
     def discretize(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Discrete controller ``x[k+1] = Ad x[k] + Bd y[k]``, ``f_c[k] = Cd x[k] + Dd y[k]``.
@@ -837,19 +943,33 @@ class QuarterCarHinf:
 
 
 def design_quarter_car_hinf(
-    car: QuarterCar | None = None, weights: HinfWeights | None = None
+    car: QuarterCar, weights: HinfWeights = DEFAULT_WEIGHTS, *, backoff: float = 1.5
 ) -> QuarterCarHinf:
     """Design the quarter-car H-infinity controller on :func:`quarter_car_hinf_plant`.
 
-    Runs :func:`hinf_synthesis` with ``nmeas = 5``, ``ncon = 1`` and checks that the closed
-    loop is stable (its ``gamma`` is verified by construction).
+    1. :func:`hinf_synthesis` ``(P, nmeas=5, ncon=1)`` gives the verified optimum
+       ``gamma_opt`` (python-control's reported gamma is not trusted).
+    2. The controller returned is the verified central controller of
+       :func:`hinf_fixed_gamma` for ``gamma = backoff * gamma_opt``.
+
+    *Why back off*: with constant weights the H-infinity optimum flattens every weighted
+    channel up to the invariant-point level of the body acceleration at the wheel-hop
+    frequency (``sqrt(k1/m1)``, ~11 Hz, which no suspension force can change), so the
+    near-optimal controller spends force at all frequencies: with the default weights its
+    RMS body acceleration on road (29) is ~2.3 times the passive car's, its RMS force ~500 N,
+    and it has poles near -1e4 rad/s. The central controller at 1.5 ``gamma_opt`` keeps a
+    guaranteed worst case within 50 % of the optimum (the achieved norm is checked) and is
+    much closer to the H2 design: RMS acceleration x 0.9 of passive, force ~165 N RMS,
+    fastest pole ~300 rad/s. ``backoff = 1`` returns the optimal controller itself.
 
     Parameters
     ----------
-    car : QuarterCar, optional
-        Quarter-car parameters (default ``QuarterCar()``).
+    car : QuarterCar
+        Quarter-car parameters.
     weights : HinfWeights, optional
-        Weights (default ``HinfWeights()``).
+        Weights (default :data:`DEFAULT_WEIGHTS` ``= HinfWeights()``).
+    backoff : float, keyword-only
+        ``gamma / gamma_opt`` of the returned controller, ``>= 1`` (default 1.5).
 
     Returns
     -------
@@ -857,12 +977,24 @@ def design_quarter_car_hinf(
 
     Raises
     ------
+    InputError
+        Bad ``car``, ``weights`` or ``backoff``.
     HinfSynthesisError
         No verified stabilising controller was found.
+
+    Examples
+    --------
+    >>> from semiactive.vehicle import QuarterCar
+    >>> design = design_quarter_car_hinf(QuarterCar())
+    >>> design.controller.ninputs, design.controller.noutputs
+    (5, 1)
     """
-    weights = HinfWeights() if weights is None else weights
+    backoff = check_positive("backoff", backoff)
+    if backoff < 1.0:
+        raise InputError(f"backoff must be >= 1, got {backoff!r}")
     P = quarter_car_hinf_plant(car, weights)
-    res = hinf_synthesis(P, 5, 1)
-    if not math.isfinite(res.gamma):  # pragma: no cover - guaranteed by hinf_synthesis
+    opt = hinf_synthesis(P, 5, 1)
+    res = opt if backoff == 1.0 else hinf_fixed_gamma(P, 5, 1, backoff * opt.gamma)
+    if not math.isfinite(res.gamma):  # pragma: no cover - guaranteed by the synthesis
         raise HinfSynthesisError("the quarter-car design is not stable")
-    return QuarterCarHinf(res.controller, res.gamma, res, weights, P)
+    return QuarterCarHinf(res.controller, res.gamma, res, weights, P, opt, backoff)
