@@ -5,7 +5,19 @@ import importlib
 
 import pytest
 
-MODULES = ["vehicle", "dampers", "roads", "controllers", "engine", "metrics"]
+MODULES = [
+    "vehicle",
+    "dampers",
+    "roads",
+    "controllers",
+    "engine",
+    "metrics",
+    "identification",
+    "adaptive",
+    "hinf",
+    "rigdata",
+    "paper",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -13,14 +13,21 @@ except PackageNotFoundError:  # running from a source tree
     __version__ = "0.0.0+src"
 
 from . import controllers, dampers, metrics, vehicle  # noqa: E402
-from .controllers import ConstantVoltage, Passive  # noqa: E402
+from .adaptive import AdaptiveController, AdaptiveGains  # noqa: E402
+from .controllers import ConstantVoltage, ForceTrackingController, Passive  # noqa: E402
 from .dampers import LinearDamper, ModifiedLuGre, default_damper  # noqa: E402
 from .engine import SimulationResult, simulate  # noqa: E402
 from .errors import InputError  # noqa: E402
+from .hinf import hinf_norm, hinf_synthesis  # noqa: E402
 from .vehicle import QuarterCar  # noqa: E402
 
 __all__ = [
+    "AdaptiveController",
+    "AdaptiveGains",
     "ConstantVoltage",
+    "ForceTrackingController",
+    "hinf_norm",
+    "hinf_synthesis",
     "InputError",
     "LinearDamper",
     "ModifiedLuGre",
