@@ -69,7 +69,8 @@ def test_lyapunov_derivative_equals_equation_25(x, xd, zf, zhf, zetas, err):
     The 1-DOF analogue (one input, one equation) is where the paper's derivation is exact; the
     controller's own law (objective "body", no clip) supplies v and every estimate rate, so a
     wrong sign anywhere in (10)-(24) breaks the identity."""
-    ctrl = AdaptiveController(CAR, DAMPER, AdaptiveGains(), objective="body")
+    # the guard is not the subject here: a small beta_min, and states where it is inactive
+    ctrl = AdaptiveController(CAR, DAMPER, AdaptiveGains(beta_min=1.0), objective="body")
     a0 = DAMPER.a0
     truth = true_estimates(CAR, DAMPER)
     true = dict(zip(ESTIMATE_NAMES, truth, strict=True))

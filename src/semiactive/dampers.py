@@ -275,15 +275,9 @@ def damper_from_dict(d: dict, source: str = "damper parameters") -> ModifiedLuGr
 
 def load_damper(path) -> ModifiedLuGre:
     """Read a damper parameter file (TOML with a ``[lugre]`` table, SI units, per volt)."""
-    import tomllib
+    from .io import read_toml
 
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path)
     if not isinstance(data.get("lugre"), dict):
         raise InputError(f"{path}: no [lugre] table")
     return damper_from_dict(data["lugre"], source=f"{path} [lugre]")

@@ -13,6 +13,8 @@ __all__ = [
     "write_bytes_atomic",
     "write_json_atomic",
     "dumps_toml",
+    "read_text",
+    "read_toml",
 ]
 
 
@@ -93,3 +95,31 @@ def dumps_toml(data: dict, comments: dict[str, str] | None = None, _prefix: str 
         name = f"{_prefix}{_toml_key(k)}"
         out += f"\n[{name}]\n" + dumps_toml(v, comments, _prefix=f"{name}.")
     return out
+
+
+def read_text(path: str | Path) -> str:
+    """The text of a user's file, or :class:`~semiactive.errors.InputError` naming the file."""
+    from .errors import InputError
+
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
+
+
+def read_toml(path: str | Path) -> dict:
+    """A user's TOML file as a dict, or :class:`~semiactive.errors.InputError` naming it."""
+    import tomllib
+
+    from .errors import InputError
+
+    try:
+        return tomllib.loads(read_text(path))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None

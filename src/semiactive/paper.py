@@ -10,7 +10,6 @@ and the verdict on every claim of ``shared/docs/system.md`` section 7.
 from __future__ import annotations
 
 import time
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 
@@ -103,13 +102,9 @@ class PaperConfig:
         [gains]          # fields of AdaptiveGains
         [weights]        # fields of HinfWeights
         """
-        try:
-            with open(path, "rb") as fh:
-                data = tomllib.load(fh)
-        except FileNotFoundError:
-            raise InputError(f"{path}: no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"{path}: not valid TOML ({exc})") from None
+        from .io import read_toml
+
+        data = read_toml(path)
         base = cls()
         kw = {}
         tables = {"car": QuarterCar, "gains": AdaptiveGains, "weights": HinfWeights}

@@ -80,15 +80,9 @@ def current_from_name(path: str | Path) -> float | None:
 
 
 def _read_lines(path: Path) -> list[str]:
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, not a data file") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file") from None
-    return text.splitlines()
+    from .io import read_text
+
+    return read_text(path).splitlines()
 
 
 def _parse_rows(path: Path, lines, start: int, ncol: int, delimiter=None) -> np.ndarray:

@@ -760,16 +760,11 @@ class CsvRoad(Road):
             applies).
         """
         src = str(path)
+        from .io import read_text
+
         try:
-            with open(path, newline="", encoding="utf-8") as fh:
-                rows = list(csv.reader(fh))
-        except FileNotFoundError:
-            raise InputError(f"{src}: no such file") from None
-        except IsADirectoryError:
-            raise InputError(f"{src}: is a directory, not a CSV file") from None
-        except UnicodeDecodeError:
-            raise InputError(f"{src}: not a UTF-8 text file") from None
-        except (OSError, csv.Error) as exc:
+            rows = list(csv.reader(read_text(path).splitlines()))
+        except csv.Error as exc:
             reason = str(exc).replace("\n", " ")
             raise InputError(f"{src}: cannot read ({reason})") from None
 
