@@ -111,29 +111,36 @@ def _run(x0, z0, d_half, dt, n, car, dp, vmax, ctrl, cp, cs, rec, out):
         if k == 0:
             ez = np.exp(-a0 * abs(v2 - v1) * 0.5 * h)
         z = _z_relax(z, v2 - v1, a0, ez)
-        # 2. RK4 on the car with z frozen
+        # 2. RK4 on the car with z frozen: (2) is then fz + cv x' - cz |x'|
         dm = d_half[2 * k + 1]
         de = d_half[2 * k + 2]
+        fz = (dp[0] + dp[1] * v) * z
+        cv = dp[2] + dp[3] + dp[4] * v
+        cz = dp[2] * a0 * z
         k1x1, k1x2 = v1, v2
-        k1v1, k1v2 = _accelerations(x1, x2, v1, v2, d, _lugre_force(z, v2 - v1, v, dp), car)
+        xr = v2 - v1
+        k1v1, k1v2 = _accelerations(x1, x2, v1, v2, d, fz + cv * xr - cz * abs(xr), car)
         y1 = x1 + 0.5 * h * k1x1
         y2 = x2 + 0.5 * h * k1x2
         w1 = v1 + 0.5 * h * k1v1
         w2 = v2 + 0.5 * h * k1v2
         k2x1, k2x2 = w1, w2
-        k2v1, k2v2 = _accelerations(y1, y2, w1, w2, dm, _lugre_force(z, w2 - w1, v, dp), car)
+        xr = w2 - w1
+        k2v1, k2v2 = _accelerations(y1, y2, w1, w2, dm, fz + cv * xr - cz * abs(xr), car)
         y1 = x1 + 0.5 * h * k2x1
         y2 = x2 + 0.5 * h * k2x2
         w1 = v1 + 0.5 * h * k2v1
         w2 = v2 + 0.5 * h * k2v2
         k3x1, k3x2 = w1, w2
-        k3v1, k3v2 = _accelerations(y1, y2, w1, w2, dm, _lugre_force(z, w2 - w1, v, dp), car)
+        xr = w2 - w1
+        k3v1, k3v2 = _accelerations(y1, y2, w1, w2, dm, fz + cv * xr - cz * abs(xr), car)
         y1 = x1 + h * k3x1
         y2 = x2 + h * k3x2
         w1 = v1 + h * k3v1
         w2 = v2 + h * k3v2
         k4x1, k4x2 = w1, w2
-        k4v1, k4v2 = _accelerations(y1, y2, w1, w2, de, _lugre_force(z, w2 - w1, v, dp), car)
+        xr = w2 - w1
+        k4v1, k4v2 = _accelerations(y1, y2, w1, w2, de, fz + cv * xr - cz * abs(xr), car)
         x1 += h / 6.0 * (k1x1 + 2.0 * k2x1 + 2.0 * k3x1 + k4x1)
         x2 += h / 6.0 * (k1x2 + 2.0 * k2x2 + 2.0 * k3x2 + k4x2)
         v1 += h / 6.0 * (k1v1 + 2.0 * k2v1 + 2.0 * k3v1 + k4v1)
