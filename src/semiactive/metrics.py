@@ -117,15 +117,3 @@ def improvement_table(values: dict, ref: str, names=INDEX_NAMES) -> dict:
             for stage, js in stages.items()
         }
     return out
-
-
-def format_table(values: dict, stages, names=INDEX_NAMES, fmt: str = "{:.4g}") -> str:
-    """A Markdown table: one row per (stage, controller), one column per index."""
-    lines = ["| stage | controller | " + " | ".join(names) + " |"]
-    lines.append("|" + "---|" * (len(names) + 2))
-    for stage in stages:
-        for ctrl, st in values.items():
-            if stage in st:
-                cells = [fmt.format(st[stage][j]) for j in names]
-                lines.append(f"| {stage} | {ctrl} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
