@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, types
 
-from .dampers import _z_relax
+from .dampers import _lugre_inverse, _z_relax
 from .errors import check_nonnegative
 
 __all__ = [
@@ -158,7 +158,7 @@ def _force_tracking_kernel(k, t, dt, meas, p, s, rec):
     """p = [nk, sa, s0, s1, s2, sb, a0, v_max, Ad (nk*nk), Bd (nk*5), Cd (nk), Dd (5)];
     s = [x_k (nk), z^, scratch (nk)]. Records the wanted force f_c and z^."""
     nk = int(p[0])
-    sa, s0, s1, s2, sb, a0, vmax = p[1], p[2], p[3], p[4], p[5], p[6], p[7]
+    a0, vmax = p[6], p[7]
     ia = 8
     ib = ia + nk * nk
     ic = ib + nk * 5
@@ -170,17 +170,7 @@ def _force_tracking_kernel(k, t, dt, meas, p, s, rec):
         fc += p[idd + j] * meas[j]
     zh = s[nk]
     xd = meas[3] - meas[2]
-    # inverse model (34) with the observer's z^, clipped to [0, v_max]
-    den = s0 * zh + sb * xd
-    f0 = sa * zh - s1 * a0 * abs(xd) * zh + (s1 + s2) * xd
-    if abs(den) > 1e-12:
-        v = (fc - f0) / den
-    else:
-        v = vmax if (fc - f0) * den > 0.0 else 0.0
-    if not v > 0.0:
-        v = 0.0
-    elif v > vmax:
-        v = vmax
+    v = _lugre_inverse(fc, zh, xd, p[1:7], vmax, 1e-12)  # (34) with the observer's z^, clipped
     rec[k, 0] = fc
     rec[k, 1] = zh
     # controller state update x_k+1 = Ad x_k + Bd y_k (y = x1, x2, x1', x2', d)

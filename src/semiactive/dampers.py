@@ -137,14 +137,10 @@ class ModifiedLuGre:
         the clip decides (0 V if the 0 V force already exceeds the wish in the direction of
         the voltage's action, ``v_max`` otherwise).
         """
-        f_c, z, x_dot = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (f_c, z, x_dot)))
-        f0 = self.force(z, x_dot, 0.0)
-        den = self.sigma_0 * z + self.sigma_b * x_dot
-        with np.errstate(divide="ignore", invalid="ignore"):
-            v = np.where(
-                np.abs(den) > eps, (f_c - f0) / den, np.where((f_c - f0) * den > 0, np.inf, 0.0)
-            )
-        v = np.clip(np.nan_to_num(v, nan=0.0, posinf=self.v_max, neginf=0.0), 0.0, self.v_max)
+        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (f_c, z, x_dot)))
+        shape = arrays[0].shape
+        f_c, z, x_dot = (np.ascontiguousarray(a).ravel() for a in arrays)
+        v = _inverse_array(f_c, z, x_dot, self.kernel_params(), self.v_max, eps).reshape(shape)
         return v if v.ndim else float(v)
 
     # -- engine interface --------------------------------------------------------------------
@@ -316,6 +312,33 @@ def _z_relax(z, xd, a0, decay):
         return z
     zs = 1.0 / a0 if xd > 0.0 else -1.0 / a0
     return zs + (z - zs) * decay
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _lugre_inverse(fc, z, xd, p, vmax, eps):
+    """Inverse model (34), clipped to ``[0, vmax]``; ``p = [sa, s0, s1, s2, sb, a0]``.
+
+    Where ``|s0 z + sb x'| <= eps`` the voltage has no effect: ``vmax`` if more force is wanted
+    in the direction the voltage acts, else 0. Shared by :meth:`ModifiedLuGre.inverse` and the
+    clipped H-infinity kernel.
+    """
+    den = p[1] * z + p[4] * xd
+    f0 = p[0] * z - p[2] * p[5] * abs(xd) * z + (p[2] + p[3]) * xd
+    if abs(den) > eps:
+        v = (fc - f0) / den
+    else:
+        v = vmax if (fc - f0) * den > 0.0 else 0.0
+    if not v > 0.0:  # also NaN
+        return 0.0
+    return vmax if v > vmax else v
+
+
+@njit(cache=True)
+def _inverse_array(fc, z, xd, p, vmax, eps):
+    out = np.empty(fc.shape[0])
+    for i in range(fc.shape[0]):
+        out[i] = _lugre_inverse(fc[i], z[i], xd[i], p, vmax, eps)
+    return out
 
 
 @njit(cache=True)

@@ -36,14 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import lsq_linear, minimize_scalar
 
-from .dampers import LUGRE_UNITS, ModifiedLuGre, lugre_response
+from .dampers import ModifiedLuGre, lugre_response
 from .errors import InputError, check_nonnegative, check_positive
 from .rigdata import RigTest
 
 __all__ = ["LuGreIdentifier", "IdentificationError", "nrmse", "evaluate", "PARAM_NAMES"]
 
 PARAM_NAMES = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
-PARAM_UNITS = {k: LUGRE_UNITS[k] for k in PARAM_NAMES}
 
 
 class IdentificationError(InputError):

@@ -15,7 +15,13 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from .adaptive import ESTIMATE_NAMES, VARIANTS, AdaptiveController, AdaptiveGains
+from .adaptive import (
+    ESTIMATE_NAMES,
+    VARIANTS,
+    AdaptiveController,
+    AdaptiveGains,
+    true_estimates,
+)
 from .controllers import ForceTrackingController, Passive
 from .dampers import ModifiedLuGre, default_damper, load_damper
 from .engine import SimulationResult, simulate
@@ -258,6 +264,7 @@ def run_paper(cfg: PaperConfig | None = None,
     road = PaperRoad(seed=cfg.seed)
     stages = road.stages()
     ctrls, gamma = _build_controllers(cfg, progress)
+    truth = dict(zip(ESTIMATE_NAMES, true_estimates(cfg.car, cfg.damper), strict=True))
     runs, table, estimates, timings = {}, {}, {}, {}
     for i, (name, ctrl) in enumerate(ctrls.items(), 1):
         t0 = time.perf_counter()
@@ -271,16 +278,9 @@ def run_paper(cfg: PaperConfig | None = None,
         table[name] = stage_indices(res, stages)
         if isinstance(ctrl, AdaptiveController):
             k_end = int(np.searchsorted(res.t, cfg.adapt_until, side="right")) - 1
-            truth = dict(zip(ESTIMATE_NAMES, _truth(cfg), strict=True))
             init = dict(zip(ESTIMATE_NAMES, ctrl.initial_estimates(), strict=True))
             estimates[name] = {n: {"initial": float(init[n]),
                                    "final": float(res.record[n][k_end]),
                                    "true": float(truth[n])} for n in ESTIMATE_NAMES}  # fmt: skip
     claims = evaluate_claims(table, runs, estimates)
     return PaperResults(cfg, runs, table, estimates, claims, gamma, timings)
-
-
-def _truth(cfg: PaperConfig) -> np.ndarray:
-    from .adaptive import true_estimates
-
-    return true_estimates(cfg.car, cfg.damper)
