@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from semiactive.cli import main
+from semiactive.io import ResultFolder, verify_result_folder
 
 
 def run(capsys, *args):
@@ -88,10 +89,10 @@ BAD = [
 def test_bad_input_exit_2_one_line_nothing_overwritten(tmp_path, capsys, args, needle):
     _bad_road_files(tmp_path)
     out = tmp_path / "out"
-    out.mkdir()
     sentinel = {n: f"previous {n}" for n in ("timeseries.csv", "metrics.json", "config.json")}
-    for n, text in sentinel.items():
-        (out / n).write_text(text)
+    with ResultFolder(out, "simulate") as folder:  # an earlier result
+        for n, text in sentinel.items():
+            folder.write_text(n, text)
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     code, stdout, err = run(capsys, "simulate", "--duration", "0.2", *args, "--out", str(out))
     assert code == 2
@@ -100,6 +101,7 @@ def test_bad_input_exit_2_one_line_nothing_overwritten(tmp_path, capsys, args, n
     assert "Traceback" not in err
     for n, text in sentinel.items():
         assert (out / n).read_text() == text
+    assert verify_result_folder(out) == []
 
 
 def test_duration_beyond_road_file_rejected(tmp_path, capsys):

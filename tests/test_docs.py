@@ -19,6 +19,10 @@ MODULES = [
     "robust",
     "rigdata",
     "paper",
+    "datasets",
+    "registry",
+    "io",
+    "csvtable",
 ]
 
 

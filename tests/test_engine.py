@@ -111,6 +111,7 @@ def _wild_kernel(k, t, dt, meas, p, s, v, rec):
 class Wild(Controller):
     name = "wild"
     record_names = ("x2_seen",)
+    record_units = ("m",)
     kernel = staticmethod(_wild_kernel)
 
     def initial_state(self):
@@ -162,7 +163,7 @@ def test_kernel_without_the_decorator_is_refused():
     class Lazy(Wild):
         kernel = staticmethod(njit(lambda k, t, dt, meas, p, s, v, rec: None))
 
-    with pytest.raises(TypeError, match="controller_kernel"):
+    with pytest.raises(InputError, match="its kernel is not decorated with .*controller_kernel"):
         simulate(smooth_random_road(), Lazy(), duration=0.1, dt=1e-3)
 
 
@@ -188,7 +189,8 @@ def test_numba_cache_works_across_processes(tmp_path):
 
 # -- v2: the engine's NumPy twin, indices from every step, several dampers, coil lag ---------
 from semiactive import FullCar, HalfCar  # noqa: E402
-from semiactive.dampers import MAX_DAMPER_STATE, LuGreParams  # noqa: E402
+from semiactive.damper_kernels import LuGreParams  # noqa: E402
+from semiactive.dampers import MAX_DAMPER_STATE  # noqa: E402
 from semiactive.metrics import indices as numpy_indices  # noqa: E402
 from semiactive.roads import ISO8608Road, PaperRoad  # noqa: E402
 

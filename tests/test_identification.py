@@ -77,9 +77,14 @@ BAD_FILES = {
     "cols25mm0x5Hz1A.txt": ("0 1 2 3\n0.005 1 2\n0.01 1 2 3\n", "line 2: expected 4 columns"),
     "empty25mm0x5Hz1A.txt": ("", "no data rows"),
     "nocurrent.txt": ("0 1 2 3\n0.005 1 2 3\n0.01 1 2 3\n", "no coil current"),
-    "header.csv": ("time,x[mm],F[N]\n0,0,0\n1,0,0\n2,0,0\n", "line 1: unknown column"),
-    "units.csv": ("t[s],x[inch],F[N]\n0,0,0\n1,0,0\n2,0,0\n", "line 1: column 'x' needs a unit"),
-    "empty.csv": ("", "empty file"),
+    "header.csv": ("tt,x[mm],F[N]\n0,0,0\n1,0,0\n2,0,0\n", "line 1: no column t [s]"),
+    "units.csv": (
+        "t[s],x[inch],F[N]\n0,0,0\n1,0,0\n2,0,0\n",
+        "line 1: column 'x[inch]' is a length; 'inch' is not a unit of it",
+    ),
+    "force.csv": ("t[s],x[mm],F[m]\n0,0,0\n1,0,0\n2,0,0\n", "column 'F[m]' is a force"),
+    "rows.csv": ("t[s],x[mm],F[N]\n0,0,0\n1,0,0\n", "needs at least 3 data rows, got 2"),
+    "empty.csv": ("", "empty rig test"),
 }
 
 
@@ -188,18 +193,33 @@ def test_default_damper_is_the_identified_one():
     assert 500 < (d.sigma_a + 5 * d.sigma_0) / d.a0 < 1500
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="shared data folder not beside the repository")
-def test_packaged_damper_reproduces_from_the_shared_data():
-    """Re-identify from the 20 measured files: same parameters as the package data file,
-    and the target mean NRMSE <= 0.075."""
-    tests = [load_test(p) for p in sorted(SHARED.glob("*.txt"))]
-    assert len(tests) == 20
-    ident = LuGreIdentifier().fit(tests)
-    packaged = default_damper()
+def test_shipped_dataset_reproduces_table_1(tmp_path, capsys):
+    """`identify --dataset utfsm` on a fresh install: the 20 measured tests ship with the
+    package, and re-identifying from them gives the package's damper file (Table 1) and the
+    target mean NRMSE <= 0.075."""
+    from semiactive.datasets import utfsm, utfsm_licence
+
+    tests = utfsm()
+    assert len(tests) == 20 and {t.current for t in tests} == {0.0, 0.25, 0.5, 0.75, 1.0}
+    assert "MIT License" in utfsm_licence() and "DanielMaurelE" in utfsm_licence()
+    out = tmp_path / "p.toml"
+    assert main(["identify", "--dataset", "utfsm", "--out", str(out)]) == 0
+    capsys.readouterr()
+    ident, packaged = load_damper(out), default_damper()
     for k in KEYS:
-        assert getattr(ident.params_, k) == pytest.approx(getattr(packaged, k), rel=1e-6), k
-    assert ident.mean_nrmse_ <= 0.075
-    assert np.mean(list(evaluate(packaged, tests).values())) == pytest.approx(ident.mean_nrmse_)
+        assert getattr(ident, k) == pytest.approx(getattr(packaged, k), rel=1e-6), k
+    scores = evaluate(packaged, tests)
+    assert np.mean(list(scores.values())) <= 0.075
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="shared data folder not beside the repository")
+def test_shipped_dataset_is_the_measured_files_byte_for_byte():
+    from semiactive.datasets import utfsm_files
+
+    shipped = utfsm_files()
+    assert sorted(shipped) == sorted(p.name for p in SHARED.glob("*.txt"))
+    for name, text in shipped.items():
+        assert text.encode("utf-8") == (SHARED / name).read_bytes(), name
 
 
 def test_bad_identifier_options():

@@ -8,7 +8,7 @@ import pytest
 CODE = """
 import resource
 from semiactive import simulate
-from semiactive.engine import MAX_STEPS
+from semiactive.timegrid import MAX_STEPS
 from semiactive.roads import make_road
 res = simulate(make_road({road!r}, seed=0), duration=MAX_STEPS * {dt}, dt={dt})
 assert res.t.size <= 1_000_000 and res.notes, res.notes

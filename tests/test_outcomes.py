@@ -17,7 +17,8 @@ from semiactive import (
     simulate,
 )
 from semiactive.controllers import Controller, controller_kernel
-from semiactive.dampers import PLACEHOLDER_LUGRE, DamperKernel, DamperModel, register_damper_kernel
+from semiactive.damper_kernels import DamperKernel, register_damper_kernel
+from semiactive.dampers import PLACEHOLDER_LUGRE, DamperModel
 from semiactive.engine import largest_stable_step
 from semiactive.jit import kernel_type
 from semiactive.roads import BumpRoad, PaperRoad

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from semiactive.cli import main
-from semiactive.paper import CONTROLLER_NAMES, PaperConfig, run_paper
+from semiactive.paper import DEFAULT_CONTROLLERS, PaperConfig, run_paper
 
 STAGES = ["adaptation", "bump", "sine", "cgrade"]
 PARAMS = ["m1", "m2", "c", "k1", "k2", "theta11", "theta12", "theta13", "theta21", "theta22"]
@@ -23,7 +23,7 @@ def paper_out(tmp_path_factory):
 def test_outputs_and_layout(paper_out, capsys):
     a = paper_out / "a"
     res = json.loads((a / "results.json").read_text())
-    assert list(res["controllers"]) == list(CONTROLLER_NAMES)
+    assert list(res["controllers"]) == list(DEFAULT_CONTROLLERS)
     for stages in res["controllers"].values():
         assert list(stages) == STAGES
         for js in stages.values():

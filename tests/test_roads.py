@@ -363,19 +363,29 @@ def test_csv_round_trip(tmp_path):
 @pytest.mark.parametrize(
     ("text", "pattern"),
     [
-        ("time,disp\n0,0\n1,0\n", r"road\.csv: header must be 't,d', got 'time,disp'"),
-        ("", r"road\.csv: header must be 't,d', got ''"),
+        ("tt,disp\n0,0\n1,0\n", r"road\.csv line 1: no column t \[s\], d \[m\] in the header"),
+        ("time,disp\n0,0\n1,0\n", r"road\.csv line 1: no column d \[m\] in the header 'time,disp'"),
+        ("", r"road\.csv: empty road file \(expected a header such as 't \[s\], d \[m\]'\)"),
+        ("# only a comment\n\n", r"road\.csv: empty road file"),
+        (
+            "t[s],d[N]\n0,0\n1,0\n",
+            r"road\.csv line 1: column 'd\[N\]' is a length; 'N' is not a unit",
+        ),
+        ("t[m],d[m]\n0,0\n1,0\n", r"road\.csv line 1: column 't\[m\]' is a time"),
+        ("t,d,t\n0,0,0\n1,0,1\n", r"road\.csv line 1: column 't' is given twice"),
         ("t,d\n0,0\n1,0\n2,0\n3,nan\n", r"road\.csv line 5: d is not a finite number: 'nan'"),
         ("t,d\n0,0\nabc,0\n", r"road\.csv line 3: t is not a finite number: 'abc'"),
         ("t,d\n0,0\n1,inf\n", r"road\.csv line 3: d is not a finite number: 'inf'"),
         (
             "t,d\n0,0\n1,0\n2,0\n3,0\n3.1,0\n3.2,0\n3.2,0\n",
-            r"road\.csv line 8: time does not increase \(3\.2 after 3\.2\)",
+            r"road\.csv line 8: time does not increase \(3\.2 s after 3\.2 s\)",
         ),
-        ("t,d\n0,0\n2,0\n1,0\n", r"road\.csv line 4: time does not increase \(1 after 2\)"),
+        ("t,d\n0,0\n2,0\n1,0\n", r"road\.csv line 4: time does not increase \(1 s after 2 s\)"),
+        ("t,d\n0,0\n# a comment\n\n2,0\n1,0\n", r"road\.csv line 6: time does not increase"),
         ("t,d\n0,0\n", r"road\.csv: needs at least 2 data rows, got 1"),
         ("t,d\n", r"road\.csv: needs at least 2 data rows, got 0"),
-        ("t,d\n0,0\n1,0,5\n", r"road\.csv line 3: expected 2 values"),
+        ("t,d\n0,0\n1,0,5\n", r"road\.csv line 3: expected 2 values like the header, got 3"),
+        ("t,d\n0,0\n1\n", r"road\.csv line 3: expected 2 values like the header, got 1"),
     ],
 )
 def test_csv_bad_inputs(tmp_path, text, pattern):

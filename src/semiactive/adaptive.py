@@ -59,7 +59,8 @@ from .controllers import (
     controller_kernel,
     require_quarter_car,
 )
-from .dampers import ModifiedLuGre, z_relax
+from .damper_kernels import z_relax
+from .dampers import ModifiedLuGre
 from .errors import InputError, check_positive
 from .layout import Layout
 from .roads import PaperRoad
@@ -69,6 +70,7 @@ __all__ = [
     "AdaptiveGains",
     "AdaptiveController",
     "ESTIMATE_NAMES",
+    "ESTIMATE_UNITS",
     "PARAMS",
     "STATE",
     "adaptive_law",
@@ -79,6 +81,9 @@ ESTIMATE_NAMES = ("m1", "m2", "c", "k1", "k2", "theta11", "theta12", "theta13", 
                   "theta22")  # fmt: skip
 """The estimated parameters: phi = [m1, m2, c, k1, k2] (8), theta1 = [sigma_a, sigma_0,
 sigma_1 a0], theta2 = [sigma_1 + sigma_2, sigma_b]."""
+ESTIMATE_UNITS = ("kg", "kg", "N s/m", "N/m", "N/m", "N/m", "N/(m V)", "N s/m^2", "N s/m",
+                  "N s/(m V)")  # fmt: skip
+"""Units of :data:`ESTIMATE_NAMES`."""
 
 PARAMS = Layout(alpha=2, K=2, gamma_phi=5, gamma_2=2, gamma_1=3, a0=1, v_max=1, beta_min=1,
                 objective=1, composite=1, t_freeze=1, filter_rate=1, rls_p0=1, projection=1,
@@ -219,6 +224,7 @@ class AdaptiveController(Controller):
     name: str = "adaptive"
 
     record_names = ESTIMATE_NAMES + ("z_hat", "beta", "v_cmd")
+    record_units = ESTIMATE_UNITS + ("m", "N/V", "V")
     kernel = None  # set below (the kernel is defined after the class)
 
     def __post_init__(self) -> None:
@@ -243,6 +249,18 @@ class AdaptiveController(Controller):
         gains = (gains or AdaptiveGains()).scaled(TRACKING_SCALE.get(name, 1.0))
         return cls(car0, damper0, gains, adapt_until=adapt_until, name=name,
                    **VARIANTS[name])  # fmt: skip
+
+    @classmethod
+    def from_setup(cls, setup) -> AdaptiveController:
+        """The variant ``setup.name`` for the true car ``setup.vehicle`` and damper
+        ``setup.damper``, starting ``car_offset`` / ``damper_offset`` off (options; default
+        0.15 / 0.10), with the options ``gains`` and ``adapt_until`` [s]."""
+        opts = setup.options
+        return cls.variant(setup.name, setup.vehicle, setup.damper,
+                           car_offset=opts.get("car_offset", 0.15),
+                           damper_offset=opts.get("damper_offset", 0.10),
+                           gains=opts.get("gains"),
+                           adapt_until=opts.get("adapt_until", PaperRoad.T_ADAPT_END))  # fmt: skip
 
     def initial_estimates(self) -> np.ndarray:
         """``[phi^(0), th1^(0), th2^(0)]`` in the order of :data:`ESTIMATE_NAMES`."""

@@ -1,11 +1,14 @@
 """Command-line interface: a thin layer over the library.
 
-Every command validates its input before it writes anything; a bad value, file or option ends
-with exit status 2 and one line ``semiactive: error: ...`` on stderr (no traceback). A
-simulation that fails (diverges, a step beyond the stable range, a NaN command) ends with exit
-status 3 and one line ``semiactive: simulation failed: ...``; ``simulate`` then writes nothing.
-Output files are written under a temporary name and renamed, so an existing file is never
-replaced by a partial one.
+Every command validates its input before it computes or writes anything; a bad value, file or
+option ends with exit status 2 and one line ``semiactive: error: ...`` on stderr (no
+traceback). A simulation that fails (diverges, a step beyond the stable range, a NaN command)
+ends with exit status 3 and one line ``semiactive: simulation failed: ...``; ``simulate`` then
+writes nothing. A result folder is written whole or not at all
+(:class:`semiactive.io.ResultFolder`).
+
+Startup is kept short: this module imports only click and the light modules; numba, SciPy,
+matplotlib and python-control are imported by the command that needs them.
 """
 
 from __future__ import annotations
@@ -16,13 +19,22 @@ from pathlib import Path
 
 import click
 
-from . import __version__
-from .engine import SimulationError
-from .errors import InputError
+from .errors import InputError, SimulationError
+from .registry import CONTROLLERS
 
-ROAD_HELP = "paper, paper-random, bump, sine, iso-A..iso-H or FILE.csv (header t,d in s,m)"
 EXIT_BAD_INPUT = 2
 EXIT_SIMULATION_FAILED = 3
+EXIT_INTERRUPTED = 130
+FORMATS = ("csv", "npz", "parquet")
+"""Time-series formats of ``simulate --format``."""
+LEGACY = {
+    "simulate": frozenset({"timeseries.csv", "metrics.json", "config.json", "signals.png"}),
+    "paper": frozenset({"results.json", "table3.md", "report.html",
+                        *(f"fig{i}.png" for i in range(3, 10))}),
+}  # fmt: skip
+"""What each command wrote before result folders had a manifest (such a folder is replaced)."""
+ROAD_HELP = ("paper, paper-random, bump, sine, iso-A..iso-H, or FILE.csv (columns t and d, "
+             "units optional: t[s],d[mm]).")  # fmt: skip
 
 
 def _echo(msg: str) -> None:
@@ -99,45 +111,58 @@ def _parse_params(items: tuple[str, ...], vehicle_name: str = "quarter"):
     return car, damper
 
 
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def _show_version(ctx, _param, value) -> None:
+    if value and not ctx.resilient_parsing:
+        click.echo(f"semiactive {_version()}")
+        ctx.exit()
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="semiactive")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True,
+              callback=_show_version, help="Show the version and exit.")  # fmt: skip
 def cli() -> None:
-    """Semi-active MR-damper quarter-car suspensions: simulate, identify, control."""
+    """Semi-active MR-damper vehicle suspensions: simulate, identify, control."""
 
 
-def _make_controller(name, voltage, car, damper, dt):
-    """A controller by its CLI name; the paper's controllers are built as in the experiment
-    (H-infinity designed on ``car``, adaptive ones starting 15 % / 10 % off)."""
-    from .controllers import make_controller
-    from .paper import CONTROLLER_NAMES, PaperConfig, build_controllers
-    from .vehicles import QuarterCar
+@cli.command("controllers")
+def list_controllers() -> None:
+    """List the registered controllers (any other: --controller package.module:ClassName)."""
+    for e in CONTROLLERS:
+        cars = "any car" if e.vehicles is None else " / ".join(e.vehicles) + " car"
+        click.echo(f"{e.name:20s} {cars:14s} {e.summary}")
 
-    if name in CONTROLLER_NAMES and name != "passive":
-        if not isinstance(car, QuarterCar):
-            raise InputError(f"controller {name!r} is designed for the quarter car, not the "
-                             f"{car.name} car (use passive or constant)")  # fmt: skip
-        cfg = PaperConfig(controllers=(name,), car=car, damper=damper, dt=dt)
-        return build_controllers(cfg)[0][name]
-    if name == "passive" or name == "constant":
-        return make_controller(name, **({"voltage": voltage} if name == "constant" else {}))
-    raise InputError(
-        f"unknown controller {name!r} (choose constant, {', '.join(CONTROLLER_NAMES)})"
-    )
+
+def _check_format(fmt: str) -> None:
+    if fmt == "parquet":
+        import importlib.util
+
+        if importlib.util.find_spec("pyarrow") is None:
+            raise InputError("--format parquet needs pyarrow: pip install 'semiactive[parquet]'")
+
+
+def _timeseries_writer(res, fmt: str):
+    """(file name, function writing the time series to a path) for ``--format``."""
+    name = f"timeseries.{fmt}"
+    return name, {"csv": res.to_csv, "npz": res.to_npz, "parquet": res.to_parquet}[fmt]
 
 
 @cli.command()
-@click.option(
-    "--controller",
-    default="passive",
-    show_default=True,
-    help="passive | constant | hinf | adaptive | adaptive-body | adaptive-composite.",
-)
+@click.option("--controller", default="passive", show_default=True, metavar="NAME",
+              help=f"{' | '.join(CONTROLLERS.names())}, or package.module:ClassName (a "
+              "Controller subclass of yours).")  # fmt: skip
 @click.option("--voltage", type=float, default=2.5, show_default=True, help="[V] for constant.")
 @click.option("--vehicle", "vehicle_name", default="quarter", show_default=True,
               help="quarter | half | full.")  # fmt: skip
 @click.option("--road", "road_spec", default="paper", show_default=True, help=ROAD_HELP)
 @click.option("--tracks", default="independent", show_default=True,
-              help="Full car: independent | identical left and right tracks.")  # fmt: skip
+              type=click.Choice(["independent", "identical"]),
+              help="Full car: left and right tracks.")  # fmt: skip
 @click.option(
     "--duration", type=float, default=None, help="[s]; default 22 (paper), file span, else 10."
 )
@@ -153,17 +178,28 @@ def _make_controller(name, voltage, car, damper, dt):
     metavar="NAME=VALUE",
     help="Override a vehicle (e.g. m1, m2, c, k1, k2) or damper parameter (SI); repeatable.",
 )
-@click.option("--out", "out_dir", default="semiactive-out", show_default=True, type=click.Path())
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True,
+              help="Time-series format (parquet needs pyarrow).")  # fmt: skip
+@click.option("--plot/--no-plot", default=True, show_default=True, help="Write signals.png.")
+@click.option("--out", "out_dir", default="semiactive-out", show_default=True, type=click.Path(),
+              help="Result folder (replaced whole).")  # fmt: skip
 def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt, record_dt, seed,
-             params, out_dir) -> None:  # fmt: skip
-    """Simulate one controller on one road; write time series, J1-J6, config and a plot."""
-    from .engine import simulate as run
-    from .errors import check_positive
-    from .io import atomic_path, write_bytes_atomic, write_json_atomic
-    from .plotting import figure_png, plot_signals
+             params, fmt, plot, out_dir) -> None:  # fmt: skip
+    """Simulate one controller on one road; write the time series, J1-J6, the configuration,
+    a plot and a manifest into one folder."""
+    from .errors import check_nonnegative, check_positive
+    from .io import check_output_dir
     from .roads import CsvRoad, PaperRoad, make_road
 
     dt = check_positive("--dt", dt)
+    if duration is not None:
+        check_positive("--duration", duration)
+    if record_dt is not None:
+        check_positive("--record-dt", record_dt)
+    check_nonnegative("--voltage", voltage)
+    _check_format(fmt)
+    check_output_dir(out_dir, legacy=LEGACY["simulate"])
+    CONTROLLERS.validate(controller)
     road = make_road(road_spec, seed=seed)
     if duration is None:
         if isinstance(road, PaperRoad):
@@ -172,17 +208,24 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
             duration = road.t_end
         else:
             duration = 10.0
-    duration = check_positive("--duration", duration)
     if isinstance(road, CsvRoad) and duration > road.t_end + 1e-12:
         raise InputError(
             f"--duration {duration} s exceeds the road file {road.name}, "
             f"which ends at {road.t_end} s"
         )
+    from .timegrid import time_grid
+
+    time_grid(duration, dt, record_dt)  # a bad grid is found before anything is compiled
     car, damper = _parse_params(params, vehicle_name)
-    ctrl = _make_controller(controller, voltage, car, damper, dt)
-    _echo(f"simulating {controller} on the {car.name} car, road {road.name}, for {duration} s "
+    from .io import ResultFolder
+    from .registry import ControllerSetup
+
+    ctrl = CONTROLLERS.build(ControllerSetup(controller, car, damper, dt, {"voltage": voltage}))
+    from .engine import simulate as run
+
+    _echo(f"simulating {ctrl.name} on the {car.name} car, road {road.name}, for {duration} s "
           f"at dt = {dt} s ...")  # fmt: skip
-    bar = _Progress(controller)
+    bar = _Progress(ctrl.name)
     try:
         res = run(road, ctrl, duration=duration, dt=dt, vehicle=car, damper=damper,
                   record_dt=record_dt, tracks=tracks, progress=bar)  # fmt: skip
@@ -197,49 +240,65 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     config = res.config()
     config["seed"] = seed
     config["tracks"] = tracks
-    png = figure_png(plot_signals(res, title=f"{controller} on {road.name}, {car.name} car"))
+    png = None
+    if plot:  # everything is computed before anything is written
+        from .plotting import signals_png
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / "timeseries.csv") as tmp:
-        res.to_csv(tmp)
-    write_json_atomic(out / "metrics.json", metrics)
-    write_json_atomic(out / "config.json", config)
-    write_bytes_atomic(out / "signals.png", png)
+        png = signals_png(car, res.t, res.signals, f"{ctrl.name} on {road.name}, {car.name} car")
+    from .metrics import undefined_reason
+
+    name, write_series = _timeseries_writer(res, fmt)
+    with ResultFolder(out_dir, "simulate", legacy=LEGACY["simulate"]) as folder:
+        with folder.file(name) as p:
+            write_series(p)
+        folder.write_json("metrics.json", metrics, undefined_reason)
+        folder.write_json("config.json", config)
+        if png is not None:
+            folder.write_bytes("signals.png", png)
     j = "  ".join(f"{k}={v:.4g}" for k, v in metrics.items() if k.startswith("J"))
-    click.echo(f"{j}\nwrote {out}/timeseries.csv, metrics.json, config.json, signals.png")
+    written = ", ".join(folder.files)
+    click.echo(f"{j}\nwrote {folder.path}/: {written}, manifest.json")
 
 
 @cli.command()
-@click.option("--out", "out_dir", default="semiactive-paper", show_default=True, type=click.Path())
+@click.option("--out", "out_dir", default="semiactive-paper", show_default=True, type=click.Path(),
+              help="Result folder (replaced whole).")  # fmt: skip
 @click.option("--config", "config_file", default=None, type=click.Path(),
               help="TOML file overriding the experiment's configuration.")  # fmt: skip
 @click.option("--seed", type=int, default=None, help="Seed of the random roads [default: 0].")
 @click.option("--dt", type=float, default=None, help="Engine step [s] [default: 1e-4].")
-def paper(out_dir, config_file, seed, dt) -> None:
+@click.option("--controllers", "names", default=None, metavar="A,B,...",
+              help="Comma-separated controllers to run (registry names or "
+              "package.module:ClassName) [default: passive, hinf, the adaptive ones].")  # fmt: skip
+def paper(out_dir, config_file, seed, dt, names) -> None:
     """Run the paper's experiment: adaptation on a random road (0-11 s), then bump, sine and
     C-grade tests, for passive, H-infinity and the adaptive controllers; Table 3, claims,
     Figs 3-9 and report.html."""
     import time
 
-    from .identification import LuGreIdentifier
-    from .io import write_bytes_atomic, write_json_atomic, write_text_atomic
-    from .paper import PaperConfig, run_paper
-    from .report import claims_markdown, claims_text, paper_figures, report_html, table3_markdown
-    from .rigdata import rig_experiment
+    from .errors import check_positive
+    from .io import ResultFolder, check_output_dir
 
     t_start = time.perf_counter()
-    over = {k: v for k, v in (("seed", seed), ("dt", dt)) if v is not None}
     if dt is not None:
-        from .errors import check_positive
-
         check_positive("--dt", dt)
+    check_output_dir(out_dir, legacy=LEGACY["paper"])
+    over = {k: v for k, v in (("seed", seed), ("dt", dt)) if v is not None}
+    if names is not None:
+        over["controllers"] = tuple(n.strip() for n in names.split(",") if n.strip())
+    from .paper import PaperConfig, run_paper
+
     cfg = PaperConfig.from_toml(config_file, **over) if config_file else PaperConfig(**over)
     results = run_paper(cfg, progress=_echo)
     if not results.runs:  # nothing to report: say why, write nothing
         for name, reason in results.failures.items():
             _echo(f"semiactive: {name}: {reason}")
         return EXIT_SIMULATION_FAILED
+    from .identification import LuGreIdentifier
+    from .metrics import undefined_reason
+    from .report import claims_markdown, claims_text, paper_figures, report_html, table3_markdown
+    from .rigdata import rig_experiment
+
     _echo("Fig 3: simulating the rig experiment and identifying the damper ...")
     test, _ = rig_experiment(seed=cfg.seed, noise=0.02, damper=cfg.damper)
     ident = LuGreIdentifier().fit([test])
@@ -255,51 +314,77 @@ def paper(out_dir, config_file, seed, dt) -> None:
     page = report_html(results, md, figs)
     table_doc = "# Table 3: performance indices\n\n" + md + "\n## Claims\n\n"
     table_doc += claims_markdown(results.claims) + "\n"
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / "results.json", doc)
-    write_text_atomic(out / "table3.md", table_doc)
-    write_text_atomic(out / "report.html", page)
-    for name, png in figs.items():
-        write_bytes_atomic(out / name, png)
+    with ResultFolder(out_dir, "paper", legacy=LEGACY["paper"]) as folder:
+        folder.write_json("results.json", doc, undefined_reason)
+        folder.write_text("table3.md", table_doc)
+        folder.write_text("report.html", page)
+        for name, png in figs.items():
+            folder.write_bytes(name, png)
     click.echo(md)
     click.echo("Claims (system.md section 7; 'holds' = the claim's direction is reproduced):")
     click.echo(claims_text(results.claims))
-    click.echo(f"\nwrote {out}/results.json, table3.md, report.html, " + ", ".join(figs)
-               + f" in {time.perf_counter() - t_start:.1f} s")  # fmt: skip
+    click.echo(f"\nwrote {folder.path}/: results.json, table3.md, report.html, " + ", ".join(figs)
+               + f", manifest.json in {time.perf_counter() - t_start:.1f} s")  # fmt: skip
     for name, reason in results.failures.items():
         _echo(f"semiactive: simulation failed: {name}: {reason} (no claim uses this run)")
     if results.failures:
         return EXIT_SIMULATION_FAILED
 
 
-def _load_tests(files, current, resistance):
+def _load_tests(files, dataset, current, resistance):
+    """The rig tests of FILES and/or --dataset, with their names."""
+    from .errors import check_positive
     from .rigdata import load_test
 
-    if not files:
-        raise InputError("give at least one test file")
-    return [load_test(f, current=current, resistance=resistance) for f in files]
+    check_positive("--resistance", resistance)
+    if not files and not dataset:
+        raise InputError("give test files or --dataset utfsm")
+    tests = [load_test(f, current=current, resistance=resistance) for f in files]
+    if dataset:
+        from .datasets import load_dataset
+
+        tests += load_dataset(dataset, resistance)
+    return tests
+
+
+def _check_out_file(path: str, option: str) -> None:
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{option} {p}: is a directory; a file is expected")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{option} {p}: the folder {parent} does not exist")
 
 
 @cli.command()
 @click.argument("files", nargs=-1, type=click.Path())
+@click.option("--dataset", default=None, metavar="NAME",
+              help="A dataset shipped with the package: utfsm (20 UTFSM rig tests).")  # fmt: skip
 @click.option("--current", type=float, default=None, help="Coil current [A] (else from names).")
 @click.option("--resistance", type=float, default=5.0, show_default=True, help="Coil [ohm].")
 @click.option("--offset/--no-offset", default=False, show_default=True,
               help="Fit a constant force offset per test.")  # fmt: skip
 @click.option("--out", "out_file", required=True, type=click.Path(), help="params.toml to write.")
-@click.option("--plots", "plot_dir", default=None, type=click.Path(), help="Directory for plots.")
+@click.option("--plots", "plot_dir", default=None, type=click.Path(),
+              help="Folder for the plots (replaced whole).")  # fmt: skip
 @click.option("--source", default="", help="Free text on where the data come from (provenance).")
-def identify(files, current, resistance, offset, out_file, plot_dir, source) -> None:
-    """Identify the modified LuGre model (2)-(3) from rig tests FILES (UTFSM .txt or .csv)."""
+def identify(files, dataset, current, resistance, offset, out_file, plot_dir, source) -> None:
+    """Identify the modified LuGre model (2)-(3) from rig tests FILES (UTFSM .txt or .csv)
+    and/or a shipped --dataset."""
+    from .io import ResultFolder, atomic_path, check_output_dir
+
+    _check_out_file(out_file, "--out")
+    if plot_dir:
+        check_output_dir(plot_dir, "--plots")
+    tests = _load_tests(files, dataset, current, resistance)
     from .dampers import LUGRE_UNITS, lugre_toml
     from .identification import LuGreIdentifier, provenance_tables
-    from .io import write_bytes_atomic, write_text_atomic
 
-    tests = _load_tests(files, current, resistance)
     _echo(f"identifying from {len(tests)} test(s), {sum(t.t.size for t in tests)} samples ...")
     ident = LuGreIdentifier(offset=offset).fit(tests)
-    tables = provenance_tables(ident, files=[Path(f).name for f in files], resistance=resistance)
+    tables = provenance_tables(ident, files=[t.name for t in tests], resistance=resistance)
+    if dataset:
+        tables["provenance"]["dataset"] = dataset
     if source:
         tables["provenance"]["data_source"] = source
     text = lugre_toml(ident.params_, **tables)
@@ -322,34 +407,41 @@ def identify(files, current, resistance, offset, out_file, plot_dir, source) -> 
     for name, e in ident.nrmse_.items():
         click.echo(f"{name:28s} {e:.4f}")
     click.echo(f"{'mean':28s} {ident.mean_nrmse_:.4f}")
-    write_text_atomic(out_file, text)
+    # everything is computed: write the plots' folder (whole) and then the parameter file
     if plot_dir:
-        Path(plot_dir).mkdir(parents=True, exist_ok=True)
-        for name, png in figs.items():
-            write_bytes_atomic(Path(plot_dir) / name, png)
+        with ResultFolder(plot_dir, "identify", "--plots") as folder:
+            for name, png in figs.items():
+                folder.write_bytes(name, png)
+            with atomic_path(out_file) as tmp:
+                Path(tmp).write_text(text, encoding="utf-8")
+    else:
+        with atomic_path(out_file) as tmp:
+            Path(tmp).write_text(text, encoding="utf-8")
     click.echo(f"wrote {out_file}" + (f" and {len(figs)} plots in {plot_dir}" if plot_dir else ""))
 
 
 @cli.command()
 @click.argument("params", type=click.Path())
 @click.argument("files", nargs=-1, type=click.Path())
+@click.option("--dataset", default=None, metavar="NAME", help="A shipped dataset: utfsm.")
 @click.option("--current", type=float, default=None, help="Coil current [A] (else from names).")
 @click.option("--resistance", type=float, default=5.0, show_default=True, help="Coil [ohm].")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
-def evaluate(params, files, current, resistance, as_json) -> None:
-    """NRMSE of the damper in PARAMS (a params.toml) on rig tests FILES."""
-    import json
-
-    import numpy as np
-
+def evaluate(params, files, dataset, current, resistance, as_json) -> None:
+    """NRMSE of the damper in PARAMS (a params.toml) on rig tests FILES and/or a --dataset."""
     from .dampers import load_damper
-    from .identification import evaluate as nrmse_of
 
     damper = load_damper(params)
-    scores = nrmse_of(damper, _load_tests(files, current, resistance))
+    tests = _load_tests(files, dataset, current, resistance)
+    import numpy as np
+
+    from .identification import evaluate as nrmse_of
+    from .io import strict_json
+
+    scores = nrmse_of(damper, tests)
     mean = float(np.mean(list(scores.values())))
     if as_json:
-        click.echo(json.dumps({"files": scores, "mean": mean}))
+        click.echo(strict_json({"files": scores, "mean": mean}), nl=False)
         return
     click.echo(f"{'file':28s} NRMSE")
     for name, e in scores.items():
@@ -364,8 +456,11 @@ def main(argv: list[str] | None = None) -> int:
     except click.exceptions.Exit as exc:
         return exc.exit_code
     except click.exceptions.Abort:
-        _echo("semiactive: aborted")
-        return 1
+        _echo("semiactive: interrupted")
+        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        _echo("semiactive: interrupted (nothing was replaced)")
+        return EXIT_INTERRUPTED
     except click.ClickException as exc:
         _echo(f"semiactive: error: {exc.format_message()}".replace("\n", " "))
         return EXIT_BAD_INPUT

@@ -20,7 +20,12 @@ same small interface:
   compiled loop (a function-pointer call would cost about 40 % of a quarter-car step); numba
   compiles the engine once per kernel, vehicle size and damper models and caches it on disk.
 * ``params()``, ``initial_state()``: float64 arrays for ``p`` and ``s``;
-* ``record_names``: names of the recorded internal signals;
+* ``name``: the name results and tables use;
+* ``record_names``, ``record_units``: names and units of the recorded internal signals
+  (columns of the time series);
+* ``from_setup(setup)``: the class method the registry (:mod:`semiactive.registry`) builds it
+  with, from a :class:`~semiactive.registry.ControllerSetup` (vehicle, damper, ``dt``,
+  options); the base class's calls ``cls()``;
 * ``check_vehicle(vehicle)``: raise :class:`~semiactive.errors.InputError` for a vehicle the
   controller cannot drive (default: any);
 * ``to_config()``: a JSON-ready description.
@@ -36,7 +41,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from .dampers import lugre_inverse, z_relax
+from .damper_kernels import lugre_inverse, z_relax
 from .errors import InputError, check_nonnegative
 from .jit import kernel_type
 from .layout import Layout
@@ -118,6 +123,13 @@ class Controller:
 
     name: str = "controller"
     record_names: tuple[str, ...] = ()
+    record_units: tuple[str, ...] = ()
+
+    @classmethod
+    def from_setup(cls, setup) -> Controller:
+        """The controller for a :class:`~semiactive.registry.ControllerSetup` (the vehicle,
+        damper, step and options it is built for); by default ``cls()``."""
+        return cls()
 
     def params(self) -> np.ndarray:
         """Read-only parameter vector ``p`` of the kernel."""
@@ -176,6 +188,10 @@ class ConstantVoltage(Controller):
     def __post_init__(self) -> None:
         object.__setattr__(self, "voltage", check_nonnegative("voltage", self.voltage))
 
+    @classmethod
+    def from_setup(cls, setup) -> ConstantVoltage:
+        return cls(setup.options.get("voltage", 2.5))
+
     def params(self) -> np.ndarray:
         return np.array([self.voltage])
 
@@ -183,16 +199,20 @@ class ConstantVoltage(Controller):
         return {"controller": self.name, "voltage": self.voltage}
 
 
-CONTROLLER_NAMES = ("passive", "constant")
+def make_controller(
+    name: str, vehicle=None, damper=None, dt: float = 1e-4, **options
+) -> Controller:
+    """Build a controller by its registered name (:data:`semiactive.registry.CONTROLLERS`) or
+    ``"package.module:ClassName"``, for ``vehicle`` (default: the quarter car) and ``damper``
+    (default: the identified one) at the step ``dt`` [s]; ``options`` are the builder's (e.g.
+    ``voltage=3.0`` for ``constant``)."""
+    from .dampers import default_damper
+    from .registry import CONTROLLERS, ControllerSetup
+    from .vehicles import QuarterCar
 
-
-def make_controller(name: str, **options) -> Controller:
-    """Build a controller by its CLI name (``passive`` or ``constant``)."""
-    if name == "passive":
-        return Passive()
-    if name == "constant":
-        return ConstantVoltage(**options)
-    raise InputError(f"unknown controller {name!r} (choose {', '.join(CONTROLLER_NAMES)})")
+    vehicle = vehicle if vehicle is not None else QuarterCar()
+    damper = damper if damper is not None else default_damper()
+    return CONTROLLERS.build(ControllerSetup(name, vehicle, damper, dt, options))
 
 
 # -- clipped H-infinity: a linear force controller + inverse LuGre model (34) -----------------
@@ -255,7 +275,10 @@ class ForceTrackingController(Controller):
     Dd: np.ndarray
     damper: object
     name: str = "hinf"
+    gamma: float | None = None
+    """The design's verified closed-loop H-infinity norm, if it comes from a synthesis."""
     record_names = ("f_c", "z_hat")
+    record_units = ("N", "m")
     kernel = staticmethod(_force_tracking_kernel)
 
     def params(self) -> np.ndarray:
@@ -276,4 +299,7 @@ class ForceTrackingController(Controller):
         return np.zeros(2 * nk + 1)
 
     def to_config(self) -> dict:
-        return {"controller": self.name, "order": int(np.atleast_2d(self.Ad).shape[0])}
+        cfg = {"controller": self.name, "order": int(np.atleast_2d(self.Ad).shape[0])}
+        if self.gamma is not None:
+            cfg["gamma"] = float(self.gamma)
+        return cfg

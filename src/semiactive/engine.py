@@ -46,17 +46,19 @@ import json
 import math
 import types
 from dataclasses import dataclass, field
-from enum import IntEnum
 from pathlib import Path
 
 import numpy as np
 from numba import njit, typeof
 
 from .controllers import Controller, Passive, controller_step, kernel_token
-from .dampers import MAX_DAMPER_STATE, DamperModel, damper_force, damper_update, default_damper
-from .errors import InputError, check_positive
+from .damper_kernels import damper_force, damper_update
+from .dampers import MAX_DAMPER_STATE, DamperModel, default_damper
+from .errors import InputError, Outcome, SimulationError, check_positive
 from .jit import FASTMATH, cacheable, stack_like
 from .metrics import INDEX_NAMES
+from .registry import check_controller
+from .timegrid import MAX_RECORD_SAMPLES, MAX_STEPS, time_grid
 from .vehicles import STROKE_BOUND, TYRE_DEFLECTION_BOUND, QuarterCar, Vehicle
 
 __all__ = [
@@ -71,11 +73,6 @@ __all__ = [
     "simulate",
 ]
 
-MAX_STEPS = 50_000_000
-"""Largest number of steps of one run (e.g. 5000 s at dt = 1e-4 s)."""
-MAX_RECORD_SAMPLES = 1_000_000
-"""Default largest number of recorded samples (100 s at dt = 1e-4 s); longer runs are thinned
-to a whole multiple of ``dt`` with a note. About 10 to 35 signals, so at most about 300 MB."""
 CHUNK_STEPS = 65_536
 """Steps integrated per call of the compiled loop (the road is sampled per chunk)."""
 CHECK_EVERY = 8
@@ -87,43 +84,6 @@ _NS = MAX_DAMPER_STATE
 _ACC = ("d2", "body2", "stroke2", "wheel2", "acc2", "v2", "count", "force_ratio_max")
 """Per-step index channels the compiled loop sums (the last: takes the maximum) over each
 segment between window boundaries (see :func:`_window_indices`)."""
-
-
-class Outcome(IntEnum):
-    """How a run ended."""
-
-    SUCCESS = 0
-    STROKE_BOUND = 1
-    """A damper stroke left ``+-STROKE_BOUND``."""
-    TYRE_BOUND = 2
-    """A tyre deflection left ``+-TYRE_DEFLECTION_BOUND``."""
-    VELOCITY_BOUND = 3
-    """A coordinate's velocity left its bound."""
-    NONFINITE_STATE = 4
-    """A coordinate or its velocity became NaN or infinite (checked before the bounds)."""
-    NONFINITE_COMMAND = 5
-    """The controller returned a NaN or infinite voltage."""
-    STEP_TOO_LARGE = 6
-    """``dt`` is beyond the scheme's stable range for this vehicle and damper (checked first)."""
-
-
-class SimulationError(RuntimeError):
-    """A run that failed: what happened, when, and what to try (one line).
-
-    Attributes
-    ----------
-    outcome : Outcome
-    t : float or None
-        Time of the failure [s] (``None`` for a failure found before the run).
-    result : SimulationResult or None
-        What was recorded up to the failure (``None`` if the run did not start).
-    """
-
-    def __init__(self, outcome: Outcome, message: str, t: float | None = None, result=None):
-        super().__init__(message)
-        self.outcome = outcome
-        self.t = t
-        self.result = result
 
 
 # -- the compiled loop --------------------------------------------------------------------------
@@ -654,24 +614,56 @@ class SimulationResult:
 
         return indices(self, t0, t1)
 
+    def column_units(self) -> dict[str, str]:
+        """The unit of every column of the time series (``t``, the signals, the controller's
+        records; ``""`` for a dimensionless one)."""
+        return {n: self.units.get(n, "") for n in self.all_signals()} | {"t": "s"}
+
     def to_npz(self, path: str | Path) -> None:
-        """Save all series (plus controller records) to a compressed ``.npz`` file."""
-        np.savez_compressed(path, **self.all_signals())
+        """Save all series (plus controller records) to a compressed ``.npz`` file; the entry
+        ``units`` holds a JSON object of every series' unit."""
+        units = json.dumps(self.column_units())
+        with open(path, "wb") as fh:  # a file object: NumPy adds no ".npz" to the name
+            np.savez_compressed(fh, **self.all_signals(), units=np.array(units))
+
+    def to_parquet(self, path: str | Path) -> None:
+        """Save all series to Parquet (needs pyarrow: ``pip install 'semiactive[parquet]'``):
+        one float64 column per series, its unit in the column's metadata (``unit``) and the
+        run's :meth:`config` as JSON in the file's metadata (``semiactive.config``)."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise InputError(
+                "Parquet output needs pyarrow: pip install 'semiactive[parquet]'"
+            ) from None
+        units = self.column_units()
+        cols = self.all_signals()
+        schema = pa.schema(
+            [pa.field(n, pa.float64(), metadata={"unit": units[n]}) for n in cols],
+            metadata={"semiactive.config": json.dumps(self.config(), allow_nan=False)},
+        )
+        table = pa.Table.from_arrays([pa.array(np.asarray(v)) for v in cols.values()],
+                                     schema=schema)  # fmt: skip
+        pq.write_table(table, path, compression="zstd")
 
     def csv_header(self) -> str:
-        """``name[unit]`` of every column of :meth:`to_csv`."""
-        units = {"t": "s", **self.units}
-        return ",".join(f"{n}[{units[n]}]" if n in units else n for n in self.all_signals())
+        """``name[unit]`` of every column of :meth:`to_csv` (``name`` alone if
+        dimensionless)."""
+        units = self.column_units()
+        return ",".join(f"{n}[{units[n]}]" if units[n] else n for n in self.all_signals())
 
     def to_csv(self, path: str | Path, rows_per_block: int = 20_000) -> None:
-        """Save all series to CSV (header: each column's name with its unit, e.g. ``x2[m]``),
-        written a block of rows at a time so a long record needs little extra memory."""
+        """Save all series to CSV (header: each column's name with its unit, e.g. ``x2[m]``;
+        values with 10 significant digits), written a block of rows at a time so a long
+        record needs little extra memory."""
         sig = list(self.all_signals().values())
+        row = ",".join(["%.10g"] * len(sig)) + "\n"
         with open(path, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(self.csv_header() + "\n")
             for i in range(0, self.t.size, rows_per_block):
                 block = np.column_stack([s[i : i + rows_per_block] for s in sig])
-                np.savetxt(fh, block, delimiter=",", fmt="%.10g")
+                fh.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
 
     def config(self) -> dict:
         """Everything needed to repeat the run (vehicle, dampers, controller, roads, dt)."""
@@ -878,17 +870,12 @@ def simulate(
         raise InputError(f"vehicle must be a Vehicle, got {type(vehicle).__name__}")
     dampers = _as_dampers(damper, vehicle)
     controller = Passive() if controller is None else controller
+    check_controller(controller)
     controller.check_vehicle(vehicle)
     token = kernel_token(controller.kernel)
-    n = int(round(duration / dt))
-    if n < 1:
-        raise InputError(f"duration {duration} s is shorter than one step dt = {dt} s")
-    if n > MAX_STEPS:
-        raise InputError(f"duration/dt = {n} steps is too many (limit {MAX_STEPS:.0e}); "
-                         "increase dt")  # fmt: skip
+    n, stride, notes = time_grid(duration, dt, record_dt, max_samples)
     roads = _track_roads(road, vehicle, tracks)
     check_step(vehicle, dampers, dt)
-    notes: list[str] = []
     # windows: the whole run, the road's stages inside it, the user's
     t_end = n * dt
     all_windows = {"all": (0.0, t_end)}
@@ -897,24 +884,7 @@ def simulate(
     for name, (t0, t1) in (windows or {}).items():
         all_windows[str(name)] = (float(t0), float(t1))
     win = _window_steps(all_windows, n, dt)
-    # recording
-    if record_dt is None:
-        stride = max(1, math.ceil((n + 1) / max_samples))
-        if stride > 1:
-            notes.append(f"the record is thinned to every {stride} steps (record_dt = "
-                         f"{stride * dt:g} s) to keep at most {max_samples} samples; the "
-                         "indices use every step")  # fmt: skip
-    else:
-        record_dt = check_positive("record_dt", record_dt)
-        stride = int(round(record_dt / dt))
-        if stride < 1 or not math.isclose(stride * dt, record_dt, rel_tol=1e-9):
-            raise InputError(f"record_dt = {record_dt:g} s must be a whole multiple of "
-                             f"dt = {dt:g} s")  # fmt: skip
     n_rec = n // stride + 1
-    if n_rec > max_samples:
-        raise InputError(f"record_dt = {stride * dt:g} s would record {n_rec} samples (limit "
-                         f"{max_samples}); choose record_dt >= "
-                         f"{math.ceil((n + 1) / max_samples) * dt:g} s")  # fmt: skip
     # the vehicle's matrices
     M, C, K, H, L = vehicle.matrices()
     Minv = np.linalg.inv(M)
@@ -952,6 +922,7 @@ def simulate(
     units += state_units + ["N"] * m + ["V"] * m + ["V"] * (m if has_coil else 0)
     out = np.empty((n_rec, 1 + len(names)))
     rec_names = tuple(controller.record_names)
+    rec_units = tuple(getattr(controller, "record_units", ("",) * len(rec_names)))
     crec = np.zeros((n_rec, len(rec_names)))
     cs = np.array(controller.initial_state(), dtype=float)
     cp = np.ascontiguousarray(controller.params(), dtype=float)
@@ -1004,7 +975,7 @@ def simulate(
     result = SimulationResult(
         t=out[:rows, 0],
         signals={name: out[:rows, 1 + i] for i, name in enumerate(names)},
-        units=dict(zip(names, units, strict=True)),
+        units=dict(zip(names, units, strict=True)) | dict(zip(rec_names, rec_units, strict=True)),
         indices={},
         windows=all_windows,
         record={nm: crec[:rows, i] for i, nm in enumerate(rec_names)},

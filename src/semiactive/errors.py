@@ -1,4 +1,4 @@
-"""Exceptions and the one place where input values are checked.
+"""Exceptions (bad input; how a run ended) and the one place where input values are checked.
 
 Every public constructor validates its arguments through the helpers below, so a bad value
 always raises :class:`InputError` with a message that names the field and the value. The
@@ -8,12 +8,57 @@ command-line interface turns :class:`InputError` into exit status 2 and one line
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
-__all__ = ["InputError", "check_positive", "check_nonnegative", "check_finite"]
+__all__ = [
+    "InputError",
+    "Outcome",
+    "SimulationError",
+    "check_positive",
+    "check_nonnegative",
+    "check_finite",
+]
 
 
 class InputError(ValueError):
     """A user-supplied value, file or option is not acceptable (one-line message)."""
+
+
+class Outcome(IntEnum):
+    """How a run ended."""
+
+    SUCCESS = 0
+    STROKE_BOUND = 1
+    """A damper stroke left ``+-STROKE_BOUND``."""
+    TYRE_BOUND = 2
+    """A tyre deflection left ``+-TYRE_DEFLECTION_BOUND``."""
+    VELOCITY_BOUND = 3
+    """A coordinate's velocity left its bound."""
+    NONFINITE_STATE = 4
+    """A coordinate or its velocity became NaN or infinite (checked before the bounds)."""
+    NONFINITE_COMMAND = 5
+    """The controller returned a NaN or infinite voltage."""
+    STEP_TOO_LARGE = 6
+    """``dt`` is beyond the scheme's stable range for this vehicle and damper (checked first)."""
+
+
+class SimulationError(RuntimeError):
+    """A run that failed: what happened, when, and what to try (one line).
+
+    Attributes
+    ----------
+    outcome : Outcome
+    t : float or None
+        Time of the failure [s] (``None`` for a failure found before the run).
+    result : SimulationResult or None
+        What was recorded up to the failure (``None`` if the run did not start).
+    """
+
+    def __init__(self, outcome: Outcome, message: str, t: float | None = None, result=None):
+        super().__init__(message)
+        self.outcome = outcome
+        self.t = t
+        self.result = result
 
 
 def check_finite(name: str, value: float) -> float:

@@ -28,6 +28,7 @@ __all__ = [
     "ROAD_N0",
     "quarter_car_hinf_plant",
     "design_quarter_car_hinf",
+    "hinf_controller",
 ]
 
 ROAD_GQ = 16e-6
@@ -356,3 +357,26 @@ def design_quarter_car_hinf(
     if not math.isfinite(res.gamma):  # pragma: no cover - guaranteed by the synthesis
         raise HinfSynthesisError("the quarter-car design is not stable")
     return QuarterCarHinf(res.controller, res.gamma, res, weights, P, opt, backoff)
+
+
+def hinf_controller(setup):
+    """The paper's baseline as a controller (the registry's ``hinf``): the clipped H-infinity
+    controller of :func:`design_quarter_car_hinf`, designed on ``setup.vehicle`` with the
+    weights ``setup.options["weights"]`` (default :data:`DEFAULT_WEIGHTS`), discretized at
+    ``setup.dt``, its force turned into a voltage by the inverse model (34) of
+    ``setup.damper``.
+
+    Parameters
+    ----------
+    setup : semiactive.registry.ControllerSetup
+
+    Returns
+    -------
+    ForceTrackingController
+        Named ``hinf``, with the design's verified ``gamma``.
+    """
+    from .controllers import ForceTrackingController
+
+    design = design_quarter_car_hinf(setup.vehicle, setup.options.get("weights", DEFAULT_WEIGHTS))
+    return ForceTrackingController(*design.discretize(setup.dt), setup.damper,
+                                   gamma=float(design.gamma))  # fmt: skip

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import lsq_linear, minimize_scalar
 
-from .dampers import ModifiedLuGre, lugre_response
+from .damper_kernels import lugre_response
+from .dampers import ModifiedLuGre
 from .errors import InputError, check_nonnegative, check_positive
 from .rigdata import RigTest
 

@@ -1,40 +1,80 @@
-"""Small file helpers: atomic writes, so no existing output is replaced by a partial one."""
+"""Writing results so that what is on disk is always whole and valid.
+
+* :class:`ResultFolder`: a command's outputs are written into a temporary sibling folder and
+  put in place by one rename when all are written, so a result folder is replaced whole or
+  not at all (the previous one survives an error, Ctrl-C or a killed process until then). It
+  holds a ``manifest.json`` (command, version, every file's size and SHA-256).
+* :func:`atomic_path` and friends: the same for a single file.
+* :func:`strict_json`: JSON that strict parsers read (no ``NaN``/``Infinity`` tokens: ``null``,
+  and the reason under ``"undefined"``).
+
+Errors name the user's paths, never the temporary ones.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
+import math
 import os
+import shutil
+import sys
+import tempfile
+import time
 from pathlib import Path
 
+from .errors import InputError
+
 __all__ = [
+    "MANIFEST",
+    "ResultFolder",
     "atomic_path",
-    "write_text_atomic",
-    "write_bytes_atomic",
-    "write_json_atomic",
+    "check_output_dir",
+    "verify_result_folder",
     "dumps_toml",
     "read_text",
     "read_toml",
+    "strict_json",
+    "write_bytes_atomic",
+    "write_json_atomic",
+    "write_text_atomic",
 ]
+
+MANIFEST = "manifest.json"
+"""The file that marks a folder as a semiactive result and lists what it holds."""
+_PARTIAL = ".partial-"
+_OLD = ".old-"
+
+
+def _write_error(path, exc: OSError) -> InputError:
+    return InputError(f"cannot write {path} ({exc.strerror or exc})")
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path):
-    """Yield a temporary file name beside ``path``; rename it onto ``path`` only on success."""
+    """Yield a temporary file name beside ``path``; rename it onto ``path`` only on success
+    (errors name ``path``)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    if path.is_dir():
+        raise InputError(f"{path} is a directory; a file is expected")
+    _sweep_stale(path)
+    tmp = path.with_name(f".{path.name}{_PARTIAL}{os.getpid()}")
     try:
-        yield tmp
-        os.replace(tmp, path)
+        try:
+            yield tmp
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise _write_error(path, exc) from None
     finally:
-        with contextlib.suppress(FileNotFoundError):
+        with contextlib.suppress(OSError):
             tmp.unlink()
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically."""
     with atomic_path(path) as tmp:
-        Path(tmp).write_text(text)
+        Path(tmp).write_text(text, encoding="utf-8")
 
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
@@ -44,18 +84,262 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
 
 
 def write_json_atomic(path: str | Path, obj) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically (NaN written as ``null``)."""
-    write_text_atomic(path, json.dumps(_nan_to_none(obj), indent=2) + "\n")
+    """Write ``obj`` as strict JSON (:func:`strict_json`) to ``path`` atomically."""
+    write_text_atomic(path, strict_json(obj))
 
 
-def _nan_to_none(obj):
-    if isinstance(obj, float) and obj != obj:
+def _finite(obj, where: str, undefined: dict):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        undefined.setdefault(where, "NaN (undefined)" if obj != obj else f"{obj} (overflow)")
         return None
     if isinstance(obj, dict):
-        return {k: _nan_to_none(v) for k, v in obj.items()}
+        return {k: _finite(v, f"{where}.{k}" if where else str(k), undefined)
+                for k, v in obj.items()}  # fmt: skip
     if isinstance(obj, list | tuple):
-        return [_nan_to_none(v) for v in obj]
+        return [_finite(v, f"{where}[{i}]", undefined) for i, v in enumerate(obj)]
+    if hasattr(obj, "item") and hasattr(obj, "dtype"):  # a NumPy scalar
+        return _finite(obj.item(), where, undefined)
     return obj
+
+
+def strict_json(obj: dict, reasons=None) -> str:
+    """Indented JSON of ``obj`` that strict parsers accept.
+
+    Every NaN or infinite number becomes ``null`` and its place (``"a.b[2]"``) is listed in a
+    top-level ``"undefined"`` table with its reason: ``reasons(place)`` (a function returning
+    a reason or ``None``) if it gives one, else what the value was. NumPy scalars become plain
+    numbers.
+    """
+    undefined: dict[str, str] = {}
+    clean = _finite(obj, "", undefined)
+    if undefined:
+        if not isinstance(clean, dict):
+            raise TypeError("strict_json: a top-level dict is needed to list undefined values")
+        clean["undefined"] = {k: (reasons(k) if reasons else None) or v
+                              for k, v in undefined.items()}  # fmt: skip
+    return json.dumps(clean, indent=2, allow_nan=False) + "\n"
+
+
+# -- result folders -----------------------------------------------------------------------------
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _sweep_stale(path: Path) -> None:
+    """Remove the temporary siblings of ``path`` left by killed runs (their process is gone)."""
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        return
+    for prefix in (f".{path.name}{_PARTIAL}", f".{path.name}{_OLD}"):
+        for p in parent.glob(f"{prefix}*"):
+            pid = p.name[len(prefix) :].split("-")[0]
+            if pid.isdigit() and not _alive(int(pid)):
+                if p.is_dir():
+                    shutil.rmtree(p, ignore_errors=True)
+                else:
+                    with contextlib.suppress(OSError):
+                        p.unlink()
+
+
+def check_output_dir(path: str | Path, option: str = "--out",
+                     legacy: frozenset[str] = frozenset()) -> Path:  # fmt: skip
+    """Check, before any work, that ``path`` can become a result folder: it does not exist, or
+    it is a folder that is empty or holds a semiactive result (a :data:`MANIFEST` listing
+    every file in it; or, written before manifests, only files named in ``legacy``), so that
+    replacing it loses nothing else, and a folder can be created beside it.
+    :class:`InputError` otherwise.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{option} {path}: is a file; a directory is expected")
+    if path.is_dir():
+        entries = {p.name for p in path.iterdir()}
+        if entries:
+            listed = set()
+            manifest = path / MANIFEST
+            if manifest.is_file():
+                with contextlib.suppress(OSError, ValueError, TypeError, AttributeError):
+                    listed = set(json.loads(manifest.read_text(encoding="utf-8"))["files"])
+                    listed.add(MANIFEST)
+            if not listed and entries <= legacy:  # a result of a version without manifests
+                listed = set(entries)
+            others = sorted(entries - listed)
+            if not listed or others:
+                shown = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
+                raise InputError(f"{option} {path}: the folder holds files semiactive did not "
+                                 f"write ({shown}); choose a new folder or empty it")  # fmt: skip
+    parent = path.parent if str(path.parent) else Path(".")
+    for p in (parent, *parent.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise InputError(f"{option} {path}: {p} is a file, not a folder")
+            try:  # can we create a folder there? (found now, not after a long run)
+                os.rmdir(tempfile.mkdtemp(prefix=f".{path.name}.probe-", dir=p))
+            except OSError as exc:
+                raise _write_error(path, exc) from None
+            break
+    return path
+
+
+def verify_result_folder(path: str | Path) -> list[str]:
+    """What is wrong with a result folder (empty list: it is whole): a missing or unreadable
+    :data:`MANIFEST`, a listed file missing or with another size or SHA-256, a file not
+    listed."""
+    path = Path(path)
+    try:
+        files = json.loads((path / MANIFEST).read_text(encoding="utf-8"))["files"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        return [f"{path / MANIFEST}: missing or unreadable ({type(exc).__name__})"]
+    problems = []
+    for name, meta in files.items():
+        p = path / name
+        if not p.is_file():
+            problems.append(f"{p}: listed but missing")
+            continue
+        h = hashlib.sha256(p.read_bytes()).hexdigest()
+        if p.stat().st_size != meta.get("bytes") or h != meta.get("sha256"):
+            problems.append(f"{p}: not the file the manifest lists")
+    extra = sorted({q.name for q in path.iterdir()} - set(files) - {MANIFEST})
+    problems += [f"{path / n}: not in the manifest" for n in extra]
+    return problems
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap ``a`` and ``b`` in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``); False
+    where the system cannot."""
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    rc = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    return rc == 0
+
+
+class ResultFolder:
+    """Write a set of outputs as one folder, replaced whole or not at all.
+
+    ``with ResultFolder(out, "simulate") as folder:`` then ``folder.write_text(name, text)``,
+    ``folder.write_bytes``, ``folder.write_json`` or ``with folder.file(name) as p:`` for a
+    writer that takes a path. Files go into a temporary sibling folder; on leaving the block
+    without an error the manifest is written and the folder is put in place of ``out`` by one
+    atomic rename (on Linux an atomic exchange when ``out`` exists; elsewhere the old folder is
+    first renamed aside). On an error or Ctrl-C the temporary folder is removed and ``out`` is
+    untouched; a killed process leaves it behind, and the next write to ``out`` removes it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The result folder; checked by :func:`check_output_dir`.
+    command : str
+        What wrote it (recorded in the manifest).
+    option : str
+        The option that named it, for messages.
+    legacy : frozenset of str
+        File names the command wrote before manifests existed (such a folder is replaced).
+    """
+
+    def __init__(self, path: str | Path, command: str, option: str = "--out",
+                 legacy: frozenset[str] = frozenset()) -> None:  # fmt: skip
+        self.path = check_output_dir(path, option, legacy)
+        self.legacy = legacy
+        self.command = command
+        self.files: dict[str, dict] = {}
+        self._stage: Path | None = None
+
+    def __enter__(self) -> ResultFolder:
+        parent = self.path.parent if str(self.path.parent) else Path(".")
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            _sweep_stale(self.path)
+            stage = parent / f".{self.path.name}{_PARTIAL}{os.getpid()}-{time.time_ns()}"
+            stage.mkdir()
+        except OSError as exc:
+            raise _write_error(self.path, exc) from None
+        self._stage = stage
+        return self
+
+    def _target(self, name: str) -> Path:
+        if self._stage is None:
+            raise RuntimeError("ResultFolder: write inside its with-block")
+        if Path(name).name != name or name == MANIFEST:
+            raise ValueError(f"ResultFolder: bad file name {name!r}")
+        return self._stage / name
+
+    @contextlib.contextmanager
+    def file(self, name: str):
+        """The path to write the file ``name`` to (errors name the final path)."""
+        target = self._target(name)
+        try:
+            yield target
+        except OSError as exc:
+            raise _write_error(self.path / name, exc) from None
+        self.files[name] = {}
+
+    def write_bytes(self, name: str, data: bytes) -> None:
+        with self.file(name) as p:
+            p.write_bytes(data)
+
+    def write_text(self, name: str, text: str) -> None:
+        with self.file(name) as p:
+            p.write_text(text, encoding="utf-8")
+
+    def write_json(self, name: str, obj, reasons=None) -> None:
+        """Write ``obj`` as strict JSON (:func:`strict_json`)."""
+        self.write_text(name, strict_json(obj, reasons))
+
+    def _manifest(self) -> dict:
+        from . import __version__
+
+        files = {}
+        for name in sorted(self.files):
+            p = self._stage / name
+            h = hashlib.sha256()
+            with open(p, "rb") as fh:
+                for block in iter(lambda fh=fh: fh.read(1 << 20), b""):
+                    h.update(block)
+            files[name] = {"bytes": p.stat().st_size, "sha256": h.hexdigest()}
+        return {"semiactive": __version__, "command": self.command,
+                "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": files}  # fmt: skip
+
+    def _publish(self) -> None:
+        stage, path = self._stage, self.path
+        (stage / MANIFEST).write_text(strict_json(self._manifest()), encoding="utf-8")
+        if not path.exists():
+            os.rename(stage, path)
+            return
+        check_output_dir(path, legacy=self.legacy)  # still ours (nothing was added meanwhile)
+        if _exchange(stage, path):
+            shutil.rmtree(stage, ignore_errors=True)  # the stage now holds the old result
+            return
+        old = path.with_name(f".{path.name}{_OLD}{os.getpid()}-{time.time_ns()}")
+        os.rename(path, old)
+        os.rename(stage, path)
+        shutil.rmtree(old, ignore_errors=True)
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        stage = self._stage
+        try:
+            if exc_type is None:
+                try:
+                    self._publish()
+                except OSError as err:
+                    raise _write_error(self.path, err) from None
+        finally:
+            if stage is not None and stage.exists():
+                shutil.rmtree(stage, ignore_errors=True)
+            self._stage = None
 
 
 def _toml_value(v) -> str:
@@ -99,8 +383,6 @@ def dumps_toml(data: dict, comments: dict[str, str] | None = None, _prefix: str 
 
 def read_text(path: str | Path) -> str:
     """The text of a user's file, or :class:`~semiactive.errors.InputError` naming the file."""
-    from .errors import InputError
-
     try:
         return Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -116,8 +398,6 @@ def read_text(path: str | Path) -> str:
 def read_toml(path: str | Path) -> dict:
     """A user's TOML file as a dict, or :class:`~semiactive.errors.InputError` naming it."""
     import tomllib
-
-    from .errors import InputError
 
     try:
         return tomllib.loads(read_text(path))

@@ -90,9 +90,15 @@ def kernel_type(name: str, fields: tuple[str, ...], module: str) -> type:
     source = getattr(mod, "__file__", None)
     if source:
         h.update(Path(source).read_bytes())
-    cls = collections.namedtuple(f"{name}_{h.hexdigest()[:10]}", fields, module=module)
+    key = (module, f"{name}_{h.hexdigest()[:10]}", tuple(fields))
+    cls = _TYPES.get(key)
+    if cls is None:  # a module imported again with the same source keeps its kernel's type
+        cls = _TYPES[key] = collections.namedtuple(key[1], fields, module=module)
     setattr(mod, cls.__name__, cls)
     return cls
+
+
+_TYPES: dict[tuple, type] = {}
 
 
 def cacheable(cls: type) -> bool:

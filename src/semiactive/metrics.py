@@ -34,7 +34,15 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["indices", "stage_indices", "improvement", "improvement_table", "INDEX_NAMES"]
+__all__ = [
+    "INDEX_NAMES",
+    "UNDEFINED_REASONS",
+    "improvement",
+    "improvement_table",
+    "indices",
+    "stage_indices",
+    "undefined_reason",
+]
 
 INDEX_NAMES = ("J1", "J2", "J3", "J4", "J5", "J6")
 
@@ -120,6 +128,24 @@ def stage_indices(result, stages: dict[str, tuple[float, float]]) -> dict:
     """J1-J6 of ``result`` in each named window ``{stage: (t0, t1)}`` (from its recorded
     series, :func:`indices`)."""
     return {name: indices(result, t0, t1) for name, (t0, t1) in stages.items()}
+
+
+UNDEFINED_REASONS = {
+    **{
+        j: f"{j} is a ratio to the road's L2 norm ||d||, which is zero in this window"
+        for j in ("J1", "J2", "J3")
+    },
+    "ours": "the reference (H-infinity) value is zero or undefined",
+}
+"""Why a value is undefined (NaN), by its name: the reasons written beside ``null`` in the
+JSON outputs (:func:`undefined_reason`)."""
+
+
+def undefined_reason(place: str) -> str | None:
+    """The reason a value at ``place`` (a JSON path such as ``"stages.bump.J1"``) is NaN, or
+    ``None`` if there is no known one."""
+    key = place.rsplit(".", 1)[-1]
+    return UNDEFINED_REASONS.get(key)
 
 
 def improvement(j_ref: float, j: float) -> float:

@@ -9,25 +9,20 @@ and the verdict on every claim of ``shared/docs/system.md`` section 7.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from .adaptive import (
-    ESTIMATE_NAMES,
-    VARIANTS,
-    AdaptiveController,
-    AdaptiveGains,
-    true_estimates,
-)
-from .controllers import ForceTrackingController, Passive
+from .adaptive import ESTIMATE_NAMES, AdaptiveController, AdaptiveGains, true_estimates
 from .dampers import ModifiedLuGre, default_damper, load_damper
 from .engine import SimulationError, SimulationResult, check_step, simulate
 from .errors import InputError, check_nonnegative, check_positive
-from .hinf import HinfWeights, design_quarter_car_hinf
+from .hinf import HinfWeights
 from .metrics import improvement
+from .registry import CONTROLLERS, ControllerSetup
 from .roads import PaperRoad
 from .vehicles import QuarterCar
 
@@ -37,10 +32,11 @@ __all__ = [
     "run_paper",
     "build_controllers",
     "CLAIMS",
-    "CONTROLLER_NAMES",
+    "DEFAULT_CONTROLLERS",
 ]
 
-CONTROLLER_NAMES = ("passive", "hinf", *VARIANTS)
+DEFAULT_CONTROLLERS = CONTROLLERS.names(tag="paper")
+"""The controllers the experiment runs by default: those of the registry tagged ``paper``."""
 STAGES = ("adaptation", "bump", "sine", "cgrade")
 
 # The paper's claims (system.md section 7): (id, text, index, stage, claimed reduction % vs H-inf)
@@ -68,7 +64,8 @@ class PaperConfig:
     damper : ModifiedLuGre
         The true damper (default: identified from the measured UTFSM data).
     controllers : tuple of str
-        Which of :data:`CONTROLLER_NAMES` to run.
+        Which controllers to run: names of :data:`semiactive.registry.CONTROLLERS` or
+        ``"package.module:ClassName"`` (default :data:`DEFAULT_CONTROLLERS`).
     car_offset, damper_offset : float
         Initial estimate errors of the adaptive controllers (0.15 = 15 % too high).
     gains : AdaptiveGains
@@ -81,7 +78,7 @@ class PaperConfig:
     dt: float = 1e-4
     car: QuarterCar = field(default_factory=QuarterCar)
     damper: ModifiedLuGre = field(default_factory=default_damper)
-    controllers: tuple[str, ...] = CONTROLLER_NAMES
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
     car_offset: float = 0.15
     damper_offset: float = 0.10
     gains: AdaptiveGains = field(default_factory=AdaptiveGains)
@@ -93,11 +90,14 @@ class PaperConfig:
         check_nonnegative("adapt_until", self.adapt_until)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
-        unknown = [c for c in self.controllers if c not in CONTROLLER_NAMES]
-        if unknown or not self.controllers:
-            raise InputError(
-                f"unknown controller(s) {unknown} (choose from {', '.join(CONTROLLER_NAMES)})"
-            )
+        if not self.controllers:
+            raise InputError("controllers: give at least one")
+        for name in self.controllers:
+            if not isinstance(name, str):
+                raise InputError(f"controllers: {name!r} is not a name")
+            CONTROLLERS.validate(name)
+        if len(set(self.controllers)) != len(self.controllers):
+            raise InputError(f"controllers: a name is repeated in {list(self.controllers)}")
 
     @classmethod
     def from_toml(cls, path, **overrides) -> PaperConfig:
@@ -206,20 +206,18 @@ def build_controllers(cfg: PaperConfig, progress=None):
     (``None`` without ``hinf``): H-infinity designed on ``cfg.car``, the adaptive ones starting
     ``cfg.car_offset`` / ``cfg.damper_offset`` off."""
     ctrls, gamma = {}, None
+    options = dict(car_offset=cfg.car_offset, damper_offset=cfg.damper_offset, gains=cfg.gains,
+                   weights=cfg.weights, adapt_until=cfg.adapt_until)  # fmt: skip
+    if progress:
+        progress(f"building {', '.join(cfg.controllers)} ...")
     for name in cfg.controllers:
-        if name == "passive":
-            ctrls[name] = Passive()
-        elif name == "hinf":
-            if progress:
-                progress("designing the H-infinity controller ...")
-            design = design_quarter_car_hinf(cfg.car, cfg.weights)
-            gamma = float(design.gamma)
-            ctrls[name] = ForceTrackingController(*design.discretize(cfg.dt), cfg.damper)
-        else:
-            ctrls[name] = AdaptiveController.variant(
-                name, cfg.car, cfg.damper, car_offset=cfg.car_offset,
-                damper_offset=cfg.damper_offset, gains=cfg.gains, adapt_until=cfg.adapt_until,
-            )  # fmt: skip
+        ctrl = CONTROLLERS.build(ControllerSetup(name, cfg.car, cfg.damper, cfg.dt, options))
+        key = ctrl.name if ":" in name else name  # a user's class: the name it gives itself
+        if key in ctrls:
+            raise InputError(f"controllers: two controllers are named {key!r}")
+        ctrls[key] = ctrl
+        if key == "hinf":
+            gamma = getattr(ctrl, "gamma", None)
     return ctrls, gamma
 
 
@@ -232,39 +230,57 @@ def _voltage_off_time(res: SimulationResult, t0=PaperRoad.T_BUMP_END, t1=PaperRo
     return float(res.t[m][on[-1]] - t0) if on.size else 0.0
 
 
+def _claim(controller, cid, text, claimed, claimed_text, ours, unit, holds, **extra) -> dict:
+    """One claim as ``results.json`` holds it: numbers as numbers (``claimed`` is ``None`` where
+    the paper gives a direction only), the units, the verdict."""
+    return dict(controller=controller, id=cid, text=text, claimed=claimed,
+                claimed_text=claimed_text, ours=ours, unit=unit, holds=bool(holds),
+                **extra)  # fmt: skip
+
+
+def claim_value_text(c: dict) -> str:
+    """Our number of a claim as text (``"18.5 %"``, ``"0.655 s vs H-inf 0.786 s"``, ...)."""
+    if c["ours"] is None or not math.isfinite(c["ours"]):
+        return "n/a"
+    if c["unit"] == "s":
+        return f"{c['ours']:.3f} s vs H-inf {c['reference']:.3f} s"
+    if "worst" in c:
+        return f"worst {c['worst']} {c['ours']:.1f} % off"
+    return f"{c['ours']:.1f} %"
+
+
 def evaluate_claims(table, runs, estimates) -> list[dict]:
     """Every claim of system.md section 7, for every adaptive controller: our number and
-    whether it holds (direction of the claim reproduced)."""
+    whether it holds (direction of the claim reproduced). Reductions are in % against
+    H-infinity (:func:`~semiactive.metrics.improvement`; negative = worse)."""
     out = []
     if "hinf" not in table:
         return out
     for name in estimates:
         for cid, text, j, stage, claimed in CLAIMS:
             ours = improvement(table["hinf"][stage][j], table[name][stage][j])
-            out.append(dict(controller=name, id=cid, text=text, claimed=f"{claimed:.1f} %",
-                            ours=f"{ours:.1f} %", holds=bool(ours > 0)))  # fmt: skip
+            out.append(_claim(name, cid, text, claimed, f"{claimed:.1f} %", ours, "%",
+                              ours > 0))  # fmt: skip
         for stage in ("bump", "sine", "cgrade"):
             ours = improvement(table["hinf"][stage]["J4"], table[name][stage]["J4"])
-            out.append(dict(controller=name, id=f"J4-{stage}",
-                            text=f"body acceleration J4 gets worse vs H-inf ({stage})",
-                            claimed="worse (negative)", ours=f"{ours:.1f} %",
-                            holds=bool(ours < 0)))  # fmt: skip
+            out.append(_claim(name, f"J4-{stage}",
+                              f"body acceleration J4 gets worse vs H-inf ({stage})", None,
+                              "worse (negative)", ours, "%", ours < 0))  # fmt: skip
         ta, th = _voltage_off_time(runs[name]), _voltage_off_time(runs["hinf"])
-        out.append(dict(controller=name, id="voltage-cut",
-                        text="cuts the voltage as soon as the bump's displacement is absorbed "
-                        f"(time after {PaperRoad.T_BUMP_END} s until v stays < 5 % v_max), "
-                        "sooner than H-inf",
-                        claimed="sooner than H-inf", ours=f"{ta:.3f} s vs H-inf {th:.3f} s",
-                        holds=bool(ta < th)))  # fmt: skip
+        out.append(_claim(name, "voltage-cut",
+                          "cuts the voltage as soon as the bump's displacement is absorbed "
+                          f"(time after {PaperRoad.T_BUMP_END} s until v stays < 5 % v_max), "
+                          "sooner than H-inf", None, "sooner than H-inf", ta, "s", ta < th,
+                          reference=th))  # fmt: skip
         for group, names in (("quarter-car", ESTIMATE_NAMES[:5]), ("damper", ESTIMATE_NAMES[5:])):
             errs = {n: abs(estimates[name][n]["final"] / estimates[name][n]["true"] - 1)
                     for n in names}  # fmt: skip
             worst = max(errs, key=errs.get)
-            out.append(dict(controller=name, id=f"converge-{group}",
-                            text=f"{group} estimates converge to their true values (Figs 4-5; "
-                            "within 5 % at the end of adaptation)",
-                            claimed="converge", ours=f"worst {worst} {100 * errs[worst]:.1f} % off",
-                            holds=bool(errs[worst] <= 0.05)))  # fmt: skip
+            out.append(_claim(name, f"converge-{group}",
+                              f"{group} estimates converge to their true values (Figs 4-5; "
+                              "within 5 % at the end of adaptation)", 5.0,
+                              "within 5 %", 100 * errs[worst], "%", errs[worst] <= 0.05,
+                              worst=worst))  # fmt: skip
     return out
 
 

@@ -1,22 +1,32 @@
-"""Figures (matplotlib, non-interactive Agg backend)."""
+"""Figures (matplotlib figures rendered by the Agg backend; pyplot is not imported, so this
+module starts faster and never opens a window).
+
+Lines with more than :data:`MAX_LINE_POINTS` samples are drawn as their min/max envelope over
+that many buckets (:func:`envelope`): what the pixels of a 1000-pixel-wide panel show anyway,
+at a fraction of the rendering time of a long run's million samples.
+"""
 
 from __future__ import annotations
 
 import io
+import sys
 from pathlib import Path
 
-import matplotlib
 import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+MAX_LINE_POINTS = 4000
+"""Samples above which a time series is drawn as its min/max envelope."""
 
 __all__ = [
+    "MAX_LINE_POINTS",
+    "envelope",
     "plot_signals",
     "plot_compare",
     "plot_identification",
     "plot_loops_by_current",
     "figure_png",
+    "signals_png",
     "save_figure",
 ]
 
@@ -25,8 +35,26 @@ def figure_png(fig) -> bytes:
     """Render a figure to PNG bytes and close it (so outputs can be written all at the end)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
+    if "matplotlib.pyplot" in sys.modules:  # a figure made through pyplot: release it
+        sys.modules["matplotlib.pyplot"].close(fig)
     return buf.getvalue()
+
+
+def envelope(t: np.ndarray, y: np.ndarray, max_points: int = MAX_LINE_POINTS):
+    """``(t, y)`` thinned for drawing: unchanged up to ``max_points`` samples, else the
+    minimum and the maximum of ``y`` over ``max_points // 2`` consecutive buckets, both drawn at
+    the bucket's first time (so every peak of the series is in the picture)."""
+    t, y = np.asarray(t), np.asarray(y)
+    if t.size <= max_points:
+        return t, y
+    starts = np.linspace(0, t.size, max_points // 2, endpoint=False).astype(np.int64)
+    lo, hi = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    return np.repeat(t[starts], 2), np.column_stack([lo, hi]).ravel()
+
+
+def _figure(rows: int, cols: int, figsize, **kw):
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(rows, cols, **kw)
 
 
 def save_figure(fig, path: str | Path) -> None:
@@ -34,6 +62,14 @@ def save_figure(fig, path: str | Path) -> None:
     from .io import write_bytes_atomic
 
     write_bytes_atomic(path, figure_png(fig))
+
+
+def signals_png(vehicle, t, signals: dict, title: str = "") -> bytes:
+    """PNG bytes of :func:`plot_signals` from the parts of a result (what the command line
+    sends to its plotting process)."""
+    from types import SimpleNamespace
+
+    return figure_png(plot_signals(SimpleNamespace(vehicle=vehicle, t=t, signals=signals), title))
 
 
 def plot_signals(result, title: str = ""):
@@ -47,20 +83,24 @@ def plot_signals(result, title: str = ""):
     strokes = H.T @ q
     body = veh.coordinates[veh.body_coordinates[0]]
     dampers = [(j, veh.damper_names[j] or "damper") for j in range(veh.n_dampers)]
-    fig, ax = plt.subplots(5, 1, figsize=(9, 10), sharex=True)
+    fig, ax = _figure(5, 1, (9, 10), sharex=True)
+
+    def line(a, x, *args, **kw):
+        a.plot(*envelope(t, x), *args, **kw)
+
     for ri in veh.road_inputs():
-        ax[0].plot(t, 1e3 * sig[ri.name], lw=0.8, color="0.6", label=f"road {ri.name}")
+        line(ax[0], 1e3 * sig[ri.name], lw=0.8, color="0.6", label=f"road {ri.name}")
     for i in veh.wheel_coordinates:
-        ax[0].plot(t, 1e3 * sig[veh.coordinates[i]], lw=0.8, label=f"wheel {veh.coordinates[i]}")
-    ax[0].plot(t, 1e3 * sig[body], lw=1.0, color="k", label=f"body {body}")
+        line(ax[0], 1e3 * sig[veh.coordinates[i]], lw=0.8, label=f"wheel {veh.coordinates[i]}")
+    line(ax[0], 1e3 * sig[body], lw=1.0, color="k", label=f"body {body}")
     ax[0].set_ylabel("displacement [mm]")
     ax[0].legend(loc="upper right", fontsize=7, ncol=2)
     for j, name in dampers:
-        ax[1].plot(t, 1e3 * strokes[j], lw=0.8, label=name)
-        ax[3].plot(t, sig[veh.damper_signal("f", j)], lw=0.6, label=name)
-        ax[4].plot(t, sig[veh.damper_signal("v", j)], lw=0.8, label=name)
+        line(ax[1], 1e3 * strokes[j], lw=0.8, label=name)
+        line(ax[3], sig[veh.damper_signal("f", j)], lw=0.6, label=name)
+        line(ax[4], sig[veh.damper_signal("v", j)], lw=0.8, label=name)
     ax[1].set_ylabel("damper stroke [mm]")
-    ax[2].plot(t, sig[f"{body}_ddot"], lw=0.6, color="k")
+    line(ax[2], sig[f"{body}_ddot"], lw=0.6, color="k")
     ax[2].set_ylabel(f"body {body} accel. [m/s$^2$]")
     ax[3].set_ylabel("damper force [N]")
     ax[4].set_ylabel("voltage [V]")
@@ -72,7 +112,9 @@ def plot_signals(result, title: str = ""):
         a.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(
+        left=0.09, right=0.98, bottom=0.05, top=0.95 if title else 0.98, hspace=0.12
+    )  # fixed margins: tight_layout would draw it all twice
     return fig
 
 
@@ -86,7 +128,7 @@ def plot_compare(results: dict, signal: str, ylabel: str, windows, scale: float 
         Attribute name, e.g. ``"x2"``.
     windows : list of (label, t0, t1)
     """
-    fig, ax = plt.subplots(len(windows), 1, figsize=(9, 3.2 * len(windows)), squeeze=False)
+    fig, ax = _figure(len(windows), 1, (9, 3.2 * len(windows)), squeeze=False)
     for a, (label, t0, t1) in zip(ax[:, 0], windows, strict=True):
         for name, res in results.items():
             m = (res.t >= t0) & (res.t <= t1)
@@ -105,7 +147,7 @@ def plot_compare(results: dict, signal: str, ylabel: str, windows, scale: float 
 def plot_identification(test, model_force, title: str = ""):
     """Fig 3 style for one rig test: force over time, force-displacement and force-velocity
     loops, measured against model."""
-    fig = plt.figure(figsize=(11, 6.5))
+    fig = Figure(figsize=(11, 6.5))
     gs = fig.add_gridspec(2, 2)
     a0 = fig.add_subplot(gs[0, :])
     a0.plot(test.t, test.force, lw=0.8, color="0.3", label="measured")
@@ -136,7 +178,7 @@ def plot_loops_by_current(tests, forces, title: str = ""):
         key = test.current if test.current is not None else float(test.voltage.mean())
         groups.setdefault(key, []).append((test, f))
     keys = sorted(groups)
-    fig, ax = plt.subplots(len(keys), 2, figsize=(10, 2.6 * len(keys)), squeeze=False)
+    fig, ax = _figure(len(keys), 2, (10, 2.6 * len(keys)), squeeze=False)
     for row, key in enumerate(keys):
         for i, (test, f) in enumerate(groups[key]):
             for col, sig in enumerate((1e3 * test.x, 1e3 * test.x_dot)):

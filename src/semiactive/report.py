@@ -9,6 +9,7 @@ import numpy as np
 
 from .adaptive import ESTIMATE_NAMES
 from .metrics import INDEX_NAMES, improvement
+from .paper import claim_value_text
 from .roads import PaperRoad
 
 __all__ = ["table3_markdown", "claims_markdown", "paper_figures", "report_html"]
@@ -35,7 +36,7 @@ def table3_markdown(table: dict) -> str:
     """Table 3's layout: per stage, J1-J6 of every controller, then the improvement % of every
     adaptive controller against H-infinity and against passive (negative = worse)."""
     names = list(table)
-    adaptive = [n for n in names if n.startswith("adaptive")]
+    adaptive = [n for n in names if n not in ("passive", "hinf")]  # compared with both
     lines = []
     for stage, title in STAGE_TITLES.items():
         if not all(stage in table[n] for n in names):
@@ -65,7 +66,8 @@ def claims_markdown(claims: list[dict]) -> str:
     lines = ["| controller | claim | paper | ours | verdict |", "|---|---|---|---|---|"]
     for c in claims:
         verdict = "holds" if c["holds"] else "does not hold"
-        lines.append(f"| {c['controller']} | {c['text']} | {c['claimed']} | {c['ours']} | "
+        lines.append(f"| {c['controller']} | {c['text']} | {c['claimed_text']} | "
+                     f"{claim_value_text(c)} | "
                      f"{verdict} |")  # fmt: skip
     return "\n".join(lines)
 
@@ -75,8 +77,8 @@ def claims_text(claims: list[dict]) -> str:
     out = []
     for c in claims:
         verdict = "holds" if c["holds"] else "does not hold"
-        out.append(f"  {c['controller']:20s} {c['id']:22s} paper {c['claimed']:>18s}   ours "
-                   f"{c['ours']:>26s}   {verdict}")  # fmt: skip
+        out.append(f"  {c['controller']:20s} {c['id']:22s} paper {c['claimed_text']:>18s}   "
+                   f"ours {claim_value_text(c):>26s}   {verdict}")  # fmt: skip
     return "\n".join(out)
 
 
@@ -185,8 +187,8 @@ def report_html(results, table_md: str, figs: dict) -> str:
 
     claims_rows = "".join(
         f"<tr class='{'ok' if c['holds'] else 'no'}'><td>{html.escape(c['controller'])}</td>"
-        f"<td>{html.escape(c['text'])}</td><td>{html.escape(c['claimed'])}</td>"
-        f"<td>{html.escape(c['ours'])}</td>"
+        f"<td>{html.escape(c['text'])}</td><td>{html.escape(c['claimed_text'])}</td>"
+        f"<td>{html.escape(claim_value_text(c))}</td>"
         f"<td>{'holds' if c['holds'] else 'does not hold'}</td></tr>"
         for c in results.claims
     )

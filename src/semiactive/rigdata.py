@@ -11,9 +11,11 @@ UTFSM (``*.txt``)
     current is in the file name, ``<amplitude>mm<freq>Hz<current>A.txt`` with ``x`` for the
     decimal point (``25mm0x5Hz0x75A.txt`` = 0.75 A), or given explicitly.
 CSV (``*.csv``)
-    A header naming the columns with units in brackets, e.g. ``t[s],x[mm],F[N],i[A]``.
-    Columns: ``t`` (s, ms), ``x`` (m, mm), optional ``x_dot`` (m/s, mm/s), ``F`` (N, kN) and
-    optionally ``v`` (V) or ``i`` (A, mA); a constant voltage or current may be given instead.
+    A header naming the columns, with units in brackets, e.g. ``t[s],x[mm],F[N],i[A]``
+    (:mod:`semiactive.csvtable`: the tool's one CSV reader; a column without a unit is SI).
+    Columns: ``t`` (s, ms), ``x`` (m, mm, cm), optional ``x_dot`` (m/s, mm/s), ``F`` (N, kN)
+    and optionally ``v`` (V) or ``i`` (A, mA); a constant voltage or current may be given
+    instead.
     Without ``x_dot``, the velocity is the Savitzky-Golay derivative of ``x`` (cubic, window
     of about 21 samples; :func:`differentiate`).
 """
@@ -28,12 +30,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .csvtable import Column, read_csv_table
 from .errors import InputError, check_nonnegative, check_positive
 
 __all__ = [
     "RigTest",
     "load_test",
     "load_utfsm",
+    "parse_utfsm",
     "load_csv",
     "current_from_name",
     "differentiate",
@@ -163,7 +167,23 @@ def load_utfsm(
         Coil resistance [ohm] for ``v = R i``.
     """
     path = Path(path)
-    data = _parse_rows(path, _read_lines(path), 0, 4)
+    return parse_utfsm(_read_lines(path), path, current, resistance)
+
+
+def parse_utfsm(lines: list[str], path: str | Path, current: float | None = None,
+                resistance: float = DEFAULT_RESISTANCE) -> RigTest:  # fmt: skip
+    """A UTFSM test from the lines of its file (``path`` names it and gives the current).
+
+    Parameters
+    ----------
+    lines : list of str
+    path : str or Path
+        The file's name (for messages, the test's name and the current in the name).
+    current : float, optional
+    resistance : float
+    """
+    path = Path(path)
+    data = _parse_rows(path, lines, 0, 4)
     t = data[:, 0]
     _check_time(path, t)
     current = current_from_name(path) if current is None else current
@@ -171,16 +191,15 @@ def load_utfsm(
     return RigTest(path.name, t, data[:, 1] * 1e-3, data[:, 2] * 1e-3, data[:, 3], v, i)
 
 
-_UNITS = {
-    "t": {"s": 1.0, "ms": 1e-3},
-    "x": {"m": 1.0, "mm": 1e-3},
-    "x_dot": {"m/s": 1.0, "mm/s": 1e-3},
-    "f": {"n": 1.0, "kn": 1e3},
-    "v": {"v": 1.0},
-    "i": {"a": 1.0, "ma": 1e-3},
-}
-_ALIASES = {"xd": "x_dot", "xdot": "x_dot", "x'": "x_dot", "v_x": "x_dot", "force": "f"}
-_HEADER_RE = re.compile(r"^\s*([A-Za-z_']+)\s*(?:\[\s*([^\]]*)\s*\])?\s*$")
+RIG_COLUMNS = (
+    Column("t", "time", ("time",)),
+    Column("x", "length", ("displacement",)),
+    Column("x_dot", "velocity", ("xd", "xdot", "x'", "v_x", "velocity"), required=False),
+    Column("f", "force", ("force",)),
+    Column("v", "voltage", ("voltage",), required=False),
+    Column("i", "current", ("current",), required=False),
+)
+"""The columns of a rig test CSV (read by :func:`semiactive.csvtable.read_csv_table`)."""
 
 
 def load_csv(
@@ -189,38 +208,18 @@ def load_csv(
     voltage: float | None = None,
     resistance: float = DEFAULT_RESISTANCE,
 ) -> RigTest:
-    """Read a CSV test with a header of named columns and units, e.g. ``t[s],x[mm],F[N],i[A]``.
+    """Read a CSV test with a header of named columns, e.g. ``t[s],x[mm],F[N],i[A]``.
 
-    A constant ``current`` [A] or ``voltage`` [V] is used when the file has no ``i``/``v``
-    column. See the module docstring for the accepted columns and units.
+    The format is that of :mod:`semiactive.csvtable` (units converted to SI, a column without a
+    unit taken as SI, other columns ignored). A constant ``current`` [A] or ``voltage`` [V] is
+    used when the file has no ``i``/``v`` column. See the module docstring for the columns.
     """
+    table = read_csv_table(path, RIG_COLUMNS, what="rig test", min_rows=3)
+    col = table.columns
     path = Path(path)
-    lines = _read_lines(path)
-    if not lines or not lines[0].strip():
-        raise InputError(f"{path}: empty file (expected a header such as 't[s],x[mm],F[N]')")
-    cols, scales = [], []
-    for item in lines[0].split(","):
-        m = _HEADER_RE.match(item)
-        name = _ALIASES.get(m.group(1).lower(), m.group(1).lower()) if m else None
-        if name not in _UNITS:
-            raise InputError(
-                f"{path} line 1: unknown column {item.strip()!r} (use t, x, x_dot, F, v or i)"
-            )
-        unit = (m.group(2) or "").strip().lower()
-        if unit not in _UNITS[name]:
-            raise InputError(
-                f"{path} line 1: column {name!r} needs a unit in brackets, one of "
-                f"{', '.join(_UNITS[name])}; got {unit or 'none'!r}"
-            )
-        cols.append(name)
-        scales.append(_UNITS[name][unit])
-    for need in ("t", "x", "f"):
-        if need not in cols:
-            raise InputError(f"{path} line 1: missing column {need!r}")
-    if "v" in cols and "i" in cols:
-        raise InputError(f"{path} line 1: give a v or an i column, not both")
-    data = _parse_rows(path, lines, 1, len(cols), delimiter=",") * np.array(scales)
-    col = {c: data[:, k] for k, c in enumerate(cols)}
+    if "v" in col and "i" in col:
+        raise InputError(f"{path} line {int(table.lines[0]) - 1}: give a v or an i column, "
+                         "not both")  # fmt: skip
     t = col["t"]
     _check_time(path, t)
     resistance = check_positive("resistance", resistance)

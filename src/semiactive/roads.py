@@ -28,7 +28,7 @@ times asked for, on how many are asked for or on the order of calls.
 
 from __future__ import annotations
 
-import csv
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -36,9 +36,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
-from scipy.signal import lfilter
 
 from .errors import InputError, check_finite, check_nonnegative, check_positive
 
@@ -144,14 +142,13 @@ class _OUStream:
         if b < self.next_block:
             self._restart()
         while self.next_block <= b:
-            if self.next_block == 0:
-                z = np.zeros(_BLOCK)
-                z[1:] = lfilter(
-                    [self.sigma], [1.0, -self.phi], self.rng.standard_normal(_BLOCK - 1)
-                )
+            z = np.zeros(_BLOCK)
+            if self.next_block == 0:  # z[0] = 0
+                _kernels().ou_filter(self.rng.standard_normal(_BLOCK - 1), self.phi,
+                                     self.sigma, 0.0, z[1:])  # fmt: skip
             else:
                 e = self.rng.standard_normal(_BLOCK)
-                z, _ = lfilter([self.sigma], [1.0, -self.phi], e, zi=[self.phi * self.last])
+                _kernels().ou_filter(e, self.phi, self.sigma, self.last, z)
             self.last = float(z[-1])
             self.blocks[self.next_block] = z
             if len(self.blocks) > _BLOCKS_KEPT:
@@ -238,10 +235,18 @@ class _OURoad(Road):
         lo = max(0, int(np.floor(s_lo)))
         hi = max(lo + 1, int(np.floor(s_hi)) + 1)
         z = self._grid().span(lo, hi)
-        return _interp_uniform(z, lo, flat, self.t_start, self.dt_road).reshape(t.shape)
+        return _kernels().interp_uniform(z, lo, flat, self.t_start, self.dt_road).reshape(t.shape)
 
 
-@njit(cache=True)
+def _ou_filter(e: np.ndarray, phi: float, sigma: float, z_prev: float, out: np.ndarray) -> None:
+    """``out[i] = sigma e[i] + phi out[i-1]``, starting from ``z_prev``: the exact
+    Ornstein-Uhlenbeck transition, the same arithmetic as ``scipy.signal.lfilter([sigma],
+    [1, -phi], e, zi=[phi z_prev])`` (bit for bit; the twin in ``tests/naive.py`` uses it)."""
+    for i in range(e.shape[0]):
+        z_prev = sigma * e[i] + phi * z_prev
+        out[i] = z_prev
+
+
 def _interp_uniform(z: np.ndarray, lo: int, t: np.ndarray, t_start: float,
                     dt_road: float) -> np.ndarray:  # fmt: skip
     """Linear interpolation of the grid values ``z[i] = zr(t_start + (lo + i) dt_road)`` at the
@@ -260,6 +265,18 @@ def _interp_uniform(z: np.ndarray, lo: int, t: np.ndarray, t_start: float,
         else:
             out[i] = 0.0
     return out
+
+
+@functools.cache
+def _kernels():
+    """The compiled road kernels, compiled (or loaded from numba's cache) on first use, so that
+    importing this module (e.g. to check a road name) does not import numba."""
+    from types import SimpleNamespace
+
+    from numba import njit
+
+    return SimpleNamespace(ou_filter=njit(cache=True)(_ou_filter),
+                           interp_uniform=njit(cache=True)(_interp_uniform))  # fmt: skip
 
 
 def _ou_fields(obj: Any) -> None:
@@ -736,10 +753,10 @@ class PaperRoad(Road):
 class CsvRoad(Road):
     """A tabulated road ``d(t)``, usually read from a CSV file by :meth:`from_file`.
 
-    The file has the header ``t,d`` (time [s], road displacement [m]; spaces around the names
-    are allowed) and at least two data rows of finite numbers with strictly increasing ``t``.
-    Blank lines are skipped. :meth:`profile` interpolates linearly and holds the first/last
-    value outside the file's time span.
+    The file has the columns ``t`` (time) and ``d`` (road displacement), with or without units
+    (:meth:`from_file`), and at least two rows of finite numbers with strictly increasing
+    ``t``. :meth:`profile` interpolates linearly and holds the first/last value outside the
+    file's time span.
 
     Parameters
     ----------
@@ -790,7 +807,10 @@ class CsvRoad(Road):
 
     @classmethod
     def from_file(cls, path: str | Path) -> CsvRoad:
-        """Read a ``t,d`` CSV file; every problem is an :class:`InputError` naming the file.
+        """Read a road file: columns ``t`` (time) and ``d`` (road displacement), with or
+        without units (``t[s],d[mm]``: converted to SI; no unit: SI), other columns ignored
+        (the tool's own ``timeseries.csv`` is a road file). The format is that of
+        :mod:`semiactive.csvtable`, the reader of every CSV file the tool takes.
 
         Parameters
         ----------
@@ -800,51 +820,23 @@ class CsvRoad(Road):
         Raises
         ------
         InputError
-            Missing or unreadable file, wrong header, a row without exactly two values, a value
-            that is not a finite number, time not strictly increasing, fewer than 2 data rows.
-            The message is one line and starts with the file name (and ``line N`` where it
-            applies).
+            Missing or unreadable file, no ``t`` or ``d`` column, a unit that is not a time
+            or a length, a row with the wrong number of values, a value that is not a finite
+            number, time not strictly increasing, fewer than 2 data rows. The message is one
+            line and starts with the file name (and ``line N`` where it applies).
         """
-        src = str(path)
-        from .io import read_text
+        from .csvtable import Column, read_csv_table
 
-        try:
-            rows = list(csv.reader(read_text(path).splitlines()))
-        except csv.Error as exc:
-            reason = str(exc).replace("\n", " ")
-            raise InputError(f"{src}: cannot read ({reason})") from None
-
-        numbered = [(i, row) for i, row in enumerate(rows, start=1) if any(c.strip() for c in row)]
-        header = [c.strip() for c in numbered[0][1]] if numbered else []
-        if header != ["t", "d"]:
-            got = ",".join(numbered[0][1]) if numbered else ""
-            raise InputError(f"{src}: header must be 't,d', got {got!r}")
-        ts: list[float] = []
-        ds: list[float] = []
-        prev_text = ""
-        for lineno, row in numbered[1:]:
-            where = f"{src} line {lineno}"
-            if len(row) != 2:
-                raise InputError(f"{where}: expected 2 values 't,d', got {len(row)}")
-            values = []
-            for label, text in zip(("t", "d"), row, strict=True):
-                try:
-                    x = float(text)
-                except ValueError:
-                    x = math.nan
-                if not math.isfinite(x):
-                    raise InputError(f"{where}: {label} is not a finite number: {text.strip()!r}")
-                values.append(x)
-            if ts and values[0] <= ts[-1]:
-                raise InputError(
-                    f"{where}: time does not increase ({row[0].strip()} after {prev_text})"
-                )
-            prev_text = row[0].strip()
-            ts.append(values[0])
-            ds.append(values[1])
-        if len(ts) < 2:
-            raise InputError(f"{src}: needs at least 2 data rows, got {len(ts)}")
-        return cls(np.array(ts), np.array(ds), source=src)
+        table = read_csv_table(path, (Column("t", "time", ("time",)),
+                                      Column("d", "length", ("zr", "road"))),
+                               what="road file", min_rows=2)  # fmt: skip
+        t, d = table.columns["t"], table.columns["d"]
+        steps = np.flatnonzero(np.diff(t) <= 0.0)
+        if steps.size:
+            i = steps[0] + 1
+            raise InputError(f"{table.where(i)}: time does not increase ({t[i]:g} s after "
+                             f"{t[i - 1]:g} s)")  # fmt: skip
+        return cls(t, d, source=str(path))
 
     @property
     def name(self) -> str:  # type: ignore[override]

@@ -1,0 +1,61 @@
+"""The time grid of a run: its number of steps and its recording stride, checked before
+anything is compiled (so that a bad ``--duration`` or ``--record-dt`` is reported at once).
+
+The engine (:func:`semiactive.simulate`) and the command line both use :func:`time_grid`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .errors import InputError, check_positive
+
+__all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "time_grid"]
+
+MAX_STEPS = 50_000_000
+"""Largest number of steps of one run (e.g. 5000 s at dt = 1e-4 s)."""
+MAX_RECORD_SAMPLES = 1_000_000
+"""Default largest number of recorded samples (100 s at dt = 1e-4 s); longer runs are thinned
+to a whole multiple of ``dt`` with a note. About 10 to 35 signals, so at most about 300 MB."""
+
+
+def time_grid(duration: float, dt: float, record_dt: float | None = None,
+              max_samples: int = MAX_RECORD_SAMPLES) -> tuple[int, int, list[str]]:  # fmt: skip
+    """Steps ``n`` of a run of ``duration`` [s] at the step ``dt`` [s], the recording stride
+    (every ``stride`` steps: ``record_dt``, a whole multiple of ``dt``, or by default every step
+    up to ``max_samples`` samples, then thinned), and notes on the thinning.
+
+    Raises
+    ------
+    InputError
+        Non-positive or non-finite values, a run shorter than one step or longer than
+        :data:`MAX_STEPS`, ``record_dt`` not a whole multiple of ``dt``, or more than
+        ``max_samples`` recorded samples.
+    """
+    duration = check_positive("duration", duration)
+    dt = check_positive("dt", dt)
+    n = int(round(duration / dt))
+    if n < 1:
+        raise InputError(f"duration {duration} s is shorter than one step dt = {dt} s")
+    if n > MAX_STEPS:
+        raise InputError(f"duration/dt = {n} steps is too many (limit {MAX_STEPS:.0e}); "
+                         "increase dt")  # fmt: skip
+    notes: list[str] = []
+    if record_dt is None:
+        stride = max(1, math.ceil((n + 1) / max_samples))
+        if stride > 1:
+            notes.append(f"the record is thinned to every {stride} steps (record_dt = "
+                         f"{stride * dt:g} s) to keep at most {max_samples} samples; the "
+                         "indices use every step")  # fmt: skip
+    else:
+        record_dt = check_positive("record_dt", record_dt)
+        stride = int(round(record_dt / dt))
+        if stride < 1 or not math.isclose(stride * dt, record_dt, rel_tol=1e-9):
+            raise InputError(f"record_dt = {record_dt:g} s must be a whole multiple of "
+                             f"dt = {dt:g} s")  # fmt: skip
+    n_rec = n // stride + 1
+    if n_rec > max_samples:
+        raise InputError(f"record_dt = {stride * dt:g} s would record {n_rec} samples (limit "
+                         f"{max_samples}); choose record_dt >= "
+                         f"{math.ceil((n + 1) / max_samples) * dt:g} s")  # fmt: skip
+    return n, stride, notes

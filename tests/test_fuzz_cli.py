@@ -1,0 +1,101 @@
+"""Fuzzing the command line: random flags, values and road files give exit status 0, 2 or 3,
+at most one error line, never a traceback, and never a partly written result folder (a
+failed run leaves the previous result exactly as it was)."""
+
+import contextlib
+import io
+import itertools
+
+from hypothesis import HealthCheck, event, example, given, settings
+from hypothesis import strategies as st
+
+from semiactive.cli import main
+from semiactive.io import ResultFolder, verify_result_folder
+
+# per flag: (values that are fine, values that are not); a bad one is drawn one time in six
+VALUES = {
+    "--controller": (["passive", "constant", "hinf", "adaptive-composite",
+                      "semiactive.controllers:Passive"],
+                     ["nope", "x:", "semiactive.controllers:Controller", "no_such_module:C"]),
+    "--voltage": (["0", "2.5", "9"], ["-1", "nan", "abc"]),
+    "--vehicle": (["quarter", "quarter", "half"], ["truck"]),
+    "--road": (["bump", "sine", "paper", "iso-C", "ROADFILE", "ROADFILE"],
+               ["gravel", "missing.csv"]),
+    "--tracks": (["independent", "identical"], ["both"]),
+    "--dt": (["1e-4", "2e-4", "5e-4", "5e-3", "0.05"], ["-1", "0", "nan", "abc"]),
+    "--record-dt": (["2e-4", "1e-3"], ["1.5e-4", "-1", "abc"]),
+    "--seed": (["0", "3"], ["-1", "abc"]),
+    "--param": (["m2=350", "sigma_b=10", "m_body=1200", "k1=3e5"],
+                ["m2=1e-9", "k1=1e12", "sigma_0=-1", "mass=3", "m2", "a0=0", "sigma_b=nan"]),
+    "--format": (["csv", "npz", "parquet"], ["xlsx"]),
+    "--duration": (["0.02", "0.05", "0.1", "1"], ["-1", "0", "nan", "inf", "abc", "1e-9"]),
+    "--bogus": ([], ["1"]),
+}  # fmt: skip
+HEADERS = ["t,d", "t[s],d[mm]", "t [s], d [m], extra", "t[s],d[N]", "time,disp", "\ufefft,d",
+           "# a comment\nt,d", "", "t;d"]  # fmt: skip
+NUMBERS = st.one_of(st.floats(-0.05, 0.05), st.sampled_from([float("nan"), float("inf")]))
+
+
+@st.composite
+def road_files(draw):
+    header = draw(st.sampled_from(HEADERS))
+    n = draw(st.integers(0, 6))
+    times = sorted(draw(st.lists(st.floats(0, 2), min_size=n, max_size=n)))
+    if draw(st.booleans()):
+        times = draw(st.permutations(times))
+    sep = ";" if ";" in header else ","
+    rows = [f"{t!r}{sep}{draw(NUMBERS)!r}" for t in times]
+    if rows and draw(st.integers(0, 5)) == 0:
+        rows[-1] += sep + "1"  # a row with one value too many
+    return header + "\n" + "\n".join(rows) + "\n"
+
+
+def value(draw, flag):
+    good, bad = VALUES[flag]
+    if not good or (bad and draw(st.integers(0, 5)) == 0):
+        return draw(st.sampled_from(bad))
+    return draw(st.sampled_from(good))
+
+
+@st.composite
+def command_lines(draw):
+    args = ["simulate", "--duration", value(draw, "--duration")]  # never the 22 s default
+    flags = sorted(set(VALUES) - {"--duration"})
+    for flag in draw(st.lists(st.sampled_from(flags), max_size=5, unique=True)):
+        args += [flag, value(draw, flag)]
+    args.append(draw(st.sampled_from(["--no-plot", "--no-plot", "--no-plot", "--plot"])))
+    return args, draw(road_files())
+
+
+_counter = itertools.count()
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(case=command_lines())
+@example(case=(["simulate", "--duration", "0.1", "--dt", "0.05", "--no-plot"], "t,d\n"))  # exit 3
+@example(case=(["simulate", "--duration", "0.1", "--road", "ROADFILE", "--format", "parquet",
+                "--plot"], "t[s],d[mm]\n0,0\n0.05,1\n0.1,0\n"))  # fmt: skip
+def test_random_command_lines(tmp_path_factory, case):
+    args, road_text = case
+    work = tmp_path_factory.mktemp(f"fuzz{next(_counter)}")
+    (work / "road.csv").write_text(road_text, encoding="utf-8")
+    out = work / "out"
+    with ResultFolder(out, "simulate") as folder:  # an earlier result, to be kept on failure
+        folder.write_text("timeseries.csv", "t[s],d[m]\n0,0\n")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    argv = [a.replace("ROADFILE", str(work / "road.csv")) for a in args] + ["--out", str(out)]
+    err, std = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
+        code = main(argv)  # any exception escaping here is a traceback for the user
+    text = err.getvalue()
+    event(f"exit {code}")
+    lines = [ln for ln in text.splitlines() if ln.startswith("semiactive:")]
+    assert code in (0, 2, 3), (argv, text)
+    assert "Traceback" not in text
+    assert len(lines) == (0 if code == 0 else 1), (argv, text)
+    others = [ln for ln in text.splitlines() if not ln.startswith("semiactive:")]
+    assert all(ln.startswith(("simulating ", "note: ")) for ln in others), (argv, text)
+    assert verify_result_folder(out) == [], argv  # whole: the old one or the new one
+    if code != 0:
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before, argv
+    assert not [p for p in work.iterdir() if ".partial-" in p.name or ".probe-" in p.name]

@@ -1,0 +1,371 @@
+"""Outputs you can trust: strict JSON, result folders replaced whole or not at all (also when
+the writing process is interrupted or killed), one CSV reader, the time-series formats."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from semiactive import InputError, simulate
+from semiactive.cli import main
+from semiactive.csvtable import Column, read_csv_table
+from semiactive.io import (
+    MANIFEST,
+    ResultFolder,
+    check_output_dir,
+    strict_json,
+    verify_result_folder,
+    write_json_atomic,
+)
+from semiactive.roads import BumpRoad, CsvRoad
+
+
+def strict_load(text: str):
+    """A strict parser: NaN, Infinity and -Infinity are not JSON."""
+
+    def refuse(token):
+        raise ValueError(f"not JSON: {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def run(capsys, *args):
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+# -- strict JSON ----------------------------------------------------------------------------------
+def test_strict_json_has_no_nan_or_infinity_and_says_why():
+    doc = {"J1": math.nan, "a": {"b": [1.0, math.inf, -math.inf]}, "n": np.float64(2.5),
+           "ok": 1}  # fmt: skip
+    text = strict_json(doc, reasons=lambda place: "road is zero" if place == "J1" else None)
+    back = strict_load(text)
+    assert back["J1"] is None and back["a"]["b"] == [1.0, None, None] and back["n"] == 2.5
+    assert back["undefined"] == {"J1": "road is zero", "a.b[1]": "inf (overflow)",
+                                 "a.b[2]": "-inf (overflow)"}  # fmt: skip
+    assert "undefined" not in strict_load(strict_json({"x": 1.0}))
+    with pytest.raises(ValueError):  # the standard library would write a NaN token
+        strict_load(json.dumps({"x": math.nan}))
+
+
+def test_metrics_json_of_a_zero_road_is_strict_with_reasons(tmp_path, capsys):
+    """J1-J3 are ratios to ||d||: on a road that is zero they are undefined; metrics.json says
+    so with null and a reason, and parses with a strict parser."""
+    road = tmp_path / "flat.csv"
+    road.write_text("t,d\n0,0\n1,0\n")
+    code, *_ = run(capsys, "simulate", "--road", str(road), "--no-plot", "--out",
+                   str(tmp_path / "o"))  # fmt: skip
+    assert code == 0
+    metrics = strict_load((tmp_path / "o" / "metrics.json").read_text())
+    assert metrics["J1"] is None and metrics["J4"] == 0.0
+    assert "ratio to the road's L2 norm" in metrics["undefined"]["J1"]
+    for name in ("config.json", MANIFEST):
+        strict_load((tmp_path / "o" / name).read_text())
+
+
+# -- result folders ------------------------------------------------------------------------------
+def _result(path, text="old"):
+    with ResultFolder(path, "test") as folder:
+        folder.write_text("a.txt", text)
+        folder.write_json("b.json", {"x": 1.0})
+
+
+def test_result_folder_is_replaced_whole(tmp_path):
+    out = tmp_path / "r"
+    _result(out, "old")
+    assert verify_result_folder(out) == [] and (out / "a.txt").read_text() == "old"
+    with ResultFolder(out, "test") as folder:
+        folder.write_text("c.txt", "new")
+    assert sorted(p.name for p in out.iterdir()) == ["c.txt", MANIFEST]  # a.txt, b.json gone
+    assert verify_result_folder(out) == []
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]  # no temporary left behind
+
+
+def test_an_error_while_writing_leaves_the_old_folder(tmp_path):
+    out = tmp_path / "r"
+    _result(out, "old")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with pytest.raises(RuntimeError, match="boom"), ResultFolder(out, "test") as folder:
+        folder.write_text("a.txt", "half of the new result")
+        raise RuntimeError("boom")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
+
+
+def test_a_folder_with_other_files_is_refused(tmp_path):
+    """Replacing a folder whole must lose nothing that semiactive did not write."""
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "thesis.tex").write_text("precious")
+    with pytest.raises(InputError, match="holds files semiactive did not write .thesis.tex."):
+        ResultFolder(tmp_path / "mine", "test")
+    out = tmp_path / "r"
+    _result(out)
+    (out / "notes.txt").write_text("added by the user")
+    with pytest.raises(InputError, match="notes.txt"):
+        check_output_dir(out)
+    check_output_dir(tmp_path / "new" / "deep")  # does not exist yet: fine
+    (tmp_path / "empty").mkdir()
+    check_output_dir(tmp_path / "empty")
+
+
+def test_out_on_a_file_says_a_directory_is_expected(tmp_path, capsys):
+    f = tmp_path / "afile.txt"
+    f.write_text("keep")
+    code, _, err = run(capsys, "simulate", "--duration", "0.1", "--out", str(f))
+    assert code == 2 and err.strip() == f"semiactive: error: --out {f}: is a file; a directory " \
+        "is expected"  # fmt: skip
+    assert f.read_text() == "keep"
+
+
+def test_write_errors_name_the_users_path_not_a_temporary_one(tmp_path, capsys):
+    """A folder that cannot be created (here under /sys, which refuses even root; or a
+    read-only folder for other users) gives one line naming the user's path."""
+    target = Path("/sys/semiactive-test-out")
+    if os.geteuid() != 0:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o555)
+        target = ro / "o"
+    code, _, err = run(capsys, "simulate", "--duration", "0.1", "--no-plot", "--out",
+                       str(target))  # fmt: skip
+    assert code == 2 and err.startswith(f"semiactive: error: cannot write {target} ("), err
+    assert "partial" not in err and err.count("\n") == 1
+
+
+def test_write_json_atomic_names_the_path(tmp_path):
+    with pytest.raises(InputError, match=r"cannot write .*nowhere.*b\.json \(No such file"):
+        write_json_atomic(tmp_path / "nowhere" / "b.json", {"x": 1})
+    with pytest.raises(InputError, match="is a directory; a file is expected"):
+        write_json_atomic(tmp_path, {"x": 1})
+
+
+def _start_long_simulate(out: Path) -> subprocess.Popen:
+    """A run whose CSV takes seconds to write (40 s at dt = 1e-4: 400 001 rows)."""
+    cmd = [sys.executable, "-m", "semiactive.cli", "simulate", "--road", "bump", "--duration",
+           "40", "--no-plot", "--out", str(out)]  # fmt: skip
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_partial(out: Path, proc: subprocess.Popen, timeout: float = 300.0) -> Path | None:
+    """The temporary folder once its time series is being written (None if the run ended)."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout and proc.poll() is None:
+        for p in out.parent.glob(f".{out.name}.partial-*"):
+            csv = p / "timeseries.csv"
+            if csv.is_file() and csv.stat().st_size > 100_000:
+                return p
+        time.sleep(0.005)
+    return None
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_interrupted_or_killed_while_writing_leaves_the_previous_result(tmp_path, capsys, sig):
+    out = tmp_path / "o"
+    code, *_ = run(capsys, "simulate", "--road", "bump", "--duration", "0.2", "--no-plot",
+                   "--out", str(out))  # fmt: skip
+    assert code == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    proc = _start_long_simulate(out)
+    partial = _wait_for_partial(out, proc)
+    assert partial is not None, proc.communicate()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # untouched, whole
+    assert verify_result_folder(out) == []
+    if sig == signal.SIGINT:
+        assert "interrupted" in err and "Traceback" not in err
+        assert not partial.exists()  # cleaned up on the way out
+    else:
+        assert partial.exists()  # a killed process cannot clean up ...
+        code, *_ = run(capsys, "simulate", "--road", "bump", "--duration", "0.2", "--no-plot",
+                       "--out", str(out))  # fmt: skip
+        assert code == 0 and not partial.exists()  # ... the next write to the folder does
+    assert verify_result_folder(out) == []
+
+
+# -- one CSV reader ------------------------------------------------------------------------------
+def test_road_file_units_bom_comments_and_extra_columns(tmp_path):
+    t = np.array([0.0, 0.5, 1.0, 2.0])
+    d = np.array([0.0, 1.5, -2.0, 0.25])  # mm
+    rows = "".join(f"{a},{b},7\n" for a, b in zip(t, d, strict=True))
+    text = "\ufeff# a road measured in millimetres\nt [s], d [mm], other\n\n" + rows
+    (tmp_path / "r.csv").write_text(text, encoding="utf-8")
+    road = CsvRoad.from_file(tmp_path / "r.csv")
+    np.testing.assert_allclose(road.profile(t), d * 1e-3, rtol=1e-15)
+    (tmp_path / "ms.csv").write_text("t(ms);d(cm)\n0;0\n500;1\n1000;0\n")
+    road = CsvRoad.from_file(tmp_path / "ms.csv")
+    assert road.t_end == 1.0 and road.profile([0.5])[0] == pytest.approx(0.01, rel=1e-15)
+
+
+def test_the_tools_own_timeseries_is_a_road_file(tmp_path, capsys):
+    out = tmp_path / "a"
+    code, *_ = run(capsys, "simulate", "--road", "bump", "--duration", "1", "--no-plot",
+                   "--out", str(out))  # fmt: skip
+    assert code == 0
+    road = CsvRoad.from_file(out / "timeseries.csv")
+    ref = simulate(BumpRoad(), duration=1.0)
+    np.testing.assert_allclose(road.profile(ref.t), ref.d, rtol=1e-9, atol=1e-15)
+    code, *_ = run(capsys, "simulate", "--road", str(out / "timeseries.csv"), "--no-plot",
+                   "--out", str(tmp_path / "b"))  # fmt: skip
+    assert code == 0
+    again = json.loads((tmp_path / "b" / "metrics.json").read_text())
+    first = json.loads((out / "metrics.json").read_text())
+    assert again["J1"] == pytest.approx(first["J1"], rel=1e-6)  # the same road, read back
+
+
+def test_rig_and_road_files_share_the_reader(tmp_path):
+    """The same header conventions in both: units converted, none = SI, BOM, comments."""
+    from semiactive.rigdata import load_csv
+
+    n = 50
+    t = np.arange(n) * 0.01
+    x = 0.01 * np.sin(2 * np.pi * t)
+    lines = ["\ufeff# rig test", "time[ms],x[mm],x_dot[mm/s],force[kN],i[mA]"]
+    lines += [f"{1e3 * a},{1e3 * b},{1e3 * c},{0.5},{500}" for a, b, c in
+              zip(t, x, 0.02 * np.pi * np.cos(2 * np.pi * t), strict=True)]  # fmt: skip
+    (tmp_path / "rig.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    test = load_csv(tmp_path / "rig.csv")
+    np.testing.assert_allclose(test.t, t, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(test.x, x, rtol=1e-9, atol=1e-15)
+    assert np.all(test.force == 500.0) and np.allclose(test.voltage, 2.5)  # 0.5 kN; 0.5 A * 5 ohm
+
+
+def test_reader_keeps_clear_errors_and_line_numbers(tmp_path):
+    wanted = (Column("t", "time"), Column("d", "length"))
+    cases = {
+        "t,d\n0,0\n1,abc\n": "line 3: d is not a finite number: 'abc'",
+        "t,d\n# c\n0,0\n\n1,nan\n": "line 5: d is not a finite number: 'nan'",
+        "t,d\n0,0\n1,0,2\n": "line 3: expected 2 values like the header, got 3",
+        "t[s],d[kg]\n0,0\n": "line 1: column 'd[kg]' is a length; 'kg' is not a unit of it",
+    }
+    for i, (text, needle) in enumerate(cases.items()):
+        path = tmp_path / f"f{i}.csv"
+        path.write_text(text)
+        with pytest.raises(InputError) as info:
+            read_csv_table(path, wanted, "road file")
+        assert str(info.value).startswith(str(path)) and needle in str(info.value)
+
+
+# -- formats -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("fmt", ["csv", "npz", "parquet"])
+def test_time_series_formats_hold_the_same_numbers_and_units(tmp_path, capsys, fmt):
+    if fmt == "parquet":
+        pytest.importorskip("pyarrow")
+    out = tmp_path / fmt
+    code, *_ = run(capsys, "simulate", "--controller", "hinf", "--road", "bump", "--duration",
+                   "0.5", "--no-plot", "--format", fmt, "--out", str(out))  # fmt: skip
+    assert code == 0 and verify_result_folder(out) == []
+    ref = simulate(BumpRoad(), _hinf(), duration=0.5)
+    units = ref.column_units()
+    assert units["f_c"] == "N" and units["z_hat"] == "m" and units["x2_ddot"] == "m/s^2"
+    path = out / f"timeseries.{fmt}"
+    if fmt == "csv":
+        header = path.read_text().splitlines()[0].split(",")
+        assert header[-2:] == ["f_c[N]", "z_hat[m]"] and header[0] == "t[s]"
+        data = np.loadtxt(path, delimiter=",", skiprows=1)
+        cols = {h.split("[")[0]: data[:, i] for i, h in enumerate(header)}
+        rtol = 1e-9  # 10 significant digits
+    elif fmt == "npz":
+        with np.load(path, allow_pickle=False) as z:
+            cols = {k: z[k] for k in z.files if k != "units"}
+            assert json.loads(str(z["units"])) == units
+        rtol = 0.0
+    else:
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        cols = {n: table.column(n).to_numpy() for n in table.column_names}
+        meta = {f.name: f.metadata[b"unit"].decode() for f in table.schema}
+        assert meta == units
+        cfg = json.loads(table.schema.metadata[b"semiactive.config"])
+        assert cfg["controller"]["controller"] == "hinf"
+        rtol = 0.0
+    assert set(cols) == set(ref.all_signals())
+    for name, values in ref.all_signals().items():
+        np.testing.assert_allclose(cols[name], values, rtol=rtol, atol=1e-300, err_msg=name)
+
+
+def _hinf():
+    from semiactive.controllers import make_controller
+
+    return make_controller("hinf")
+
+
+def test_parquet_without_pyarrow_says_what_to_install(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "pyarrow" else real(name, *a))  # fmt: skip
+    code, _, err = run(capsys, "simulate", "--format", "parquet", "--out", str(tmp_path / "o"))
+    assert code == 2 and "pip install 'semiactive[parquet]'" in err
+    assert not (tmp_path / "o").exists()
+
+
+@settings(max_examples=200, deadline=None)
+@given(text=st.text(alphabet=st.sampled_from(list("td[]sm, ;#\n\t0123456789.-+eNnaif\ufeff")),
+                    max_size=80))  # fmt: skip
+def test_reader_never_fails_other_than_with_input_error(tmp_path_factory, text):
+    path = tmp_path_factory.mktemp("csv") / "r.csv"
+    path.write_text(text, encoding="utf-8")
+    try:
+        road = CsvRoad.from_file(path)
+    except InputError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith(str(path))
+    else:
+        assert road.t.size >= 2 and np.all(np.diff(road.t) > 0) and np.all(np.isfinite(road.d))
+
+
+def test_a_result_written_before_manifests_is_still_replaced(tmp_path, capsys):
+    """A folder of an earlier version (only the files simulate writes, no manifest) is ours."""
+    old = tmp_path / "o"
+    old.mkdir()
+    for name in ("timeseries.csv", "metrics.json", "config.json", "signals.png"):
+        (old / name).write_text("from an earlier version")
+    code, *_ = run(capsys, "simulate", "--duration", "0.1", "--no-plot", "--out", str(old))
+    assert code == 0 and verify_result_folder(old) == []
+    assert not (old / "signals.png").exists()  # replaced whole (this run drew no plot)
+    (tmp_path / "p").mkdir()
+    (tmp_path / "p" / "fig3.png").write_text("x")
+    (tmp_path / "p" / "mine.txt").write_text("x")
+    code, _, err = run(capsys, "paper", "--out", str(tmp_path / "p"))
+    assert code == 2 and "mine.txt" in err
+
+
+def test_identify_checks_every_output_before_it_computes(tmp_path, capsys):
+    keep = tmp_path / "keep.toml"
+    keep.write_text("previous")
+    existing = tmp_path / "afile"
+    existing.write_text("x")
+    rig = Path(__file__).parent / "data" / "25mm0x25Hz0A.txt"
+    code, _, err = run(capsys, "identify", str(rig), "--out", str(keep), "--plots", str(existing))
+    assert code == 2 and f"--plots {existing}: is a file; a directory is expected" in err
+    assert keep.read_text() == "previous"
+    code, _, err = run(capsys, "identify", str(rig), "--out", str(tmp_path))
+    assert code == 2 and "is a directory; a file is expected" in err
+    code, _, err = run(capsys, "identify", str(rig), "--out", str(tmp_path / "no" / "p.toml"))
+    assert code == 2 and "does not exist" in err
+
+
+def test_envelope_keeps_every_peak():
+    from semiactive.plotting import MAX_LINE_POINTS, envelope
+
+    t = np.linspace(0.0, 10.0, 1_000_001)
+    y = np.sin(t)
+    y[123_457], y[777_777] = 5.0, -7.0  # two one-sample spikes
+    te, ye = envelope(t, y)
+    assert te.size <= MAX_LINE_POINTS and ye.max() == 5.0 and ye.min() == -7.0
+    assert np.all(np.diff(te) >= 0) and te[0] == t[0]
+    short = np.arange(10.0)
+    assert envelope(short, short)[1] is short or np.array_equal(envelope(short, short)[1], short)
