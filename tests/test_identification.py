@@ -77,7 +77,7 @@ BAD_FILES = {
     "cols25mm0x5Hz1A.txt": ("0 1 2 3\n0.005 1 2\n0.01 1 2 3\n", "line 2: expected 4 columns"),
     "empty25mm0x5Hz1A.txt": ("", "no data rows"),
     "nocurrent.txt": ("0 1 2 3\n0.005 1 2 3\n0.01 1 2 3\n", "no coil current"),
-    "header.csv": ("tt,x[mm],F[N]\n0,0,0\n1,0,0\n2,0,0\n", "line 1: no column t [s]"),
+    "header.csv": ("tt,x[mm],F[N]\n0,0,0\n1,0,0\n2,0,0\n", "line 1: unknown column 'tt'"),
     "units.csv": (
         "t[s],x[inch],F[N]\n0,0,0\n1,0,0\n2,0,0\n",
         "line 1: column 'x[inch]' is a length; 'inch' is not a unit of it",

@@ -4,6 +4,7 @@ the writing process is interrupted or killed), one CSV reader, the time-series f
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -369,3 +370,124 @@ def test_envelope_keeps_every_peak():
     assert np.all(np.diff(te) >= 0) and te[0] == t[0]
     short = np.arange(10.0)
     assert envelope(short, short)[1] is short or np.array_equal(envelope(short, short)[1], short)
+
+
+def test_the_current_folder_and_links_are_never_result_folders(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for spec in (".", "..", str(tmp_path), "./", str(tmp_path.parent)):
+        with pytest.raises(InputError, match="cannot be a result folder"):
+            check_output_dir(spec)
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    with pytest.raises(InputError, match="symbolic link"):
+        check_output_dir("link")
+
+
+def test_only_a_real_semiactive_result_is_replaced(tmp_path, capsys):
+    """A manifest not written by semiactive, or part of an old result, is not enough."""
+    foreign = tmp_path / "f"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    (foreign / MANIFEST).write_text(json.dumps({"files": {"notes.txt": {}}}))
+    with pytest.raises(InputError, match="holds files semiactive did not write"):
+        check_output_dir(foreign)
+    part = tmp_path / "p"
+    part.mkdir()
+    (part / "config.json").write_text("{}")  # one of the four files simulate once wrote
+    code, _, err = run(capsys, "simulate", "--duration", "0.1", "--out", str(part))
+    assert code == 2 and "config.json" in err and (part / "config.json").read_text() == "{}"
+    _result(tmp_path / "r")
+    (tmp_path / "r" / ".DS_Store").write_text("junk a file browser left")
+    check_output_dir(tmp_path / "r")  # junk is no reason to refuse
+
+
+def test_without_an_atomic_exchange_the_old_result_survives_an_interrupt(tmp_path, monkeypatch):
+    """Where renameat2 exchange is missing the old folder is set aside, then the new one is
+    renamed in; Ctrl-C between the two renames puts the old one back."""
+    import semiactive.io as sio
+
+    out = tmp_path / "r"
+    _result(out, "old")
+    monkeypatch.setattr(sio, "_exchange", lambda a, b: False)
+    _result(out, "new")  # the fallback works
+    assert (out / "a.txt").read_text() == "new" and verify_result_folder(out) == []
+    real, calls = os.rename, []
+
+    def interrupted(a, b):
+        calls.append((a, b))
+        if len(calls) == 2:  # the new result's rename
+            raise KeyboardInterrupt
+        real(a, b)
+
+    monkeypatch.setattr(sio.os, "rename", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        _result(out, "newer")
+    monkeypatch.setattr(sio.os, "rename", real)
+    assert (out / "a.txt").read_text() == "new" and verify_result_folder(out) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_a_result_set_aside_by_a_killed_run_is_put_back(tmp_path):
+    """A kill between the two renames leaves no folder and the old result aside under a
+    temporary name: the next write to the folder puts it back before anything else."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    out = tmp_path / "r"
+    _result(out, "old")
+    aside = tmp_path / f".r.old-{dead.pid}-123"
+    out.rename(aside)
+    (tmp_path / f".r.partial-{dead.pid}-124").mkdir()  # the killed run's new result
+    check_output_dir(out)  # nothing seen yet: the folder does not exist
+    with ResultFolder(out, "test") as folder:
+        assert (out / "a.txt").read_text() == "old"  # restored when the write began
+        folder.write_text("a.txt", "new")
+    assert (out / "a.txt").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_write_errors_hide_temporary_names():
+    from semiactive.io import _write_error  # noqa: PLC2701 - the message helper itself
+
+    stage = Path("/x/.o.partial-1-2")
+    err = _write_error(Path("/x/o/ts.parquet"), OSError(f"Failed to open {stage}/ts.parquet"),
+                       stage, Path("/x/o"))  # fmt: skip
+    assert "partial" not in str(err) and "/x/o/ts.parquet" in str(err)
+    assert str(_write_error(Path("p"), OSError(28, "x"))) == "cannot write p (No space left " \
+        "on device)"  # fmt: skip
+
+
+def test_reader_units_are_exact_quotes_and_brackets(tmp_path):
+    wanted = (Column("t", "time"), Column("d", "length"))
+    ok = {'"t [s]","d [mm]"\n0,1\n1,2\n': 1e-3, "t,d[\u00b5m]\n0,1\n1,2\n": 1e-6,
+          "t (s), d (cm)\n0,1\n1,2\n": 1e-2}  # fmt: skip
+    for i, (text, scale) in enumerate(ok.items()):
+        (tmp_path / f"ok{i}.csv").write_text(text, encoding="utf-8")
+        table = read_csv_table(tmp_path / f"ok{i}.csv", wanted)
+        np.testing.assert_allclose(table.columns["d"], [scale, 2 * scale], rtol=1e-15)
+    bad = {"t,d[MM]\n0,1\n": "'MM' is not a unit of it", "t(s],d\n0,1\n": "no column t [s]",
+           "t,d\n0,1_0\n": "line 2: d is not a finite number: '1_0'"}  # fmt: skip
+    for i, (text, needle) in enumerate(bad.items()):
+        (tmp_path / f"bad{i}.csv").write_text(text)
+        with pytest.raises(InputError, match=re.escape(needle)):
+            read_csv_table(tmp_path / f"bad{i}.csv", wanted)
+
+
+def test_a_misspelt_rig_column_is_an_error_not_dropped(tmp_path):
+    from semiactive.rigdata import load_csv
+
+    (tmp_path / "rig.csv").write_text("t[s],x[mm],F[N],curent[A]\n0,0,0,1\n1,0,0,1\n2,0,0,1\n")
+    with pytest.raises(InputError, match=r"line 1: unknown column 'curent\[A\]'"):
+        load_csv(tmp_path / "rig.csv", current=0.5)
+
+
+def test_identify_refuses_clashing_outputs_and_duplicate_tests(tmp_path, capsys):
+    rig = Path(__file__).parent / "data" / "25mm0x25Hz0A.txt"
+    (tmp_path / "pl").mkdir()  # an (empty) plots folder from before
+    code, _, err = run(capsys, "identify", str(rig), "--plots", str(tmp_path / "pl"), "--out",
+                       str(tmp_path / "pl" / "p.toml"))  # fmt: skip
+    assert code == 2 and "is inside --plots" in err
+    (tmp_path / "copy").mkdir()
+    (tmp_path / "copy" / rig.name).write_bytes(rig.read_bytes())
+    code, _, err = run(capsys, "identify", str(rig), str(tmp_path / "copy" / rig.name), "--out",
+                       str(tmp_path / "p.toml"))  # fmt: skip
+    assert code == 2 and f"two tests are named {rig.name!r}" in err

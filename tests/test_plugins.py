@@ -138,6 +138,20 @@ BROKEN = {
         "    kernel = staticmethod(njit(lambda k, t, dt, meas, p, s, v, rec: None))\n",
         "its kernel is not decorated with @semiactive.controllers.controller_kernel",
     ),
+    "Clash": (
+        "from semiactive.controllers import Controller, controller_kernel\n"
+        "@controller_kernel\ndef kern(k, t, dt, meas, p, s, v, rec):\n    v[0] = 0.0\n"
+        "class Clash(Controller):\n    kernel = staticmethod(kern)\n"
+        "    record_names = ('t',)\n    record_units = ('s',)\n",
+        "record_names ['t'] are names of the run's own signals",
+    ),
+    "Twice": (
+        "from semiactive.controllers import Controller, controller_kernel\n"
+        "@controller_kernel\ndef kern(k, t, dt, meas, p, s, v, rec):\n    v[0] = 0.0\n"
+        "class Twice(Controller):\n    kernel = staticmethod(kern)\n"
+        "    record_names = ('a', 'a')\n    record_units = ('', '')\n",
+        "record_names must be distinct",
+    ),
     "NoUnits": (
         "from semiactive.controllers import Controller, controller_kernel\n"
         "@controller_kernel\ndef kern(k, t, dt, meas, p, s, v, rec):\n    v[0] = 0.0\n"
@@ -157,9 +171,9 @@ def test_an_incomplete_controller_is_refused_naming_what_is_missing(tmp_path, ca
     monkeypatch.syspath_prepend(str(tmp_path))
     code, _, err = run(capsys, "simulate", "--controller", f"{mod}:{cls}", "--duration", "0.1",
                        "--out", str(tmp_path / "o"))  # fmt: skip
-    lines = err.strip().splitlines()
+    lines = [ln for ln in err.strip().splitlines() if ln.startswith("semiactive:")]
     assert code == 2 and len(lines) == 1 and needle in lines[0], err
-    assert not (tmp_path / "o").exists()
+    assert "Traceback" not in err and not (tmp_path / "o").exists()
 
 
 def test_unimportable_controllers_give_one_line(tmp_path, capsys, monkeypatch):
@@ -197,3 +211,34 @@ def test_readme_table_lists_every_member_the_check_asks_for():
     for member in CONTROLLER_INTERFACE:
         assert f"`{member}" in text, member
     assert textwrap.dedent(readme_example()).startswith('"""my_skyhook.py')
+
+
+def test_a_builder_function_returning_a_bare_object_is_refused(tmp_path, capsys, monkeypatch):
+    (tmp_path / "bare.py").write_text(
+        "from semiactive.controllers import Passive\n"
+        "class Bare:\n    name = 'bare'\n    kernel = Passive.kernel\n"
+        "    record_names = ()\n    def params(self): return []\n"
+        "    def initial_state(self): return []\n    def to_config(self): return {}\n"
+        "def build(setup):\n    return Bare()\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    code, _, err = run(capsys, "simulate", "--controller", "bare:build", "--duration", "0.1",
+                       "--out", str(tmp_path / "o"))  # fmt: skip
+    assert code == 2 and "lacks check_vehicle" in err and err.count("\n") == 1
+
+
+def test_the_console_script_finds_a_controller_in_the_current_folder(tmp_path):
+    """As the README says: run from the folder that holds my_skyhook.py (no PYTHONPATH)."""
+    import shutil
+    import subprocess
+
+    exe = shutil.which("semiactive") or str(Path(sys.executable).parent / "semiactive")
+    if not Path(exe).exists():
+        pytest.skip("the semiactive console script is not installed")
+    (tmp_path / "my_skyhook.py").write_text(readme_example())
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([exe, "simulate", "--controller", "my_skyhook:Skyhook", "--road",
+                           "bump", "--duration", "0.2", "--no-plot", "--out", "o"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "o" / "timeseries.csv").read_text().splitlines()[0].endswith(",on")

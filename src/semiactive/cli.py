@@ -282,10 +282,20 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
     t_start = time.perf_counter()
     if dt is not None:
         check_positive("--dt", dt)
+    if seed is not None and seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {seed}")
     check_output_dir(out_dir, legacy=LEGACY["paper"])
     over = {k: v for k, v in (("seed", seed), ("dt", dt)) if v is not None}
     if names is not None:
         over["controllers"] = tuple(n.strip() for n in names.split(",") if n.strip())
+        if not over["controllers"]:
+            raise InputError("--controllers: give at least one name")
+        for name in over["controllers"]:
+            CONTROLLERS.validate(name)
+    if config_file:  # readable and valid TOML, found before the experiment's modules load
+        from .io import read_toml
+
+        read_toml(config_file)
     from .paper import PaperConfig, run_paper
 
     cfg = PaperConfig.from_toml(config_file, **over) if config_file else PaperConfig(**over)
@@ -344,6 +354,13 @@ def _load_tests(files, dataset, current, resistance):
         from .datasets import load_dataset
 
         tests += load_dataset(dataset, resistance)
+    seen: dict[str, str] = {}
+    sources = [str(f) for f in files] + [f"--dataset {dataset}"] * (len(tests) - len(files))
+    for f, t in zip(sources, tests, strict=True):
+        if t.name in seen:  # results are reported by test name
+            raise InputError(f"two tests are named {t.name!r} ({seen[t.name]} and {f}); "
+                             "give each test once, with distinct file names")  # fmt: skip
+        seen[t.name] = f
     return tests
 
 
@@ -376,6 +393,10 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
     _check_out_file(out_file, "--out")
     if plot_dir:
         check_output_dir(plot_dir, "--plots")
+        plots, out = Path(plot_dir).resolve(), Path(out_file).resolve()
+        if out.parent == plots or plots in out.parents:
+            raise InputError(f"--out {out_file} is inside --plots {plot_dir}, which is replaced "
+                             "whole; write it elsewhere")  # fmt: skip
     tests = _load_tests(files, dataset, current, resistance)
     from .dampers import LUGRE_UNITS, lugre_toml
     from .identification import LuGreIdentifier, provenance_tables

@@ -5,9 +5,12 @@ A file is a header naming the columns, then rows of numbers:
 * a column is ``name``, ``name[unit]``, ``name [unit]`` or ``name (unit)``; a unit is converted
   to SI and must belong to the column's quantity (``d[mm]`` is a length, ``d[N]`` an error); a
   column without a unit is in SI units;
-* names are matched without regard to case; each reader declares the columns it needs and
-  their aliases (e.g. ``F`` or ``force``); other columns are ignored, so the tool's own
-  ``timeseries.csv`` (``t[s],d[m],x1[m],...``) is a valid road file;
+* names are matched without regard to case, units exactly (``mm``, not ``MM``: ``M`` would be
+  mega); each reader declares the columns it needs and their aliases (e.g. ``F`` or
+  ``force``); other columns are ignored by a road file, so the tool's own ``timeseries.csv`` of
+  a quarter car (``t[s],d[m],x1[m],...``) is a valid road file, and are an error in a rig test
+  (a misspelt optional column would otherwise be dropped);
+* a header cell may be quoted (``"t [s]"``, as spreadsheets write it);
 * separators: comma, or semicolon or tab if the header uses one; a UTF-8 byte-order mark,
   blank lines and comment lines starting with ``#`` are skipped;
 * every row has as many values as the header; values are finite numbers.
@@ -31,17 +34,19 @@ __all__ = ["UNITS", "CsvTable", "Column", "read_csv_table"]
 
 UNITS: dict[str, dict[str, float]] = {
     "time": {"s": 1.0, "ms": 1e-3},
-    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6},
+    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6, "\u00b5m": 1e-6, "\u03bcm": 1e-6},
     "velocity": {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2},
     "acceleration": {"m/s^2": 1.0, "m/s2": 1.0, "mm/s^2": 1e-3, "g": 9.80665},
-    "force": {"n": 1.0, "kn": 1e3},
-    "voltage": {"v": 1.0, "mv": 1e-3},
-    "current": {"a": 1.0, "ma": 1e-3},
+    "force": {"N": 1.0, "kN": 1e3},
+    "voltage": {"V": 1.0, "mV": 1e-3},
+    "current": {"A": 1.0, "mA": 1e-3},
 }
-"""Accepted units per quantity (lower case) and their factor to SI: the one table of unit
-conversions of the input files."""
+"""Accepted units per quantity (exactly as written) and their factor to SI: the one table of
+unit conversions of the input files."""
 
-_HEADER_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_']*)\s*(?:[\[(]\s*([^\])]*?)\s*[\])])?\s*$")
+_HEADER_RE = re.compile(
+    r"^\s*([A-Za-z_][A-Za-z0-9_']*)\s*(?:\[\s*([^\]]*?)\s*\]|\(\s*([^)]*?)\s*\))?\s*$"
+)
 
 
 @dataclass(frozen=True)
@@ -65,8 +70,7 @@ class Column:
     required: bool = True
 
     def label(self) -> str:
-        si = next(iter(UNITS[self.quantity]))
-        return f"{self.name} [{si if si != 'n' else 'N'}]"
+        return f"{self.name} [{next(iter(UNITS[self.quantity]))}]"
 
 
 @dataclass(frozen=True)
@@ -83,12 +87,15 @@ class CsvTable:
         The unit each column had in the file (``""``: none, taken as SI).
     lines : ndarray of int
         The file's line number (1-based) of every data row, for messages.
+    header_line : int
+        The line number of the header.
     """
 
     path: str
     columns: dict[str, np.ndarray]
     units: dict[str, str]
     lines: np.ndarray
+    header_line: int = 1
 
     def where(self, row: int) -> str:
         """``"FILE line N"`` of data row ``row``."""
@@ -112,7 +119,7 @@ def _delimiter(header: str) -> str:
 
 
 def read_csv_table(path: str | Path, wanted: tuple[Column, ...], what: str = "file",
-                   min_rows: int = 1) -> CsvTable:  # fmt: skip
+                   min_rows: int = 1, extra: str = "ignore") -> CsvTable:  # fmt: skip
     """Read the columns ``wanted`` of the CSV file ``path`` (see the module docstring).
 
     Parameters
@@ -123,6 +130,8 @@ def read_csv_table(path: str | Path, wanted: tuple[Column, ...], what: str = "fi
         What the file is ("road file", "rig test"), for the messages.
     min_rows : int
         Fewest data rows accepted.
+    extra : {"ignore", "error"}
+        What other columns are.
 
     Returns
     -------
@@ -144,7 +153,7 @@ def read_csv_table(path: str | Path, wanted: tuple[Column, ...], what: str = "fi
         raise InputError(f"{src}: empty {what} (expected a header such as {need!r})")
     head_no, header = body[0]
     delim = _delimiter(header)
-    names = [h.strip() for h in header.split(delim)]
+    names = [h.strip().strip('"').strip() for h in header.split(delim)]
     lookup = {}
     for c in wanted:
         for alias in (c.name, *c.aliases):
@@ -152,16 +161,18 @@ def read_csv_table(path: str | Path, wanted: tuple[Column, ...], what: str = "fi
     found: dict[str, tuple[int, str]] = {}
     for k, item in enumerate(names):
         m = _HEADER_RE.match(item)
-        if not m:
-            continue  # not a column this reader wants (checked below if it was needed)
-        col = lookup.get(m.group(1).lower())
+        col = lookup.get(m.group(1).lower()) if m else None
         if col is None:
-            continue
+            if extra == "error":
+                known = ", ".join(c.name for c in wanted)
+                raise InputError(f"{src} line {head_no}: unknown column {item!r} (a {what} "
+                                 f"has the columns {known})")  # fmt: skip
+            continue  # not a column this reader wants (checked below if it was needed)
         if col.name in found:
             raise InputError(f"{src} line {head_no}: column {col.name!r} is given twice")
-        unit = (m.group(2) or "").strip()
-        if unit and unit.lower() not in UNITS[col.quantity]:
-            units = ", ".join(u if u != "n" else "N" for u in UNITS[col.quantity])
+        unit = (m.group(2) or m.group(3) or "").strip()
+        if unit and unit not in UNITS[col.quantity]:
+            units = ", ".join(UNITS[col.quantity])
             raise InputError(f"{src} line {head_no}: column {item!r} is a {col.quantity}; "
                              f"{unit!r} is not a unit of it (use {units})")  # fmt: skip
         found[col.name] = (k, unit)
@@ -192,16 +203,16 @@ def read_csv_table(path: str | Path, wanted: tuple[Column, ...], what: str = "fi
             for name, (k, _) in found.items():
                 text = parts[k].strip()
                 try:
-                    x = float(text)
+                    x = float(text) if "_" not in text else float("nan")  # no 1_000
                 except ValueError:
                     x = float("nan")
                 if not np.isfinite(x):
                     raise InputError(f"{src} line {i}: {name} is not a finite number: {text!r}")
-        raise InputError(f"{src}: cannot read its numbers")  # pragma: no cover - loop finds it
+        raise InputError(f"{src}: cannot read its numbers (lines {head_no + 1}-{rows[-1][0]})")
     columns, units = {}, {}
     for j, (name, (_, unit)) in enumerate(found.items()):
         quantity = next(c.quantity for c in wanted if c.name == name)
-        scale = UNITS[quantity][unit.lower()] if unit else 1.0
+        scale = UNITS[quantity][unit] if unit else 1.0
         columns[name] = data[:, j] * scale if scale != 1.0 else data[:, j].copy()
         units[name] = unit
-    return CsvTable(src, columns, units, line_no)
+    return CsvTable(src, columns, units, line_no, head_no)

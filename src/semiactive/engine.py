@@ -55,6 +55,7 @@ from .controllers import Controller, Passive, controller_step, kernel_token
 from .damper_kernels import damper_force, damper_update
 from .dampers import MAX_DAMPER_STATE, DamperModel, default_damper
 from .errors import InputError, Outcome, SimulationError, check_positive
+from .io import strict_json, write_json_atomic
 from .jit import FASTMATH, cacheable, stack_like
 from .metrics import INDEX_NAMES
 from .registry import check_controller
@@ -641,7 +642,7 @@ class SimulationResult:
         cols = self.all_signals()
         schema = pa.schema(
             [pa.field(n, pa.float64(), metadata={"unit": units[n]}) for n in cols],
-            metadata={"semiactive.config": json.dumps(self.config(), allow_nan=False)},
+            metadata={"semiactive.config": strict_json(self.config())},
         )
         table = pa.Table.from_arrays([pa.array(np.asarray(v)) for v in cols.values()],
                                      schema=schema)  # fmt: skip
@@ -684,8 +685,8 @@ class SimulationResult:
         }
 
     def to_json_config(self, path: str | Path) -> None:
-        """Write :meth:`config` as JSON."""
-        Path(path).write_text(json.dumps(self.config(), indent=2))
+        """Write :meth:`config` as strict JSON, atomically."""
+        write_json_atomic(path, self.config())
 
 
 def _segments(win: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -923,6 +924,10 @@ def simulate(
     out = np.empty((n_rec, 1 + len(names)))
     rec_names = tuple(controller.record_names)
     rec_units = tuple(getattr(controller, "record_units", ("",) * len(rec_names)))
+    clash = sorted(set(rec_names) & {"t", *names})
+    if clash:
+        raise InputError(f"controller {controller.name!r}: record_names {clash} are names of "
+                         "the run's own signals; name them differently")  # fmt: skip
     crec = np.zeros((n_rec, len(rec_names)))
     cs = np.array(controller.initial_state(), dtype=float)
     cp = np.ascontiguousarray(controller.params(), dtype=float)

@@ -14,6 +14,7 @@ Errors name the user's paths, never the temporary ones.
 from __future__ import annotations
 
 import contextlib
+import glob
 import hashlib
 import json
 import math
@@ -43,12 +44,22 @@ __all__ = [
 
 MANIFEST = "manifest.json"
 """The file that marks a folder as a semiactive result and lists what it holds."""
+JUNK = frozenset({".DS_Store", "Thumbs.db", "desktop.ini"})
+"""Files a file browser may add to any folder: replaced with a result folder, never a reason
+to refuse one."""
 _PARTIAL = ".partial-"
 _OLD = ".old-"
+_PROBE = ".probe-"
 
 
-def _write_error(path, exc: OSError) -> InputError:
-    return InputError(f"cannot write {path} ({exc.strerror or exc})")
+def _write_error(path, exc: OSError, temp: Path | None = None,
+                 final: Path | None = None) -> InputError:  # fmt: skip
+    """One line naming the user's ``path``: the system's reason, with the temporary name
+    ``temp`` (if the reason quotes it) replaced by the ``final`` one."""
+    reason = os.strerror(exc.errno) if exc.errno else str(exc)
+    if temp is not None:
+        reason = reason.replace(str(temp), str(final))
+    return InputError(f"cannot write {path} ({reason})".replace("\n", " "))
 
 
 @contextlib.contextmanager
@@ -65,7 +76,7 @@ def atomic_path(path: str | Path):
             yield tmp
             os.replace(tmp, path)
         except OSError as exc:
-            raise _write_error(path, exc) from None
+            raise _write_error(path, exc, tmp, path) from None
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
@@ -131,20 +142,48 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _sweep_stale(path: Path) -> None:
-    """Remove the temporary siblings of ``path`` left by killed runs (their process is gone)."""
+def _stale(path: Path, kind: str) -> list[Path]:
+    """The siblings ``.{name}{kind}{pid}-...`` of ``path`` whose process is gone, oldest first."""
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        return
-    for prefix in (f".{path.name}{_PARTIAL}", f".{path.name}{_OLD}"):
-        for p in parent.glob(f"{prefix}*"):
-            pid = p.name[len(prefix) :].split("-")[0]
-            if pid.isdigit() and not _alive(int(pid)):
-                if p.is_dir():
-                    shutil.rmtree(p, ignore_errors=True)
-                else:
-                    with contextlib.suppress(OSError):
-                        p.unlink()
+        return []
+    prefix = f".{path.name}{kind}"
+    out = []
+    for p in parent.glob(glob.escape(prefix) + "*"):
+        pid, _, stamp = p.name[len(prefix) :].partition("-")
+        if pid.isdigit() and not _alive(int(pid)):
+            out.append((int(stamp) if stamp.isdigit() else 0, p))
+    return [p for _, p in sorted(out)]
+
+
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        with contextlib.suppress(OSError):
+            p.unlink()
+
+
+def _sweep_stale(path: Path) -> None:
+    """Tidy up after killed runs (their process is gone): a previous result that a run killed
+    between its two renames left aside (only where the atomic exchange is not available) is
+    put back if ``path`` is missing; temporary folders and files are removed."""
+    olds = _stale(path, _OLD)
+    if olds and not path.exists():
+        with contextlib.suppress(OSError):
+            os.rename(olds.pop(), path)  # the newest one is the result that was replaced
+    for p in olds + _stale(path, _PARTIAL) + _stale(path, _PROBE):
+        _remove(p)
+
+
+def _read_manifest(path: Path) -> dict | None:
+    """The manifest of a semiactive result folder, or None if there is no valid one."""
+    with contextlib.suppress(OSError, ValueError):
+        doc = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
+        if (isinstance(doc, dict) and "semiactive" in doc and isinstance(doc.get("command"), str)
+                and isinstance(doc.get("files"), dict)):  # fmt: skip
+            return doc
+    return None
 
 
 def check_output_dir(path: str | Path, option: str = "--out",
@@ -156,18 +195,22 @@ def check_output_dir(path: str | Path, option: str = "--out",
     :class:`InputError` otherwise.
     """
     path = Path(path)
+    here = Path.cwd().resolve()
+    if path.name in ("", ".", "..") or path.resolve() in (here, *here.parents):
+        raise InputError(f"{option} {path}: the current folder or one above it cannot be a "
+                         "result folder (it is replaced whole); name a new folder")  # fmt: skip
+    if path.is_symlink():
+        raise InputError(f"{option} {path}: is a symbolic link; give the folder itself")
     if path.exists() and not path.is_dir():
         raise InputError(f"{option} {path}: is a file; a directory is expected")
     if path.is_dir():
-        entries = {p.name for p in path.iterdir()}
+        entries = {p.name for p in path.iterdir()} - JUNK
         if entries:
             listed = set()
-            manifest = path / MANIFEST
-            if manifest.is_file():
-                with contextlib.suppress(OSError, ValueError, TypeError, AttributeError):
-                    listed = set(json.loads(manifest.read_text(encoding="utf-8"))["files"])
-                    listed.add(MANIFEST)
-            if not listed and entries <= legacy:  # a result of a version without manifests
+            manifest = _read_manifest(path)
+            if manifest is not None:
+                listed = {*manifest["files"], MANIFEST}
+            elif legacy and entries == legacy:  # a whole result of a version before manifests
                 listed = set(entries)
             others = sorted(entries - listed)
             if not listed or others:
@@ -180,7 +223,8 @@ def check_output_dir(path: str | Path, option: str = "--out",
             if not p.is_dir():
                 raise InputError(f"{option} {path}: {p} is a file, not a folder")
             try:  # can we create a folder there? (found now, not after a long run)
-                os.rmdir(tempfile.mkdtemp(prefix=f".{path.name}.probe-", dir=p))
+                probe = f".{path.name}{_PROBE}{os.getpid()}-"
+                os.rmdir(tempfile.mkdtemp(prefix=probe, dir=p))
             except OSError as exc:
                 raise _write_error(path, exc) from None
             break
@@ -253,7 +297,7 @@ class ResultFolder:
     def __init__(self, path: str | Path, command: str, option: str = "--out",
                  legacy: frozenset[str] = frozenset()) -> None:  # fmt: skip
         self.path = check_output_dir(path, option, legacy)
-        self.legacy = legacy
+        self.option, self.legacy = option, legacy
         self.command = command
         self.files: dict[str, dict] = {}
         self._stage: Path | None = None
@@ -284,7 +328,7 @@ class ResultFolder:
         try:
             yield target
         except OSError as exc:
-            raise _write_error(self.path / name, exc) from None
+            raise _write_error(self.path / name, exc, self._stage, self.path) from None
         self.files[name] = {}
 
     def write_bytes(self, name: str, data: bytes) -> None:
@@ -319,13 +363,19 @@ class ResultFolder:
         if not path.exists():
             os.rename(stage, path)
             return
-        check_output_dir(path, legacy=self.legacy)  # still ours (nothing was added meanwhile)
+        check_output_dir(path, self.option, self.legacy)  # still ours: nothing was added
         if _exchange(stage, path):
             shutil.rmtree(stage, ignore_errors=True)  # the stage now holds the old result
             return
+        # no atomic exchange: set the old result aside, then put the new one in place; an error
+        # or Ctrl-C in between puts the old one back (a kill: the next write does)
         old = path.with_name(f".{path.name}{_OLD}{os.getpid()}-{time.time_ns()}")
         os.rename(path, old)
-        os.rename(stage, path)
+        try:
+            os.rename(stage, path)
+        except BaseException:
+            os.rename(old, path)
+            raise
         shutil.rmtree(old, ignore_errors=True)
 
     def __exit__(self, exc_type, exc, tb) -> None:

@@ -18,6 +18,8 @@ controller name is accepted (``semiactive simulate --controller mypkg.sky:Skyhoo
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -34,7 +36,8 @@ __all__ = [
     "check_controller",
 ]
 
-CONTROLLER_INTERFACE = ("name", "kernel", "params", "initial_state", "record_names", "to_config")
+CONTROLLER_INTERFACE = ("name", "kernel", "params", "initial_state", "record_names",
+                        "check_vehicle", "to_config")  # fmt: skip
 """What a controller object must have (the interface of :mod:`semiactive.controllers`)."""
 
 
@@ -97,6 +100,9 @@ def _import_target(target: str, what: str):
     module_name, sep, attr = target.partition(":")
     if not sep or not module_name or not attr:
         raise InputError(f"{what}: expected 'package.module:ClassName', got {target!r}")
+    here = os.getcwd()
+    if here not in sys.path and "" not in sys.path:  # a module in the current folder is found
+        sys.path.append(here)  # (after everything else, as `python -m` would put it first)
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:  # ModuleNotFoundError included
@@ -130,6 +136,9 @@ def check_controller(ctrl, what: str = "controller") -> None:
         raise InputError(f"{what} ({type(ctrl).__name__}): its kernel is not decorated with "
                          "@semiactive.controllers.controller_kernel") from None  # fmt: skip
     names = tuple(ctrl.record_names)
+    if len(set(names)) != len(names) or not all(isinstance(n, str) and n for n in names):
+        raise InputError(f"{what} ({type(ctrl).__name__}): record_names must be distinct "
+                         f"non-empty names, got {names}")  # fmt: skip
     units = tuple(getattr(ctrl, "record_units", ("",) * len(names)))
     if len(units) != len(names):
         raise InputError(f"{what} ({type(ctrl).__name__}): {len(names)} record_names but "

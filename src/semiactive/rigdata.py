@@ -214,12 +214,11 @@ def load_csv(
     unit taken as SI, other columns ignored). A constant ``current`` [A] or ``voltage`` [V] is
     used when the file has no ``i``/``v`` column. See the module docstring for the columns.
     """
-    table = read_csv_table(path, RIG_COLUMNS, what="rig test", min_rows=3)
+    table = read_csv_table(path, RIG_COLUMNS, what="rig test", min_rows=3, extra="error")
     col = table.columns
     path = Path(path)
     if "v" in col and "i" in col:
-        raise InputError(f"{path} line {int(table.lines[0]) - 1}: give a v or an i column, "
-                         "not both")  # fmt: skip
+        raise InputError(f"{path} line {table.header_line}: give a v or an i column, not both")
     t = col["t"]
     _check_time(path, t)
     resistance = check_positive("resistance", resistance)
