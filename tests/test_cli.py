@@ -130,7 +130,7 @@ def test_step_beyond_the_stable_range_exits_3_and_writes_nothing(tmp_path, capsy
     code, stdout, err = run(capsys, "simulate", "--road", "bump", "--dt", dt, "--out", str(out))
     lines = err.strip().splitlines()
     assert code == 3, err
-    assert lines[-1].startswith("semiactive: simulation failed") or "beyond the stable" in lines[-1]
+    assert lines[-1].startswith("semiactive: simulation failed")
     assert "needs dt <=" in lines[-1] and "Traceback" not in err
     assert not out.exists()
 

@@ -492,7 +492,8 @@ def main(argv: list[str] | None = None) -> int:
         _echo(f"semiactive: error: {exc.filename or ''}: {exc.strerror or exc}")
         return EXIT_BAD_INPUT
     except SimulationError as exc:
-        _echo(f"semiactive: {exc}".replace("\n", " "))
+        msg = str(exc) if str(exc).startswith("simulation failed") else f"simulation failed: {exc}"
+        _echo(f"semiactive: {msg}".replace("\n", " "))
         return EXIT_SIMULATION_FAILED
     return rv if isinstance(rv, int) else 0
 
