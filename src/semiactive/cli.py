@@ -276,14 +276,14 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
     Figs 3-9 and report.html."""
     import time
 
-    from .errors import check_positive
+    from .errors import check_positive, check_seed
     from .io import ResultFolder, check_output_dir
 
     t_start = time.perf_counter()
     if dt is not None:
         check_positive("--dt", dt)
-    if seed is not None and seed < 0:
-        raise InputError(f"--seed must be a non-negative integer, got {seed}")
+    if seed is not None:
+        check_seed("--seed", seed)
     check_output_dir(out_dir, legacy=LEGACY["paper"])
     over = {k: v for k, v in (("seed", seed), ("dt", dt)) if v is not None}
     if names is not None:
@@ -388,7 +388,7 @@ def _check_out_file(path: str, option: str) -> None:
 def identify(files, dataset, current, resistance, offset, out_file, plot_dir, source) -> None:
     """Identify the modified LuGre model (2)-(3) from rig tests FILES (UTFSM .txt or .csv)
     and/or a shipped --dataset."""
-    from .io import ResultFolder, atomic_path, check_output_dir
+    from .io import ResultFolder, check_output_dir, write_text_atomic
 
     _check_out_file(out_file, "--out")
     if plot_dir:
@@ -433,11 +433,9 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
         with ResultFolder(plot_dir, "identify", "--plots") as folder:
             for name, png in figs.items():
                 folder.write_bytes(name, png)
-            with atomic_path(out_file) as tmp:
-                Path(tmp).write_text(text, encoding="utf-8")
+            write_text_atomic(out_file, text)
     else:
-        with atomic_path(out_file) as tmp:
-            Path(tmp).write_text(text, encoding="utf-8")
+        write_text_atomic(out_file, text)
     click.echo(f"wrote {out_file}" + (f" and {len(figs)} plots in {plot_dir}" if plot_dir else ""))
 
 

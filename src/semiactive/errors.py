@@ -8,6 +8,7 @@ command-line interface turns :class:`InputError` into exit status 2 and one line
 from __future__ import annotations
 
 import math
+import numbers
 from enum import IntEnum
 
 __all__ = [
@@ -17,6 +18,7 @@ __all__ = [
     "check_positive",
     "check_nonnegative",
     "check_finite",
+    "check_seed",
 ]
 
 
@@ -70,6 +72,14 @@ def check_finite(name: str, value: float) -> float:
     if not math.isfinite(x):
         raise InputError(f"{name} must be finite, got {value!r}")
     return x
+
+
+def check_seed(name: str, value) -> int:
+    """Return ``int(value)`` or raise :class:`InputError` unless it is an integer >= 0 (a
+    Python or NumPy integer, not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+        raise InputError(f"{name} must be a non-negative integer, got {value!r}")
+    return int(value)
 
 
 def check_positive(name: str, value: float) -> float:

@@ -231,6 +231,15 @@ def check_output_dir(path: str | Path, option: str = "--out",
     return path
 
 
+def _sha256(path: Path) -> str:
+    """SHA-256 of a file, read a MB at a time."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def verify_result_folder(path: str | Path) -> list[str]:
     """What is wrong with a result folder (empty list: it is whole): a missing or unreadable
     :data:`MANIFEST`, a listed file missing or with another size or SHA-256, a file not
@@ -246,8 +255,7 @@ def verify_result_folder(path: str | Path) -> list[str]:
         if not p.is_file():
             problems.append(f"{p}: listed but missing")
             continue
-        h = hashlib.sha256(p.read_bytes()).hexdigest()
-        if p.stat().st_size != meta.get("bytes") or h != meta.get("sha256"):
+        if p.stat().st_size != meta.get("bytes") or _sha256(p) != meta.get("sha256"):
             problems.append(f"{p}: not the file the manifest lists")
     extra = sorted({q.name for q in path.iterdir()} - set(files) - {MANIFEST})
     problems += [f"{path / n}: not in the manifest" for n in extra]
@@ -349,11 +357,7 @@ class ResultFolder:
         files = {}
         for name in sorted(self.files):
             p = self._stage / name
-            h = hashlib.sha256()
-            with open(p, "rb") as fh:
-                for block in iter(lambda fh=fh: fh.read(1 << 20), b""):
-                    h.update(block)
-            files[name] = {"bytes": p.stat().st_size, "sha256": h.hexdigest()}
+            files[name] = {"bytes": p.stat().st_size, "sha256": _sha256(p)}
         return {"semiactive": __version__, "command": self.command,
                 "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": files}  # fmt: skip
 

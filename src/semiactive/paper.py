@@ -19,7 +19,7 @@ import numpy as np
 from .adaptive import ESTIMATE_NAMES, AdaptiveController, AdaptiveGains, true_estimates
 from .dampers import ModifiedLuGre, default_damper, load_damper
 from .engine import SimulationError, SimulationResult, check_step, simulate
-from .errors import InputError, check_nonnegative, check_positive
+from .errors import InputError, check_nonnegative, check_positive, check_seed
 from .hinf import HinfWeights
 from .metrics import improvement
 from .registry import CONTROLLERS, ControllerSetup
@@ -88,8 +88,7 @@ class PaperConfig:
     def __post_init__(self) -> None:
         check_positive("dt", self.dt)
         check_nonnegative("adapt_until", self.adapt_until)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
+        object.__setattr__(self, "seed", check_seed("seed", self.seed))
         if not self.controllers:
             raise InputError("controllers: give at least one")
         for name in self.controllers:

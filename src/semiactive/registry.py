@@ -195,14 +195,17 @@ class Registry:
         """Build the controller ``setup.name`` (a registered name or ``"module:Class"``) for
         ``setup.vehicle``; every problem is an :class:`InputError` naming it."""
         name = what = setup.name
-        vehicles = None if ":" in name else self.get(name).vehicles
+        entry = None if ":" in name else self.get(name)
+        vehicles = None if entry is None else entry.vehicles
         vehicle_name = getattr(setup.vehicle, "name", "?")
         if vehicles is not None and vehicle_name not in vehicles:  # known without importing
             cars = " or ".join(vehicles)
             raise InputError(f"{self.kind} {what!r} is designed for the {cars} car, not the "
                              f"{vehicle_name} car (use passive or constant)")  # fmt: skip
-        target = name if ":" in name else self.get(name).target
-        builder = _import_target(target, f"{self.kind} {name!r}" if ":" in name else name)
+        if entry is None:
+            builder = _import_target(name, f"{self.kind} {name!r}")
+        else:
+            builder = _import_target(entry.target, name)
         from .controllers import Controller
 
         if isinstance(builder, type):

@@ -38,7 +38,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError, check_finite, check_nonnegative, check_positive
+from .errors import InputError, check_finite, check_nonnegative, check_positive, check_seed
 
 __all__ = [
     "Road",
@@ -97,15 +97,6 @@ def _times(t: ArrayLike) -> np.ndarray:
         bad = arr[~np.isfinite(arr)].flat[0]
         raise InputError(f"road times must be finite, got {bad!r}")
     return arr
-
-
-def _check_seed(value: Any) -> int:
-    """Return ``int(value)`` or raise :class:`InputError` unless it is an integer >= 0."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise InputError(f"seed must be a non-negative integer, got {value!r}")
-    if value < 0:
-        raise InputError(f"seed must be a non-negative integer, got {value!r}")
-    return int(value)
 
 
 def _child_seeds(seed: int, n: int) -> list[int]:
@@ -281,7 +272,7 @@ def _kernels():
 
 def _ou_fields(obj: Any) -> None:
     """Validate and normalise the fields ``seed``, ``dt_road``, ``t_start`` of an OU road."""
-    object.__setattr__(obj, "seed", _check_seed(obj.seed))
+    object.__setattr__(obj, "seed", check_seed("seed", obj.seed))
     object.__setattr__(obj, "dt_road", check_positive("dt_road", obj.dt_road))
     object.__setattr__(obj, "t_start", check_nonnegative("t_start", obj.t_start))
 
@@ -687,7 +678,7 @@ class PaperRoad(Road):
     """Length of the half-cosine fade-out of the adaptation road [s]."""
 
     def __post_init__(self) -> None:
-        seed = _check_seed(self.seed)
+        seed = check_seed("seed", self.seed)
         object.__setattr__(self, "seed", seed)
         match = _RANDOM_RE.match(self.random) if isinstance(self.random, str) else None
         if match is None:
@@ -890,7 +881,7 @@ def make_road(spec: str, seed: int = 0) -> Road:
     low = s.lower()
     if low.endswith(".csv"):
         return CsvRoad.from_file(s)
-    seed = _check_seed(seed)
+    seed = check_seed("seed", seed)
     if low == "paper":
         return PaperRoad(seed=seed)
     if low == "paper-random":
