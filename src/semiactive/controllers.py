@@ -10,8 +10,9 @@ same small interface:
   with the step index ``k``, time ``t`` [s], step ``dt`` [s], the measurements ``meas`` (the
   vehicle's :meth:`~semiactive.vehicles.Vehicle.measurement_layout`: ``q``, ``q'``, the road
   inputs ``d``, then per damper its stroke, rod velocity and the force a load cell reads at
-  ``t_k`` while the previous voltage still acts; for the quarter car
-  ``[x1, x2, x1', x2', d, x, x', f_meas]``, :data:`QUARTER_MEAS`), the controller's parameters
+  ``t_k`` while the previous voltage still acts, then the body accelerometers' readings; for
+  the quarter car ``[x1, x2, x1', x2', d, x, x', f_meas, x2'']``, :data:`QUARTER_MEAS`), the
+  controller's parameters
   ``p`` (read only), its state ``s`` (updated in place), the output ``v`` (one wanted voltage
   [V] per damper, to be written) and ``rec``, a row where it may store internal signals (the
   engine keeps the rows of the recorded steps). The engine clips each voltage to
@@ -58,11 +59,15 @@ __all__ = [
     "make_controller",
 ]
 
-QUARTER_MEAS = Layout(x1=1, x2=1, x1_dot=1, x2_dot=1, d=1, stroke=1, stroke_dot=1, f_meas=1)
-"""The quarter car's measurement vector (m, m, m/s, m/s, m, m, m/s, N): the paper's five known
-signals, the damper's stroke ``x2 - x1`` and rod velocity, and the load cell's force reading
-(for controllers that use a force sensor). The same as ``QuarterCar().measurement_layout()``."""
-M_X1, M_X2, M_X1D, M_X2D, M_D, M_X, M_XD, M_F = (QUARTER_MEAS.offset(n) for n in QUARTER_MEAS.sizes)
+QUARTER_MEAS = Layout(x1=1, x2=1, x1_dot=1, x2_dot=1, d=1, stroke=1, stroke_dot=1, f_meas=1,
+                      x2_ddot=1)  # fmt: skip
+"""The quarter car's measurement vector (m, m, m/s, m/s, m, m, m/s, N, m/s^2): the paper's five
+known signals, the damper's stroke ``x2 - x1`` and rod velocity, the load cell's force reading
+(for controllers that use a force sensor) and the body accelerometer's reading ``x2''``; the
+last two are what the sensors read at ``t_k``, while the previous voltage still acts. The same
+as ``QuarterCar().measurement_layout()``."""
+M_X1, M_X2, M_X1D, M_X2D, M_D, M_X, M_XD, M_F, M_A2 = (QUARTER_MEAS.offset(n) for n in
+                                                      QUARTER_MEAS.sizes)  # fmt: skip
 
 
 _KERNELS: dict[type, object] = {}
@@ -82,7 +87,7 @@ def controller_kernel(fn):
     ... def half_volt(k, t, dt, meas, p, s, v, rec):
     ...     v[:] = 0.5
     >>> v = np.zeros(1)
-    >>> half_volt(0, 0.0, 1e-4, np.zeros(8), np.zeros(0), np.zeros(0), v, np.zeros(0))
+    >>> half_volt(0, 0.0, 1e-4, np.zeros(9), np.zeros(0), np.zeros(0), v, np.zeros(0))
     >>> v
     array([0.5])
     """

@@ -263,7 +263,9 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
                     xh[j] = x[j]
                 _classify(qh, uh, xh, road, c0, wheel, wheel_road, vel_max, k, status)
             break
-        # -- measurements and the controller
+        # -- measurements (what the sensors read at t_k: the force and the accelerations with
+        #    the previous voltages) and the controller
+        _accelerations(dims, dampers, q, u, road, c0, AQ, AU, BF, BD, HT, S, veff, f, a)
         for i in range(n):
             meas[i] = q[i]
             meas[n + i] = u[i]
@@ -272,8 +274,12 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
         for j in range(m):
             meas[2 * n + r + j] = x[j]
             meas[2 * n + r + m + j] = xd[j]
-            meas[2 * n + r + 2 * m + j] = damper_force(dampers, j, S, _NS * j, x[j], xd[j],
-                                                       veff[j])  # fmt: skip
+            meas[2 * n + r + 2 * m + j] = f[j]
+        for b in range(nb):
+            ab = 0.0
+            for i in range(n):
+                ab += body[b, i] * a[i]
+            meas[2 * n + r + 3 * m + b] = ab
         controller_step(ctrl, k, t, h, meas, cp, cs, vcmd, crow)
         for j in range(m):
             vj = vcmd[j]
@@ -940,7 +946,7 @@ def simulate(
                      for d in dampers])  # fmt: skip
     vmax = np.array([float(d.v_max) for d in dampers])
     dims = ((0.0,) * nq, (0.0,) * nr, (0.0,) * m, (0.0,) * (_NS * m), (0.0,) * (nq * nq),
-            (0.0,) * (nq * nr), (0.0,) * (nq * m), (0.0,) * (2 * nq + nr + 3 * m),
+            (0.0,) * (nq * nr), (0.0,) * (nq * m), (0.0,) * (2 * nq + nr + 3 * m + len(body)),
             (0.0,) * len(rec_names), (0.0,) * int(has_coil))  # fmt: skip
     dps = tuple(d.kernel_params() for d in dampers)
     cache = cacheable(type(token)) and all(d.kernel.cacheable for d in dampers)

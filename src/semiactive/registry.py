@@ -86,7 +86,8 @@ class ControllerEntry:
     vehicles : tuple of str or None
         Names of the vehicles it is designed for (``None``: any).
     tags : tuple of str
-        Groups it belongs to: ``"paper"`` = run by the paper's experiment by default.
+        Groups it belongs to: ``"paper"`` = run by the paper's experiment by default,
+        ``"benchmark"`` = a standard semi-active law (:mod:`semiactive.laws`).
     """
 
     name: str
@@ -224,7 +225,7 @@ class Registry:
 
 CONTROLLERS = Registry("controller")
 """Every controller the command line, ``paper`` and the experiments know, by name."""
-_Q, _P = ("quarter",), ("paper",)
+_Q, _P, _B = ("quarter",), ("paper",), ("benchmark",)
 for _name, _target, _summary, _cars, _tags in (
     ("passive", "semiactive.controllers:Passive", "MR damper attached, not energised: v = 0",
      None, _P),
@@ -238,5 +239,19 @@ for _name, _target, _summary, _cars, _tags in (
      "adaptive, objective on the body (the actuated direction)", _Q, _P),
     ("adaptive-composite", "semiactive.adaptive:AdaptiveController",
      "adaptive-body plus composite adaptation with a force sensor", _Q, _P),
+    ("skyhook-onoff", "semiactive.laws:SkyhookOnOff",
+     "two-state skyhook: v_max when x2' x' > 0 (Karnopp et al., 1974)", _Q, _B),
+    ("skyhook", "semiactive.laws:HookController",
+     "continuous skyhook force c_sky x2', inverse model (34)", _Q, _B),
+    ("groundhook", "semiactive.laws:HookController",
+     "continuous groundhook force -c_gnd x1', inverse model (34)", _Q, _B),
+    ("hybrid", "semiactive.laws:HookController",
+     "blend alpha of skyhook and groundhook (Ahmadian et al., 2004)", _Q, _B),
+    ("add", "semiactive.laws:ADD",
+     "acceleration-driven damping: v_max when x2'' x' > 0 (Savaresi et al., 2005)", _Q, _B),
+    ("sh-add", "semiactive.laws:SHADD",
+     "mixed skyhook / ADD switched at alpha (Savaresi and Spelta, 2007)", _Q, _B),
+    ("lqr-clipped", "semiactive.laws:LQRClipped",
+     "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", _Q, _B),
 ):  # fmt: skip
     CONTROLLERS.register(_name, _target, _summary, _cars, _tags)

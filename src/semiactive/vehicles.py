@@ -193,9 +193,13 @@ class Vehicle:
     def measurement_layout(self) -> Layout:
         """Layout of the measurement vector a controller kernel receives at every step:
         ``q``, ``q'``, the road inputs ``d``, then per damper its stroke ``x``, rod velocity
-        ``x'`` and the load cell's force reading ``f_meas`` (SI units)."""
+        ``x'`` and the load cell's force reading ``f_meas``, then the body accelerometers'
+        readings ``q''`` of the body coordinates (SI units). Every element is what a sensor
+        reads at ``t_k``, before the controller's new command acts: the force and the
+        accelerations are those of the state at ``t_k`` with the previous voltages."""
         n, r, m = self.n_dof, len(self.road_inputs()), self.n_dampers
-        return Layout(q=n, q_dot=n, d=r, stroke=m, stroke_dot=m, f_meas=m)
+        nb = len(self.body_coordinates)
+        return Layout(q=n, q_dot=n, d=r, stroke=m, stroke_dot=m, f_meas=m, body_ddot=nb)
 
     def measurement_names(self) -> list[str]:
         """One name per element of the measurement vector (see :meth:`measurement_layout`)."""
@@ -203,6 +207,7 @@ class Vehicle:
         names += [ri.name for ri in self.road_inputs()]
         for base in ("stroke", "stroke_dot", "f_meas"):
             names += [self.damper_signal(base, j) for j in range(self.n_dampers)]
+        names += [f"{self.coordinates[b]}_ddot" for b in self.body_coordinates]
         return names
 
     def velocity_bounds(self) -> np.ndarray:

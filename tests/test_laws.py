@@ -1,0 +1,178 @@
+"""The standard semi-active laws: each on scripted measurements with hand-checked voltages, the
+inverse model tracking a feasible wanted force, the LQR design against its Riccati equation,
+and the body accelerometer reading what the engine integrates."""
+
+import math
+
+import numpy as np
+import pytest
+
+from semiactive import QuarterCar, simulate
+from semiactive.controllers import QUARTER_MEAS, make_controller
+from semiactive.dampers import default_damper
+from semiactive.laws import ADD, HOOK_PARAMS, SHADD, HookController, SkyhookOnOff, lqr_gain
+from semiactive.registry import CONTROLLERS
+from semiactive.roads import BumpRoad, ISO8608Road
+
+LAWS = ("skyhook-onoff", "skyhook", "groundhook", "hybrid", "add", "sh-add", "lqr-clipped")
+
+
+def meas(x1=0.0, x2=0.0, x1d=0.0, x2d=0.0, d=0.0, a2=0.0):
+    return QUARTER_MEAS.pack(x1=x1, x2=x2, x1_dot=x1d, x2_dot=x2d, d=d, stroke=x2 - x1,
+                             stroke_dot=x2d - x1d, f_meas=0.0, x2_ddot=a2)  # fmt: skip
+
+
+def step(ctrl, m, s=None, dt=1e-4):
+    v, rec = np.zeros(1), np.zeros(len(ctrl.record_names))
+    s = ctrl.initial_state() if s is None else s
+    ctrl.kernel(0, 0.0, dt, m, ctrl.params(), s, v, rec)
+    return float(v[0]), rec
+
+
+def test_every_law_is_in_the_registry_with_its_sensors_documented():
+    import semiactive.laws as laws
+
+    assert set(LAWS) <= set(CONTROLLERS.names(tag="benchmark"))
+    for name in LAWS:
+        assert f"``{name}``" in laws.__doc__ and make_controller(name).name == name
+
+
+@pytest.mark.parametrize(
+    ("x2d", "x1d", "expected"),
+    [(0.3, 0.1, 5.0), (0.3, 0.5, 0.0), (-0.3, -0.1, 5.0), (-0.3, -0.5, 0.0), (0.0, -1.0, 0.0),
+     (0.2, 0.2, 0.0)],
+)  # fmt: skip
+def test_skyhook_onoff(x2d, x1d, expected):
+    """v_max exactly when x2' (x2' - x1') > 0 (0 on the boundary)."""
+    assert step(SkyhookOnOff(5.0), meas(x1d=x1d, x2d=x2d))[0] == expected
+
+
+@pytest.mark.parametrize(
+    ("a2", "x2d", "x1d", "expected"),
+    [(1.0, 0.0, -0.1, 5.0), (1.0, 0.5, 0.6, 0.0), (-2.0, 0.1, 0.3, 5.0), (-2.0, -0.1, -0.3, 0.0),
+     (0.0, 0.2, 0.0, 0.0)],
+)  # fmt: skip
+def test_add(a2, x2d, x1d, expected):
+    """v_max exactly when x2'' (x2' - x1') > 0: the accelerometer, not the velocity, decides."""
+    assert step(ADD(5.0), meas(a2=a2, x1d=x1d, x2d=x2d))[0] == expected
+
+
+def test_sh_add_switches_at_alpha():
+    ctrl = SHADD(5.0, alpha=2.0)
+    # slow: |x2''| = 1 < alpha |x2'| = 2 -> skyhook rule (x2' x' = 1 * 1 > 0 -> on), although
+    # ADD would say off (x2'' x' < 0)
+    v, rec = step(ctrl, meas(a2=-1.0, x2d=1.0, x1d=0.0))
+    assert v == 5.0 and rec.tolist() == [1.0, 0.0]
+    # fast: |x2''| = 3 > 2 -> ADD rule (x2'' x' = -3 < 0 -> off), although skyhook says on
+    v, rec = step(ctrl, meas(a2=-3.0, x2d=1.0, x1d=0.0))
+    assert v == 0.0 and rec.tolist() == [0.0, 1.0]
+    v, rec = step(ctrl, meas(a2=3.0, x2d=1.0, x1d=0.0))
+    assert v == 5.0 and rec.tolist() == [1.0, 1.0]
+    assert SHADD.from_setup(_setup("sh-add")).alpha == pytest.approx(math.sqrt(16e3 / 300))
+
+
+def _setup(name):
+    from semiactive.registry import ControllerSetup
+
+    return ControllerSetup(name, QuarterCar(), default_damper(), 1e-4)
+
+
+def test_hook_forces_are_wanted_only_where_dissipative():
+    d = default_damper()
+    sky = HookController(d, alpha=1.0, c_sky=2000.0, c_gnd=1000.0)
+    gnd = HookController(d, alpha=0.0, c_sky=2000.0, c_gnd=1000.0, name="groundhook")
+    hyb = HookController(d, alpha=0.25, c_sky=2000.0, c_gnd=1000.0, name="hybrid")
+    m = meas(x2d=0.2, x1d=-0.1)  # x' = 0.3: sky force 2000*0.2 = 400 N, gnd -1000*-0.1 = 100 N
+    assert step(sky, m)[1][0] == pytest.approx(400.0)
+    assert step(gnd, m)[1][0] == pytest.approx(100.0)
+    assert step(hyb, m)[1][0] == pytest.approx(0.25 * 400 + 0.75 * 100)
+    m = meas(x2d=0.2, x1d=0.5)  # x' = -0.3: sky wants +400 N (not dissipative) -> 0; gnd
+    assert step(sky, m)[1][0] == 0.0  # wants -500 N, dissipative
+    assert step(gnd, m)[1][0] == pytest.approx(-500.0)
+    assert step(hyb, m)[1][0] == pytest.approx(0.75 * -500.0)
+    # the voltage is the inverse model's (34) for the wanted force with z^ = 0 here
+    f_c = 400.0
+    v, _ = step(sky, meas(x2d=0.2, x1d=-0.1))
+    assert v == pytest.approx(d.inverse(f_c, 0.0, 0.3))
+    p = HOOK_PARAMS.unpack(sky.params())
+    assert p["alpha"] == 1.0 and p["c_sky"] == 2000.0 and p["v_max"] == d.v_max
+
+
+def test_default_hook_gains_damp_the_modes_at_0707():
+    car = QuarterCar()
+    ctrl = make_controller("skyhook")
+    assert ctrl.c_sky == pytest.approx(2 / math.sqrt(2) * math.sqrt(car.k2 * car.m2))
+    assert ctrl.c_gnd == pytest.approx(2 / math.sqrt(2) * math.sqrt(car.k1 * car.m1))
+    assert make_controller("hybrid").alpha == 0.5 and make_controller("groundhook").alpha == 0.0
+
+
+def test_continuous_skyhook_produces_its_wanted_force_where_feasible():
+    """Where the wanted force needs a voltage strictly inside (0, v_max), the damper's force
+    (the engine's, with the true z) equals it up to the observer's error."""
+    res = simulate(ISO8608Road("C", seed=5), make_controller("skyhook"), duration=5.0)
+    v, f, fc = res.v, res.f, res.record["f_c"]
+    inside = (v > 0.05) & (v < res.damper.v_max - 0.05)
+    assert inside.sum() > 1000
+    err = np.abs(f[inside] - fc[inside])
+    assert np.max(err) < 0.02 * np.max(np.abs(f)), np.max(err)
+
+
+def test_lqr_gain_solves_its_riccati_equation():
+    """K = R^-1 (B^T P + N^T) with P from SciPy's CARE (an independent solver), and the
+    closed loop with the ideal LQR force is stable and better than passive in its own cost."""
+    from scipy.linalg import solve_continuous_are
+
+    from semiactive.hinf import HinfWeights
+
+    car, w = QuarterCar(), HinfWeights()
+    K = lqr_gain(car, w)
+    M, C, Ks, H, L = car.matrices()
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ Ks, -Minv @ C]])
+    B = np.vstack([np.zeros((2, 1)), -Minv @ H])
+    Cz = np.vstack([w.acc * A[3], w.susp * np.array([-1.0, 1, 0, 0]),
+                    w.tyre * np.array([1.0, 0, 0, 0])])  # fmt: skip
+    Dz = np.vstack([w.acc * B[3], [[0.0]], [[0.0]]])
+    Q, N, R = Cz.T @ Cz, Cz.T @ Dz, Dz.T @ Dz + w.force**2
+    P = solve_continuous_are(A, B, Q, R, s=N)
+    np.testing.assert_allclose(K, (np.linalg.solve(R, B.T @ P + N.T)).ravel(), rtol=1e-8)
+    assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
+
+
+def test_lqr_clipped_applies_its_gain_and_clips():
+    ctrl = make_controller("lqr-clipped")
+    K = ctrl.K
+    m = meas(x1=0.01, x2=0.02, x1d=0.1, x2d=-0.2, d=0.005)
+    xi = np.array([0.01 - 0.005, 0.02 - 0.005, 0.1, -0.2])
+    _, rec = step(ctrl, m)
+    assert rec[0] == pytest.approx(-K @ xi)
+    xd = -0.3
+    assert rec[1] == (rec[0] if rec[0] * xd > 0 else 0.0)
+
+
+def test_the_accelerometer_reads_the_acceleration_at_t_k_with_the_previous_voltage():
+    """The measured x2'' equals the engine's body acceleration of the state at t_k with the
+    voltage of the step before (recorded x2_ddot uses the new voltage: they agree where the
+    voltage did not change)."""
+    from dataclasses import dataclass
+
+    from semiactive.controllers import M_A2, Controller, controller_kernel
+
+    @controller_kernel
+    def _spy(k, t, dt, meas, p, s, v, rec):
+        rec[0] = meas[M_A2]
+        v[0] = 2.5 if (k // 50) % 2 else 0.0
+
+    @dataclass(frozen=True)
+    class Spy(Controller):
+        name = "spy"
+        kernel = staticmethod(_spy)
+        record_names = ("a_meas",)
+        record_units = ("m/s^2",)
+
+    res = simulate(BumpRoad(), Spy(), duration=1.0)
+    a_meas, a_rec, v = res.record["a_meas"], res.x2_ddot, res.v
+    same = np.flatnonzero(np.diff(v) == 0) + 1  # steps where the voltage was kept
+    np.testing.assert_allclose(a_meas[same], a_rec[same], rtol=1e-12, atol=1e-12)
+    changed = np.flatnonzero(np.diff(v) != 0) + 1
+    assert np.max(np.abs(a_meas[changed] - a_rec[changed])) > 1e-3  # the voltage's effect
