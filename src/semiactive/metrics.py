@@ -36,6 +36,11 @@ from .errors import InputError
 
 __all__ = [
     "INDEX_NAMES",
+    "WK",
+    "comfort_indices",
+    "iso2631_wk",
+    "standard_indices",
+    "wk_weighted",
     "UNDEFINED_REASONS",
     "improvement",
     "improvement_table",
@@ -181,4 +186,86 @@ def improvement_table(values: dict, ref: str, names=INDEX_NAMES) -> dict:
             stage: {j: improvement(values[ref][stage][j], js[j]) for j in names}
             for stage, js in stages.items()
         }
+    return out
+
+
+# -- standard comfort and road-holding metrics ---------------------------------------------------
+WK = {"f1": 0.4, "f2": 100.0, "f3": 12.5, "f4": 12.5, "Q4": 0.63, "f5": 2.37, "Q5": 0.91,
+      "f6": 3.35, "Q6": 0.91}  # fmt: skip
+"""Parameters [Hz] of the ISO 2631-1 Wk weighting (vertical whole-body), as ISO 8041 defines
+its analog filter: band limits f1, f2 (second-order Butterworth), acceleration-velocity
+transition f3, f4, Q4, upward step f5, Q5, f6, Q6; gain 1."""
+
+
+def iso2631_wk(f_hz) -> np.ndarray:
+    """Complex response of the ISO 2631-1 Wk weighting at the frequencies ``f_hz`` [Hz]:
+    ``H(s) = Hh Hl Ht Hs`` with ``Hh = s^2 / (s^2 + sqrt2 w1 s + w1^2)``,
+    ``Hl = w2^2 / (s^2 + sqrt2 w2 s + w2^2)``, ``Ht = (w4^2 / w3) (s + w3) / (s^2 + w4 s / Q4 +
+    w4^2)``, ``Hs = (s^2 + w5 s / Q5 + w5^2) / (s^2 + w6 s / Q6 + w6^2)``, ``w_i = 2 pi f_i``
+    (:data:`WK`).
+
+    Examples
+    --------
+    >>> round(float(abs(iso2631_wk(5.0))), 3)   # the standard's table: 1.039
+    1.039
+    """
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    w = {k: 2.0 * np.pi * v for k, v in WK.items() if k.startswith("f")}
+    hh = s**2 / (s**2 + math.sqrt(2.0) * w["f1"] * s + w["f1"] ** 2)
+    hl = w["f2"] ** 2 / (s**2 + math.sqrt(2.0) * w["f2"] * s + w["f2"] ** 2)
+    ht = (w["f4"] ** 2 / w["f3"]) * (s + w["f3"]) / (s**2 + w["f4"] * s / WK["Q4"] + w["f4"] ** 2)
+    hs = (s**2 + w["f5"] * s / WK["Q5"] + w["f5"] ** 2) / (
+        s**2 + w["f6"] * s / WK["Q6"] + w["f6"] ** 2)  # fmt: skip
+    return hh * hl * ht * hs
+
+
+def wk_weighted(a: np.ndarray, dt: float) -> np.ndarray:
+    """The Wk-weighted acceleration of the uniformly sampled ``a`` [m/s^2] (sample time ``dt``
+    [s]), filtered in the frequency domain by :func:`iso2631_wk` (no discretization error; the
+    record is padded with zeros to twice its length so that the filter does not wrap around)."""
+    a = np.asarray(a, dtype=float)
+    n = a.size
+    spec = np.fft.rfft(a, 2 * n)
+    return np.fft.irfft(spec * iso2631_wk(np.fft.rfftfreq(2 * n, dt)), 2 * n)[:n]
+
+
+def comfort_indices(a: np.ndarray, dt: float) -> dict[str, float]:
+    """ISO 2631-1 comfort of a body acceleration record: ``a_w`` [m/s^2], the RMS of the
+    Wk-weighted acceleration, and the vibration dose value ``vdv`` [m/s^1.75],
+    ``(int a_w(t)^4 dt)^(1/4)``."""
+    aw = wk_weighted(a, dt)
+    return {"a_w": float(np.sqrt(np.mean(aw**2))), "vdv": float((np.sum(aw**4) * dt) ** 0.25)}
+
+
+def standard_indices(result, t0: float = -np.inf, t1: float = np.inf,
+                     resistance: float | None = None) -> dict[str, float]:  # fmt: skip
+    """The standard comfort and road-holding metrics of a quarter-car run over ``t0 <= t <=
+    t1`` (from its record, which must be uniformly sampled):
+
+    * ``a_w`` [m/s^2] and ``vdv`` [m/s^1.75]: ISO 2631-1 (:func:`comfort_indices`) of ``x2''``;
+    * ``tyre_load`` [-]: RMS dynamic tyre load ``k1 (x1 - d)`` over the static load
+      ``(m1 + m2) g`` (road holding; 1 would mean the wheel leaves the road);
+    * ``susp_rms``, ``susp_peak`` [m]: RMS and largest ``|x2 - x1|`` (rattle space);
+    * ``power`` [W]: mean electric power ``v^2 / R`` of the coil (``R`` = ``resistance``,
+      default the RD-1005-3's 5 ohm).
+    """
+    from .rigdata import DEFAULT_RESISTANCE
+
+    car = result.vehicle
+    if car is None or car.name != "quarter":
+        raise InputError("standard_indices: a quarter-car result is needed")
+    t = np.asarray(result.t)
+    m = (t >= t0) & (t <= t1)
+    if m.sum() < 2:
+        raise InputError(f"standard_indices: fewer than 2 samples in [{t0}, {t1}] s")
+    dt = float(result.record_dt)
+    sig = result.signals
+    x1, x2, d = sig["x1"][m], sig["x2"][m], sig["d"][m]
+    stroke = x2 - x1
+    r = DEFAULT_RESISTANCE if resistance is None else float(resistance)
+    out = comfort_indices(sig["x2_ddot"][m], dt)
+    out["tyre_load"] = float(np.sqrt(np.mean((car.k1 * (x1 - d)) ** 2)) / car.weight)
+    out["susp_rms"] = float(np.sqrt(np.mean(stroke**2)))
+    out["susp_peak"] = float(np.max(np.abs(stroke)))
+    out["power"] = float(np.mean(sig["v"][m] ** 2) / r)
     return out
