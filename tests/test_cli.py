@@ -71,7 +71,7 @@ BAD = [
     (["--duration", "0"], "duration"),
     (["--duration", "-3"], "duration"),
     (["--road", "gravel"], "unknown road"),
-    (["--controller", "skyhook"], "unknown controller"),
+    (["--controller", "skyhoook"], "unknown controller"),
     (["--controller", "constant", "--voltage", "-1"], "voltage"),
     (["--param", "m2=-300"], "m2"),
     (["--param", "sigma_0=-1"], "sigma_0"),

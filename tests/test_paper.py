@@ -97,7 +97,7 @@ def test_config_file(tmp_path, capsys):
     [
         ("speed = 3\n", "unknown key 'speed'"),
         ("[car]\nmass = 3\n", "unknown key"),
-        ('controllers = ["skyhook"]\n', "unknown controller"),
+        ('controllers = ["skyhoook"]\n', "unknown controller"),
         ("[car]\nm2 = -3.0\n", "m2 = -3.0 kg is outside"),
         ("[gains]\nK = [1.0]\n", "gains.K needs 2 values"),
         ("seed = = 3\n", "not valid TOML"),
