@@ -31,3 +31,55 @@ def test_linear_car_gains_are_its_transfer_functions():
 def test_bad_frequencies():
     with pytest.raises(InputError, match="positive numbers"):
         frequency_response(make_controller("passive"), [1.0, -2.0])
+
+
+def _resp(f, acc, tyre=None):
+    from semiactive.frequency import FrequencyResponse
+
+    f = np.asarray(f, dtype=float)
+    acc = np.asarray(acc, dtype=float)
+    return FrequencyResponse(f, 0.02 / (2 * np.pi * f), acc, acc if tyre is None else tyre)
+
+
+def test_crossing_frequency_by_hand():
+    from semiactive.frequency import crossing_frequency
+
+    f = [1.0, 2.0, 4.0, 8.0]
+    low = _resp(f, [1.0, 1.0, 1.0, 1.0])
+    # high is worse (x e) at 1 and 2 Hz, better (x 1/e) at 4 and 8 Hz: the log ratio goes
+    # 1 -> -1 between 2 and 4 Hz, so the crossing is at the log-midpoint sqrt(8) Hz
+    high = _resp(f, np.exp([1.0, 1.0, -1.0, -1.0]))
+    assert crossing_frequency(low, high) == pytest.approx(np.sqrt(8.0))
+    # the other way round there is no frequency above which the second law is better
+    with pytest.raises(InputError, match="never becomes the better"):
+        crossing_frequency(high, low)
+
+
+def test_crossing_frequency_picks_the_crossing_that_pays():
+    from semiactive.frequency import crossing_frequency
+
+    f = np.geomspace(0.5, 20.0, 9)
+    low = _resp(f, np.ones(9))
+    # a one-point dip of `high` at the second frequency, then better from the sixth on: the
+    # first crossing would switch to `high` where it is mostly worse
+    r = np.array([1, -0.1, 1, 1, 1, -1, -1, -1, -1], dtype=float)
+    fx = crossing_frequency(low, _resp(f, np.exp(r)))
+    assert f[4] < fx < f[5]
+
+
+def test_band_indices_are_one_for_passive_and_scale():
+    from semiactive.frequency import band_indices
+
+    f = np.geomspace(0.5, 25.0, 12)
+    p = _resp(f, np.linspace(1.0, 3.0, 12), np.linspace(2.0, 1.0, 12))
+    assert band_indices(p, p) == pytest.approx({"comfort": 1.0, "road_holding": 1.0})
+    half = _resp(f, 0.5 * p.acc, 2.0 * p.tyre)
+    assert band_indices(half, p) == pytest.approx({"comfort": 0.5, "road_holding": 2.0})
+
+
+def test_shadd_default_is_the_measured_crossing():
+    """The constant behind sh-add's default alpha is what the measurement gives today."""
+    from semiactive.frequency import shadd_crossing
+    from semiactive.laws import SHADD_CROSSING_HZ
+
+    assert shadd_crossing() == pytest.approx(SHADD_CROSSING_HZ, abs=5e-3)

@@ -68,7 +68,8 @@ def test_sh_add_switches_at_alpha():
     assert v == 0.0 and rec.tolist() == [0.0, 1.0]
     v, rec = step(ctrl, meas(a2=3.0, x2d=1.0, x1d=0.0))
     assert v == 5.0 and rec.tolist() == [1.0, 1.0]
-    assert SHADD.from_setup(_setup("sh-add")).alpha == pytest.approx(math.sqrt(16e3 / 300))
+    # the default car and damper: the measured crossing; an option overrides it
+    assert SHADD.from_setup(_setup("sh-add")).alpha == pytest.approx(2 * math.pi * 2.616)
 
 
 def _setup(name):

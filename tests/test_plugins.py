@@ -104,8 +104,13 @@ def test_every_part_reads_the_one_registry():
     assert PaperConfig().controllers == DEFAULT_CONTROLLERS
     with pytest.raises(InputError, match="unknown controller 'nope' .choose passive, constant"):
         PaperConfig(controllers=("passive", "nope"))
-    for entry in CONTROLLERS:  # every registered controller builds for the quarter car
-        ctrl = CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), _damper(), 1e-4))
+    from semiactive.roads import make_road
+
+    # every registered controller builds for the quarter car (the bound needs its road ahead;
+    # the others ignore those options)
+    opts = {"road": make_road("iso-C", seed=1), "duration": 0.1}
+    for entry in CONTROLLERS:
+        ctrl = CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), _damper(), 1e-4, opts))
         assert ctrl.name == entry.name
 
 

@@ -31,6 +31,7 @@ LEGACY = {
     "simulate": frozenset({"timeseries.csv", "metrics.json", "config.json", "signals.png"}),
     "paper": frozenset({"results.json", "table3.md", "report.html",
                         *(f"fig{i}.png" for i in range(3, 10))}),
+    "benchmark": frozenset(),
 }  # fmt: skip
 """What each command wrote before result folders had a manifest (such a folder is replaced)."""
 ROAD_HELP = ("paper, paper-random, bump, sine, iso-A..iso-H, or FILE.csv (columns t and d, "
@@ -220,7 +221,12 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     from .io import ResultFolder
     from .registry import ControllerSetup
 
-    ctrl = CONTROLLERS.build(ControllerSetup(controller, car, damper, dt, {"voltage": voltage}))
+    if controller == "optimal-preview":
+        _echo(f"computing the bound optimal-preview on {road.name} for {duration} s (IPOPT: "
+              "10-30 s per 2 s of road) ...")  # fmt: skip
+    ctrl = CONTROLLERS.build(ControllerSetup(controller, car, damper, dt,
+                                                {"voltage": voltage, "road": road,
+                                                 "duration": duration}))  # fmt: skip
     from .engine import simulate as run
 
     _echo(f"simulating {ctrl.name} on the {car.name} car, road {road.name}, for {duration} s "
@@ -338,6 +344,85 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
     for name, reason in results.failures.items():
         _echo(f"semiactive: simulation failed: {name}: {reason} (no claim uses this run)")
     if results.failures:
+        return EXIT_SIMULATION_FAILED
+
+
+def _names(option: str, value: str | None) -> tuple[str, ...] | None:
+    """A comma-separated option as a tuple (None if not given; at least one name)."""
+    if value is None:
+        return None
+    names = tuple(n.strip() for n in value.split(",") if n.strip())
+    if not names:
+        raise InputError(f"{option}: give at least one name")
+    return names
+
+
+@cli.command()
+@click.option("--controllers", "names", default=None, metavar="A,B,...",
+              help="Comma-separated controllers (registry names or package.module:ClassName) "
+              "[default: passive, the standard laws, the paper's, optimal-preview].")  # fmt: skip
+@click.option("--roads", default=None, metavar="A,B,...",
+              help="Comma-separated roads: paper (its four stages), iso-A..iso-H (20 m/s), bump "
+              "[default: paper,iso-B,iso-C,bump].")  # fmt: skip
+@click.option(
+    "--bound-roads",
+    default=None,
+    metavar="A,B,...",
+    help="Roads the bound optimal-preview is computed on [default: iso-C,bump].",
+)
+@click.option("--seeds", type=int, default=3, show_default=True,
+              help="Seeds 0..N-1 of the random roads (mean and std over them).")  # fmt: skip
+@click.option("--duration", type=float, default=2.0, show_default=True,
+              help="[s] of the ISO roads and the bump (the paper road runs 22 s).")  # fmt: skip
+@click.option("--freqs", "n_freqs", type=int, default=16, show_default=True,
+              help="Frequencies of the frequency responses over 0.5-25 Hz (0: none).")  # fmt: skip
+@click.option("--dt", type=float, default=1e-4, show_default=True, help="Engine step [s].")
+@click.option("--out", "out_dir", default="semiactive-benchmark", show_default=True,
+              type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
+def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, out_dir) -> None:
+    """Every controller on every road against the bound no semi-active damper can beat:
+    ISO 2631-1 a_w and VDV, tyre load, suspension deflection, coil power (mean and std over
+    seeds); the comfort / road-holding plane; frequency responses; benchmark.json, ranking.md,
+    report.html."""
+    import time
+
+    from .io import ResultFolder, check_output_dir
+
+    t_start = time.perf_counter()
+    over = {}
+    for key, option, value in (("controllers", "--controllers", names), ("roads", "--roads", roads),
+                               ("bound_roads", "--bound-roads", bound_roads)):  # fmt: skip
+        got = _names(option, value)
+        if got is not None:
+            over[key] = got
+    check_output_dir(out_dir, legacy=LEGACY["benchmark"])
+    from .benchmark import BOUND, BenchmarkConfig, run_benchmark, undefined_reason
+
+    cfg = BenchmarkConfig(seeds=seeds, duration=duration, dt=dt, n_freqs=n_freqs, **over)
+    if BOUND in cfg.controllers and cfg.bound_roads:
+        from .optimal import require_casadi
+
+        require_casadi()
+    results = run_benchmark(cfg, progress=_echo)
+    from .benchmark_report import benchmark_figures, benchmark_html, ranking_markdown
+
+    _echo("rendering figures ...")
+    md = ranking_markdown(results)
+    figs = benchmark_figures(results)
+    page = benchmark_html(results, md, figs)
+    with ResultFolder(out_dir, "benchmark", legacy=LEGACY["benchmark"]) as folder:
+        folder.write_json("benchmark.json", results.to_json(), undefined_reason)
+        folder.write_text("ranking.md", "# Benchmark: ranking by ISO 2631-1 a_w\n\n" + md + "\n")
+        folder.write_text("report.html", page)
+        for name, png in figs.items():
+            folder.write_bytes(name, png)
+    click.echo(md)
+    took = time.perf_counter() - t_start
+    click.echo(f"wrote {folder.path}/: benchmark.json, ranking.md, report.html, "
+               + ", ".join(figs) + f", manifest.json in {took:.0f} s")  # fmt: skip
+    failed = [f"{c} on {r}" for c, by in results.failures.items() for r in by]
+    if failed:
+        _echo("semiactive: simulation failed: " + "; ".join(failed) + " (see benchmark.json)")
         return EXIT_SIMULATION_FAILED
 
 

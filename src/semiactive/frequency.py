@@ -19,7 +19,15 @@ import numpy as np
 
 from .errors import InputError, check_positive
 
-__all__ = ["ROAD_VELOCITY", "FrequencyResponse", "frequency_response", "default_frequencies"]
+__all__ = [
+    "ROAD_VELOCITY",
+    "FrequencyResponse",
+    "band_indices",
+    "crossing_frequency",
+    "default_frequencies",
+    "frequency_response",
+    "shadd_crossing",
+]
 
 ROAD_VELOCITY = 0.02
 """Road-velocity amplitude of the sinusoidal inputs [m/s]."""
@@ -94,3 +102,81 @@ def frequency_response(controller, freqs=None, *, vehicle=None, damper=None, dt:
         load = car.k1 * (res.x1[m] - d) / car.weight
         tyre[i] = math.sqrt(float(np.mean(load**2))) / rms_d
     return FrequencyResponse(f, amp, acc, tyre)
+
+
+def crossing_frequency(low: FrequencyResponse, high: FrequencyResponse) -> float:
+    """The frequency [Hz] to switch from the law ``low`` (used below it) to the law ``high``
+    (used above it): among the frequencies where ``high``'s body-acceleration gain crosses
+    below ``low``'s (sign changes of ``log(high.acc / low.acc)`` from + to -, interpolated
+    linearly in log frequency), the one that minimises the Wk-weighted band integral of the
+    switched response, ``int_{f < fx} |Wk G_low|^2 df + int_{f > fx} |Wk G_high|^2 df`` (the
+    envelope the mixed law aims at).
+
+    Raises
+    ------
+    InputError
+        Different grids, or no crossing from ``low`` better to ``high`` better.
+    """
+    from .metrics import iso2631_wk
+
+    if low.f.shape != high.f.shape or not np.allclose(low.f, high.f):
+        raise InputError("crossing_frequency: the two responses need the same frequencies")
+    r = np.log(high.acc / low.acc)
+    ups = np.flatnonzero((r[:-1] >= 0) & (r[1:] < 0))
+    if ups.size == 0:
+        raise InputError("crossing_frequency: the second law never becomes the better one "
+                         "above the first, so there is no frequency to switch at")  # fmt: skip
+    lf = np.log(high.f)
+    wk2 = np.abs(iso2631_wk(high.f)) ** 2
+    best, best_cost = math.nan, math.inf
+    for i in ups:
+        fx = float(np.exp(lf[i] + (lf[i + 1] - lf[i]) * r[i] / (r[i] - r[i + 1])))
+        g = np.where(high.f < fx, low.acc, high.acc)
+        cost = float(np.trapezoid(wk2 * g**2, high.f))
+        if cost < best_cost:
+            best, best_cost = fx, cost
+    return best
+
+
+def shadd_crossing(vehicle=None, damper=None, freqs=None, dt: float = 1e-4) -> float:
+    """The frequency [Hz] where two-state skyhook and ADD cross in body acceleration
+    (Savaresi and Spelta, 2007: mixed SH-ADD switches there, ``alpha = 2 pi f``), measured on
+    the nonlinear car with ``damper`` by :func:`frequency_response` (default grid: 24 points
+    over 0.5-25 Hz) and :func:`crossing_frequency`."""
+    from .laws import ADD, SkyhookOnOff
+
+    v_max = 5.0 if damper is None else damper.v_max
+    f = default_frequencies(24) if freqs is None else freqs
+    kw = {"vehicle": vehicle, "damper": damper, "dt": dt}
+    sky = frequency_response(SkyhookOnOff(v_on=v_max), f, **kw)
+    add = frequency_response(ADD(v_on=v_max), f, **kw)
+    return crossing_frequency(sky, add)
+
+
+def band_indices(resp: FrequencyResponse, passive: FrequencyResponse,
+                 band: tuple[float, float] = (0.5, 25.0)) -> dict[str, float]:  # fmt: skip
+    """Comfort and road-holding indices of a frequency response over ``band`` [Hz], normalised
+    by the passive response (1 = passive, below 1 = better; Savaresi et al., 2010):
+
+    * ``comfort``: ``sqrt(int |Wk(f) G_acc(f)|^2 df)`` over the passive one (ISO 2631-1 Wk,
+      :func:`~semiactive.metrics.iso2631_wk`);
+    * ``road_holding``: ``sqrt(int |G_tyre(f)|^2 df)`` over the passive one;
+
+    integrals by the trapezoidal rule on the responses' grid inside the band."""
+    from .metrics import iso2631_wk
+
+    if resp.f.shape != passive.f.shape or not np.allclose(resp.f, passive.f):
+        raise InputError("band_indices: the response and the passive one need the same grid")
+    m = (resp.f >= band[0] - 1e-9) & (resp.f <= band[1] + 1e-9)
+    if m.sum() < 2:
+        raise InputError(f"band_indices: fewer than 2 frequencies in {band} Hz")
+    f = resp.f[m]
+    wk2 = np.abs(iso2631_wk(f)) ** 2
+
+    def norm(y):
+        return math.sqrt(float(np.trapezoid(y, f)))
+
+    return {
+        "comfort": norm(wk2 * resp.acc[m] ** 2) / norm(wk2 * passive.acc[m] ** 2),
+        "road_holding": norm(resp.tyre[m] ** 2) / norm(passive.tyre[m] ** 2),
+    }

@@ -32,7 +32,7 @@ Default gains come from documented criteria, not from tuning on a road (see each
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -60,19 +60,21 @@ __all__ = [
     "LQR_PARAMS",
     "LQRClipped",
     "SHADD",
+    "SHADD_CROSSING_HZ",
     "SkyhookOnOff",
     "critical_gains",
     "lqr_gain",
 ]
 
+SHADD_CROSSING_HZ = 2.616
+"""[Hz] Where two-state skyhook and ADD cross in body acceleration on the default quarter car
+with the identified damper (:func:`semiactive.frequency.shadd_crossing`, 24 frequencies over
+0.5-25 Hz, road velocity 0.02 m/s): ADD is better from here to about 7 Hz, skyhook below. The
+default switching frequency of ``sh-add`` (``alpha = 2 pi f`` = 16.4 rad/s)."""
+
 HOOK_ZETA = 1.0 / math.sqrt(2.0)
 """Damping ratio the default skyhook and groundhook gains give the body and the wheel modes
 (``c = 2 zeta sqrt(k m)``): 0.707, the flattest transmissibility without a resonance peak."""
-
-
-def _body_mode(car) -> float:
-    """The undamped body mode ``sqrt(k2 / m2)`` [rad/s] of a quarter car."""
-    return math.sqrt(car.k2 / car.m2)
 
 
 def critical_gains(car, zeta: float = HOOK_ZETA) -> tuple[float, float]:
@@ -164,13 +166,16 @@ class SHADD(_TwoState):
     v_on : float
         [V].
     alpha : float
-        Switching frequency [rad/s]. Default ``2 pi f_body`` with ``f_body`` the undamped body
-        mode ``sqrt(k2 / m2) / (2 pi)`` of the car (1.16 Hz for the default): skyhook's gain is
-        largest at and below the body resonance, ADD's above it (the crossing frequency measured
-        with the frequency-domain benchmark is reported there).
+        Switching frequency [rad/s]. Default ``2 pi f_x`` with ``f_x`` the frequency where the
+        two-state skyhook and ADD cross in body acceleration on the nonlinear car with its
+        damper (:func:`semiactive.frequency.shadd_crossing`; of the crossings, the one that
+        minimises the Wk-weighted band integral of the switched response). For the default
+        car and the identified damper ``f_x`` = :data:`SHADD_CROSSING_HZ` (measured, and
+        re-measured by the tests); for any other car or damper :meth:`from_setup` measures
+        it (about 50 short runs).
     """
 
-    alpha: float = field(default_factory=lambda: _body_mode(QuarterCar()))
+    alpha: float = 2.0 * math.pi * SHADD_CROSSING_HZ
     name = "sh-add"
     kernel = staticmethod(_sh_add_kernel)
     record_names = ("on", "add")
@@ -182,7 +187,15 @@ class SHADD(_TwoState):
 
     @classmethod
     def from_setup(cls, setup):
-        alpha = setup.options.get("alpha", _body_mode(setup.vehicle))
+        alpha = setup.options.get("alpha")
+        if alpha is None:
+            from .dampers import default_damper
+            from .frequency import shadd_crossing
+
+            known = setup.vehicle == QuarterCar() and setup.damper == default_damper()
+            f_x = SHADD_CROSSING_HZ if known else shadd_crossing(setup.vehicle, setup.damper,
+                                                                 dt=setup.dt)  # fmt: skip
+            alpha = 2.0 * math.pi * f_x
         return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)), alpha=alpha)
 
     def params(self) -> np.ndarray:

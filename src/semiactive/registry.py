@@ -87,7 +87,9 @@ class ControllerEntry:
         Names of the vehicles it is designed for (``None``: any).
     tags : tuple of str
         Groups it belongs to: ``"paper"`` = run by the paper's experiment by default,
-        ``"benchmark"`` = a standard semi-active law (:mod:`semiactive.laws`).
+        ``"benchmark"`` = a standard semi-active law (:mod:`semiactive.laws`), ``"bound"`` =
+        the offline optimal bound (:mod:`semiactive.optimal`; needs the options ``road`` and
+        ``duration``).
     """
 
     name: str
@@ -253,5 +255,8 @@ for _name, _target, _summary, _cars, _tags in (
      "mixed skyhook / ADD switched at alpha (Savaresi and Spelta, 2007)", _Q, _B),
     ("lqr-clipped", "semiactive.laws:LQRClipped",
      "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", _Q, _B),
+    ("optimal-preview", "semiactive.optimal:optimal_preview_controller",
+     "the bound: offline optimal control knowing the whole road (CasADi, IPOPT)", _Q,
+     ("bound",)),
 ):  # fmt: skip
     CONTROLLERS.register(_name, _target, _summary, _cars, _tags)

@@ -1,0 +1,433 @@
+"""The benchmark of semi-active control laws against the optimal bound, on standard metrics.
+
+A thin composition: every controller (the standard laws of :mod:`semiactive.laws`, the paper's,
+a user's) on every road, the ISO 2631-1 / road-holding metrics of
+:func:`~semiactive.metrics.standard_indices` with J4, mean and standard deviation over seeds;
+the bound ``optimal-preview`` (:mod:`semiactive.optimal`) on the roads it is computed on, with
+its checks; Savaresi's frequency responses (:mod:`semiactive.frequency`) and their band
+indices normalised by passive; passive dampers at constant voltages from 0 to ``v_max``.
+
+Roads (:data:`ROADS`): ``paper`` (the paper's 22 s timeline, reported per stage:
+``paper-adaptation``, ``paper-bump``, ``paper-sine``, ``paper-cgrade``), ``iso-A`` .. ``iso-H``
+(ISO 8608 at 20 m/s) and ``bump``, each over ``duration`` seconds from rest (the paper road over
+its 22 s). Every run starts from rest and from the controller's initial state; the adaptive
+controllers therefore adapt on the road they are scored on (on the paper's test stages they
+have adapted during 0-11 s, as in the paper).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, SimulationError, check_positive
+from .frequency import ROAD_VELOCITY
+from .registry import CONTROLLERS, ControllerSetup
+
+__all__ = [
+    "BOUND",
+    "DEFAULT_BOUND_ROADS",
+    "DEFAULT_ROADS",
+    "INDEX_UNITS",
+    "BenchmarkConfig",
+    "BenchmarkResults",
+    "default_controllers",
+    "run_benchmark",
+    "undefined_reason",
+]
+
+BOUND = "optimal-preview"
+DEFAULT_ROADS = ("paper", "iso-B", "iso-C", "bump")
+DEFAULT_BOUND_ROADS = ("iso-C", "bump")
+"""Where the bound is computed by default: its IPOPT solves take 10-30 s per 2 s of road, so
+the default run stays under 3 minutes on 2 cores with ISO C (every seed) and the bump."""
+PAPER_STAGES = ("adaptation", "bump", "sine", "cgrade")
+RANDOM_ROADS = tuple(f"iso-{c}" for c in "ABCDEFGH")
+ROADS = ("paper", *RANDOM_ROADS, "bump")
+INDEX_UNITS = {"a_w": "m/s^2", "vdv": "m/s^1.75", "J4": "m/s^2", "tyre_load": "-",
+               "susp_rms": "m", "susp_peak": "m", "power": "W", "bound_cost": "m/s^2"}  # fmt: skip
+"""Every index of ``benchmark.json`` and its unit (``bound_cost`` = the bound's objective,
+``sqrt`` of the mean square Wk-weighted body acceleration over the whole run from rest; on the
+roads where the bound is computed)."""
+CONSTANT_LEVELS = 6
+"""Constant voltages 0, v_max / 5, ..., v_max of the passive curve in the comfort plane."""
+REPLAY_TOLERANCE = 0.02
+"""The bound's replay in the engine must reproduce its cost within 2 %."""
+
+
+def default_controllers() -> tuple[str, ...]:
+    """Passive, the standard laws, the paper's other controllers and the bound."""
+    names = ["passive", *CONTROLLERS.names(tag="benchmark")]
+    names += [n for n in CONTROLLERS.names(tag="paper") if n not in names]
+    return (*names, BOUND)
+
+
+def _road_names(spec: str) -> tuple[str, ...]:
+    return tuple(f"paper-{s}" for s in PAPER_STAGES) if spec == "paper" else (spec,)
+
+
+def _canonical_road(spec: str) -> str:
+    s = spec.strip()
+    low = s.lower()
+    for name in ROADS:
+        if low == name.lower():
+            return name
+    raise InputError(f"unknown benchmark road {spec!r} (choose {', '.join(ROADS)})")
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """What the benchmark runs (SI units).
+
+    Attributes
+    ----------
+    controllers : tuple of str
+        Registry names or ``module:Class``; ``optimal-preview`` is the bound.
+    roads : tuple of str
+        From :data:`ROADS`.
+    seeds : int
+        Seeds 0 .. seeds - 1 of the random roads (and of the paper's random stage), >= 1.
+    duration : float
+        [s] of the ISO roads and the bump (the paper road runs its 22 s).
+    dt : float
+        Engine step [s].
+    bound_roads : tuple of str or None
+        Roads the bound is computed on (ISO and bump roads, each among ``roads``); default
+        those of :data:`DEFAULT_BOUND_ROADS` that are among ``roads``.
+    n_freqs : int
+        Frequencies of the frequency responses over 0.5-25 Hz (0: none).
+    workers : int
+        Processes for the bound's solves (default: the cores, at most 2).
+    """
+
+    controllers: tuple[str, ...] = field(default_factory=default_controllers)
+    roads: tuple[str, ...] = DEFAULT_ROADS
+    seeds: int = 3
+    duration: float = 2.0
+    dt: float = 1e-4
+    bound_roads: tuple[str, ...] | None = None
+    n_freqs: int = 16
+    workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
+
+    def __post_init__(self) -> None:
+        if not self.controllers:
+            raise InputError("benchmark: give at least one controller")
+        if len(set(self.controllers)) != len(self.controllers):
+            raise InputError("benchmark: a controller is named twice")
+        for name in self.controllers:
+            CONTROLLERS.validate(name)
+        roads = tuple(_canonical_road(r) for r in self.roads)
+        if not roads:
+            raise InputError("benchmark: give at least one road")
+        if len(set(roads)) != len(roads):
+            raise InputError("benchmark: a road is named twice")
+        object.__setattr__(self, "roads", roads)
+        if self.bound_roads is None:
+            bound_roads = tuple(r for r in DEFAULT_BOUND_ROADS if r in roads)
+        else:
+            bound_roads = tuple(_canonical_road(r) for r in self.bound_roads)
+            for r in bound_roads:
+                if r not in roads:
+                    raise InputError(f"--bound-roads: {r} is not among the roads "
+                                     f"({', '.join(roads)})")  # fmt: skip
+        if "paper" in bound_roads:
+            raise InputError("benchmark: the bound is not computed on the 22 s paper road "
+                             "(hours of IPOPT); choose ISO or bump roads")  # fmt: skip
+        object.__setattr__(self, "bound_roads", bound_roads)
+        if isinstance(self.seeds, bool) or int(self.seeds) != self.seeds or self.seeds < 1:
+            raise InputError(f"--seeds must be a whole number >= 1, got {self.seeds}")
+        object.__setattr__(self, "seeds", int(self.seeds))
+        check_positive("duration", self.duration)
+        check_positive("dt", self.dt)
+        if int(self.n_freqs) != self.n_freqs or self.n_freqs < 0 or self.n_freqs == 1:
+            raise InputError(f"n_freqs must be 0 or a whole number >= 2, got {self.n_freqs}")
+        if int(self.workers) != self.workers or self.workers < 1:
+            raise InputError(f"workers must be a whole number >= 1, got {self.workers}")
+
+    @property
+    def causal(self) -> tuple[str, ...]:
+        return tuple(c for c in self.controllers if c != BOUND)
+
+    def seeds_of(self, road: str) -> tuple[int, ...]:
+        """The seeds a road is run with (the bump is deterministic: one run)."""
+        return (0,) if road == "bump" else tuple(range(self.seeds))
+
+    def to_dict(self) -> dict:
+        return {"controllers": list(self.controllers), "roads": list(self.roads),
+                "seeds": self.seeds, "duration": self.duration, "dt": self.dt,
+                "bound_roads": list(self.bound_roads), "n_freqs": self.n_freqs}  # fmt: skip
+
+
+@dataclass
+class BenchmarkResults:
+    """Everything :func:`run_benchmark` measured.
+
+    Attributes
+    ----------
+    config : BenchmarkConfig
+    runs : dict
+        ``runs[controller][road]`` = list of per-seed index dicts (missing seeds failed).
+    failures : dict
+        ``failures[controller][road]`` = list of reasons.
+    bound : dict
+        Per (road, seed) of the bound: its model cost, its replayed cost, the best causal
+        controller's cost and the checks.
+    curve : dict
+        ``curve[road][voltage]`` = per-seed ``(a_w, tyre_load)`` of passive dampers at constant
+        voltages.
+    frequency : dict
+        ``frequency[controller]`` = :class:`~semiactive.frequency.FrequencyResponse`.
+    band : dict
+        ``band[controller]`` = comfort and road-holding band indices over passive.
+    seconds : float
+    """
+
+    config: BenchmarkConfig
+    runs: dict = field(default_factory=dict)
+    failures: dict = field(default_factory=dict)
+    bound: dict = field(default_factory=dict)
+    curve: dict = field(default_factory=dict)
+    frequency: dict = field(default_factory=dict)
+    band: dict = field(default_factory=dict)
+    seconds: float = math.nan
+
+    def summary(self) -> dict:
+        """``results[controller][road][index] = {"mean", "std", "n"}`` (std with ddof 1, 0
+        for one run; ``mean`` and ``std`` are NaN where every seed failed)."""
+        out: dict = {}
+        for ctrl, by_road in self.runs.items():
+            for road, rows in by_road.items():
+                cell = out.setdefault(ctrl, {}).setdefault(road, {})
+                keys = [k for k in INDEX_UNITS if any(k in r for r in rows)] if rows else []
+                for k in keys or [k for k in INDEX_UNITS if k != "bound_cost"]:
+                    vals = np.array([r[k] for r in rows if k in r], dtype=float)
+                    n = int(vals.size)
+                    mean = float(np.mean(vals)) if n else math.nan
+                    std = float(np.std(vals, ddof=1)) if n > 1 else (0.0 if n else math.nan)
+                    cell[k] = {"mean": mean, "std": std, "n": n}
+        return out
+
+    def ranking(self, road: str, index: str = "a_w") -> list[tuple[str, float, float]]:
+        """``(controller, mean, std)`` on ``road`` by ascending mean ``index`` (failed ones
+        last)."""
+        rows = []
+        for ctrl, by_road in self.summary().items():
+            if road in by_road and index in by_road[road]:
+                c = by_road[road][index]
+                rows.append((ctrl, c["mean"], c["std"]))
+        return sorted(rows, key=lambda r: (math.isnan(r[1]), r[1]))
+
+    def to_json(self) -> dict:
+        """The document of ``benchmark.json`` (NaN kept: :func:`~semiactive.io.strict_json`
+        turns it into null with a reason)."""
+        bound = [{"road": r, "seed": s, **v} for (r, s), v in sorted(self.bound.items())]
+        freq = {c: {"f": fr.f.tolist(), "amplitude": fr.amplitude.tolist(),
+                    "acc": fr.acc.tolist(), "tyre": fr.tyre.tolist()}
+                for c, fr in self.frequency.items()}  # fmt: skip
+        curve = {road: {f"{v:g}": {"a_w": [p[0] for p in pts], "tyre_load": [p[1] for p in pts]}
+                        for v, pts in by_v.items()}
+                 for road, by_v in self.curve.items()}  # fmt: skip
+        return {
+            "schema": "semiactive-benchmark/1",
+            "config": self.config.to_dict(),
+            "units": dict(INDEX_UNITS),
+            "results": self.summary(),
+            "failures": self.failures,
+            "bound": {
+                "controller": BOUND,
+                "roads": list(self.config.bound_roads),
+                "not_computed_on": [
+                    n
+                    for r in self.config.roads
+                    for n in _road_names(r)
+                    if r not in self.config.bound_roads
+                ],
+                "solves": bound,
+            },  # fmt: skip
+            "passive_curve": curve,
+            "frequency_response": {"road_velocity_m_s": ROAD_VELOCITY, "controllers": freq},
+            "band_indices": self.band,
+            "seconds": self.seconds,
+        }
+
+
+def _make_road(spec: str, seed: int):
+    from .roads import make_road
+
+    return make_road(spec, seed=seed)
+
+
+def _duration(cfg: BenchmarkConfig, spec: str) -> float:
+    from .roads import PaperRoad
+
+    return PaperRoad.PAPER_DURATION if spec == "paper" else cfg.duration
+
+
+def _indices(result, spec: str, with_cost: bool) -> dict[str, dict[str, float]]:
+    """Index dicts per reported road name of one run."""
+    from .metrics import standard_indices
+    from .optimal import bound_cost
+
+    out = {}
+    windows = (
+        {f"paper-{s}": w for s, w in result.road.stages().items()}
+        if spec == "paper"
+        else {spec: (0.0, float(result.t[-1]))}
+    )
+    for name, (t0, t1) in windows.items():
+        row = standard_indices(result, t0, t1)
+        row["J4"] = float(result.indices[name.removeprefix("paper-") if spec == "paper" else
+                                         "all"]["J4"])  # fmt: skip
+        if with_cost:
+            row["bound_cost"] = bound_cost(result)
+        out[name] = row
+    return out
+
+
+def _bound_task(spec: str, seed: int, duration: float) -> dict:
+    """One bound solve (run in a worker process): the voltages and what they cost."""
+    from .optimal import optimal_preview
+
+    b = optimal_preview(_make_road(spec, seed), duration)
+    return {"v": b.v, "interval": b.interval, "cost": b.cost, "seconds": b.solve_seconds,
+            "iterations": b.iterations, "windows": b.windows}  # fmt: skip
+
+
+def run_benchmark(cfg: BenchmarkConfig | None = None,
+                  progress: Callable[[str], None] | None = None) -> BenchmarkResults:  # fmt: skip
+    """Run the benchmark (see the module docstring); ``progress(message)`` is told what runs.
+
+    A controller whose run fails is recorded with its reason in ``failures`` and left out of
+    that road's statistics; a failed bound solve likewise (``failures["optimal-preview"]``).
+    """
+    from .controllers import ConstantVoltage
+    from .dampers import default_damper
+    from .engine import simulate
+    from .vehicles import QuarterCar
+
+    cfg = BenchmarkConfig() if cfg is None else cfg
+    say = progress or (lambda _msg: None)
+    start = time.perf_counter()
+    car, damper = QuarterCar(), default_damper()
+    res = BenchmarkResults(cfg)
+    # the bound's solves go to worker processes first, while the rest runs here
+    pool, futures = None, {}
+    if BOUND in cfg.controllers and cfg.bound_roads:
+        from .optimal import require_casadi
+
+        require_casadi()
+        # fork where there is one (a script without a __main__ guard works), spawn elsewhere
+        methods = multiprocessing.get_all_start_methods()
+        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx)
+        for spec in cfg.bound_roads:
+            for seed in cfg.seeds_of(spec):
+                futures[pool.submit(_bound_task, spec, seed, cfg.duration)] = (spec, seed)
+        say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads)} in "
+            f"{cfg.workers} worker process(es)")  # fmt: skip
+    try:
+        built: dict[str, object] = {}
+
+        for name in cfg.causal:  # bad names and vehicles are found before any run
+            built[name] = CONTROLLERS.build(ControllerSetup(name, car, damper, cfg.dt))
+        costs: dict[tuple[str, int], dict[str, float]] = {}
+        for spec in cfg.roads:
+            duration = _duration(cfg, spec)
+            with_cost = spec in cfg.bound_roads
+            for seed in cfg.seeds_of(spec):
+                road = _make_road(spec, seed)
+                say(f"road {spec}, seed {seed}: {len(cfg.causal)} controllers")
+                for name in cfg.causal:
+                    try:  # (the engine starts every run from the controller's initial state)
+                        r = simulate(road, built[name], duration=duration, dt=cfg.dt, vehicle=car,
+                                     damper=damper)  # fmt: skip
+                    except SimulationError as exc:
+                        for rn in _road_names(spec):
+                            res.failures.setdefault(name, {}).setdefault(rn, []).append(
+                                f"seed {seed}: {exc}"
+                            )
+                            res.runs.setdefault(name, {}).setdefault(rn, [])
+                        continue
+                    for rn, row in _indices(r, spec, with_cost).items():
+                        res.runs.setdefault(name, {}).setdefault(rn, []).append(row)
+                        if with_cost:
+                            costs.setdefault((spec, seed), {})[name] = row["bound_cost"]
+                # the passive curve: constant voltages 0 .. v_max
+                for v in np.linspace(0.0, damper.v_max, CONSTANT_LEVELS):
+                    r = simulate(road, ConstantVoltage(float(v)), duration=duration, dt=cfg.dt,
+                                 vehicle=car, damper=damper)  # fmt: skip
+                    for rn, row in _indices(r, spec, False).items():
+                        res.curve.setdefault(rn, {}).setdefault(float(v), []).append(
+                            (row["a_w"], row["tyre_load"])
+                        )
+        if cfg.n_freqs:
+            from .frequency import band_indices, default_frequencies, frequency_response
+
+            f = default_frequencies(cfg.n_freqs)
+            for name in cfg.causal:
+                say(f"frequency response of {name} ({cfg.n_freqs} frequencies)")
+                try:
+                    res.frequency[name] = frequency_response(built[name], f, vehicle=car,
+                                                             damper=damper, dt=cfg.dt)  # fmt: skip
+                except SimulationError as exc:
+                    res.failures.setdefault(name, {}).setdefault("frequency", []).append(str(exc))
+            if "passive" in res.frequency:
+                ref = res.frequency["passive"]
+                res.band = {n: band_indices(fr, ref) for n, fr in res.frequency.items()}
+        # the bound: collect, replay in the engine, check
+        for fut in cf.as_completed(futures):
+            spec, seed = futures[fut]
+            try:
+                sol = fut.result()
+            except (SimulationError, cf.process.BrokenProcessPool) as exc:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: {exc}"
+                )
+                res.runs.setdefault(BOUND, {}).setdefault(spec, [])
+                continue
+            from .optimal import VoltageSchedule
+
+            replay = simulate(_make_road(spec, seed),
+                              VoltageSchedule(tuple(sol["v"].tolist()), sol["interval"]),
+                              duration=cfg.duration, dt=cfg.dt, vehicle=car,
+                              damper=damper)  # fmt: skip
+            row = _indices(replay, spec, True)[spec]
+            res.runs.setdefault(BOUND, {}).setdefault(spec, []).append(row)
+            causal = costs.get((spec, seed), {})
+            best = min(causal, key=causal.get) if causal else None
+            res.bound[(spec, seed)] = {
+                "cost_model": sol["cost"],
+                "cost_replayed": row["bound_cost"],
+                "replay_error": row["bound_cost"] / sol["cost"] - 1.0,
+                "replay_ok": abs(row["bound_cost"] / sol["cost"] - 1.0) <= REPLAY_TOLERANCE,
+                "best_causal": best,
+                "best_causal_cost": causal[best] if best else math.nan,
+                "below_every_causal": all(row["bound_cost"] < c for c in causal.values()),
+                "seconds": sol["seconds"],
+                "iterations": sol["iterations"],
+                "windows": sol["windows"],
+            }
+            say(f"the bound on {spec}, seed {seed}: {sol['cost']:.4g} m/s^2 in "
+                f"{sol['seconds']:.0f} s")  # fmt: skip
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+    res.seconds = time.perf_counter() - start
+    return res
+
+
+def undefined_reason(place: str) -> str | None:
+    """Why a value of ``benchmark.json`` at ``place`` is null (for
+    :func:`~semiactive.io.strict_json`)."""
+    if place.startswith("results."):
+        return "every run of this controller on this road failed (see failures)"
+    if place.endswith("best_causal_cost"):
+        return "no causal controller ran on this road"
+    return None

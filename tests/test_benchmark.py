@@ -1,0 +1,115 @@
+"""The benchmark command: the schema of benchmark.json, its statistics against runs made here,
+the bound's place in it, and bad input (exit 2, nothing written)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from semiactive import simulate
+from semiactive.cli import main
+from semiactive.controllers import make_controller
+from semiactive.io import verify_result_folder
+from semiactive.metrics import standard_indices
+from semiactive.roads import make_road
+
+pytest.importorskip("casadi")
+
+ARGS = ["benchmark", "--controllers", "passive,skyhook,add,optimal-preview",
+        "--roads", "iso-C,bump", "--bound-roads", "bump", "--seeds", "2", "--duration", "0.8",
+        "--freqs", "3"]  # fmt: skip
+
+
+def _no_nan(text):
+    raise AssertionError(f"non-strict JSON constant {text}")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "out"
+    assert main([*ARGS, "--out", str(out)]) == 0
+    doc = json.loads((out / "benchmark.json").read_text(), parse_constant=_no_nan)
+    return out, doc
+
+
+def test_folder_is_whole(run):
+    out, _ = run
+    assert verify_result_folder(out) == []
+    names = {p.name for p in out.iterdir()}
+    assert {"benchmark.json", "ranking.md", "report.html", "plane.png", "frequency_acc.png",
+            "frequency_tyre.png", "manifest.json"} <= names  # fmt: skip
+    assert (out / "plane.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / "ranking.md").read_text()
+    assert "### iso-C (2 seeds, mean ± std)" in md and "the bound" in md
+
+
+def test_schema(run):
+    _, doc = run
+    res = doc["results"]
+    assert set(res) == {"passive", "skyhook", "add", "optimal-preview"}
+    for ctrl in ("passive", "skyhook", "add"):
+        assert set(res[ctrl]) == {"iso-C", "bump"}
+    assert set(res["optimal-preview"]) == {"bump"}  # only where it is computed
+    assert doc["bound"]["not_computed_on"] == ["iso-C"]
+    for ctrl, by_road in res.items():
+        for road, cell in by_road.items():
+            for index in ("a_w", "vdv", "J4", "tyre_load", "susp_rms", "susp_peak", "power"):
+                entry = cell[index]
+                assert set(entry) == {"mean", "std", "n"}, (ctrl, road, index)
+                assert entry["n"] == (2 if road == "iso-C" else 1)
+                assert np.isfinite(entry["mean"]) and entry["std"] >= 0
+                assert index in doc["units"]
+    (solve,) = doc["bound"]["solves"]
+    assert solve["road"] == "bump" and solve["replay_ok"] and solve["below_every_causal"]
+    assert set(doc["band_indices"]) == {"passive", "skyhook", "add"}
+    assert doc["band_indices"]["passive"] == {"comfort": 1.0, "road_holding": 1.0}
+    assert "undefined" not in doc
+
+
+def test_statistics_are_those_of_the_runs(run):
+    """mean and std (ddof 1) over seeds 0 and 1, recomputed here from two plain runs."""
+    _, doc = run
+    vals = []
+    for seed in (0, 1):
+        res = simulate(make_road("iso-C", seed=seed), make_controller("skyhook"), duration=0.8)
+        vals.append(standard_indices(res)["a_w"])
+    cell = doc["results"]["skyhook"]["iso-C"]["a_w"]
+    assert cell["mean"] == pytest.approx(np.mean(vals), rel=1e-9)
+    assert cell["std"] == pytest.approx(np.std(vals, ddof=1), rel=1e-9)
+    assert vals[0] != vals[1]  # the seeds are different roads
+
+
+def test_the_bound_is_the_lowest_on_its_road(run):
+    _, doc = run
+    bump = {c: r["bump"]["a_w"]["mean"] for c, r in doc["results"].items()}
+    assert min(bump, key=bump.get) == "optimal-preview"
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--controllers", "passive,skyhoook"], "unknown controller 'skyhoook'"),
+        (["--roads", "iso-Z"], "unknown benchmark road 'iso-Z'"),
+        (["--seeds", "0"], "--seeds must be a whole number >= 1"),
+        (["--bound-roads", "paper"], "not computed on the 22 s paper road"),
+        (["--controllers", ","], "--controllers: give at least one name"),
+        (["--roads", "bump", "--bound-roads", "iso-C"], "iso-C is not among the roads"),
+        (["--duration", "-1"], "duration"),
+    ],
+)
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    assert main(["benchmark", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_without_casadi_the_bound_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "casadi", None)  # import casadi raises ImportError
+    out = tmp_path / "out"
+    assert main(["benchmark", "--roads", "bump", "--out", str(out)]) == 2
+    assert "pip install 'semiactive[optimal]'" in capsys.readouterr().err
+    assert not out.exists()
