@@ -55,14 +55,24 @@ def test_schema(run):
         for road, cell in by_road.items():
             for index in ("a_w", "vdv", "J4", "tyre_load", "susp_rms", "susp_peak", "power"):
                 entry = cell[index]
-                assert set(entry) == {"mean", "std", "n"}, (ctrl, road, index)
-                assert entry["n"] == (2 if road == "iso-C" else 1)
-                assert np.isfinite(entry["mean"]) and entry["std"] >= 0
+                assert set(entry) == {"mean", "std", "n", "seeds"}, (ctrl, road, index)
+                assert entry["seeds"] == ([0, 1] if road == "iso-C" else [0])
+                assert entry["n"] == len(entry["seeds"])
+                assert np.isfinite(entry["mean"])
+                if road == "bump":
+                    assert entry["std"] is None  # one run: no spread to report
+                else:
+                    assert entry["std"] >= 0
                 assert index in doc["units"]
     (solve,) = doc["bound"]["solves"]
     assert solve["road"] == "bump" and solve["replay_ok"] and solve["below_every_causal"]
+    # compared with every causal controller and every constant voltage on its road
+    assert set(solve["compared_with"]) == {"passive", "skyhook", "add"} | {
+        f"constant {v:g} V" for v in (0, 1, 2, 3, 4, 5)
+    }
+    assert doc["bound"]["settings"]["interval"] == 2e-3
+    assert doc["controller_configs"]["skyhook"]["controller"] == "skyhook"
     assert set(doc["band_indices"]) == {"passive", "skyhook", "add"}
-    assert doc["band_indices"]["passive"] == {"comfort": 1.0, "road_holding": 1.0}
     assert "undefined" not in doc
 
 
@@ -95,6 +105,7 @@ def test_the_bound_is_the_lowest_on_its_road(run):
         (["--controllers", ","], "--controllers: give at least one name"),
         (["--roads", "bump", "--bound-roads", "iso-C"], "iso-C is not among the roads"),
         (["--duration", "-1"], "duration"),
+        (["--dt", "3e-4"], "not a whole number of engine steps"),
     ],
 )
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, message):

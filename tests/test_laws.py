@@ -138,6 +138,13 @@ def test_lqr_gain_solves_its_riccati_equation():
     P = solve_continuous_are(A, B, Q, R, s=N)
     np.testing.assert_allclose(K, (np.linalg.solve(R, B.T @ P + N.T)).ravel(), rtol=1e-8)
     assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
+    # better than passive (f = 0) in its own cost from every initial state: P0 - P >= 0, with
+    # P0 the cost of the passive car (a Lyapunov equation, no Riccati solver involved)
+    from scipy.linalg import solve_continuous_lyapunov
+
+    P0 = solve_continuous_lyapunov(A.T, -Q)
+    assert np.linalg.eigvalsh(P0 - P).min() > -1e-9 * np.abs(P0).max()
+    assert np.linalg.eigvalsh(P0 - P).max() > 1e-3 * np.abs(P0).max()  # strictly, somewhere
 
 
 def test_lqr_clipped_applies_its_gain_and_clips():

@@ -58,9 +58,11 @@ def test_bound_below_every_causal_controller(bound):
 def test_bound_replayed_in_the_engine_reproduces_its_cost(bound):
     res = simulate(make_road(ROAD, seed=SEED), bound.controller(), duration=T)
     assert bound_cost(res) == pytest.approx(bound.cost, rel=0.02)
-    np.testing.assert_array_equal(
-        res.signals["v"][1:-1][::20][:-1], bound.v[: (res.t.size - 2) // 20]
-    )
+    # the voltage of interval i at every one of its 20 steps: the first and the last
+    v = res.signals["v"][:-1]  # (the last sample starts no step)
+    n = v.size // 20
+    np.testing.assert_array_equal(v[::20][:n], bound.v[:n])
+    np.testing.assert_array_equal(v[19::20][:n], bound.v[:n])
 
 
 def test_refining_the_discretization_changes_the_cost_by_under_1_percent(bound):

@@ -172,15 +172,18 @@ def _wait_for_partial(out: Path, proc: subprocess.Popen, timeout: float = 300.0)
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_interrupted_or_killed_while_writing_leaves_the_previous_result(tmp_path, capsys, sig):
     out = tmp_path / "o"
-    code, *_ = run(capsys, "simulate", "--road", "bump", "--duration", "0.2", "--no-plot",
-                   "--out", str(out))  # fmt: skip
-    assert code == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    proc = _start_long_simulate(out)
-    partial = _wait_for_partial(out, proc)
-    assert partial is not None, proc.communicate()
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+    for _attempt in range(3):  # the signal can lose the race on a loaded machine: try again
+        code, *_ = run(capsys, "simulate", "--road", "bump", "--duration", "0.2", "--no-plot",
+                       "--out", str(out))  # fmt: skip
+        assert code == 0
+        before = {p.name: p.read_bytes() for p in out.iterdir()}
+        proc = _start_long_simulate(out)
+        partial = _wait_for_partial(out, proc)
+        assert partial is not None, proc.communicate()
+        proc.send_signal(sig)
+        stdout, err = proc.communicate(timeout=120)
+        if not (proc.returncode == 0 and "wrote" in stdout):  # the run finished first
+            break
     assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # untouched, whole
     assert verify_result_folder(out) == []

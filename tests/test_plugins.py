@@ -109,7 +109,12 @@ def test_every_part_reads_the_one_registry():
     # every registered controller builds for the quarter car (the bound needs its road ahead;
     # the others ignore those options)
     opts = {"road": make_road("iso-C", seed=1), "duration": 0.1}
+    import importlib.util
+
+    have_casadi = importlib.util.find_spec("casadi") is not None
     for entry in CONTROLLERS:
+        if "bound" in entry.tags and not have_casadi:  # an optional extra
+            continue
         ctrl = CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), _damper(), 1e-4, opts))
         assert ctrl.name == entry.name
 

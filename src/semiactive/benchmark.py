@@ -29,7 +29,7 @@ import numpy as np
 
 from .errors import InputError, SimulationError, check_positive
 from .frequency import ROAD_VELOCITY
-from .registry import CONTROLLERS, ControllerSetup
+from .registry import BOUND, CONTROLLERS, ControllerSetup
 
 __all__ = [
     "BOUND",
@@ -43,10 +43,9 @@ __all__ = [
     "undefined_reason",
 ]
 
-BOUND = "optimal-preview"
 DEFAULT_ROADS = ("paper", "iso-B", "iso-C", "bump")
 DEFAULT_BOUND_ROADS = ("iso-C", "bump")
-"""Where the bound is computed by default: its IPOPT solves take 10-30 s per 2 s of road, so
+"""Where the bound is computed by default: its IPOPT solves take 20-40 s per 2 s of road, so
 the default run stays under 3 minutes on 2 cores with ISO C (every seed) and the bump."""
 PAPER_STAGES = ("adaptation", "bump", "sine", "cgrade")
 RANDOM_ROADS = tuple(f"iso-{c}" for c in "ABCDEFGH")
@@ -141,6 +140,11 @@ class BenchmarkConfig:
             raise InputError("benchmark: the bound is not computed on the 22 s paper road "
                              "(hours of IPOPT); choose ISO or bump roads")  # fmt: skip
         object.__setattr__(self, "bound_roads", bound_roads)
+        check_positive("dt", self.dt)
+        if BOUND in self.controllers and bound_roads:
+            from .optimal import DEFAULT_INTERVAL, check_replay_step
+
+            check_replay_step(DEFAULT_INTERVAL, self.dt)
         if isinstance(self.seeds, bool) or int(self.seeds) != self.seeds or self.seeds < 1:
             raise InputError(f"--seeds must be a whole number >= 1, got {self.seeds}")
         object.__setattr__(self, "seeds", int(self.seeds))
@@ -196,11 +200,12 @@ class BenchmarkResults:
     curve: dict = field(default_factory=dict)
     frequency: dict = field(default_factory=dict)
     band: dict = field(default_factory=dict)
+    controller_configs: dict = field(default_factory=dict)
     seconds: float = math.nan
 
     def summary(self) -> dict:
-        """``results[controller][road][index] = {"mean", "std", "n"}`` (std with ddof 1, 0
-        for one run; ``mean`` and ``std`` are NaN where every seed failed)."""
+        """``results[controller][road][index] = {"mean", "std", "n", "seeds"}`` (std with
+        ddof 1, None for one run; ``mean`` and ``std`` are NaN where every seed failed)."""
         out: dict = {}
         for ctrl, by_road in self.runs.items():
             for road, rows in by_road.items():
@@ -210,9 +215,20 @@ class BenchmarkResults:
                     vals = np.array([r[k] for r in rows if k in r], dtype=float)
                     n = int(vals.size)
                     mean = float(np.mean(vals)) if n else math.nan
-                    std = float(np.std(vals, ddof=1)) if n > 1 else (0.0 if n else math.nan)
-                    cell[k] = {"mean": mean, "std": std, "n": n}
+                    std = float(np.std(vals, ddof=1)) if n > 1 else (None if n else math.nan)
+                    seeds = [r["seed"] for r in rows if k in r]
+                    cell[k] = {"mean": mean, "std": std, "n": n, "seeds": seeds}
         return out
+
+    def above_bound(self, ctrl: str, road: str, index: str = "a_w") -> float:
+        """Mean over the seeds where both ran of ``index / bound's index - 1`` (NaN where
+        there is no common seed)."""
+        bound = {r["seed"]: r[index] for r in self.runs.get(BOUND, {}).get(road, [])}
+        mine = {r["seed"]: r[index] for r in self.runs.get(ctrl, {}).get(road, [])}
+        common = sorted(set(bound) & set(mine))
+        if not common:
+            return math.nan
+        return float(np.mean([mine[s] / bound[s] - 1.0 for s in common]))
 
     def ranking(self, road: str, index: str = "a_w") -> list[tuple[str, float, float]]:
         """``(controller, mean, std)`` on ``road`` by ascending mean ``index`` (failed ones
@@ -228,6 +244,7 @@ class BenchmarkResults:
         """The document of ``benchmark.json`` (NaN kept: :func:`~semiactive.io.strict_json`
         turns it into null with a reason)."""
         bound = [{"road": r, "seed": s, **v} for (r, s), v in sorted(self.bound.items())]
+        bound_roads = self.config.bound_roads if BOUND in self.config.controllers else ()
         freq = {c: {"f": fr.f.tolist(), "amplitude": fr.amplitude.tolist(),
                     "acc": fr.acc.tolist(), "tyre": fr.tyre.tolist()}
                 for c, fr in self.frequency.items()}  # fmt: skip
@@ -242,15 +259,14 @@ class BenchmarkResults:
             "failures": self.failures,
             "bound": {
                 "controller": BOUND,
-                "roads": list(self.config.bound_roads),
+                "roads": list(bound_roads),
                 "not_computed_on": [
-                    n
-                    for r in self.config.roads
-                    for n in _road_names(r)
-                    if r not in self.config.bound_roads
+                    n for r in self.config.roads for n in _road_names(r) if r not in bound_roads
                 ],
+                "settings": _bound_settings(),
                 "solves": bound,
-            },  # fmt: skip
+            },
+            "controller_configs": self.controller_configs,
             "passive_curve": curve,
             "frequency_response": {"road_velocity_m_s": ROAD_VELOCITY, "controllers": freq},
             "band_indices": self.band,
@@ -270,8 +286,8 @@ def _duration(cfg: BenchmarkConfig, spec: str) -> float:
     return PaperRoad.PAPER_DURATION if spec == "paper" else cfg.duration
 
 
-def _indices(result, spec: str, with_cost: bool) -> dict[str, dict[str, float]]:
-    """Index dicts per reported road name of one run."""
+def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[str, float]]:
+    """Index dicts per reported road name of one run (with the road's ``seed``)."""
     from .metrics import standard_indices
     from .optimal import bound_cost
 
@@ -283,6 +299,7 @@ def _indices(result, spec: str, with_cost: bool) -> dict[str, dict[str, float]]:
     )
     for name, (t0, t1) in windows.items():
         row = standard_indices(result, t0, t1)
+        row["seed"] = seed
         row["J4"] = float(result.indices[name.removeprefix("paper-") if spec == "paper" else
                                          "all"]["J4"])  # fmt: skip
         if with_cost:
@@ -337,6 +354,7 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
 
         for name in cfg.causal:  # bad names and vehicles are found before any run
             built[name] = CONTROLLERS.build(ControllerSetup(name, car, damper, cfg.dt))
+            res.controller_configs[name] = built[name].to_config()
         costs: dict[tuple[str, int], dict[str, float]] = {}
         for spec in cfg.roads:
             duration = _duration(cfg, spec)
@@ -355,18 +373,27 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
                             )
                             res.runs.setdefault(name, {}).setdefault(rn, [])
                         continue
-                    for rn, row in _indices(r, spec, with_cost).items():
+                    for rn, row in _indices(r, spec, seed, with_cost).items():
                         res.runs.setdefault(name, {}).setdefault(rn, []).append(row)
                         if with_cost:
                             costs.setdefault((spec, seed), {})[name] = row["bound_cost"]
                 # the passive curve: constant voltages 0 .. v_max
                 for v in np.linspace(0.0, damper.v_max, CONSTANT_LEVELS):
-                    r = simulate(road, ConstantVoltage(float(v)), duration=duration, dt=cfg.dt,
-                                 vehicle=car, damper=damper)  # fmt: skip
-                    for rn, row in _indices(r, spec, False).items():
+                    label = f"constant {v:g} V"
+                    try:
+                        r = simulate(road, ConstantVoltage(float(v)), duration=duration,
+                                     dt=cfg.dt, vehicle=car, damper=damper)  # fmt: skip
+                    except SimulationError as exc:
+                        for rn in _road_names(spec):
+                            res.failures.setdefault(label, {}).setdefault(rn, []).append(
+                                f"seed {seed}: {exc}")  # fmt: skip
+                        continue
+                    for rn, row in _indices(r, spec, seed, with_cost).items():
                         res.curve.setdefault(rn, {}).setdefault(float(v), []).append(
                             (row["a_w"], row["tyre_load"])
                         )
+                        if with_cost:
+                            costs.setdefault((spec, seed), {})[label] = row["bound_cost"]
         if cfg.n_freqs:
             from .frequency import band_indices, default_frequencies, frequency_response
 
@@ -394,26 +421,48 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
                 continue
             from .optimal import VoltageSchedule
 
-            replay = simulate(_make_road(spec, seed),
-                              VoltageSchedule(tuple(sol["v"].tolist()), sol["interval"]),
-                              duration=cfg.duration, dt=cfg.dt, vehicle=car,
-                              damper=damper)  # fmt: skip
-            row = _indices(replay, spec, True)[spec]
-            res.runs.setdefault(BOUND, {}).setdefault(spec, []).append(row)
+            res.runs.setdefault(BOUND, {}).setdefault(spec, [])
+            try:
+                replay = simulate(_make_road(spec, seed),
+                                  VoltageSchedule(tuple(sol["v"].tolist()), sol["interval"]),
+                                  duration=cfg.duration, dt=cfg.dt, vehicle=car,
+                                  damper=damper)  # fmt: skip
+            except SimulationError as exc:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: its replay failed: {exc}")  # fmt: skip
+                continue
+            row = _indices(replay, spec, seed, True)[spec]
             causal = costs.get((spec, seed), {})
             best = min(causal, key=causal.get) if causal else None
-            res.bound[(spec, seed)] = {
+            error = row["bound_cost"] / sol["cost"] - 1.0
+            check = {
                 "cost_model": sol["cost"],
                 "cost_replayed": row["bound_cost"],
-                "replay_error": row["bound_cost"] / sol["cost"] - 1.0,
-                "replay_ok": abs(row["bound_cost"] / sol["cost"] - 1.0) <= REPLAY_TOLERANCE,
+                "replay_error": error,
+                "replay_ok": abs(error) <= REPLAY_TOLERANCE,
                 "best_causal": best,
                 "best_causal_cost": causal[best] if best else math.nan,
-                "below_every_causal": all(row["bound_cost"] < c for c in causal.values()),
+                "below_every_causal": (
+                    all(row["bound_cost"] < c for c in causal.values()) if causal else None
+                ),  # fmt: skip
+                "compared_with": sorted(causal),
                 "seconds": sol["seconds"],
                 "iterations": sol["iterations"],
                 "windows": sol["windows"],
             }
+            res.bound[(spec, seed)] = check
+            # a bound that fails a check is a failure with its reason, not a result
+            if not check["replay_ok"]:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: its replay in the engine is {100 * error:+.2f} % off the "
+                    f"optimiser's cost (limit {100 * REPLAY_TOLERANCE:g} %)")  # fmt: skip
+            elif check["below_every_causal"] is False:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: {best} ({causal[best]:.4g} m/s^2) is below the bound "
+                    f"({row['bound_cost']:.4g} m/s^2): IPOPT stopped at a poorer local "
+                    "optimum")  # fmt: skip
+            else:
+                res.runs[BOUND][spec].append(row)
             say(f"the bound on {spec}, seed {seed}: {sol['cost']:.4g} m/s^2 in "
                 f"{sol['seconds']:.0f} s")  # fmt: skip
     finally:
@@ -431,3 +480,15 @@ def undefined_reason(place: str) -> str | None:
     if place.endswith("best_causal_cost"):
         return "no causal controller ran on this road"
     return None
+
+
+def _bound_settings() -> dict:
+    """The settings of the bound's solves (the defaults of
+    :func:`~semiactive.optimal.optimal_preview`)."""
+    import inspect
+
+    from .optimal import optimal_preview
+
+    sig = inspect.signature(optimal_preview)
+    keys = ("wk", "rho", "interval", "substeps", "window", "preview", "tol")
+    return {k: sig.parameters[k].default for k in keys}

@@ -13,6 +13,8 @@ from matplotlib.figure import Figure
 from .benchmark import BOUND, BenchmarkResults
 from .frequency import ROAD_VELOCITY
 from .plotting import figure_png
+from .report import markdown_html
+from .rigdata import DEFAULT_RESISTANCE
 
 __all__ = ["benchmark_figures", "benchmark_html", "ranking_markdown"]
 
@@ -55,23 +57,18 @@ def ranking_markdown(results: BenchmarkResults) -> str:
         head = f"### {road}" + (f" ({n} seeds, mean ± std)" if n > 1 else "")
         out.append(head + "\n")
         cols = [t for _, t, _ in COLUMNS]
+        # "above the bound": the mean over the seeds of a_w / the bound's a_w - 1
         with_bound = bound is not None and not math.isnan(bound["mean"])
         if with_bound:
             cols.insert(1, "a_w above the bound")
         out.append("| rank | controller | " + " | ".join(cols) + " |")
         out.append("|---" * (len(cols) + 2) + "|")
-        for i, (ctrl, mean, _) in enumerate(ranked, 1):
+        for i, (ctrl, _, _) in enumerate(ranked, 1):
             cells = [_cell(summ[ctrl][road].get(k), k, d) for k, _, d in COLUMNS]
             if with_bound:
-                gap = (
-                    "the bound"
-                    if ctrl == BOUND
-                    else (
-                        "failed"
-                        if math.isnan(mean)
-                        else f"{100 * (mean / bound['mean'] - 1):+.1f} %"
-                    )
-                )
+                above = results.above_bound(ctrl, road)  # per seed, on common seeds
+                gap = "the bound" if ctrl == BOUND else (
+                    "failed" if math.isnan(above) else f"{100 * above:+.1f} %")  # fmt: skip
                 cells.insert(1, gap)
             out.append(f"| {i} | {ctrl} | " + " | ".join(cells) + " |")
         out.append("")
@@ -89,7 +86,7 @@ def ranking_markdown(results: BenchmarkResults) -> str:
         missing = [r for r in road_names(results) if r not in cfg.bound_roads]
         if missing:
             out.append(f"\nThe bound is not computed on {', '.join(missing)} (its solves take "
-                       "10-30 s per 2 s of road; add roads with --bound-roads).")  # fmt: skip
+                       "20-40 s per 2 s of road; add roads with --bound-roads).")  # fmt: skip
         out.append("")
     if results.band:
         out.append("### Frequency domain (0.5-25 Hz, over passive; below 1 = better)\n")
@@ -199,31 +196,6 @@ def benchmark_figures(results: BenchmarkResults) -> dict[str, bytes]:
     return figs
 
 
-def _md_to_html(md: str) -> str:
-    out, in_table = [], False
-    for line in md.splitlines():
-        if line.startswith("### "):
-            out.append(f"<h3>{html.escape(line[4:])}</h3>")
-        elif line.startswith("|---"):
-            continue
-        elif line.startswith("|"):
-            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-            tag = "th" if not in_table else "td"
-            if not in_table:
-                out.append("<table>")
-                in_table = True
-            out.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
-        else:
-            if in_table:
-                out.append("</table>")
-                in_table = False
-            if line.strip():
-                out.append(f"<p>{html.escape(line)}</p>")
-    if in_table:
-        out.append("</table>")
-    return "\n".join(out)
-
-
 def benchmark_html(results: BenchmarkResults, md: str, figs: dict[str, bytes]) -> str:
     """A self-contained page (figures embedded): the configuration, the tables, the figures."""
     images = "".join(
@@ -247,9 +219,9 @@ img {{ max-width: 100%; }} figure {{ margin: 1em 0; }}
 <h1>Semi-active control laws against the optimal bound</h1>
 <p>Configuration: {cfg}. Quarter car and identified MR damper (the defaults); ISO 2631-1
 a_w and VDV of the body acceleration, RMS dynamic tyre load over the static load, suspension
-deflection, coil power v^2/R (5 ohm). {results.seconds:.0f} s.</p>
+deflection, coil power v^2/R ({DEFAULT_RESISTANCE:g} ohm). {results.seconds:.0f} s.</p>
 {fails}
-{_md_to_html(md)}
+{markdown_html(md)}
 <h2>Figures</h2>
 {images}
 </body></html>

@@ -20,7 +20,7 @@ from pathlib import Path
 import click
 
 from .errors import InputError, SimulationError
-from .registry import CONTROLLERS
+from .registry import BOUND, CONTROLLERS
 
 EXIT_BAD_INPUT = 2
 EXIT_SIMULATION_FAILED = 3
@@ -221,9 +221,9 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     from .io import ResultFolder
     from .registry import ControllerSetup
 
-    if controller == "optimal-preview":
+    if controller == BOUND:
         _echo(f"computing the bound optimal-preview on {road.name} for {duration} s (IPOPT: "
-              "10-30 s per 2 s of road) ...")  # fmt: skip
+              "20-40 s per 2 s of road) ...")  # fmt: skip
     ctrl = CONTROLLERS.build(ControllerSetup(controller, car, damper, dt,
                                                 {"voltage": voltage, "road": road,
                                                  "duration": duration}))  # fmt: skip
@@ -396,7 +396,7 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, out_dir) 
         if got is not None:
             over[key] = got
     check_output_dir(out_dir, legacy=LEGACY["benchmark"])
-    from .benchmark import BOUND, BenchmarkConfig, run_benchmark, undefined_reason
+    from .benchmark import BenchmarkConfig, run_benchmark, undefined_reason
 
     cfg = BenchmarkConfig(seeds=seeds, duration=duration, dt=dt, n_freqs=n_freqs, **over)
     if BOUND in cfg.controllers and cfg.bound_roads:

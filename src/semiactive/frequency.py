@@ -143,9 +143,11 @@ def shadd_crossing(vehicle=None, damper=None, freqs=None, dt: float = 1e-4) -> f
     (Savaresi and Spelta, 2007: mixed SH-ADD switches there, ``alpha = 2 pi f``), measured on
     the nonlinear car with ``damper`` by :func:`frequency_response` (default grid: 24 points
     over 0.5-25 Hz) and :func:`crossing_frequency`."""
+    from .dampers import default_damper
     from .laws import ADD, SkyhookOnOff
 
-    v_max = 5.0 if damper is None else damper.v_max
+    damper = default_damper() if damper is None else damper
+    v_max = damper.v_max
     f = default_frequencies(24) if freqs is None else freqs
     kw = {"vehicle": vehicle, "damper": damper, "dt": dt}
     sky = frequency_response(SkyhookOnOff(v_on=v_max), f, **kw)

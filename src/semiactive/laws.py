@@ -266,7 +266,8 @@ class HookController(Controller):
     @classmethod
     def from_setup(cls, setup):
         c_sky, c_gnd = critical_gains(setup.vehicle)
-        alpha = {"skyhook": 1.0, "groundhook": 0.0}.get(setup.name, 0.5)
+        # by name: skyhook 1, groundhook 0, hybrid 0.5; as module:Class, the class default (1)
+        alpha = {"skyhook": 1.0, "groundhook": 0.0, "hybrid": 0.5}.get(setup.name, cls.alpha)
         o = setup.options
         return cls(setup.damper, alpha=float(o.get("alpha", alpha)),
                    c_sky=float(o.get("c_sky", c_sky)), c_gnd=float(o.get("c_gnd", c_gnd)),

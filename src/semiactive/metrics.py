@@ -221,8 +221,11 @@ def iso2631_wk(f_hz) -> np.ndarray:
 
 def wk_weighted(a: np.ndarray, dt: float) -> np.ndarray:
     """The Wk-weighted acceleration of the uniformly sampled ``a`` [m/s^2] (sample time ``dt``
-    [s]), filtered in the frequency domain by :func:`iso2631_wk` (no discretization error; the
-    record is padded with zeros to twice its length so that the filter does not wrap around)."""
+    [s]), filtered in the frequency domain by :func:`iso2631_wk` (the analog response sampled
+    at the FFT's frequencies, no bilinear warping; the record is padded with zeros to twice its
+    length, so the filter starts from rest and the wrap-around of the impulse response's tail,
+    which decays with the 0.4 Hz high-pass, stays below the record's end for records of more than
+    a few seconds)."""
     a = np.asarray(a, dtype=float)
     n = a.size
     spec = np.fft.rfft(a, 2 * n)
@@ -242,9 +245,11 @@ def standard_indices(result, t0: float = -np.inf, t1: float = np.inf,
     """The standard comfort and road-holding metrics of a quarter-car run over ``t0 <= t <=
     t1`` (from its record, which must be uniformly sampled):
 
-    * ``a_w`` [m/s^2] and ``vdv`` [m/s^1.75]: ISO 2631-1 (:func:`comfort_indices`) of ``x2''``;
+    * ``a_w`` [m/s^2] and ``vdv`` [m/s^1.75]: ISO 2631-1 of ``x2''`` (as
+      :func:`comfort_indices`, with the whole record Wk-weighted from rest and then cut to the
+      window);
     * ``tyre_load`` [-]: RMS dynamic tyre load ``k1 (x1 - d)`` over the static load
-      ``(m1 + m2) g`` (road holding; 1 would mean the wheel leaves the road);
+      ``(m1 + m2) g`` (road holding; a peak of 1 would mean the wheel leaves the road);
     * ``susp_rms``, ``susp_peak`` [m]: RMS and largest ``|x2 - x1|`` (rattle space);
     * ``power`` [W]: mean electric power ``v^2 / R`` of the coil (``R`` = ``resistance``,
       default the RD-1005-3's 5 ohm).
@@ -263,7 +268,10 @@ def standard_indices(result, t0: float = -np.inf, t1: float = np.inf,
     x1, x2, d = sig["x1"][m], sig["x2"][m], sig["d"][m]
     stroke = x2 - x1
     r = DEFAULT_RESISTANCE if resistance is None else float(resistance)
-    out = comfort_indices(sig["x2_ddot"][m], dt)
+    # Wk weights the whole record from rest, then the window is taken (a window's a_w does not
+    # restart the filter: the same as the bound's cost, semiactive.optimal.bound_cost)
+    aw = wk_weighted(sig["x2_ddot"], dt)[m]
+    out = {"a_w": float(np.sqrt(np.mean(aw**2))), "vdv": float((np.sum(aw**4) * dt) ** 0.25)}
     out["tyre_load"] = float(np.sqrt(np.mean((car.k1 * (x1 - d)) ** 2)) / car.weight)
     out["susp_rms"] = float(np.sqrt(np.mean(stroke**2)))
     out["susp_peak"] = float(np.max(np.abs(stroke)))

@@ -1,6 +1,9 @@
 """The bound: offline optimal control of the semi-active quarter car with full knowledge of the
-road, the lower limit of semi-active comfort no causal controller can beat (the "optimal
-predictive control" of Savaresi et al., 2010, against which skyhook and ADD are measured).
+road (the "optimal predictive control" of Savaresi et al., 2010, against which skyhook and ADD
+are measured), the reference for the best semi-active comfort. It is an empirical bound: IPOPT
+finds a local optimum of a discretised problem (a 2 ms hold, receding windows), so it is a
+feasible voltage history that is checked, road by road, to lie below every causal controller
+compared with it, not a proof that none can do better.
 
 The problem, over a road ``d(t)`` known in advance on ``[0, T]``:
 
@@ -18,8 +21,11 @@ semi-active law can reach; with ``wk=False`` it is the literal ``integral of x2'
 
 Transcription (CasADi, IPOPT): a direct method by single shooting. The voltage is held over
 control intervals of ``interval`` seconds (a whole number of engine steps, so the engine can
-replay it); each interval is integrated by ``substeps`` classical RK4 steps, the engine's scheme,
-with the road sampled at the half steps as the engine does. The state is ``[x1, x2, x1', x2',
+replay it); each interval is integrated by ``substeps`` steps of the engine's scheme (Strang
+splitting: ``z`` half a step by the exact solution of (3) with the rod velocity held, the car
+and the Wk filter a full step by classical RK4 with ``z`` frozen, ``z`` the other half step),
+with the road sampled at the half steps as the engine does, so the model is stable for any
+rod velocity. The state is ``[x1, x2, x1', x2',
 z]`` and, with ``wk=True``, the eight states of the Wk filter driven by ``x2''``. The voltages
 are the only variables; the cost and its gradient (reverse-mode AD) come from the model run
 forward, and IPOPT works with a limited-memory Hessian inside the box ``[0, v_max]``. The car is
@@ -32,9 +38,11 @@ window of ``window`` seconds is optimised with ``preview`` seconds more road ahe
 first ``window`` seconds are kept (the iterations grow faster than the window: 1 s of ISO C
 took 170 iterations, 2 s 250, 4 s 740).
 
-Checks (:func:`bound_checks`, and the tests): the bound's cost is below every causal
-controller's on the same road; halving the interval changes it by less than 1 %; its voltage
-history replayed in the engine reproduces its cost within 2 %.
+Checks (in every :func:`semiactive.benchmark.run_benchmark` solve, where a failed check makes
+the bound a failure rather than a result, and in the tests): the bound's cost is below every
+causal controller's, and every constant voltage's, on the same road; its voltage history
+replayed in the engine reproduces its cost within 2 %; halving the interval and the step
+changes the cost by less than 1 % (the tests).
 """
 
 from __future__ import annotations
@@ -53,6 +61,7 @@ __all__ = [
     "BoundResult",
     "VoltageSchedule",
     "bound_cost",
+    "check_replay_step",
     "optimal_preview",
     "optimal_preview_controller",
     "require_casadi",
@@ -61,8 +70,9 @@ __all__ = [
 
 ABS_SMOOTHING = 1e-3
 """``eps`` [m/s] of the smoothed ``|x'| = sqrt(x'^2 + eps^2)`` in the optimiser's model of (3)."""
-GRAVITY_CONST = 9.81
-"""[m/s^2], as :data:`semiactive.vehicles.GRAVITY`."""
+DEFAULT_INTERVAL = 2e-3
+"""[s] The control interval of the bound: the voltage is held over it (20 engine steps of
+1e-4 s)."""
 
 
 def wk_state_space() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -217,8 +227,8 @@ def require_casadi():
 
 def _interval_function(ca, car, damper, h: float, substeps: int, wk: bool, rho: float):
     """CasADi function ``(x, v, d_half) -> (x_next, integral of the cost)`` of one control
-    interval: ``substeps`` RK4 steps of ``h``, ``d_half`` the road at the ``2 substeps + 1``
-    half steps."""
+    interval: ``substeps`` steps of ``h`` of the engine's split scheme, ``d_half`` the road at
+    the ``2 substeps + 1`` half steps."""
     M, Cm, K, H, L = car.matrices()
     Minv = np.linalg.inv(M)
     p = damper
@@ -229,21 +239,23 @@ def _interval_function(ca, car, damper, h: float, substeps: int, wk: bool, rho: 
     v = ca.SX.sym("v")
     dh = ca.SX.sym("d", 2 * substeps + 1)
 
-    def parts(y, d):
+    def absolute(xd):
+        return ca.sqrt(xd * xd + ABS_SMOOTHING**2)
+
+    def parts(y, z, d):
+        """Rates of the car (and the Wk filter) with ``z`` frozen, and the cost density."""
         q = y[0:2]
         u = y[2:4]
-        z = y[4]
         xd = u[1] - u[0]
-        absxd = ca.sqrt(xd * xd + ABS_SMOOTHING**2)
-        zdot = xd - p.a0 * absxd * z  # (3)
+        zdot = xd - p.a0 * absolute(xd) * z  # (3)
         f = (p.sigma_a * z + p.sigma_0 * z * v + p.sigma_1 * zdot + p.sigma_2 * xd
              + p.sigma_b * xd * v)  # (2)  # fmt: skip
         acc = ca.mtimes(ca.DM(-Minv @ Cm), u) + ca.mtimes(ca.DM(-Minv @ K), q)
         acc = acc + ca.DM(-Minv @ H)[:, 0] * f + ca.DM(-Minv @ L)[:, 0] * d  # (1)
         a2 = acc[1]
-        rate = [u, acc, zdot]
+        rate = [u, acc]
         if wk:
-            xw = y[5:]
+            xw = y[4:]
             rate.append(ca.mtimes(ca.DM(A_w), xw) + ca.DM(B_w)[:, 0] * a2)
             a_out = ca.mtimes(ca.DM(C_w), xw)[0] + float(D_w[0, 0]) * a2
         else:
@@ -251,23 +263,36 @@ def _interval_function(ca, car, damper, h: float, substeps: int, wk: bool, rho: 
         load = car.k1 * (q[0] - d) / (car.m1 + car.m2)
         return ca.vertcat(*rate), a_out * a_out + rho * load * load
 
-    y = x
+    def relax(z, y, tau):
+        """The exact solution of (3) over ``tau`` with the rod velocity of ``y`` held (the
+        engine's ``z_relax``, with the smoothed ``|x'|``)."""
+        xd = y[3] - y[2]
+        ax = absolute(xd)
+        z_inf = xd / (p.a0 * ax)
+        return z_inf + (z - z_inf) * ca.exp(-p.a0 * ax * tau)
+
+    # the engine's step: z half a step, the car by RK4 with z frozen, z the other half
+    y = ca.vertcat(x[0:4], x[5:])
+    z = x[4]
     cost = 0.0
     for i in range(substeps):
         d0, dm, d1 = dh[2 * i], dh[2 * i + 1], dh[2 * i + 2]
-        k1, c1 = parts(y, d0)
-        k2, c2 = parts(y + 0.5 * h * k1, dm)
-        k3, c3 = parts(y + 0.5 * h * k2, dm)
-        k4, c4 = parts(y + h * k3, d1)
+        z = relax(z, y, 0.5 * h)
+        k1, c1 = parts(y, z, d0)
+        k2, c2 = parts(y + 0.5 * h * k1, z, dm)
+        k3, c3 = parts(y + 0.5 * h * k2, z, dm)
+        k4, c4 = parts(y + h * k3, z, d1)
         y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         cost = cost + h / 6.0 * (c1 + 2 * c2 + 2 * c3 + c4)  # Simpson on the RK4 stages
+        z = relax(z, y, 0.5 * h)
+    y = ca.vertcat(y[0:4], z, y[4:])
     return ca.Function("interval", [x, v, dh], [y, cost]), nx
 
 
 def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options):
     """One window by single shooting: the voltages of the intervals of ``d_half`` (shape (N,
     2 s + 1)) are the only variables, the cost is the model run forward from ``x0`` (its
-    gradient by reverse-mode AD through the RK4 steps), the Hessian IPOPT's limited-memory
+    gradient by reverse-mode AD through the steps), the Hessian IPOPT's limited-memory
     approximation. Returns the voltages and the iterations."""
     N = d_half.shape[0]
     V = ca.MX.sym("V", 1, N)
@@ -284,7 +309,7 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options):
 
 
 def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: bool = True,
-                    rho: float = 0.0, interval: float = 2e-3, substeps: int = 2,
+                    rho: float = 0.0, interval: float = DEFAULT_INTERVAL, substeps: int = 2,
                     window: float = 2.0, preview: float = 0.5, tol: float = 1e-6,
                     progress=None) -> BoundResult:  # fmt: skip
     """The optimal voltage history on ``road`` over ``[0, duration]`` (see the module
@@ -305,8 +330,8 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     interval : float
         Control interval [s] (voltage held over it).
     substeps : int
-        RK4 steps per interval (default: a 1 ms step, the same cost to 1e-6 as 0.5 ms; the
-        engine's stable limit with this damper is about 4 ms).
+        Steps per interval (default: a 1 ms step; halving it changes the cost by less than
+        1 %, see the tests; the engine's stable limit with this damper is about 4 ms).
     window, preview : float
         Receding windows [s]: each optimises ``window + preview`` seconds and keeps ``window``.
     tol : float
@@ -385,6 +410,17 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
                        n_windows)  # fmt: skip
 
 
+def check_replay_step(interval: float, dt: float) -> None:
+    """Raise :class:`InputError` unless the control interval [s] is a whole number of engine
+    steps ``dt`` [s] (else the engine would replay another voltage history than the one
+    optimised)."""
+    steps = interval / dt
+    if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-6:
+        raise InputError(f"optimal-preview holds its voltage over {interval:g} s, which is not a "
+                         f"whole number of engine steps dt = {dt:g} s (choose dt = {interval:g} "
+                         "s / N)")  # fmt: skip
+
+
 def optimal_preview_controller(setup) -> Controller:
     """Registry builder of ``optimal-preview``: needs the options ``road`` and ``duration``
     [s] (it is offline: it knows the whole road), and takes ``wk``, ``rho``, ``interval``,
@@ -395,6 +431,7 @@ def optimal_preview_controller(setup) -> Controller:
                          "built for a road and a duration (semiactive benchmark, or simulate "
                          "with --road and --duration)")  # fmt: skip
     keys = ("wk", "rho", "interval", "substeps", "window", "preview")
+    check_replay_step(float(opts.get("interval", DEFAULT_INTERVAL)), setup.dt)
     bound = optimal_preview(
         opts["road"],
         opts["duration"],

@@ -29,6 +29,7 @@ from .errors import InputError
 
 __all__ = [
     "CONTROLLERS",
+    "BOUND",
     "CONTROLLER_INTERFACE",
     "ControllerEntry",
     "ControllerSetup",
@@ -36,6 +37,8 @@ __all__ = [
     "check_controller",
 ]
 
+BOUND = "optimal-preview"
+"""The registry name of the offline bound (:mod:`semiactive.optimal`)."""
 CONTROLLER_INTERFACE = ("name", "kernel", "params", "initial_state", "record_names",
                         "check_vehicle", "to_config")  # fmt: skip
 """What a controller object must have (the interface of :mod:`semiactive.controllers`)."""
@@ -255,7 +258,7 @@ for _name, _target, _summary, _cars, _tags in (
      "mixed skyhook / ADD switched at alpha (Savaresi and Spelta, 2007)", _Q, _B),
     ("lqr-clipped", "semiactive.laws:LQRClipped",
      "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", _Q, _B),
-    ("optimal-preview", "semiactive.optimal:optimal_preview_controller",
+    (BOUND, "semiactive.optimal:optimal_preview_controller",
      "the bound: offline optimal control knowing the whole road (CasADi, IPOPT)", _Q,
      ("bound",)),
 ):  # fmt: skip

@@ -12,7 +12,7 @@ from .metrics import INDEX_NAMES, improvement
 from .paper import claim_value_text
 from .roads import PaperRoad
 
-__all__ = ["table3_markdown", "claims_markdown", "paper_figures", "report_html"]
+__all__ = ["table3_markdown", "claims_markdown", "markdown_html", "paper_figures", "report_html"]
 
 STAGE_TITLES = {
     name: f"{label} ({t0:g}-{t1:g} s)"
@@ -160,30 +160,35 @@ def paper_figures(results, rig=None) -> dict:
     return dict(sorted(figs.items()))
 
 
+def markdown_html(md: str) -> str:
+    """The ``###`` headings, ``|`` tables and other lines (as paragraphs) of a markdown text as
+    HTML (the subset the reports write)."""
+    out, in_table = [], False
+    for line in md.splitlines():
+        if line.startswith("### "):
+            out.append(f"<h3>{html.escape(line[4:])}</h3>")
+        elif line.startswith("|---"):
+            continue
+        elif line.startswith("|"):
+            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
+            tag = "th" if not in_table else "td"
+            if not in_table:
+                out.append("<table>")
+                in_table = True
+            out.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
+        else:
+            if in_table:
+                out.append("</table>")
+                in_table = False
+            if line.strip():
+                out.append(f"<p>{html.escape(line)}</p>")
+    if in_table:
+        out.append("</table>")
+    return "\n".join(out)
+
+
 def report_html(results, table_md: str, figs: dict) -> str:
     """A self-contained HTML page (figures embedded) with Table 3 and the claims."""
-
-    def md_table_to_html(md: str) -> str:
-        out, in_table = [], False
-        for line in md.splitlines():
-            if line.startswith("### "):
-                out.append(f"<h3>{html.escape(line[4:])}</h3>")
-            elif line.startswith("|---"):
-                continue
-            elif line.startswith("|"):
-                cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-                tag = "th" if not in_table else "td"
-                if not in_table:
-                    out.append("<table>")
-                    in_table = True
-                out.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
-            else:
-                if in_table:
-                    out.append("</table>")
-                    in_table = False
-        if in_table:
-            out.append("</table>")
-        return "\n".join(out)
 
     claims_rows = "".join(
         f"<tr class='{'ok' if c['holds'] else 'no'}'><td>{html.escape(c['controller'])}</td>"
@@ -233,7 +238,7 @@ paper's and our magnitudes are side by side.</p>
 <h2>Estimates at the end of adaptation (% off the true value)</h2>
 <table><tr><th>controller</th>{est_head}</tr>{est_rows}</table>
 <h2>Table 3: performance indices</h2>
-{md_table_to_html(table_md)}
+{markdown_html(table_md)}
 <h2>Figures</h2>
 {images}
 </body></html>
