@@ -154,7 +154,15 @@ def _start_long_simulate(out: Path) -> subprocess.Popen:
     """A run whose CSV takes seconds to write (40 s at dt = 1e-4: 400 001 rows)."""
     cmd = [sys.executable, "-m", "semiactive.cli", "simulate", "--road", "bump", "--duration",
            "40", "--no-plot", "--out", str(out)]  # fmt: skip
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as on a terminal: a process started in the background by a shell without job
+    # control inherits SIGINT ignored, and Python then leaves it ignored
+    return subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def _wait_for_partial(out: Path, proc: subprocess.Popen, timeout: float = 300.0) -> Path | None:
@@ -172,18 +180,15 @@ def _wait_for_partial(out: Path, proc: subprocess.Popen, timeout: float = 300.0)
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_interrupted_or_killed_while_writing_leaves_the_previous_result(tmp_path, capsys, sig):
     out = tmp_path / "o"
-    for _attempt in range(3):  # the signal can lose the race on a loaded machine: try again
-        code, *_ = run(capsys, "simulate", "--road", "bump", "--duration", "0.2", "--no-plot",
-                       "--out", str(out))  # fmt: skip
-        assert code == 0
-        before = {p.name: p.read_bytes() for p in out.iterdir()}
-        proc = _start_long_simulate(out)
-        partial = _wait_for_partial(out, proc)
-        assert partial is not None, proc.communicate()
-        proc.send_signal(sig)
-        stdout, err = proc.communicate(timeout=120)
-        if not (proc.returncode == 0 and "wrote" in stdout):  # the run finished first
-            break
+    code, *_ = run(capsys, "simulate", "--road", "bump", "--duration", "0.2", "--no-plot",
+                   "--out", str(out))  # fmt: skip
+    assert code == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    proc = _start_long_simulate(out)
+    partial = _wait_for_partial(out, proc)
+    assert partial is not None, proc.communicate()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # untouched, whole
     assert verify_result_folder(out) == []
