@@ -330,12 +330,12 @@ def lqr_gain(car, weights=None) -> np.ndarray:
     from .hinf import HinfWeights
 
     w = weights or HinfWeights()
-    M, C, K, H, L = car.matrices()
+    _, _, K, _, L = car.matrices()
     if not np.allclose(K @ np.ones(2) + L[:, 0], 0.0):
         raise InputError("lqr-clipped needs a car that the road moves rigidly (K 1 + L = 0)")
-    Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ K, -Minv @ C]])
-    B = np.vstack([np.zeros((2, 1)), -Minv @ H])
+    plant = car.state_space()  # states [x1, x2, x1', x2'], inputs [d, f]
+    A = np.asarray(plant.A)
+    B = np.asarray(plant.B)[:, [plant.input_index["f"]]]
     # performance outputs z = Cz xi + Dz f: body acceleration, suspension and tyre deflection
     Cz = np.vstack([w.acc * A[3], w.susp * np.array([-1.0, 1.0, 0, 0]),
                     w.tyre * np.array([1.0, 0, 0, 0])])  # fmt: skip
