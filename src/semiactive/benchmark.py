@@ -288,23 +288,22 @@ def _duration(cfg: BenchmarkConfig, spec: str) -> float:
 
 def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[str, float]]:
     """Index dicts per reported road name of one run (with the road's ``seed``)."""
-    from .metrics import standard_indices
+    from .metrics import standard_indices_by_window
     from .optimal import bound_cost
 
-    out = {}
     windows = (
         {f"paper-{s}": w for s, w in result.road.stages().items()}
         if spec == "paper"
         else {spec: (0.0, float(result.t[-1]))}
     )
-    for name, (t0, t1) in windows.items():
-        row = standard_indices(result, t0, t1)
+    out = standard_indices_by_window(result, windows)
+    cost = bound_cost(result) if with_cost else None  # of the whole run: one per run
+    for name, row in out.items():
         row["seed"] = seed
         row["J4"] = float(result.indices[name.removeprefix("paper-") if spec == "paper" else
                                          "all"]["J4"])  # fmt: skip
         if with_cost:
-            row["bound_cost"] = bound_cost(result)
-        out[name] = row
+            row["bound_cost"] = cost
     return out
 
 

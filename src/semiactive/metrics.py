@@ -40,6 +40,7 @@ __all__ = [
     "comfort_indices",
     "iso2631_wk",
     "standard_indices",
+    "standard_indices_by_window",
     "wk_weighted",
     "UNDEFINED_REASONS",
     "improvement",
@@ -236,7 +237,11 @@ def comfort_indices(a: np.ndarray, dt: float) -> dict[str, float]:
     """ISO 2631-1 comfort of a body acceleration record: ``a_w`` [m/s^2], the RMS of the
     Wk-weighted acceleration, and the vibration dose value ``vdv`` [m/s^1.75],
     ``(int a_w(t)^4 dt)^(1/4)``."""
-    aw = wk_weighted(a, dt)
+    return _weighted_comfort(wk_weighted(a, dt), dt)
+
+
+def _weighted_comfort(aw: np.ndarray, dt: float) -> dict[str, float]:
+    """``a_w`` and ``vdv`` of an already Wk-weighted acceleration ``aw``."""
     return {"a_w": float(np.sqrt(np.mean(aw**2))), "vdv": float((np.sum(aw**4) * dt) ** 0.25)}
 
 
@@ -254,26 +259,37 @@ def standard_indices(result, t0: float = -np.inf, t1: float = np.inf,
     * ``power`` [W]: mean electric power ``v^2 / R`` of the coil (``R`` = ``resistance``,
       default the RD-1005-3's 5 ohm).
     """
+    return standard_indices_by_window(result, {"window": (t0, t1)}, resistance)["window"]
+
+
+def standard_indices_by_window(
+    result, windows: dict[str, tuple[float, float]], resistance: float | None = None
+) -> dict[str, dict[str, float]]:
+    """:func:`standard_indices` of each window ``{name: (t0, t1)}`` [s] of one run, with the
+    record Wk-weighted once."""
     from .rigdata import DEFAULT_RESISTANCE
 
     car = result.vehicle
     if car is None or car.name != "quarter":
         raise InputError("standard_indices: a quarter-car result is needed")
     t = np.asarray(result.t)
-    m = (t >= t0) & (t <= t1)
-    if m.sum() < 2:
-        raise InputError(f"standard_indices: fewer than 2 samples in [{t0}, {t1}] s")
     dt = float(result.record_dt)
     sig = result.signals
-    x1, x2, d = sig["x1"][m], sig["x2"][m], sig["d"][m]
-    stroke = x2 - x1
     r = DEFAULT_RESISTANCE if resistance is None else float(resistance)
     # Wk weights the whole record from rest, then the window is taken (a window's a_w does not
     # restart the filter: the same as the bound's cost, semiactive.optimal.bound_cost)
-    aw = wk_weighted(sig["x2_ddot"], dt)[m]
-    out = {"a_w": float(np.sqrt(np.mean(aw**2))), "vdv": float((np.sum(aw**4) * dt) ** 0.25)}
-    out["tyre_load"] = float(np.sqrt(np.mean((car.k1 * (x1 - d)) ** 2)) / car.weight)
-    out["susp_rms"] = float(np.sqrt(np.mean(stroke**2)))
-    out["susp_peak"] = float(np.max(np.abs(stroke)))
-    out["power"] = float(np.mean(sig["v"][m] ** 2) / r)
+    aw_all = wk_weighted(sig["x2_ddot"], dt)
+    out = {}
+    for name, (t0, t1) in windows.items():
+        m = (t >= t0) & (t <= t1)
+        if m.sum() < 2:
+            raise InputError(f"standard_indices: fewer than 2 samples in [{t0}, {t1}] s")
+        x1, x2, d = sig["x1"][m], sig["x2"][m], sig["d"][m]
+        stroke = x2 - x1
+        row = _weighted_comfort(aw_all[m], dt)
+        row["tyre_load"] = float(np.sqrt(np.mean((car.k1 * (x1 - d)) ** 2)) / car.weight)
+        row["susp_rms"] = float(np.sqrt(np.mean(stroke**2)))
+        row["susp_peak"] = float(np.max(np.abs(stroke)))
+        row["power"] = float(np.mean(sig["v"][m] ** 2) / r)
+        out[name] = row
     return out
