@@ -65,6 +65,9 @@ def test_importing_the_package_and_the_cli_imports_nothing_heavy(tmp_path):
         ["paper", "--config", "missing.toml"],
         ["paper", "--config", "bad.csv"],
         ["identify", "--out", "p.toml"],
+        ["benchmark", "--help"],
+        ["benchmark", "--seeds", "0"],
+        ["benchmark", "--roads", "gravel"],
     ],
     ids=lambda a: " ".join(a),
 )

@@ -140,11 +140,6 @@ class BenchmarkConfig:
             raise InputError("benchmark: the bound is not computed on the 22 s paper road "
                              "(hours of IPOPT); choose ISO or bump roads")  # fmt: skip
         object.__setattr__(self, "bound_roads", bound_roads)
-        check_positive("dt", self.dt)
-        if BOUND in self.controllers and bound_roads:
-            from .optimal import DEFAULT_INTERVAL, check_replay_step
-
-            check_replay_step(DEFAULT_INTERVAL, self.dt)
         if isinstance(self.seeds, bool) or int(self.seeds) != self.seeds or self.seeds < 1:
             raise InputError(f"--seeds must be a whole number >= 1, got {self.seeds}")
         object.__setattr__(self, "seeds", int(self.seeds))
@@ -154,6 +149,10 @@ class BenchmarkConfig:
             raise InputError(f"n_freqs must be 0 or a whole number >= 2, got {self.n_freqs}")
         if int(self.workers) != self.workers or self.workers < 1:
             raise InputError(f"workers must be a whole number >= 1, got {self.workers}")
+        if BOUND in self.controllers and bound_roads:  # last: it loads the bound's module
+            from .optimal import DEFAULT_INTERVAL, check_replay_step
+
+            check_replay_step(DEFAULT_INTERVAL, self.dt)
 
     @property
     def causal(self) -> tuple[str, ...]:
