@@ -79,6 +79,16 @@ class _Progress:
             self.bar.close()
 
 
+def _names(option: str, value: str | None) -> tuple[str, ...] | None:
+    """A comma-separated option as a tuple (None if not given; at least one name)."""
+    if value is None:
+        return None
+    names = tuple(n.strip() for n in value.split(",") if n.strip())
+    if not names:
+        raise InputError(f"{option}: give at least one name")
+    return names
+
+
 def _parse_params(items: tuple[str, ...], vehicle_name: str = "quarter"):
     """``NAME=VALUE`` overrides of vehicle and damper parameters -> (vehicle, damper)."""
     from .dampers import default_damper
@@ -293,9 +303,7 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
     check_output_dir(out_dir, legacy=LEGACY["paper"])
     over = {k: v for k, v in (("seed", seed), ("dt", dt)) if v is not None}
     if names is not None:
-        over["controllers"] = tuple(n.strip() for n in names.split(",") if n.strip())
-        if not over["controllers"]:
-            raise InputError("--controllers: give at least one name")
+        over["controllers"] = _names("--controllers", names)
         for name in over["controllers"]:
             CONTROLLERS.validate(name)
     if config_file:  # readable and valid TOML, found before the experiment's modules load
@@ -345,16 +353,6 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
         _echo(f"semiactive: simulation failed: {name}: {reason} (no claim uses this run)")
     if results.failures:
         return EXIT_SIMULATION_FAILED
-
-
-def _names(option: str, value: str | None) -> tuple[str, ...] | None:
-    """A comma-separated option as a tuple (None if not given; at least one name)."""
-    if value is None:
-        return None
-    names = tuple(n.strip() for n in value.split(",") if n.strip())
-    if not names:
-        raise InputError(f"{option}: give at least one name")
-    return names
 
 
 @cli.command()
