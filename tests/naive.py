@@ -103,3 +103,50 @@ def ou_grid(seed, rate, variance, dt, n):
     if n > 1:
         z[1:] = lfilter([sigma], [1.0, -phi], np.random.default_rng(seed).standard_normal(n - 1))
     return z
+
+
+def adaptive_law(meas, est, z_hat, zeta, gains, objective, a0, v_max=None):
+    """The adaptive law (10)-(13), (22), (24) written plainly in matrix form from
+    ``shared/docs/system.md`` section 3 (the compiled ``semiactive.adaptive.adaptive_law``'s
+    twin): ``r = e' + alpha e``, ``H v beta = K r + H chi + Y phi^ + H (-th11 zeta1 + th13 |x'|
+    zeta3)`` solved in the least-squares sense (objective "both") or on the body row
+    (objective "body"), then the adaptation laws with the applied ``v``.
+
+    ``meas`` = dict with x1, x2, x1d, x2d, d; ``est`` = the 10 estimates; returns (v_cmd, v,
+    beta, H^T r, estimate rates (10,), filter inputs (3,))."""
+    x1, x2, x1d, x2d, d = (meas[k] for k in ("x1", "x2", "x1d", "x2d", "d"))
+    H = np.array([-1.0, 1.0])
+    alpha = np.diag(gains.alpha)
+    K = np.diag(gains.K)
+    e, ed = np.array([x1, x2]), np.array([x1d, x2d])
+    r = ed + alpha @ e  # (5)
+    Y = np.array(
+        [
+            [gains.alpha[0] * x1d, 0.0, x2d - x1d, d - x1, x2 - x1],
+            [0.0, gains.alpha[1] * x2d, x1d - x2d, 0.0, x1 - x2],
+        ]
+    )  # fmt: skip  (7)
+    phi, th1, th2 = est[:5], est[5:8], est[8:]
+    xd = x2d - x1d
+    chi = -th1[0] * z_hat + th1[2] * abs(xd) * z_hat - th2[0] * xd  # (10)
+    beta = th1[1] * z_hat + th2[1] * xd + th1[1] * zeta[1]  # (13)
+    if abs(beta) < gains.beta_min:
+        beta = np.copysign(gains.beta_min, beta)
+    rhs = K @ r + H * chi + Y @ phi + H * (-th1[0] * zeta[0] + th1[2] * abs(xd) * zeta[2])
+    if objective == "body":  # the body row: H[1] v beta = rhs[1]
+        v_cmd = rhs[1] / (H[1] * beta)
+        htr = r[1]
+        dphi = np.diag(gains.gamma_phi) @ (Y[1] * r[1])
+        dphi[[0, 3]] = 0.0  # (the body row has no m1, k1)
+    else:  # least squares: argmin_v ||H v beta - rhs||
+        v_cmd = (H @ rhs) / ((H @ H) * beta)
+        htr = H @ r
+        dphi = np.diag(gains.gamma_phi) @ (Y.T @ r)  # (22)
+    v = v_cmd if v_max is None else min(max(v_cmd, 0.0), v_max)
+    g1, g2, g3 = gains.gamma_1
+    rho2 = np.array([xd, v * xd])
+    dth2 = -np.diag(gains.gamma_2) @ rho2 * htr
+    dth1 = np.array([-g1 * (z_hat + zeta[0]) * htr, -g2 * v * (z_hat + zeta[1]) * htr,
+                     g3 * abs(xd) * (z_hat + zeta[2]) * htr])  # fmt: skip
+    inputs = np.array([-htr, -v * htr, abs(xd) * htr])  # (24)
+    return v_cmd, v, beta, htr, np.concatenate([dphi, dth1, dth2]), inputs
