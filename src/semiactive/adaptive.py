@@ -86,6 +86,7 @@ ESTIMATE_UNITS = ("kg", "kg", "N s/m", "N/m", "N/m", "N/m", "N/(m V)", "N s/m^2"
 """Units of :data:`ESTIMATE_NAMES`."""
 
 PARAMS = Layout(alpha=2, K=2, gamma_phi=5, gamma_2=2, gamma_1=3, a0=1, v_max=1, beta_min=1,
+                beta_layer=1,
                 objective=1, composite=1, t_freeze=1, filter_rate=1, rls_p0=1, projection=1,
                 lower=10, upper=10, scale=10)  # fmt: skip
 """The kernel's parameter vector: the gains of :class:`AdaptiveGains`, the known ``a0``, the
@@ -101,6 +102,7 @@ _A1, _K1 = PARAMS.offset("alpha"), PARAMS.offset("K")
 _A2, _K2 = _A1 + 1, _K1 + 1
 _GPHI, _G2, _G1 = PARAMS.offset("gamma_phi"), PARAMS.offset("gamma_2"), PARAMS.offset("gamma_1")
 _A0, _VMAX, _BETA_MIN = PARAMS.offset("a0"), PARAMS.offset("v_max"), PARAMS.offset("beta_min")
+_BLAYER = PARAMS.offset("beta_layer")
 _OBJECTIVE, _COMPOSITE = PARAMS.offset("objective"), PARAMS.offset("composite")
 _T_FREEZE, _LF = PARAMS.offset("t_freeze"), PARAMS.offset("filter_rate")
 _P0 = PARAMS.offset("rls_p0")
@@ -136,6 +138,10 @@ class AdaptiveGains:
         ``g1, g2, g3`` for ``th11, th12, th13``.
     beta_min : float
         Guard of (13): ``|beta|`` below this [N/V] is replaced by ``sign(beta) beta_min``.
+    beta_layer : float
+        Smooth boundary layer ``delta`` [N/V] of the division by beta in (13): ``v = num beta /
+        (beta^2 + delta^2)`` instead of ``num / beta`` (0: the paper's division, with the
+        guard). Experimental (issue 10).
     filter_rate : float
         ``lf`` [rad/s] of the composite law's filter ``F = lf/(s + lf)``.
     rls_p0 : float
@@ -149,6 +155,7 @@ class AdaptiveGains:
     gamma_2: tuple[float, float] = (500.0, 100.0)
     gamma_1: tuple[float, float, float] = (5.0e8, 5.0e8, 1.0e8)
     beta_min: float = 150.0
+    beta_layer: float = 0.0
     filter_rate: float = 20.0
     rls_p0: float = 1.0
 
@@ -272,7 +279,8 @@ class AdaptiveController(Controller):
         return PARAMS.pack(
             alpha=g.alpha, K=g.K, gamma_phi=g.gamma_phi, gamma_2=g.gamma_2, gamma_1=g.gamma_1,
             a0=self.damper_estimate.a0, v_max=self.damper_estimate.v_max,
-            beta_min=g.beta_min, objective=float(self.objective == "body"),
+            beta_min=g.beta_min, beta_layer=g.beta_layer,
+            objective=float(self.objective == "body"),
             composite=float(self.composite), t_freeze=self.adapt_until,
             filter_rate=g.filter_rate, rls_p0=g.rls_p0, projection=float(self.projection),
             lower=0.5 * est0, upper=2.0 * est0, scale=est0,
@@ -388,16 +396,21 @@ def adaptive_law(meas, p, s, clip):
     chi = -th11 * zh + th13 * axd * zh - th21 * xd  # (10)
     comp = -th11 * z1 + th13 * axd * z3  # the zeta terms of (12)
     beta = th12 * zh + th22 * xd + th12 * z2  # (13)
-    if abs(beta) < p[_BETA_MIN]:  # guard
-        beta = p[_BETA_MIN] if beta >= 0.0 else -p[_BETA_MIN]
+    delta = p[_BLAYER]
+    if delta > 0.0:  # smooth boundary layer: 1/beta -> beta / (beta^2 + delta^2)
+        inv = beta / (beta * beta + delta * delta)
+    else:
+        if abs(beta) < p[_BETA_MIN]:  # guard
+            beta = p[_BETA_MIN] if beta >= 0.0 else -p[_BETA_MIN]
+        inv = 1.0 / beta
     if body:  # body row only: one input, one equation (H -> 1, r -> r2)
         htr = r2
-        v_cmd = (p[_K2] * r2 + chi + yphi2 + comp) / beta
+        v_cmd = (p[_K2] * r2 + chi + yphi2 + comp) * inv
     else:  # (13) in the least-squares sense, H = [-1, 1]: v = H^T rhs / (H^T H beta)
         htr = r2 - r1
         rhs1 = p[_K1] * r1 - chi + yphi1 - comp
         rhs2 = p[_K2] * r2 + chi + yphi2 + comp
-        v_cmd = (rhs2 - rhs1) / (2.0 * beta)
+        v_cmd = (rhs2 - rhs1) * inv / 2.0
     v = v_cmd
     if clip:
         if not v > 0.0:
