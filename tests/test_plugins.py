@@ -100,7 +100,7 @@ def test_every_part_reads_the_one_registry():
 
     adaptive = [e.name for e in CONTROLLERS if e.target.endswith(":AdaptiveController")]
     assert adaptive == list(VARIANTS)
-    assert DEFAULT_CONTROLLERS == ("passive", "hinf", *VARIANTS)
+    assert DEFAULT_CONTROLLERS == ("passive", "hinf", "hinf-offset", *VARIANTS)
     assert PaperConfig().controllers == DEFAULT_CONTROLLERS
     with pytest.raises(InputError, match="unknown controller 'nope' .choose passive, constant"):
         PaperConfig(controllers=("passive", "nope"))

@@ -74,6 +74,7 @@ __all__ = [
     "PARAMS",
     "STATE",
     "adaptive_law",
+    "offset_models",
     "true_estimates",
 ]
 
@@ -117,6 +118,19 @@ def true_estimates(car: QuarterCar, damper: ModifiedLuGre) -> np.ndarray:
     """The true values of :data:`ESTIMATE_NAMES` for a car and a damper."""
     th1, th2 = damper.theta()
     return np.concatenate([car.as_array(), th1, th2])
+
+
+def offset_models(car: QuarterCar, damper: ModifiedLuGre, car_offset: float = 0.15,
+                  damper_offset: float = 0.10) -> tuple[QuarterCar, ModifiedLuGre]:  # fmt: skip
+    """The models a controller starts from when it does not know the true ones: the car's
+    parameters times ``1 + car_offset`` and the damper's ``sigma`` parameters times ``1 +
+    damper_offset`` (``a0`` and ``v_max`` exact). The adaptive controllers start from these, and
+    ``hinf-offset`` is designed on them."""
+    fc, fd = 1.0 + car_offset, 1.0 + damper_offset
+    car0 = QuarterCar(*(fc * car.as_array()))
+    d = damper.to_dict()
+    damper0 = ModifiedLuGre(**{k: (fd * v if k.startswith("sigma") else v) for k, v in d.items()})
+    return car0, damper0
 
 
 @dataclass(frozen=True)
@@ -247,12 +261,7 @@ class AdaptiveController(Controller):
         (``a0`` and ``v_max`` exact)."""
         if name not in VARIANTS:
             raise InputError(f"unknown adaptive variant {name!r} (choose {', '.join(VARIANTS)})")
-        fc, fd = 1.0 + car_offset, 1.0 + damper_offset
-        car0 = QuarterCar(*(fc * car.as_array()))
-        d = damper.to_dict()
-        damper0 = ModifiedLuGre(
-            **{k: (fd * v if k.startswith("sigma") else v) for k, v in d.items()}
-        )
+        car0, damper0 = offset_models(car, damper, car_offset, damper_offset)
         gains = (gains or AdaptiveGains()).scaled(TRACKING_SCALE.get(name, 1.0))
         return cls(car0, damper0, gains, adapt_until=adapt_until, name=name,
                    **VARIANTS[name])  # fmt: skip

@@ -380,3 +380,19 @@ def hinf_controller(setup):
     design = design_quarter_car_hinf(setup.vehicle, setup.options.get("weights", DEFAULT_WEIGHTS))
     return ForceTrackingController(*design.discretize(setup.dt), setup.damper,
                                    gamma=float(design.gamma))  # fmt: skip
+
+
+def hinf_offset_controller(setup):
+    """``hinf-offset``: the same H-infinity design as :func:`hinf_controller`, but designed on
+    the car and inverted with the damper that the adaptive controllers start from
+    (:func:`semiactive.adaptive.offset_models`, options ``car_offset`` and ``damper_offset``,
+    default 0.15 and 0.10): the baseline with the same wrong initial knowledge."""
+    from dataclasses import replace
+
+    from .adaptive import offset_models
+
+    o = setup.options
+    car0, damper0 = offset_models(setup.vehicle, setup.damper, o.get("car_offset", 0.15),
+                                  o.get("damper_offset", 0.10))  # fmt: skip
+    ctrl = hinf_controller(replace(setup, vehicle=car0, damper=damper0))
+    return replace(ctrl, name="hinf-offset")
