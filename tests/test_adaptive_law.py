@@ -23,11 +23,18 @@ import naive
 CAR, DAMPER = QuarterCar(), default_damper()
 TRUTH = true_estimates(CAR, DAMPER)
 
+
+def _f(lo, hi):
+    """Floats in [lo, hi] without subnormal numbers (no physical state is 1e-320 m, and their
+    precision is not that of a float)."""
+    return st.floats(lo, hi, allow_subnormal=False)
+
+
 states = st.fixed_dictionaries({
-    "x1": st.floats(-0.03, 0.03), "x2": st.floats(-0.05, 0.05), "x1d": st.floats(-1.0, 1.0),
-    "x2d": st.floats(-1.0, 1.0), "d": st.floats(-0.03, 0.03), "zf": st.floats(-1.0, 1.0),
-    "zeta": st.tuples(*(st.floats(-1e-3, 1e-3),) * 3),
-    "err": st.lists(st.floats(-0.5, 0.5), min_size=10, max_size=10),
+    "x1": _f(-0.03, 0.03), "x2": _f(-0.05, 0.05), "x1d": _f(-1.0, 1.0),
+    "x2d": _f(-1.0, 1.0), "d": _f(-0.03, 0.03), "zf": _f(-1.0, 1.0),
+    "zeta": st.tuples(*(_f(-1e-3, 1e-3),) * 3),
+    "err": st.lists(_f(-0.5, 0.5), min_size=10, max_size=10),
 })  # fmt: skip
 
 
@@ -48,7 +55,9 @@ def _close(a, b, size, rtol=1e-9):
     """``a`` and ``b`` agree to ``rtol`` of ``size``, the magnitude of the terms they are sums
     of (a difference of large terms cannot be compared relative to itself)."""
     a, b = np.atleast_1d(np.asarray(a, float)), np.atleast_1d(np.asarray(b, float))
-    return np.all(np.abs(a - b) <= rtol * (np.maximum(np.abs(a), np.abs(b)) + size))
+    # (plus 1e-250: products of tiny inputs underflow differently in the two orders of
+    # operations, far below any physical scale)
+    return np.all(np.abs(a - b) <= rtol * (np.maximum(np.abs(a), np.abs(b)) + size) + 1e-250)
 
 
 def _term_sizes(state, est, gains, v):
