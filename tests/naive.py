@@ -105,12 +105,14 @@ def ou_grid(seed, rate, variance, dt, n):
     return z
 
 
-def adaptive_law(meas, est, z_hat, zeta, gains, objective, a0, v_max=None):
+def adaptive_law(meas, est, z_hat, zeta, gains, objective, a0, v_max=None, layer=False):
     """The adaptive law (10)-(13), (22), (24) written plainly in matrix form from
     ``shared/docs/system.md`` section 3 (the compiled ``semiactive.adaptive.adaptive_law``'s
     twin): ``r = e' + alpha e``, ``H v beta = K r + H chi + Y phi^ + H (-th11 zeta1 + th13 |x'|
     zeta3)`` solved in the least-squares sense (objective "both") or on the body row
-    (objective "body"), then the adaptation laws with the applied ``v``.
+    (objective "body"), then the adaptation laws with the applied ``v``. ``layer``: the
+    voltage penalty of ``adaptive-smooth``, ``argmin_v (beta v - num)^2 + delta^2 v^2`` with
+    ``delta = gains.beta_layer`` and no guard.
 
     ``meas`` = dict with x1, x2, x1d, x2d, d; ``est`` = the 10 estimates; returns (v_cmd, v,
     beta, H^T r, estimate rates (10,), filter inputs (3,))."""
@@ -130,10 +132,16 @@ def adaptive_law(meas, est, z_hat, zeta, gains, objective, a0, v_max=None):
     xd = x2d - x1d
     chi = -th1[0] * z_hat + th1[2] * abs(xd) * z_hat - th2[0] * xd  # (10)
     beta = th1[1] * z_hat + th2[1] * xd + th1[1] * zeta[1]  # (13)
-    if abs(beta) < gains.beta_min:
+    if abs(beta) < gains.beta_min and not layer:
         beta = np.copysign(gains.beta_min, beta)
     rhs = K @ r + H * chi + Y @ phi + H * (-th1[0] * zeta[0] + th1[2] * abs(xd) * zeta[2])
-    if objective == "body":  # the body row: H[1] v beta = rhs[1]
+    if objective == "body" and layer:  # penalised body row: argmin (H[1] beta v - rhs[1])^2 + ...
+        b = H[1] * beta
+        v_cmd = b * rhs[1] / (b * b + gains.beta_layer**2)
+        htr = r[1]
+        dphi = np.diag(gains.gamma_phi) @ (Y[1] * r[1])
+        dphi[[0, 3]] = 0.0
+    elif objective == "body":  # the body row: H[1] v beta = rhs[1]
         v_cmd = rhs[1] / (H[1] * beta)
         htr = r[1]
         dphi = np.diag(gains.gamma_phi) @ (Y[1] * r[1])

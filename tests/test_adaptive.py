@@ -53,6 +53,7 @@ def _one_dof_rates(state, true, ctrl):
     return rates, {"v": v, "beta": beta, "r": htr}
 
 
+@pytest.mark.parametrize("layer", [False, True])
 @settings(max_examples=200, deadline=None)
 @given(
     x=st.floats(-0.05, 0.05),
@@ -62,14 +63,19 @@ def _one_dof_rates(state, true, ctrl):
     zetas=st.tuples(*(st.floats(-1e-3, 1e-3),) * 3),
     err=st.lists(st.floats(-0.5, 0.5), min_size=10, max_size=10),
 )
-def test_lyapunov_derivative_equals_equation_25(x, xd, zf, zhf, zetas, err):
+def test_lyapunov_derivative_equals_equation_25(layer, x, xd, zf, zhf, zetas, err):
     """dV/dt of (19) by the chain rule from the closed-loop right-hand sides equals (25) <= 0.
 
     The 1-DOF analogue (one input, one equation) is where the paper's derivation is exact; the
     controller's own law (objective "body", no clip) supplies v and every estimate rate, so a
-    wrong sign anywhere in (10)-(24) breaks the identity."""
+    wrong sign anywhere in (10)-(24) breaks the identity.
+
+    With the voltage penalty of ``adaptive-smooth`` (``layer``) the identity becomes
+    ``dV/dt = (25) - r e``, ``e = beta (v - num/beta)`` the force the law declines to ask for,
+    with ``|e| = |num| delta^2 / (beta^2 + delta^2)``."""
     # the guard is not the subject here: a small beta_min, and states where it is inactive
-    ctrl = AdaptiveController(CAR, DAMPER, AdaptiveGains(beta_min=1.0), objective="body")
+    gains = AdaptiveGains(beta_min=1.0)
+    ctrl = AdaptiveController(CAR, DAMPER, gains, objective="body", boundary_layer=layer)
     a0 = DAMPER.a0
     truth = true_estimates(CAR, DAMPER)
     true = dict(zip(ESTIMATE_NAMES, truth, strict=True))
@@ -79,6 +85,17 @@ def test_lyapunov_derivative_equals_equation_25(x, xd, zf, zhf, zetas, err):
     rates, info = _one_dof_rates(state, true, ctrl)
     g = ctrl.gains
     assume(abs(info["beta"]) > 10 * g.beta_min)  # the guard is not active
+    # the force the law declines to ask for (0 without the layer)
+    exact = AdaptiveController(CAR, DAMPER, gains, objective="body")
+    v_exact = _one_dof_rates(state, true, exact)[1]["v"]
+    e = info["beta"] * (info["v"] - v_exact)
+    if layer:
+        num = info["beta"] * v_exact
+        delta = g.beta_layer
+        assert abs(e) == pytest.approx(abs(num) * delta**2 / (info["beta"] ** 2 + delta**2),
+                                       rel=1e-9, abs=1e-12)  # fmt: skip
+    else:
+        assert e == 0.0
     m, r = true["m2"], info["r"]
     a2 = g.alpha[1]
     zt, zt_dot = state["z"] - state["zh"], rates["z"] - rates["zh"]
@@ -99,7 +116,7 @@ def test_lyapunov_derivative_equals_equation_25(x, xd, zf, zhf, zetas, err):
     scale = (abs(m * r * r_dot) + abs(zt * zt_dot)
              + np.sum(np.abs(tilde[moving] * tilde_dot[moving] / gam[moving]))
              + np.sum(np.abs(th1 * (zt - zeta) * (zt_dot - zeta_dot))))  # fmt: skip
-    assert dV == pytest.approx(eq25, abs=1e-9 * scale + 1e-15)
+    assert dV == pytest.approx(eq25 - r * e, abs=1e-9 * (scale + abs(r * e)) + 1e-15)
     assert eq25 <= 0.0
     # the estimates of m1 and k1 do not move on the body objective
     assert rates["est"][0] == 0.0 and rates["est"][3] == 0.0

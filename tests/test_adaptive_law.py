@@ -83,19 +83,21 @@ def _term_sizes(state, est, gains, v):
     return rhs.sum() / beta, htr, np.concatenate([dphi, dth1 * htr, dth2 * htr])
 
 
-@pytest.mark.parametrize("objective", ["both", "body"])
+@pytest.mark.parametrize("objective", ["both", "body", "body+layer"])
 @pytest.mark.parametrize("clip", [False, True])
 @settings(max_examples=150, deadline=None)
 @given(state=states)
 def test_compiled_law_equals_its_numpy_twin(objective, clip, state):
     gains = AdaptiveGains()
-    ctrl = AdaptiveController(CAR, DAMPER, gains, objective=objective)
+    layer = objective == "body+layer"
+    objective = objective.removesuffix("+layer")
+    ctrl = AdaptiveController(CAR, DAMPER, gains, objective=objective, boundary_layer=layer)
     meas, s, est = _pack(state)
     v, v_cmd, beta, htr, dest, u1, u2, u3 = adaptive_law(meas, ctrl.params(), s, clip)
     tw = naive.adaptive_law(
         {"x1": state["x1"], "x2": state["x2"], "x1d": state["x1d"], "x2d": state["x2d"],
          "d": state["d"]}, est, state["zf"] / DAMPER.a0, np.array(state["zeta"]), gains,
-        objective, DAMPER.a0, DAMPER.v_max if clip else None)  # fmt: skip
+        objective, DAMPER.a0, DAMPER.v_max if clip else None, layer)  # fmt: skip
     t_vcmd, t_v, t_beta, t_htr, t_dest, t_inputs = tw
     v_size, htr_size, dest_size = _term_sizes(state, est, gains, v)
     assert _close(v_cmd, t_vcmd, v_size) and _close(v, t_v, v_size)
@@ -105,16 +107,20 @@ def test_compiled_law_equals_its_numpy_twin(objective, clip, state):
     assert _close((u1, u2, u3), t_inputs, htr_size * max(1.0, abs(v)))
 
 
+@pytest.mark.parametrize("law", ["literal", "smooth"])
 @settings(max_examples=100, deadline=None)
 @given(state=states)
-def test_literal_voltage_minimises_the_residual_of_13(state):
+def test_literal_voltage_minimises_the_residual_of_13(law, state):
     """v_cmd (objective "both", no clip) minimises ||H v beta - rhs|| over v: a scalar
     minimisation by SciPy (bounded Brent) finds the same v, and moving v either way raises the
-    residual."""
+    residual. ``smooth`` (adaptive-smooth's law: body row, voltage penalty): v_cmd minimises
+    ``(beta v - rhs_2)^2 + delta^2 v^2``."""
     from scipy.optimize import minimize_scalar
 
     gains = AdaptiveGains()
-    ctrl = AdaptiveController(CAR, DAMPER, gains, objective="both")
+    smooth = law == "smooth"
+    ctrl = AdaptiveController(CAR, DAMPER, gains, objective="body" if smooth else "both",
+                              boundary_layer=smooth)  # fmt: skip
     meas, s, est = _pack(state)
     v, v_cmd, beta, *_ = adaptive_law(meas, ctrl.params(), s, False)
     # rhs of (13) from the equations, independently of both implementations' v formula
@@ -130,6 +136,8 @@ def test_literal_voltage_minimises_the_residual_of_13(state):
     rhs = np.diag(gains.K) @ r + H * chi + Y @ est[:5] + H * (-est[5] * z1 + est[7] * abs(xd) * z3)
 
     def residual(u):
+        if smooth:
+            return float((u * beta - rhs[1]) ** 2 + (gains.beta_layer * u) ** 2)
         return float(np.sum((H * u * beta - rhs) ** 2))
 
     scale = abs(v_cmd) + 1.0

@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 
 from semiactive.cli import main
-from semiactive.paper import DEFAULT_CONTROLLERS, PaperConfig, run_paper
+from semiactive.errors import InputError
+from semiactive.paper import (
+    DEFAULT_CONTROLLERS,
+    HELDOUT_SEEDS,
+    TARGETS,
+    TUNING_SEEDS,
+    PaperConfig,
+    run_paper,
+)
+from semiactive.roads import PaperRoad
 
 STAGES = ["adaptation", "bump", "sine", "cgrade"]
 PARAMS = ["m1", "m2", "c", "k1", "k2", "theta11", "theta12", "theta13", "theta21", "theta22"]
@@ -28,8 +37,9 @@ def test_outputs_and_layout(paper_out, capsys):
         assert list(stages) == STAGES
         for js in stages.values():
             assert set(js) == {"J1", "J2", "J3", "J4", "J5", "J6"}
-    for name in ("adaptive", "adaptive-body", "adaptive-composite"):
+    for name in ("adaptive", "adaptive-body", "adaptive-composite", "adaptive-smooth"):
         assert list(res["estimates"][name]) == PARAMS
+        assert [t["id"] for t in res["targets"][name]] == [t[0] for t in TARGETS]
         for v in res["estimates"][name].values():
             assert set(v) == {"initial", "final", "true"}
     cfg = res["config"]
@@ -42,7 +52,15 @@ def test_outputs_and_layout(paper_out, capsys):
         assert (a / f"fig{n}.png").stat().st_size > 10_000
     page = (a / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 7 and "does not hold" in page
-    assert "vs hinf %" in (a / "table3.md").read_text()
+    # a caption per figure (not its file name), no Python dicts, no document the reader lacks
+    assert page.count("<figcaption>Fig ") == 7 and "fig4.png</figcaption>" not in page
+    assert "{'" not in page and "system.md" not in page
+    assert "theta11 = sigma_a" in page and "+-5 %" in page
+    table = (a / "table3.md").read_text()
+    assert "in brackets: at dt/2" in table and "vs hinf-offset" in table
+    assert set(res["half_step"]) == set(res["controllers"])
+    assert set(res["settled"]["table"]) == set(res["controllers"])
+    assert set(res["chattering"]) == set(res["controllers"])
 
 
 def test_bit_identical_for_the_same_seed(paper_out):
@@ -60,7 +78,8 @@ def test_a_different_seed_changes_the_random_stages():
 
 
 def test_best_variant_meets_the_targets(paper_out):
-    """The issue's targets for the best variant (adaptive-composite), default seed."""
+    """The earlier targets for adaptive-composite on the default seed (0: a tuning seed; the
+    held-out seeds are checked below)."""
     res = json.loads((paper_out / "a" / "results.json").read_text())
     T = res["controllers"]
     for stage in ("bump", "cgrade"):
@@ -74,6 +93,55 @@ def test_best_variant_meets_the_targets(paper_out):
         assert abs(v["final"] / v["true"] - 1) < 0.05
 
 
+def test_targets_on_held_out_seeds(paper_out):
+    """adaptive-smooth on the seeds never used for tuning: what the README states holds on at
+    least 6 of 8 held-out seeds (J1 10 % below H-inf on the bump and C-grade, below it on the
+    sine, J6 below H-inf, every estimate within 5 %); its chattering is gone (voltage variation
+    under a tenth of H-infinity's, under 1/100 of adaptive-composite's, on every test stage)."""
+    res = json.loads((paper_out / "a" / "results.json").read_text())
+    held = res["heldout"]
+    assert held["seeds"] == list(HELDOUT_SEEDS) and not set(HELDOUT_SEEDS) & set(TUNING_SEEDS)
+    assert res["config"]["tuning_seeds"] == list(TUNING_SEEDS)
+    assert set(held["per_seed"]) == {str(s) for s in HELDOUT_SEEDS} and not held["failures"]
+    smooth = held["targets"]["adaptive-smooth"]
+    for tid in ("J1-bump", "J1-cgrade", "J1-sine", "J6-bump", "J6-cgrade", "estimates"):
+        assert smooth[tid]["of"] == len(HELDOUT_SEEDS)
+        assert smooth[tid]["fraction"] >= 0.75, (tid, smooth[tid])
+    # the fractions are counts over the per-seed tables
+    n = sum(t["adaptive-smooth"]["bump"]["J1"] < 0.9 * t["hinf"]["bump"]["J1"]
+            for t in held["per_seed"].values())  # fmt: skip
+    assert smooth["J1-bump"]["passes"] == n
+    tv = res["chattering"]
+    for stage in ("bump", "sine", "cgrade"):
+        assert tv["adaptive-smooth"][stage] < 0.1 * tv["hinf"][stage]
+        assert tv["adaptive-smooth"][stage] < 0.01 * tv["adaptive-composite"][stage]
+
+
+def test_settling_gap_removes_the_seed_dependence_of_the_bump():
+    """Without a gap passive's bump J1 depends on the random road before it (the car meets the
+    bump moving); with a 2 s gap the car is nearly at rest and the bump stage is the same test
+    whatever the seed."""
+    cfg = dict(controllers=("passive",), heldout_seeds=(), step_check=False, settle=2.0)
+    a, b = (run_paper(PaperConfig(seed=s, **cfg)) for s in (0, 1))
+    j = [r.table["passive"]["bump"]["J1"] for r in (a, b)]
+    jq = [r.settled["table"]["passive"]["bump"]["J1"] for r in (a, b)]
+    assert abs(j[0] / j[1] - 1) > 0.03  # 1.255 against 1.178
+    assert abs(jq[0] / jq[1] - 1) < 0.3 * abs(j[0] / j[1] - 1)
+    moving = a.settled["carried_over"]["passive"]
+    assert abs(moving["x2_dot"]) > 1e-3  # [m/s] at 11 s, left over from the random road
+
+
+def test_settle_road():
+    road, quiet = PaperRoad(seed=4), PaperRoad(seed=4, settle=2.0)
+    t = np.linspace(0.0, 22.0, 22001)
+    d, dq = road.profile(t), quiet.profile(t)
+    assert np.all(dq[(t > 9.0) & (t <= 11.0)] == 0.0) and np.any(d[(t > 9.0) & (t < 10.5)])
+    assert np.array_equal(d[t <= 8.5], dq[t <= 8.5]) and np.array_equal(d[t > 11], dq[t > 11])
+    for bad in (-1.0, 10.6, float("nan")):
+        with pytest.raises(InputError, match="settle"):
+            PaperRoad(settle=bad)
+
+
 def test_hinf_voltage_within_limits():
     r = run_paper(PaperConfig(controllers=("hinf",)))
     v = r.runs["hinf"].v
@@ -82,7 +150,8 @@ def test_hinf_voltage_within_limits():
 
 def test_config_file(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
-    cfg.write_text('controllers = ["passive", "adaptive-body"]\nseed = 2\n[car]\nm2 = 350.0\n'
+    cfg.write_text('controllers = ["passive", "adaptive-body"]\nseed = 2\nheldout_seeds = []\n'
+                   'step_check = false\nsettle = 0.0\n[car]\nm2 = 350.0\n'
                    '[gains]\nK = [2000.0, 500.0]\n')  # fmt: skip
     out = tmp_path / "o"
     assert main(["paper", "--config", str(cfg), "--out", str(out)]) == 0
@@ -90,6 +159,7 @@ def test_config_file(tmp_path, capsys):
     assert list(res["controllers"]) == ["passive", "adaptive-body"]
     assert res["config"]["car"]["m2"] == 350.0 and res["config"]["seed"] == 2
     assert res["config"]["gains"]["K"] == [2000.0, 500.0]
+    assert res["heldout"] is None and res["half_step"] is None and res["settled"] is None
 
 
 @pytest.mark.parametrize(
@@ -101,6 +171,10 @@ def test_config_file(tmp_path, capsys):
         ("[car]\nm2 = -3.0\n", "m2 = -3.0 kg is outside"),
         ("[gains]\nK = [1.0]\n", "gains.K needs 2 values"),
         ("seed = = 3\n", "not valid TOML"),
+        ("heldout_seeds = [1, -2]\n", "heldout_seeds"),
+        ("heldout_seeds = 3\n", "heldout_seeds must be a list"),
+        ("step_check = 1\n", "step_check must be true or false"),
+        ("settle = 20.0\n", "settle must be at most"),
     ],
 )
 def test_bad_config_exit_2(tmp_path, capsys, text, needle):
@@ -134,7 +208,8 @@ def test_a_failed_run_gives_no_claim(monkeypatch, tmp_path, capsys):
 
     monkeypatch.setattr(paper, "simulate", failing)
     cfg = tmp_path / "c.toml"
-    cfg.write_text('controllers = ["passive", "hinf", "adaptive-body", "adaptive-composite"]\n')
+    cfg.write_text('controllers = ["passive", "hinf", "adaptive-body", "adaptive-composite"]\n'
+                   "heldout_seeds = [8]\n")  # fmt: skip
     out = tmp_path / "o"
     code = main(["paper", "--config", str(cfg), "--out", str(out)])
     err = capsys.readouterr().err

@@ -36,6 +36,19 @@ Variants (same kernel, switches in the parameter vector):
     acceleration is needed: ``F x'' = lf (x' - F x')``) and the damper equation
     ``f_meas = rho1(z^) th1 + rho2 th2``. Estimates are projected onto physical bounds
     (``[0.5, 2]`` times the initial estimate).
+``adaptive-smooth`` (+ a voltage penalty in (13): chattering removed)
+    ``adaptive-composite`` with (13) solved as the regularised least-squares problem
+    ``min_v (beta v - num)^2 + delta^2 v^2``, i.e. ``v = num beta / (beta^2 + delta^2)``
+    instead of ``num / beta`` with its guard. The penalty is the distance of the force from
+    the un-energised (passive) damper's, ``f - f(0) = beta v``, in newtons per volt ``delta``.
+    It is a smooth boundary layer where ``beta`` (the force's sensitivity to voltage) passes
+    through zero, which is where the composite law jumps between 0 and ``v_max``; away from it
+    (``|beta| >> delta``) the law is the paper's. What it changes in the Lyapunov argument: with
+    the body objective, ``dV/dt = -K2 r2^2 - r2 e`` where ``e = beta (v - num/beta)`` is the
+    force the law declines to ask for, ``|e| = |num| delta^2 / (beta^2 + delta^2)`` before the
+    clip (``tests/test_adaptive.py`` checks this identity at random states). So ``V`` decreases
+    wherever ``K2 |r2| > |e|``: ``r2`` is ultimately bounded, no longer driven to zero, and the
+    bound vanishes as ``delta -> 0``.
 
 Adaptation runs until ``adapt_until`` (the end of the adaptation stage, 11 s); the controllers
 are then "tested using reached parameters" (frozen estimates; ``z^`` and the filters go on).
@@ -69,6 +82,7 @@ from .vehicles import QuarterCar
 __all__ = [
     "AdaptiveGains",
     "AdaptiveController",
+    "ESTIMATE_MEANINGS",
     "ESTIMATE_NAMES",
     "ESTIMATE_UNITS",
     "PARAMS",
@@ -82,6 +96,10 @@ ESTIMATE_NAMES = ("m1", "m2", "c", "k1", "k2", "theta11", "theta12", "theta13", 
                   "theta22")  # fmt: skip
 """The estimated parameters: phi = [m1, m2, c, k1, k2] (8), theta1 = [sigma_a, sigma_0,
 sigma_1 a0], theta2 = [sigma_1 + sigma_2, sigma_b]."""
+ESTIMATE_MEANINGS = ("wheel mass", "body mass", "suspension damping", "tyre stiffness",
+                     "suspension stiffness", "sigma_a", "sigma_0", "sigma_1 a0",
+                     "sigma_1 + sigma_2", "sigma_b")  # fmt: skip
+"""What each of :data:`ESTIMATE_NAMES` is: the car's parameters and the damper's (2)-(3)."""
 ESTIMATE_UNITS = ("kg", "kg", "N s/m", "N/m", "N/m", "N/m", "N/(m V)", "N s/m^2", "N s/m",
                   "N s/(m V)")  # fmt: skip
 """Units of :data:`ESTIMATE_NAMES`."""
@@ -154,8 +172,8 @@ class AdaptiveGains:
         Guard of (13): ``|beta|`` below this [N/V] is replaced by ``sign(beta) beta_min``.
     beta_layer : float
         Smooth boundary layer ``delta`` [N/V] of the division by beta in (13): ``v = num beta /
-        (beta^2 + delta^2)`` instead of ``num / beta`` (0: the paper's division, with the
-        guard). Experimental (issue 10).
+        (beta^2 + delta^2)`` instead of ``num / beta`` with its guard; used by the variants
+        with ``boundary_layer`` on (``adaptive-smooth``).
     filter_rate : float
         ``lf`` [rad/s] of the composite law's filter ``F = lf/(s + lf)``.
     rls_p0 : float
@@ -169,7 +187,7 @@ class AdaptiveGains:
     gamma_2: tuple[float, float] = (500.0, 100.0)
     gamma_1: tuple[float, float, float] = (5.0e8, 5.0e8, 1.0e8)
     beta_min: float = 150.0
-    beta_layer: float = 0.0
+    beta_layer: float = 200.0
     filter_rate: float = 20.0
     rls_p0: float = 1.0
 
@@ -179,7 +197,7 @@ class AdaptiveGains:
             if len(vals) != n:
                 raise InputError(f"gains.{name} needs {n} values, got {len(vals)}")
             object.__setattr__(self, name, tuple(check_positive(f"gains.{name}", v) for v in vals))
-        for name in ("beta_min", "filter_rate", "rls_p0"):
+        for name in ("beta_min", "beta_layer", "filter_rate", "rls_p0"):
             object.__setattr__(self, name, check_positive(f"gains.{name}", getattr(self, name)))
 
     def scaled(self, factor: float) -> AdaptiveGains:
@@ -202,8 +220,14 @@ VARIANTS = {
     "adaptive": {"objective": "both", "composite": False, "projection": False},
     "adaptive-body": {"objective": "body", "composite": False, "projection": False},
     "adaptive-composite": {"objective": "body", "composite": True, "projection": True},
+    "adaptive-smooth": {
+        "objective": "body",
+        "composite": True,
+        "projection": True,
+        "boundary_layer": True,
+    },
 }
-TRACKING_SCALE = {"adaptive-composite": 0.1}
+TRACKING_SCALE = {"adaptive-composite": 0.1, "adaptive-smooth": 0.1}
 """Factor on the Lyapunov gains (22) per variant: in the composite law the prediction-error
 (RLS) terms identify and the tracking term, which pulls the estimates wherever it makes ``r``
 smaller, is kept ten times weaker."""
@@ -229,6 +253,8 @@ class AdaptiveController(Controller):
         Add the force-sensor prediction-error (RLS) terms to the adaptation.
     projection : bool
         Clip each estimate to ``[0.5, 2]`` times its initial value after every update.
+    boundary_layer : bool
+        Solve (13) with the voltage penalty ``gains.beta_layer`` (``adaptive-smooth``).
     adapt_until : float
         Time [s] after which the estimates are frozen (default: the end of the paper's
         adaptation stage, :attr:`PaperRoad.T_ADAPT_END`).
@@ -241,6 +267,7 @@ class AdaptiveController(Controller):
     objective: str = "both"
     composite: bool = False
     projection: bool = False
+    boundary_layer: bool = False
     adapt_until: float = PaperRoad.T_ADAPT_END
     name: str = "adaptive"
 
@@ -288,7 +315,7 @@ class AdaptiveController(Controller):
         return PARAMS.pack(
             alpha=g.alpha, K=g.K, gamma_phi=g.gamma_phi, gamma_2=g.gamma_2, gamma_1=g.gamma_1,
             a0=self.damper_estimate.a0, v_max=self.damper_estimate.v_max,
-            beta_min=g.beta_min, beta_layer=g.beta_layer,
+            beta_min=g.beta_min, beta_layer=g.beta_layer if self.boundary_layer else 0.0,
             objective=float(self.objective == "body"),
             composite=float(self.composite), t_freeze=self.adapt_until,
             filter_rate=g.filter_rate, rls_p0=g.rls_p0, projection=float(self.projection),
@@ -309,6 +336,7 @@ class AdaptiveController(Controller):
             "objective": self.objective,
             "composite": self.composite,
             "projection": self.projection,
+            "boundary_layer": self.boundary_layer,
             "adapt_until": self.adapt_until,
             "gains": self.gains.to_dict(),
             "initial_estimates": dict(

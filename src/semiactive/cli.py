@@ -320,7 +320,15 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
         return EXIT_SIMULATION_FAILED
     from .identification import LuGreIdentifier
     from .metrics import undefined_reason
-    from .report import claims_markdown, claims_text, paper_figures, report_html, table3_markdown
+    from .report import (
+        chattering,
+        claims_text,
+        paper_figures,
+        paper_markdown,
+        report_html,
+        table3_markdown,
+        targets_markdown,
+    )
     from .rigdata import rig_experiment
 
     _echo("Fig 3: simulating the rig experiment and identifying the damper ...")
@@ -328,25 +336,28 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
     ident = LuGreIdentifier().fit([test])
     _echo("rendering figures ...")
     figs = paper_figures(results, rig=(test, ident.predict(test)))
-    md = table3_markdown(results.table)
+    md = paper_markdown(results)
     doc = results.to_json()
+    doc["chattering"] = chattering(results.runs)
     doc["rig_identification"] = {
         "true": cfg.damper.to_dict(),
         "identified": ident.params_.to_dict(),
         "nrmse": ident.mean_nrmse_,
     }
-    page = report_html(results, md, figs)
-    table_doc = "# Table 3: performance indices\n\n" + md + "\n## Claims\n\n"
-    table_doc += claims_markdown(results.claims) + "\n"
+    page = report_html(results, figs)
+    table_doc = "# The paper's experiment: Table 3, claims, targets\n\n" + md
     with ResultFolder(out_dir, "paper", legacy=LEGACY["paper"]) as folder:
         folder.write_json("results.json", doc, undefined_reason)
         folder.write_text("table3.md", table_doc)
         folder.write_text("report.html", page)
         for name, png in figs.items():
             folder.write_bytes(name, png)
-    click.echo(md)
-    click.echo("Claims (system.md section 7; 'holds' = the claim's direction is reproduced):")
+    click.echo(table3_markdown(results.table, results.half_step, cfg.dt))
+    click.echo("The paper's claims ('holds' = the claim's direction is reproduced):")
     click.echo(claims_text(results.claims))
+    if results.targets:
+        click.echo("\nTargets of a chattering-free variant:")
+        click.echo(targets_markdown(results.targets, results.heldout, cfg.seed))
     click.echo(f"\nwrote {folder.path}/: results.json, table3.md, report.html, " + ", ".join(figs)
                + f", manifest.json in {time.perf_counter() - t_start:.1f} s")  # fmt: skip
     for name, reason in results.failures.items():

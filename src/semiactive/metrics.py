@@ -293,3 +293,21 @@ def standard_indices_by_window(
         row["power"] = float(np.mean(sig["v"][m] ** 2) / r)
         out[name] = row
     return out
+
+
+def voltage_variation(t: np.ndarray, v: np.ndarray, t0: float = -np.inf,
+                      t1: float = np.inf) -> float:  # fmt: skip
+    """Chattering measure: the total variation of the voltage per second [V/s] over ``t0 <= t
+    <= t1``, ``sum |v[k+1] - v[k]| / (t_last - t_first)``. A smooth command of amplitude ``A``
+    at frequency ``f`` scores about ``4 A f``; switching between 0 and ``v_max`` every few
+    steps scores ``v_max / dt`` in order of magnitude.
+
+    >>> t = np.linspace(0.0, 1.0, 1001)
+    >>> round(voltage_variation(t, 1.0 + np.sin(2 * np.pi * t)), 3)  # 4 A f with A = 1, f = 1
+    4.0
+    """
+    m = (t >= t0) & (t <= t1)
+    tm, vm = t[m], v[m]
+    if tm.size < 2:
+        return math.nan
+    return float(np.sum(np.abs(np.diff(vm))) / (tm[-1] - tm[0]))

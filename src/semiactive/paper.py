@@ -33,11 +33,20 @@ __all__ = [
     "build_controllers",
     "CLAIMS",
     "DEFAULT_CONTROLLERS",
+    "HELDOUT_SEEDS",
+    "TARGETS",
+    "TUNING_SEEDS",
+    "evaluate_targets",
 ]
 
 DEFAULT_CONTROLLERS = CONTROLLERS.names(tag="paper")
 """The controllers the experiment runs by default: those of the registry tagged ``paper``."""
 STAGES = ("adaptation", "bump", "sine", "cgrade")
+TUNING_SEEDS = tuple(range(8))
+"""Road seeds the adaptive gains and ``adaptive-smooth``'s voltage penalty were chosen on."""
+HELDOUT_SEEDS = tuple(range(8, 16))
+"""Road seeds never used for tuning: the targets and claims are reported on them as pass
+fractions (``results.json["heldout"]``)."""
 
 # The paper's claims (system.md section 7): (id, text, index, stage, claimed reduction % vs H-inf)
 CLAIMS = (
@@ -72,6 +81,14 @@ class PaperConfig:
     weights : HinfWeights
     adapt_until : float
         End of adaptation [s] (default: the end of the adaptation stage of (27)).
+    heldout_seeds : tuple of int
+        Seeds the claims and :data:`TARGETS` are also checked on, as pass fractions (default
+        :data:`HELDOUT_SEEDS`; empty: not run). Needs ``passive`` and ``hinf``.
+    step_check : bool
+        Also run every controller at ``dt / 2`` on ``seed``: Table 3's step uncertainty.
+    settle : float
+        Settling gap [s] of a second run of every controller (``PaperRoad(settle=...)``): the
+        bump from rest instead of with the random road's left-over motion (0: not run).
     """
 
     seed: int = 0
@@ -84,11 +101,22 @@ class PaperConfig:
     gains: AdaptiveGains = field(default_factory=AdaptiveGains)
     weights: HinfWeights = field(default_factory=HinfWeights)
     adapt_until: float = PaperRoad.T_ADAPT_END
+    heldout_seeds: tuple[int, ...] = HELDOUT_SEEDS
+    step_check: bool = True
+    settle: float = 2.0
 
     def __post_init__(self) -> None:
         check_positive("dt", self.dt)
         check_nonnegative("adapt_until", self.adapt_until)
         object.__setattr__(self, "seed", check_seed("seed", self.seed))
+        if isinstance(self.heldout_seeds, str | bytes) or not hasattr(self.heldout_seeds,
+                                                                       "__iter__"):  # fmt: skip
+            raise InputError(f"heldout_seeds must be a list of seeds, got {self.heldout_seeds!r}")
+        seeds = tuple(check_seed("heldout_seeds", x) for x in self.heldout_seeds)
+        object.__setattr__(self, "heldout_seeds", seeds)
+        if not isinstance(self.step_check, bool):
+            raise InputError(f"step_check must be true or false, got {self.step_check!r}")
+        PaperRoad(settle=self.settle)  # checks the gap
         if not self.controllers:
             raise InputError("controllers: give at least one")
         for name in self.controllers:
@@ -140,7 +168,8 @@ class PaperConfig:
                         raise InputError(f"{path}: [damper] has unknown key(s) {sorted(bad)}")
                     kw[key] = replace(base.damper, **value)
             elif key in {f.name for f in fields(cls)}:
-                kw[key] = tuple(value) if key == "controllers" else value
+                listed = key in ("controllers", "heldout_seeds") and isinstance(value, list)
+                kw[key] = tuple(value) if listed else value
             else:
                 raise InputError(f"{path}: unknown key {key!r}")
         kw.update(overrides)
@@ -162,6 +191,10 @@ class PaperConfig:
             "adapt_until": self.adapt_until,
             "gains": self.gains.to_dict(),
             "weights": self.weights.__dict__.copy(),
+            "heldout_seeds": list(self.heldout_seeds),
+            "tuning_seeds": list(TUNING_SEEDS),
+            "step_check": self.step_check,
+            "settle": self.settle,
         }
 
 
@@ -181,6 +214,10 @@ class PaperResults:
     hinf_gamma: float | None
     timings: dict
     failures: dict = field(default_factory=dict)
+    targets: dict = field(default_factory=dict)  # targets[controller] = evaluate_targets(...)
+    half_step: dict | None = None  # table at dt/2: half_step[controller][stage][J]
+    settled: dict | None = None  # {"settle", "carried_over", "table"}: the settling gap's runs
+    heldout: dict | None = None  # pass fractions over cfg.heldout_seeds (see run_paper)
 
     def to_json(self) -> dict:
         """``results.json`` content."""
@@ -195,7 +232,11 @@ class PaperResults:
             "controllers": self.table,
             "estimates": self.estimates,
             "claims": self.claims,
+            "targets": self.targets,
             "failures": self.failures,
+            "half_step": self.half_step,
+            "settled": self.settled,
+            "heldout": self.heldout,
             "config": cfg,
         }
 
@@ -258,8 +299,12 @@ def evaluate_claims(table, runs, estimates) -> list[dict]:
     for name in estimates:
         for cid, text, j, stage, claimed in CLAIMS:
             ours = improvement(table["hinf"][stage][j], table[name][stage][j])
+            extra = {}
+            if "hinf-offset" in table:  # the same claim against hinf designed 15 % / 10 % off
+                extra["vs_offset"] = improvement(table["hinf-offset"][stage][j],
+                                                 table[name][stage][j])  # fmt: skip
             out.append(_claim(name, cid, text, claimed, f"{claimed:.1f} %", ours, "%",
-                              ours > 0))  # fmt: skip
+                              ours > 0, **extra))  # fmt: skip
         for stage in ("bump", "sine", "cgrade"):
             ours = improvement(table["hinf"][stage]["J4"], table[name][stage]["J4"])
             out.append(_claim(name, f"J4-{stage}",
@@ -283,9 +328,115 @@ def evaluate_claims(table, runs, estimates) -> list[dict]:
     return out
 
 
+# The targets a chattering-free variant is held to (issue 10): (id, text, index, stage,
+# reference controller, factor on its value). Met when ours <= factor x reference (J4) or
+# ours < factor x reference (J1, J6); "estimates": every estimate within 5 % at 11 s.
+TARGETS = (
+    ("J4-bump", "J4 at or below passive on the bump", "J4", "bump", "passive", 1.0),
+    ("J4-sine", "J4 at or below passive on the sine", "J4", "sine", "passive", 1.0),
+    ("J4-cgrade", "J4 at or below passive on C-grade", "J4", "cgrade", "passive", 1.0),
+    ("J1-bump", "J1 at least 10 % below H-inf on the bump", "J1", "bump", "hinf", 0.9),
+    ("J1-cgrade", "J1 at least 10 % below H-inf on C-grade", "J1", "cgrade", "hinf", 0.9),
+    ("J1-sine", "J1 below H-inf on the sine (the paper's claim, direction)", "J1", "sine",
+     "hinf", 1.0),
+    ("J6-bump", "J6 below H-inf on the bump", "J6", "bump", "hinf", 1.0),
+    ("J6-cgrade", "J6 below H-inf on C-grade", "J6", "cgrade", "hinf", 1.0),
+    ("estimates", "every estimate within 5 % of its true value at 11 s", None, None, None, 0.05),
+)  # fmt: skip
+_J_UNITS = {"J1": "-", "J4": "m/s^2", "J6": "V"}
+
+
+def evaluate_targets(table, estimates, name) -> list[dict]:
+    """:data:`TARGETS` for the adaptive controller ``name``: per target our value, the limit it
+    is held to and whether it holds. Needs ``passive`` and ``hinf`` in ``table``."""
+    out = []
+    for tid, text, j, stage, ref, factor in TARGETS:
+        if j is None:
+            err = max(abs(e["final"] / e["true"] - 1) for e in estimates[name].values())
+            ours, limit, unit, ok = 100 * err, 100 * factor, "%", err <= factor
+        else:
+            ours, limit, unit = table[name][stage][j], factor * table[ref][stage][j], _J_UNITS[j]
+            ok = ours <= limit if j == "J4" else ours < limit
+        out.append(dict(id=tid, text=text, ours=ours, limit=limit, unit=unit, holds=bool(ok)))
+    return out
+
+
+def _run_all(ctrls, road, cfg, dt, say) -> tuple[dict, dict, dict, dict, dict]:
+    """Every controller on ``road`` at step ``dt``: (runs, table, estimates, timings,
+    failures) as :class:`PaperResults` holds them. ``say(i, name, text)`` reports each run."""
+    truth = dict(zip(ESTIMATE_NAMES, true_estimates(cfg.car, cfg.damper), strict=True))
+    runs, table, estimates, timings, failures = {}, {}, {}, {}, {}
+    for i, (name, ctrl) in enumerate(ctrls.items(), 1):
+        t0 = time.perf_counter()
+        try:
+            res = simulate(road, ctrl, duration=PaperRoad.PAPER_DURATION, dt=dt,
+                           vehicle=cfg.car, damper=cfg.damper)  # fmt: skip
+        except SimulationError as exc:
+            failures[name] = str(exc)
+            say(i, name, str(exc))
+            continue
+        timings[name] = time.perf_counter() - t0
+        say(i, name, f"{PaperRoad.PAPER_DURATION} s simulated in {timings[name]:.2f} s")
+        runs[name] = res
+        table[name] = {stage: res.indices[stage] for stage in road.stages()}
+        if isinstance(ctrl, AdaptiveController):
+            k_end = int(np.searchsorted(res.t, cfg.adapt_until, side="right")) - 1
+            init = dict(zip(ESTIMATE_NAMES, ctrl.initial_estimates(), strict=True))
+            estimates[name] = {n: {"initial": float(init[n]),
+                                   "final": float(res.record[n][k_end]),
+                                   "true": float(truth[n])} for n in ESTIMATE_NAMES}  # fmt: skip
+    return runs, table, estimates, timings, failures
+
+
+def _fraction(flags: list[bool]) -> dict:
+    return {"passes": int(sum(flags)), "of": len(flags),
+            "fraction": float(np.mean(flags)) if flags else None}  # fmt: skip
+
+
+def _heldout(cfg, ctrls, progress) -> dict:
+    """The claims and :data:`TARGETS` on each held-out seed, and their pass fractions. A seed
+    on which passive, hinf or the adaptive controller failed counts as not passing."""
+    per_seed, claims, targets, failed = {}, {}, {}, {}
+    adaptive = [n for n, c in ctrls.items() if isinstance(c, AdaptiveController)]
+    for seed in cfg.heldout_seeds:
+        if progress:
+            progress(f"held-out seed {seed} ({len(ctrls)} controllers) ...")
+        runs, table, estimates, _, failures = _run_all(ctrls, PaperRoad(seed=seed), cfg, cfg.dt,
+                                                       lambda *a: None)  # fmt: skip
+        per_seed[str(seed)] = table
+        failed.update({f"{n} (seed {seed})": why for n, why in failures.items()})
+        ok = "passive" in table and "hinf" in table
+        by_claim = {}
+        if ok:
+            for c in evaluate_claims(table, runs, estimates):
+                by_claim[(c["controller"], c["id"])] = c["holds"]
+        for name in adaptive:
+            if ok and name in table:
+                tg = {t["id"]: t["holds"] for t in evaluate_targets(table, estimates, name)}
+            else:
+                tg = {}
+            for tid, *_ in TARGETS:
+                targets.setdefault(name, {}).setdefault(tid, []).append(tg.get(tid, False))
+            for cid in dict.fromkeys(k[1] for k in by_claim) or ():
+                claims.setdefault(name, {}).setdefault(cid, []).append(
+                    by_claim.get((name, cid), False)
+                )
+    return {
+        "seeds": list(cfg.heldout_seeds),
+        "targets": {n: {t: _fraction(f) for t, f in by.items()} for n, by in targets.items()},
+        "claims": {n: {c: _fraction(f) for c, f in by.items()} for n, by in claims.items()},
+        "failures": failed,
+        "per_seed": per_seed,
+    }
+
+
 def run_paper(cfg: PaperConfig | None = None,
               progress: Callable[[str], None] | None = None) -> PaperResults:  # fmt: skip
     """Run the paper's experiment.
+
+    Besides the runs on ``cfg.seed`` at ``cfg.dt``: the same at ``dt / 2`` (``step_check``),
+    with a settling gap before the bump (``settle``), and the claims and :data:`TARGETS` on
+    ``cfg.heldout_seeds`` (pass fractions).
 
     Parameters
     ----------
@@ -295,32 +446,42 @@ def run_paper(cfg: PaperConfig | None = None,
     """
     cfg = cfg or PaperConfig()
     road = PaperRoad(seed=cfg.seed)
-    stages = road.stages()
     check_step(cfg.car, (cfg.damper,), cfg.dt)  # the same for every controller: fail at once
     ctrls, gamma = build_controllers(cfg, progress)
-    truth = dict(zip(ESTIMATE_NAMES, true_estimates(cfg.car, cfg.damper), strict=True))
-    runs, table, estimates, timings, failures = {}, {}, {}, {}, {}
-    for i, (name, ctrl) in enumerate(ctrls.items(), 1):
-        t0 = time.perf_counter()
-        try:
-            res = simulate(road, ctrl, duration=PaperRoad.PAPER_DURATION, dt=cfg.dt,
-                           vehicle=cfg.car, damper=cfg.damper)  # fmt: skip
-        except SimulationError as exc:
-            failures[name] = str(exc)
-            if progress:
-                progress(f"[{i}/{len(ctrls)}] {name}: {exc}")
-            continue
-        timings[name] = time.perf_counter() - t0
+
+    def say(i, name, text):
         if progress:
-            progress(f"[{i}/{len(ctrls)}] {name}: {PaperRoad.PAPER_DURATION} s simulated in "
-                     f"{timings[name]:.2f} s")  # fmt: skip
-        runs[name] = res
-        table[name] = {stage: res.indices[stage] for stage in stages}
-        if isinstance(ctrl, AdaptiveController):
-            k_end = int(np.searchsorted(res.t, cfg.adapt_until, side="right")) - 1
-            init = dict(zip(ESTIMATE_NAMES, ctrl.initial_estimates(), strict=True))
-            estimates[name] = {n: {"initial": float(init[n]),
-                                   "final": float(res.record[n][k_end]),
-                                   "true": float(truth[n])} for n in ESTIMATE_NAMES}  # fmt: skip
+            progress(f"[{i}/{len(ctrls)}] {name}: {text}")
+
+    runs, table, estimates, timings, failures = _run_all(ctrls, road, cfg, cfg.dt, say)
     claims = evaluate_claims(table, runs, estimates)
-    return PaperResults(cfg, runs, table, estimates, claims, gamma, timings, failures)
+    out = PaperResults(cfg, runs, table, estimates, claims, gamma, timings, failures)
+    if "passive" in table and "hinf" in table:
+        out.targets = {n: evaluate_targets(table, estimates, n) for n in estimates}
+    if not runs:
+        return out
+    if cfg.step_check:
+        if progress:
+            progress(f"the same at dt/2 = {cfg.dt / 2:g} s (step uncertainty) ...")
+        half = _run_all({n: ctrls[n] for n in runs}, road, cfg, cfg.dt / 2, lambda *a: None)
+        out.half_step = half[1]
+        failures.update({f"{n} (dt/2)": why for n, why in half[4].items()})
+    if cfg.settle > 0:
+        if progress:
+            progress(f"the same with a {cfg.settle:g} s settling gap before the bump ...")
+        quiet = PaperRoad(seed=cfg.seed, settle=cfg.settle)
+        settled = _run_all({n: ctrls[n] for n in runs}, quiet, cfg, cfg.dt, lambda *a: None)
+        out.settled = {"settle": cfg.settle, "table": settled[1],
+                       "carried_over": {n: _state_at(r, PaperRoad.T_ADAPT_END)
+                                        for n, r in runs.items()}}  # fmt: skip
+        failures.update({f"{n} (settled)": why for n, why in settled[4].items()})
+    if cfg.heldout_seeds and "passive" in table and "hinf" in table:
+        out.heldout = _heldout(cfg, {n: ctrls[n] for n in runs}, progress)
+    return out
+
+
+def _state_at(res: SimulationResult, t: float) -> dict:
+    """Body and wheel displacement [m] and velocity [m/s] at time ``t``: the motion a stage
+    starting at ``t`` inherits."""
+    k = int(np.searchsorted(res.t, t - 1e-12))
+    return {n: float(getattr(res, n)[k]) for n in ("x2", "x2_dot", "x1", "x1_dot")}

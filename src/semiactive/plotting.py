@@ -23,9 +23,11 @@ __all__ = [
     "envelope",
     "plot_signals",
     "plot_compare",
+    "plot_small_multiples",
     "plot_identification",
     "plot_loops_by_current",
     "figure_png",
+    "new_figure",
     "signals_png",
     "save_figure",
 ]
@@ -52,7 +54,8 @@ def envelope(t: np.ndarray, y: np.ndarray, max_points: int = MAX_LINE_POINTS):
     return np.repeat(t[starts], 2), np.column_stack([lo, hi]).ravel()
 
 
-def _figure(rows: int, cols: int, figsize, **kw):
+def new_figure(rows: int, cols: int, figsize, **kw):
+    """A figure (no pyplot) and its ``rows x cols`` axes (``Figure.subplots`` keywords)."""
     fig = Figure(figsize=figsize)
     return fig, fig.subplots(rows, cols, **kw)
 
@@ -83,7 +86,7 @@ def plot_signals(result, title: str = ""):
     strokes = H.T @ q
     body = veh.coordinates[veh.body_coordinates[0]]
     dampers = [(j, veh.damper_names[j] or "damper") for j in range(veh.n_dampers)]
-    fig, ax = _figure(5, 1, (9, 10), sharex=True)
+    fig, ax = new_figure(5, 1, (9, 10), sharex=True)
 
     def line(a, x, *args, **kw):
         a.plot(*envelope(t, x), *args, **kw)
@@ -128,7 +131,7 @@ def plot_compare(results: dict, signal: str, ylabel: str, windows, scale: float 
         Attribute name, e.g. ``"x2"``.
     windows : list of (label, t0, t1)
     """
-    fig, ax = _figure(len(windows), 1, (9, 3.2 * len(windows)), squeeze=False)
+    fig, ax = new_figure(len(windows), 1, (9, 3.2 * len(windows)), squeeze=False)
     for a, (label, t0, t1) in zip(ax[:, 0], windows, strict=True):
         for name, res in results.items():
             m = (res.t >= t0) & (res.t <= t1)
@@ -141,6 +144,55 @@ def plot_compare(results: dict, signal: str, ylabel: str, windows, scale: float 
     if title:
         fig.suptitle(title)
     fig.tight_layout()
+    return fig
+
+
+def plot_small_multiples(results: dict, signal: str, ylabel: str, windows, reference=None,
+                         scale: float = 1.0, title: str = ""):  # fmt: skip
+    """One signal of several controllers, one row per controller and one column per time
+    window (small multiples, shared axes), so no trace hides another.
+
+    Parameters
+    ----------
+    results : dict[str, SimulationResult]
+    signal : str
+        Attribute name, e.g. ``"v"``.
+    ylabel : str
+        With its unit, e.g. ``"voltage [V]"``.
+    windows : list of (label, t0, t1)
+    reference : str, optional
+        A controller of ``results`` drawn in light grey behind every other row, for comparison.
+    """
+    names = list(results)
+    nrow, ncol = len(names), len(windows)
+    fig, ax = new_figure(nrow, ncol, (4.6 * ncol + 1.2, 1.25 * nrow + 1.1), squeeze=False,
+                      sharex="col", sharey=True)  # fmt: skip
+    for row, name in enumerate(names):
+        for col, (label, t0, t1) in enumerate(windows):
+            a = ax[row, col]
+            if reference in results and name != reference:
+                ref = results[reference]
+                m = (ref.t >= t0) & (ref.t <= t1)
+                a.plot(*envelope(ref.t[m], scale * getattr(ref, signal)[m]), lw=0.7,
+                       color="0.7")  # fmt: skip
+            res = results[name]
+            m = (res.t >= t0) & (res.t <= t1)
+            a.plot(*envelope(res.t[m], scale * getattr(res, signal)[m]), lw=0.7,
+                   color=f"C{row % 10}")  # fmt: skip
+            a.grid(alpha=0.3)
+            a.tick_params(labelsize=7)
+            if row == 0:
+                a.set_title(label, fontsize=9, loc="left")
+        ax[row, 0].set_ylabel(name, fontsize=8, rotation=0, ha="right", va="center")
+    for col in range(ncol):
+        ax[-1, col].set_xlabel("time [s]", fontsize=8)
+    head = f"{title}: {ylabel}" if title else ylabel
+    if reference in results:
+        head += f"  (grey: {reference})"
+    height = 1.25 * nrow + 1.1
+    fig.suptitle(head, fontsize=10, y=1 - 0.12 / height)
+    fig.subplots_adjust(left=0.17, right=0.98, bottom=0.6 / height, top=1 - 0.75 / height,
+                        hspace=0.15, wspace=0.06)  # fmt: skip
     return fig
 
 
@@ -178,7 +230,7 @@ def plot_loops_by_current(tests, forces, title: str = ""):
         key = test.current if test.current is not None else float(test.voltage.mean())
         groups.setdefault(key, []).append((test, f))
     keys = sorted(groups)
-    fig, ax = _figure(len(keys), 2, (10, 2.6 * len(keys)), squeeze=False)
+    fig, ax = new_figure(len(keys), 2, (10, 2.6 * len(keys)), squeeze=False)
     for row, key in enumerate(keys):
         for i, (test, f) in enumerate(groups[key]):
             for col, sig in enumerate((1e3 * test.x, 1e3 * test.x_dot)):

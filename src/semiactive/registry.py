@@ -247,6 +247,8 @@ for _name, _target, _summary, _cars, _tags in (
      "adaptive, objective on the body (the actuated direction)", _Q, _P),
     ("adaptive-composite", "semiactive.adaptive:AdaptiveController",
      "adaptive-body plus composite adaptation with a force sensor", _Q, _P),
+    ("adaptive-smooth", "semiactive.adaptive:AdaptiveController",
+     "adaptive-composite with a voltage penalty in (13): no chattering", _Q, _P),
     ("skyhook-onoff", "semiactive.laws:SkyhookOnOff",
      "two-state skyhook: v_max when x2' x' > 0 (Karnopp et al., 1974)", _Q, _B),
     ("skyhook", "semiactive.laws:HookController",

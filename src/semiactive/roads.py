@@ -636,6 +636,10 @@ class PaperRoad(Road):
       ``t = 19`` from ``zr = 0`` (continuous with ``d = 0`` before); it continues past 22 s if
       asked.
     * The two realisations use the two child seeds of ``np.random.SeedSequence(seed).spawn(2)``.
+    * The bump stage therefore starts with the motion the random road left (passive's bump J1
+      is 1.255 with seed 0 and 1.178 with seed 1). ``settle`` (not in the paper; default 0)
+      ends the fade ``settle`` seconds earlier and holds ``d = 0`` until 11 s, so the car comes
+      to rest before the bump.
     * ``random = "paper"`` uses the literal road (29), :class:`FilteredWhiteNoiseRoad` with the
       paper's values (an ISO class A level, despite the name "C-grade"); ``random = "iso-C"``
       (or any ``"iso-A"`` .. ``"iso-H"``) uses :class:`ISO8608Road` of that class at 20 m/s.
@@ -646,6 +650,8 @@ class PaperRoad(Road):
         Seed of the whole timeline, >= 0.
     random : str
         ``"paper"`` or ``"iso-A"`` .. ``"iso-H"`` (letter case-insensitive; stored as "iso-C").
+    settle : float
+        Settling gap [s] of zero road before the bump, ``0 <= settle <= 10.5`` (default 0).
 
     Examples
     --------
@@ -658,6 +664,7 @@ class PaperRoad(Road):
 
     seed: int = 0
     random: str = "paper"
+    settle: float = 0.0
     _adaptation: Road = field(init=False, repr=False, compare=False)
     _cgrade: Road = field(init=False, repr=False, compare=False)
 
@@ -680,6 +687,11 @@ class PaperRoad(Road):
     def __post_init__(self) -> None:
         seed = check_seed("seed", self.seed)
         object.__setattr__(self, "seed", seed)
+        settle = check_nonnegative("settle", self.settle)
+        if settle > self.T_ADAPT_END - self.T_FADE:
+            raise InputError(f"settle must be at most {self.T_ADAPT_END - self.T_FADE} s, "
+                             f"got {settle!r}")  # fmt: skip
+        object.__setattr__(self, "settle", settle)
         match = _RANDOM_RE.match(self.random) if isinstance(self.random, str) else None
         if match is None:
             raise InputError(f"random must be 'paper' or 'iso-A'..'iso-H', got {self.random!r}")
@@ -716,13 +728,14 @@ class PaperRoad(Road):
             return d.reshape(shape)
         d = np.zeros(t.shape)
         t1, tf = self.T_ADAPT_END, self.T_FADE
+        t_quiet = t1 - self.settle  # the random road ends here
 
         # t is sorted: every piece of (27) is a contiguous slice [a, b) of it
         def cut(lo, hi):  # indices of lo < t <= hi
             return slice(*np.searchsorted(t, (lo, hi), side="right"))
 
         pieces = (
-            (cut(-np.inf, t1), self._adaptation.profile),
+            (cut(-np.inf, t_quiet), self._adaptation.profile),
             (cut(t1, self.T_BUMP_END), lambda x: 0.01 * (1.0 - np.cos(8.0 * np.pi * x))),
             (cut(self.T_SINE, self.T_SINE_END), lambda x: 0.006 * np.sin(4.0 * np.pi * x)),
             (cut(self.T_CGRADE, np.inf), self._cgrade.profile),
@@ -730,13 +743,14 @@ class PaperRoad(Road):
         for sl, piece in pieces:
             if sl.stop > sl.start:
                 d[sl] = piece(t[sl])
-        fade = cut(t1 - tf, t1)
-        d[fade] *= 0.5 * (1.0 + np.cos(np.pi * (t[fade] - (t1 - tf)) / tf))
+        fade = cut(t_quiet - tf, t_quiet)
+        d[fade] *= 0.5 * (1.0 + np.cos(np.pi * (t[fade] - (t_quiet - tf)) / tf))
         return d.reshape(shape)
 
     def to_config(self) -> dict[str, Any]:
-        """``{"road": "paper", "seed", "random"}``."""
-        return {"road": self.name, "seed": self.seed, "random": self.random}
+        """``{"road": "paper", "seed", "random", "settle"}``."""
+        return {"road": self.name, "seed": self.seed, "random": self.random,
+                "settle": self.settle}  # fmt: skip
 
 
 # -- roads from files -----------------------------------------------------------------------------
