@@ -217,3 +217,27 @@ def test_a_failed_run_gives_no_claim(monkeypatch, tmp_path, capsys):
     res = json.loads((out / "results.json").read_text())
     assert "adaptive-body" in res["failures"] and "adaptive-body" not in res["controllers"]
     assert {c["controller"] for c in res["claims"]} == {"adaptive-composite"}
+
+
+def test_a_failed_held_out_run_counts_as_not_met(monkeypatch):
+    """A held-out seed on which a reference run fails is a failure with its reason, and every
+    target and claim counts it as not met (the fractions keep their denominator)."""
+    import semiactive.paper as paper
+    from semiactive.engine import Outcome, SimulationError
+
+    real = paper.simulate
+
+    def failing(road, ctrl, **kw):
+        if ctrl.name == "hinf" and road.seed == 8:
+            raise SimulationError(Outcome.NONFINITE_STATE, "simulation failed at t = 3 s: test")
+        return real(road, ctrl, **kw)
+
+    monkeypatch.setattr(paper, "simulate", failing)
+    cfg = PaperConfig(controllers=("passive", "hinf", "adaptive-composite"),
+                      heldout_seeds=(8, 9), step_check=False, settle=0.0)  # fmt: skip
+    held = run_paper(cfg).heldout
+    assert "hinf (seed 8)" in held["failures"]
+    for by in (held["targets"]["adaptive-composite"], held["claims"]["adaptive-composite"]):
+        for f in by.values():
+            assert f["of"] == 2 and f["passes"] <= 1
+    assert held["targets"]["adaptive-composite"]["estimates"]["passes"] == 1  # only seed 9

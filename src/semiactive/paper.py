@@ -393,9 +393,10 @@ def _fraction(flags: list[bool]) -> dict:
             "fraction": float(np.mean(flags)) if flags else None}  # fmt: skip
 
 
-def _heldout(cfg, ctrls, progress) -> dict:
-    """The claims and :data:`TARGETS` on each held-out seed, and their pass fractions. A seed
-    on which passive, hinf or the adaptive controller failed counts as not passing."""
+def _heldout(cfg, ctrls, claim_ids, progress) -> dict:
+    """The claims (``claim_ids[controller]``) and :data:`TARGETS` on each held-out seed, and
+    their pass fractions. A seed on which passive, hinf or the adaptive controller failed
+    counts as not passing."""
     per_seed, claims, targets, failed = {}, {}, {}, {}
     adaptive = [n for n, c in ctrls.items() if isinstance(c, AdaptiveController)]
     for seed in cfg.heldout_seeds:
@@ -417,7 +418,7 @@ def _heldout(cfg, ctrls, progress) -> dict:
                 tg = {}
             for tid, *_ in TARGETS:
                 targets.setdefault(name, {}).setdefault(tid, []).append(tg.get(tid, False))
-            for cid in dict.fromkeys(k[1] for k in by_claim) or ():
+            for cid in claim_ids.get(name, ()):
                 claims.setdefault(name, {}).setdefault(cid, []).append(
                     by_claim.get((name, cid), False)
                 )
@@ -476,7 +477,8 @@ def run_paper(cfg: PaperConfig | None = None,
                                         for n, r in runs.items()}}  # fmt: skip
         failures.update({f"{n} (settled)": why for n, why in settled[4].items()})
     if cfg.heldout_seeds and "passive" in table and "hinf" in table:
-        out.heldout = _heldout(cfg, {n: ctrls[n] for n in runs}, progress)
+        ids = {n: [c["id"] for c in claims if c["controller"] == n] for n in estimates}
+        out.heldout = _heldout(cfg, {n: ctrls[n] for n in runs}, ids, progress)
     return out
 
 
