@@ -140,7 +140,9 @@ def test_parameters_identifiable_only_up_to_scale():
     np.testing.assert_allclose(b.f, alpha * a.f, rtol=1e-9, atol=1e-9)  # only a load cell sees it
 
 
-@pytest.mark.parametrize("name", ["adaptive", "adaptive-body", "adaptive-composite"])
+@pytest.mark.parametrize(
+    "name", ["adaptive", "adaptive-body", "adaptive-composite", "adaptive-smooth"]
+)
 def test_voltage_within_limits_and_estimates_frozen_after_adaptation(name):
     ctrl = AdaptiveController.variant(name, CAR, DAMPER)
     res = simulate(PaperRoad(seed=5), ctrl, duration=14.0, dt=1e-4)
