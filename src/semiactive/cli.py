@@ -479,10 +479,21 @@ def _check_out_file(path: str, option: str) -> None:
 @click.option("--plots", "plot_dir", default=None, type=click.Path(),
               help="Folder for the plots (replaced whole).")  # fmt: skip
 @click.option("--source", default="", help="Free text on where the data come from (provenance).")
-def identify(files, dataset, current, resistance, offset, out_file, plot_dir, source) -> None:
-    """Identify the modified LuGre model (2)-(3) from rig tests FILES (UTFSM .txt or .csv)
-    and/or a shipped --dataset."""
+@click.option("--model", default="lugre", show_default=True, metavar="NAME",
+              help="Damper model: lugre, lugre-stiffness, dahl, tanh, bouc-wen, or all (fit "
+              "every model, cross-validate, keep the best by held-out NRMSE).")  # fmt: skip
+def identify(files, dataset, current, resistance, offset, out_file, plot_dir, source,
+             model) -> None:  # fmt: skip
+    """Identify a damper model (default: the modified LuGre model (2)-(3)) from rig tests FILES
+    (UTFSM .txt or .csv) and/or a shipped --dataset."""
+    from .dampers import DAMPER_MODELS
     from .io import ResultFolder, check_output_dir, write_text_atomic
+
+    if model != "all" and model not in DAMPER_MODELS:
+        raise InputError(f"--model {model!r}: choose one of {', '.join(DAMPER_MODELS)} or all")
+    if offset and model != "lugre":
+        raise InputError("--offset is for --model lugre; the other models fit their own "
+                         "f_offset")  # fmt: skip
 
     _check_out_file(out_file, "--out")
     if plot_dir:
@@ -492,6 +503,8 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
             raise InputError(f"--out {out_file} is inside --plots {plot_dir}, which is replaced "
                              "whole; write it elsewhere")  # fmt: skip
     tests = _load_tests(files, dataset, current, resistance)
+    if model != "lugre":
+        return _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir)
     from .dampers import LUGRE_UNITS, lugre_toml
     from .identification import LuGreIdentifier, provenance_tables
 
@@ -527,6 +540,101 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
         with ResultFolder(plot_dir, "identify", "--plots") as folder:
             for name, png in figs.items():
                 folder.write_bytes(name, png)
+            write_text_atomic(out_file, text)
+    else:
+        write_text_atomic(out_file, text)
+    click.echo(f"wrote {out_file}" + (f" and {len(figs)} plots in {plot_dir}" if plot_dir else ""))
+
+
+def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir) -> None:
+    """``identify --model NAME`` for the models other than lugre, and ``--model all``."""
+    import json
+
+    import numpy as np
+
+    from .dampers import DAMPER_MODELS, damper_toml
+    from .identification import DamperIdentifier
+    from .io import ResultFolder, strict_json, write_text_atomic
+    from .model_selection import select_model, selection_markdown
+
+    n = sum(t.t.size for t in tests)
+    selection = None
+    if model == "all":
+        _echo(f"fitting {len(DAMPER_MODELS)} models on {len(tests)} test(s), {n} samples, and "
+              "cross-validating (this takes minutes) ...")  # fmt: skip
+        scores, fs = select_model(tests, list(DAMPER_MODELS), progress=_echo)
+        table = selection_markdown(scores, fs)
+        click.echo(table)
+        best = scores[0]
+        if best.fit is None or not np.isfinite(best.heldout):
+            raise InputError(
+                "no model could be fitted and cross-validated: "
+                + "; ".join(f"{s.model}: {s.failures}" for s in scores)
+            )
+        click.echo(f"\nbest by mean held-out NRMSE: {best.model} ({best.heldout:.4f})")
+        ident, model = best.fit, best.model
+        selection = {
+            "table": table,
+            "folds": [f.__dict__ for f in fs],
+            "scores": {s.model: {"heldout": s.heldout, "folds": s.folds, "failures": s.failures,
+                                 "train": None if s.fit is None else s.fit.mean_nrmse_,
+                                 "aic": None if s.fit is None else s.fit.aic_,
+                                 "bic": None if s.fit is None else s.fit.bic_}
+                       for s in scores},
+        }  # fmt: skip
+        selection = json.loads(strict_json(selection))
+    else:
+        _echo(f"identifying {model} from {len(tests)} test(s), {n} samples ...")
+        ident = DamperIdentifier(model).fit(tests)
+    units = getattr(type(ident.params_), "units", {})
+    click.echo(f"{'parameter':10s} {'value':>12s}   {'95 % interval':>27s}  unit")
+    for k, (lo, hi) in ident.ci_.items():
+        v = getattr(ident.params_, k)
+        click.echo(f"{k:10s} {v:12.5g}   [{lo:12.5g}, {hi:12.5g}]  {units.get(k, '')}")
+    if ident.at_bound_:
+        click.echo(f"at the bound 0 (no interval): {', '.join(ident.at_bound_)}")
+    click.echo(f"\n{'file':28s} NRMSE")
+    for name, e in ident.nrmse_.items():
+        click.echo(f"{name:28s} {e:.4f}")
+    click.echo(f"{'mean':28s} {ident.mean_nrmse_:.4f}")
+    provenance = {
+        "method": f"{model}: DamperIdentifier (variable projection where linear, bounded "
+        "least squares from several starts)",
+        "files": [t.name for t in tests], "resistance_ohm": float(resistance),
+        "burn_in_s": float(ident.burn_in), "mean_nrmse": ident.mean_nrmse_,
+        "nrmse": dict(ident.nrmse_), "condition_number": ident.condition_,
+        "aic": ident.aic_, "bic": ident.bic_,
+    }  # fmt: skip
+    if dataset:
+        provenance["dataset"] = dataset
+    if source:
+        provenance["data_source"] = source
+    tables = {"ci95": {k: list(v) for k, v in ident.ci_.items()},
+              "stderr": dict(ident.stderr_), "provenance": provenance}  # fmt: skip
+    if selection is not None:
+        tables["selection"] = {m: {"mean_heldout_nrmse": v["heldout"]}
+                               for m, v in selection["scores"].items()}  # fmt: skip
+    text = damper_toml(ident.params_, **tables)
+    figs = {}
+    if plot_dir:
+        from .plotting import figure_png, plot_loops_by_current
+
+        fits = [ident] if selection is None else [s.fit for s in scores if s.fit is not None]
+        for f in fits:
+            name = type(f.params_).__name__
+            figs[f"loops_{f.model}.png"] = figure_png(
+                plot_loops_by_current(
+                    tests,
+                    [f.predict(t) for t in tests],
+                    title=f"{name} ({f.model}): measured (grey) and model (colour)",
+                )
+            )
+    if plot_dir:
+        with ResultFolder(plot_dir, "identify", "--plots") as folder:
+            for name, png in figs.items():
+                folder.write_bytes(name, png)
+            if selection is not None:
+                folder.write_text("selection.md", selection["table"] + "\n")
             write_text_atomic(out_file, text)
     else:
         write_text_atomic(out_file, text)

@@ -21,10 +21,15 @@ from .jit import cacheable, kernel_type
 
 __all__ = [
     "DamperKernel",
+    "BOUC_WEN_KERNEL",
+    "DAHL_KERNEL",
     "LINEAR_KERNEL",
     "LUGRE_KERNEL",
+    "LUGRE_STIFFNESS_KERNEL",
+    "TANH_KERNEL",
     "LinearParams",
     "LuGreParams",
+    "bouc_wen_response",
     "damper_force",
     "damper_update",
     "inverse_array",
@@ -193,6 +198,164 @@ LUGRE_KERNEL = register_damper_kernel(
     DamperKernel("lugre", LuGreParams, _lugre_kernel_force, _lugre_kernel_update,
                  state_names=("z",), state_units=("m",), n_state=4)
 )  # fmt: skip
+
+
+# -- the model zoo: LuGre + accumulator, Dahl (LuGre's exact state update), tanh -----------------
+LuGreStiffnessParams = kernel_type(
+    "LuGreStiffnessParams",
+    ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "k_acc"),
+    __name__,
+)
+
+
+@njit(inline="always", error_model="numpy")
+def _lugre_stiffness_force(p, s, o, x, xd, v):
+    """(2) plus the accumulator ``k_acc x``; state ``s[o] = z`` as LuGre's."""
+    z = s[o]
+    return (
+        (p.sigma_a + p.sigma_0 * v) * z
+        + p.sigma_1 * (xd - p.a0 * abs(xd) * z)
+        + (p.sigma_2 + p.sigma_b * v) * xd
+        + p.k_acc * x
+    )
+
+
+LUGRE_STIFFNESS_KERNEL = register_damper_kernel(
+    DamperKernel("lugre-stiffness", LuGreStiffnessParams, _lugre_stiffness_force,
+                 _lugre_kernel_update, state_names=("z",), state_units=("m",), n_state=4)
+)  # fmt: skip
+
+# Dahl: w = rho z with z the LuGre state at a0 = rho (so the same exact update)
+DahlParams = kernel_type("DahlParams", ("k_a", "k_b", "c_a", "c_b", "F_a", "F_b", "a0"),
+                         __name__)  # fmt: skip
+
+
+@njit(inline="always", error_model="numpy")
+def _dahl_force(p, s, o, x, xd, v):
+    """``(k_a + k_b v) x + (c_a + c_b v) x' + (F_a + F_b v) w`` with ``w = rho z``."""
+    return (p.k_a + p.k_b * v) * x + (p.c_a + p.c_b * v) * xd + (p.F_a + p.F_b * v) * p.a0 * s[o]
+
+
+DAHL_KERNEL = register_damper_kernel(
+    DamperKernel("dahl", DahlParams, _dahl_force, _lugre_kernel_update,
+                 state_names=("z",), state_units=("m",), n_state=4)
+)  # fmt: skip
+
+TanhParams = kernel_type(
+    "TanhParams", ("c_a", "c_b", "k_a", "k_b", "alpha_a", "alpha_b", "beta", "delta"), __name__
+)
+
+
+@njit(inline="always", error_model="numpy")
+def _tanh_force(p, s, o, x, xd, v):
+    """Kwok et al.'s ``(c_a + c_b v) x' + (k_a + k_b v) x + (alpha_a + alpha_b v) tanh(beta x'
+    + delta sign(x))``."""
+    sx = 0.0
+    if x > 0.0:
+        sx = 1.0
+    elif x < 0.0:
+        sx = -1.0
+    return ((p.c_a + p.c_b * v) * xd + (p.k_a + p.k_b * v) * x
+            + (p.alpha_a + p.alpha_b * v) * math.tanh(p.beta * xd + p.delta * sx))  # fmt: skip
+
+
+@njit(inline="always", error_model="numpy")
+def _no_state_update(p, s, o, x, xd, v, h):
+    pass
+
+
+TANH_KERNEL = register_damper_kernel(DamperKernel("tanh", TanhParams, _tanh_force,
+                                                  _no_state_update))  # fmt: skip
+
+
+# -- Bouc-Wen: Spencer, Dyke, Sain and Carlson (1997) ---------------------------------------------
+BoucWenParams = kernel_type(
+    "BoucWenParams",
+    ("alpha_a", "alpha_b", "c0_a", "c0_b", "c1_a", "c1_b", "k0", "k1", "gamma", "beta", "A",
+     "n", "eta"),
+    __name__,
+)  # fmt: skip
+_BW_SUBSTEP = 1.0
+"""Largest (fastest rate x substep) of the Bouc-Wen kernel's RK4 substeps."""
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_rates(p, x, xd, u, y, z):
+    """``(y', z', u'-free)`` of Spencer's model at the effective voltage ``u``: ``y' = (alpha z
+    + c0 x' + k0 (x - y)) / (c0 + c1)``, ``z' = -gamma |x' - y'| z |z|^(n-1) - beta (x' - y')
+    |z|^n + A (x' - y')``."""
+    alpha = p.alpha_a + p.alpha_b * u
+    c0 = p.c0_a + p.c0_b * u
+    c1 = p.c1_a + p.c1_b * u
+    yd = (alpha * z + c0 * xd + p.k0 * (x - y)) / (c0 + c1)
+    w = xd - yd
+    az = abs(z)
+    zn1 = az ** (p.n - 1.0)
+    zd = -p.gamma * abs(w) * z * zn1 - p.beta * w * zn1 * az + p.A * w
+    return yd, zd
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_force(p, s, o, x, xd, v):
+    """``f = c1 y' + k1 x`` (the offset ``-k1 x0`` is a preload, carried at static equilibrium);
+    state ``s[o:o+3] = (y, z, u)``, ``u`` the coil filter's voltage."""
+    u = s[o + 2]
+    yd, _ = _bw_rates(p, x, xd, u, s[o], s[o + 1])
+    return (p.c1_a + p.c1_b * u) * yd + p.k1 * x
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_update(p, s, o, x, xd, v, h):
+    """Advance ``(y, z)`` over ``h`` with ``x'`` held (``x`` moving with it) by classical RK4 in
+    substeps short enough for the fastest rate; ``u`` relaxes exactly to ``v`` (``u' = -eta (u
+    - v)``)."""
+    y, z, u = s[o], s[o + 1], s[o + 2]
+    alpha = p.alpha_a + p.alpha_b * u
+    c01 = (p.c0_a + p.c0_b * u) + (p.c1_a + p.c1_b * u)
+    zmax = (p.A / (p.gamma + p.beta)) ** (1.0 / p.n) if p.gamma + p.beta > 0.0 else 1.0
+    zc = max(abs(z), zmax)
+    rate = ((p.gamma + p.beta) * (abs(xd) + abs(alpha * zc) / c01) * p.n * zc ** (p.n - 1.0)
+            + (p.A * alpha + p.k0) / c01)  # fmt: skip
+    m = int(h * rate / _BW_SUBSTEP) + 1
+    dt = h / m
+    for i in range(m):
+        xi = x + xd * (i * dt)
+        k1y, k1z = _bw_rates(p, xi, xd, u, y, z)
+        k2y, k2z = _bw_rates(p, xi + 0.5 * dt * xd, xd, u, y + 0.5 * dt * k1y, z + 0.5 * dt * k1z)
+        k3y, k3z = _bw_rates(p, xi + 0.5 * dt * xd, xd, u, y + 0.5 * dt * k2y, z + 0.5 * dt * k2z)
+        k4y, k4z = _bw_rates(p, xi + dt * xd, xd, u, y + dt * k3y, z + dt * k3z)
+        y += dt / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+        z += dt / 6.0 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+    s[o] = y
+    s[o + 1] = z
+    s[o + 2] = v + (u - v) * math.exp(-p.eta * h)
+
+
+BOUC_WEN_KERNEL = register_damper_kernel(
+    DamperKernel("bouc-wen", BoucWenParams, _bw_force, _bw_update,
+                 state_names=("y", "z_bw", "u"), state_units=("m", "m", "V"), n_state=3)
+)  # fmt: skip
+
+
+@njit
+def bouc_wen_response(x, x_dot, v, dt, p, f_offset):
+    """Rig force of Spencer's model for sampled ``x``, ``x'`` and ``v`` from rest at the first
+    sample (``y = x[0]``, ``z = 0``, ``u = v[0]``); the velocity of each interval is its mid
+    value, as :func:`lugre_response`'s. ``p`` is a :data:`BoucWenParams`.
+
+    Not cached on disk: numba's cache index would name the parameters type, whose name
+    changes with every source change (:func:`semiactive.jit.kernel_type`), and then fail to
+    load; it compiles in about a second on first use."""
+    n = x.shape[0]
+    f = np.empty(n)
+    s = np.zeros(3)
+    s[0] = x[0]
+    s[2] = v[0]
+    for k in range(n):
+        f[k] = _bw_force(p, s, 0, x[k], x_dot[k], v[k]) + f_offset
+        if k + 1 < n:
+            _bw_update(p, s, 0, x[k], 0.5 * (x_dot[k] + x_dot[k + 1]), v[k], dt)
+    return f
 
 
 # -- linear viscous damper ----------------------------------------------------------------------

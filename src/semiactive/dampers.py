@@ -45,12 +45,12 @@ from __future__ import annotations
 
 import functools
 import importlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from .errors import InputError, check_nonnegative, check_positive
+from .errors import InputError, check_finite, check_nonnegative, check_positive
 
 if TYPE_CHECKING:
     from .damper_kernels import DamperKernel
@@ -60,8 +60,15 @@ __all__ = [
     "DamperModel",
     "ModifiedLuGre",
     "LinearDamper",
+    "LuGreStiffness",
+    "Dahl",
+    "TanhDamper",
+    "BoucWen",
+    "DAMPER_MODELS",
     "PLACEHOLDER_LUGRE",
     "damper_from_dict",
+    "damper_toml",
+    "model_name",
     "default_damper",
     "load_damper",
     "lugre_toml",
@@ -136,6 +143,11 @@ class DamperModel:
         ``(k_state, k_stroke, c)``: the force ``k_state w + k_stroke x + c x'`` with an internal
         state ``w' = x'`` advanced in the damper's own half steps [N/m, N/m, N s/m] (used by
         :func:`semiactive.engine.largest_stable_step` to check the step before a run)."""
+        raise NotImplementedError
+
+    def rig_force(self, x, x_dot, v, dt: float) -> np.ndarray:
+        """Force [N] for a sampled rig test from rest: stroke ``x`` [m], velocity ``x_dot``
+        [m/s] and voltage ``v`` [V] at the samples ``t_k = k dt`` (identification's model)."""
         raise NotImplementedError
 
     def to_dict(self) -> dict[str, float]:
@@ -305,6 +317,10 @@ class ModifiedLuGre(DamperModel):
 
         return lugre_response(x_dot, v, check_positive("dt", dt), float(z0), self.as_array())
 
+    def rig_force(self, x, x_dot, v, dt: float) -> np.ndarray:
+        """Force [N] of :meth:`response` (``x`` unused: (2) has no stroke term)."""
+        return self.response(x_dot, v, dt)[0]
+
     def to_dict(self) -> dict[str, float]:
         """Parameters with the names ``sigma_a, sigma_0, sigma_1, sigma_2, sigma_b, a0, v_max``
         (and ``coil_tau`` when the coil lag is on)."""
@@ -348,6 +364,305 @@ class LinearDamper(DamperModel):
     def to_dict(self) -> dict[str, float]:
         """``{"c_damper": ...}``."""
         return {"c_damper": self.c_damper}
+
+
+# -- the model zoo (issue 11): LuGre with an accumulator, Dahl, hyperbolic tangent ------------
+def _rig_z(x_dot, dt, a0) -> np.ndarray:
+    """The internal state ``z' = x' - a0 |x'| z`` (3) from ``z = 0`` for a sampled velocity
+    (the exact update of :meth:`ModifiedLuGre.response`)."""
+    from .damper_kernels import lugre_response
+
+    x_dot = np.ascontiguousarray(x_dot, dtype=float)
+    p = np.array([1.0, 0.0, 0.0, 0.0, 0.0, a0])
+    return lugre_response(x_dot, np.zeros_like(x_dot), dt, 0.0, p)[1]
+
+
+@dataclass(frozen=True)
+class LuGreStiffness(ModifiedLuGre):
+    """The modified LuGre model (2)-(3) plus a gas-accumulator stiffness and a force offset:
+    ``f = (2) + k_acc x + f_offset``, ``x`` the stroke from mid-stroke (extension positive).
+
+    Still linear in its parameters for a fixed ``a0``. In a vehicle the stroke is measured
+    from static equilibrium, where the car's weight carries the offset (a gas preload), so the
+    engine applies ``k_acc x`` only; ``f_offset`` is the rig's.
+
+    Parameters
+    ----------
+    sigma_a ... v_max
+        As :class:`ModifiedLuGre`.
+    k_acc : float
+        Accumulator stiffness [N/m], >= 0.
+    f_offset : float
+        Force at mid-stroke and rest [N] (rig only).
+    """
+
+    k_acc: float = 0.0
+    f_offset: float = 0.0
+    kernel: ClassVar[DamperKernel] = _Kernel("LUGRE_STIFFNESS_KERNEL")
+    units: ClassVar[dict] = {"sigma_a": "N/m", "sigma_0": "N/(m V)", "sigma_1": "N s/m",
+                             "sigma_2": "N s/m", "sigma_b": "N s/(m V)", "a0": "1/m",
+                             "k_acc": "N/m", "f_offset": "N", "v_max": "V"}  # fmt: skip
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "k_acc", check_nonnegative("k_acc", self.k_acc))
+        object.__setattr__(self, "f_offset", check_finite("f_offset", self.f_offset))
+
+    def kernel_params(self):
+        return self.kernel.params(*self.as_array().tolist(), float(self.k_acc))
+
+    def linearization(self) -> tuple[float, float, float]:
+        k_state, _, c = super().linearization()
+        return k_state, self.k_acc, c
+
+    def rig_force(self, x, x_dot, v, dt: float) -> np.ndarray:
+        """Force [N] for a sampled stroke ``x`` [m], velocity [m/s] and voltage [V] from rest."""
+        f, _ = self.response(x_dot, v, dt)
+        return f + self.k_acc * np.asarray(x, dtype=float) + self.f_offset
+
+    def to_dict(self) -> dict[str, float]:
+        d = super().to_dict()
+        d.update(k_acc=self.k_acc, f_offset=self.f_offset)
+        return d
+
+
+@dataclass(frozen=True)
+class Dahl(DamperModel):
+    """The viscous + Dahl MR-damper model (Aguirre, Ikhouane, Rodellar and Christenson, 2012;
+    after Dahl, 1968)::
+
+        f = (k_a + k_b v) x + (c_a + c_b v) x' + (F_a + F_b v) w + f_offset
+        w' = rho (x' - |x'| w),   |w| <= 1
+
+    Linear in its parameters for a fixed ``rho``. ``w = rho z`` with ``z`` the LuGre state of
+    (3) at ``a0 = rho``, which is how the kernel keeps it (exactly integrated).
+
+    Parameters
+    ----------
+    k_a, k_b : float
+        Stiffness [N/m] and its voltage slope [N/(m V)], >= 0.
+    c_a, c_b : float
+        Viscous damping [N s/m] and its slope [N s/(m V)], >= 0.
+    F_a, F_b : float
+        Dahl (friction) force amplitude [N] and its slope [N/V], >= 0.
+    rho : float
+        Rate of the Dahl state [1/m], > 0.
+    f_offset : float
+        Rig force offset [N] (not applied in a vehicle, see :class:`LuGreStiffness`).
+    v_max : float
+        Largest command [V].
+    """
+
+    k_a: float
+    k_b: float
+    c_a: float
+    c_b: float
+    F_a: float
+    F_b: float
+    rho: float
+    f_offset: float = 0.0
+    v_max: float = 5.0
+    kernel: ClassVar[DamperKernel] = _Kernel("DAHL_KERNEL")
+    units: ClassVar[dict] = {"k_a": "N/m", "k_b": "N/(m V)", "c_a": "N s/m", "c_b": "N s/(m V)",
+                             "F_a": "N", "F_b": "N/V", "rho": "1/m", "f_offset": "N",
+                             "v_max": "V"}  # fmt: skip
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("k_a", "k_b", "c_a", "c_b", "F_a", "F_b", "v_max"):
+            object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
+        object.__setattr__(self, "rho", check_positive("rho", self.rho))
+        object.__setattr__(self, "f_offset", check_finite("f_offset", self.f_offset))
+
+    def kernel_params(self):
+        return self.kernel.params(self.k_a, self.k_b, self.c_a, self.c_b, self.F_a, self.F_b,
+                                  self.rho)  # fmt: skip
+
+    def initial_state(self) -> np.ndarray:
+        """``[z = 0, no cached decay]`` (the LuGre layout)."""
+        return np.array([0.0, np.nan, np.nan, 1.0])
+
+    def linearization(self) -> tuple[float, float, float]:
+        """In pre-sliding ``w' = rho x'``: a spring ``(F_a + F_b v_max) rho`` on the state, the
+        stroke stiffness and the viscous part at full voltage."""
+        vm = self.v_max
+        return ((self.F_a + self.F_b * vm) * self.rho, self.k_a + self.k_b * vm,
+                self.c_a + self.c_b * vm)  # fmt: skip
+
+    def rig_force(self, x, x_dot, v, dt: float) -> np.ndarray:
+        """Force [N] for a sampled stroke, velocity and voltage, from ``w = 0``."""
+        x, x_dot = np.asarray(x, dtype=float), np.asarray(x_dot, dtype=float)
+        v = np.broadcast_to(np.asarray(v, dtype=float), x_dot.shape)
+        w = self.rho * _rig_z(x_dot, dt, self.rho)
+        return ((self.k_a + self.k_b * v) * x + (self.c_a + self.c_b * v) * x_dot
+                + (self.F_a + self.F_b * v) * w + self.f_offset)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TanhDamper(DamperModel):
+    """The hyperbolic-tangent MR-damper model of Kwok, Ha, Nguyen, Li and Samali (2006)::
+
+        f = (c_a + c_b v) x' + (k_a + k_b v) x + (alpha_a + alpha_b v) tanh(beta x'
+            + delta sign(x)) + f_offset
+
+    No internal state; linear in its parameters for fixed ``beta`` and ``delta`` (the
+    hysteresis: ``delta`` shifts the tanh with the sign of the stroke).
+
+    Parameters
+    ----------
+    c_a, c_b : float
+        Viscous damping [N s/m] and its slope [N s/(m V)], >= 0.
+    k_a, k_b : float
+        Stiffness [N/m] and its slope [N/(m V)], >= 0.
+    alpha_a, alpha_b : float
+        Hysteretic (yield) force [N] and its slope [N/V], >= 0.
+    beta : float
+        Sharpness of the tanh [s/m], > 0.
+    delta : float
+        Hysteresis shift [-], >= 0.
+    f_offset : float
+        Rig force offset [N] (not applied in a vehicle).
+    v_max : float
+        Largest command [V].
+    """
+
+    c_a: float
+    c_b: float
+    k_a: float
+    k_b: float
+    alpha_a: float
+    alpha_b: float
+    beta: float
+    delta: float
+    f_offset: float = 0.0
+    v_max: float = 5.0
+    kernel: ClassVar[DamperKernel] = _Kernel("TANH_KERNEL")
+    units: ClassVar[dict] = {"c_a": "N s/m", "c_b": "N s/(m V)", "k_a": "N/m", "k_b": "N/(m V)",
+                             "alpha_a": "N", "alpha_b": "N/V", "beta": "s/m", "delta": "-",
+                             "f_offset": "N", "v_max": "V"}  # fmt: skip
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("c_a", "c_b", "k_a", "k_b", "alpha_a", "alpha_b", "delta", "v_max"):
+            object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
+        object.__setattr__(self, "beta", check_positive("beta", self.beta))
+        object.__setattr__(self, "f_offset", check_finite("f_offset", self.f_offset))
+
+    def kernel_params(self):
+        return self.kernel.params(self.c_a, self.c_b, self.k_a, self.k_b, self.alpha_a,
+                                  self.alpha_b, self.beta, self.delta)  # fmt: skip
+
+    def linearization(self) -> tuple[float, float, float]:
+        """No state; the steepest slope of the force in ``x'`` (the tanh's at its centre)."""
+        vm = self.v_max
+        return (
+            0.0,
+            self.k_a + self.k_b * vm,
+            self.c_a + self.c_b * vm + (self.alpha_a + self.alpha_b * vm) * self.beta,
+        )
+
+    def rig_force(self, x, x_dot, v, dt: float | None = None) -> np.ndarray:
+        """Force [N] for sampled stroke, velocity and voltage (no state: ``dt`` unused)."""
+        x, x_dot = np.asarray(x, dtype=float), np.asarray(x_dot, dtype=float)
+        v = np.broadcast_to(np.asarray(v, dtype=float), x_dot.shape)
+        h = np.tanh(self.beta * x_dot + self.delta * np.sign(x))
+        return ((self.c_a + self.c_b * v) * x_dot + (self.k_a + self.k_b * v) * x
+                + (self.alpha_a + self.alpha_b * v) * h + self.f_offset)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class BoucWen(DamperModel):
+    """The phenomenological MR-damper model of Spencer, Dyke, Sain and Carlson (1997): a
+    Bouc-Wen element and a dashpot ``c0`` in parallel, in series with a dashpot ``c1``, springs
+    ``k0`` and ``k1``, and a first-order coil filter::
+
+        f  = c1 y' + k1 (x - x0)                          (here: k1 x + f_offset)
+        y' = (alpha z + c0 x' + k0 (x - y)) / (c0 + c1)
+        z' = -gamma |x' - y'| z |z|^(n-1) - beta (x' - y') |z|^n + A (x' - y')
+        alpha, c0, c1 = (.)_a + (.)_b u,       u' = -eta (u - v)
+
+    Parameters
+    ----------
+    alpha_a, alpha_b : float
+        Bouc-Wen stiffness [N/m] and its slope [N/(m V)], >= 0.
+    c0_a, c0_b, c1_a, c1_b : float
+        The dashpots [N s/m] and their slopes [N s/(m V)], >= 0; ``c0_a + c1_a > 0``.
+    k0, k1 : float
+        Springs [N/m] (``k1``: the accumulator), >= 0.
+    gamma, beta : float
+        Shape of the hysteresis loop [1/m^n], >= 0.
+    A : float
+        Scale of ``z`` [-], > 0 (not identifiable together with ``alpha``: held at Spencer's
+        301 by the identification).
+    n : float
+        Exponent, >= 1 (held at 2).
+    eta : float
+        Coil filter rate [1/s], > 0 (constant-current rig tests cannot see it: held at
+        Spencer's 190).
+    f_offset : float
+        Rig force offset [N] (``-k1 x0``; not applied in a vehicle).
+    v_max : float
+        Largest command [V].
+    """
+
+    alpha_a: float
+    alpha_b: float
+    c0_a: float
+    c0_b: float
+    c1_a: float
+    c1_b: float
+    k0: float
+    k1: float
+    gamma: float
+    beta: float
+    A: float = 301.0
+    n: float = 2.0
+    eta: float = 190.0
+    f_offset: float = 0.0
+    v_max: float = 5.0
+    kernel: ClassVar[DamperKernel] = _Kernel("BOUC_WEN_KERNEL")
+    units: ClassVar[dict] = {"alpha_a": "N/m", "alpha_b": "N/(m V)", "c0_a": "N s/m",
+                             "c0_b": "N s/(m V)", "c1_a": "N s/m", "c1_b": "N s/(m V)",
+                             "k0": "N/m", "k1": "N/m", "gamma": "1/m^2", "beta": "1/m^2",
+                             "A": "-", "n": "-", "eta": "1/s", "f_offset": "N",
+                             "v_max": "V"}  # fmt: skip
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("alpha_a", "alpha_b", "c0_a", "c0_b", "c1_a", "c1_b", "k0", "k1", "gamma",
+                     "beta", "v_max"):  # fmt: skip
+            object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
+        for name in ("A", "eta"):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        if not self.n >= 1.0:
+            raise InputError(f"n must be >= 1, got {self.n!r}")
+        if not self.c0_a + self.c1_a > 0.0:
+            raise InputError("c0_a + c1_a must be > 0 (y' divides by c0 + c1)")
+        object.__setattr__(self, "f_offset", check_finite("f_offset", self.f_offset))
+
+    def kernel_params(self):
+        return self.kernel.params(*(float(getattr(self, k)) for k in self.kernel.params._fields))
+
+    def linearization(self) -> tuple[float, float, float]:
+        """Small motion at full voltage: ``z`` follows ``A (x - y)`` and ``y`` barely moves, so
+        a spring ``alpha A`` on the state with the dashpots in series, bounded here by their
+        stiffest parts: ``(alpha A, k1, c1)`` at ``v_max``."""
+        vm = self.v_max
+        return ((self.alpha_a + self.alpha_b * vm) * self.A, self.k1, self.c1_a + self.c1_b * vm)
+
+    def initial_state(self) -> np.ndarray:
+        """``[y = 0, z = 0, u = 0, unused]``."""
+        return np.zeros(MAX_DAMPER_STATE)
+
+    def rig_force(self, x, x_dot, v, dt: float) -> np.ndarray:
+        """Force [N] for a sampled rig test from rest (``y = x[0]``, ``z = 0``, ``u = v[0]``)."""
+        from .damper_kernels import bouc_wen_response
+
+        x = np.ascontiguousarray(x, dtype=float)
+        x_dot = np.ascontiguousarray(x_dot, dtype=float)
+        v = np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), x.shape))
+        return bouc_wen_response(x, x_dot, v, check_positive("dt", dt), self.kernel_params(),
+                                 float(self.f_offset))  # fmt: skip
 
 
 PLACEHOLDER_LUGRE = ModifiedLuGre(
@@ -407,14 +722,63 @@ def damper_from_dict(d: dict, source: str = "damper parameters") -> ModifiedLuGr
         raise InputError(f"{source}: {exc}") from None
 
 
-def load_damper(path) -> ModifiedLuGre:
-    """Read a damper parameter file (TOML with a ``[lugre]`` table, SI units, per volt)."""
+DAMPER_MODELS: dict[str, type[DamperModel]] = {
+    "lugre": ModifiedLuGre,
+    "lugre-stiffness": LuGreStiffness,
+    "dahl": Dahl,
+    "tanh": TanhDamper,
+    "bouc-wen": BoucWen,
+}
+"""The identifiable damper models by name (``semiactive identify --model NAME``); a damper file
+holds one of them as the table of that name."""
+
+
+def model_name(damper: DamperModel) -> str:
+    """The :data:`DAMPER_MODELS` name of a damper."""
+    for name, cls in DAMPER_MODELS.items():
+        if type(damper) is cls:
+            return name
+    raise InputError(f"{type(damper).__name__} is not one of the damper models "
+                     f"{', '.join(DAMPER_MODELS)}")  # fmt: skip
+
+
+def load_damper(path) -> DamperModel:
+    """Read a damper parameter file: TOML with one table named after its model
+    (:data:`DAMPER_MODELS`: ``[lugre]``, ``[tanh]``, ...), SI units, per volt."""
     from .io import read_toml
 
     data = read_toml(path)
-    if not isinstance(data.get("lugre"), dict):
-        raise InputError(f"{path}: no [lugre] table")
-    return damper_from_dict(data["lugre"], source=f"{path} [lugre]")
+    found = [k for k in DAMPER_MODELS if isinstance(data.get(k), dict)]
+    if len(found) != 1:
+        what = "no model table" if not found else f"several model tables {found}"
+        raise InputError(f"{path}: {what} (one of [{'], ['.join(DAMPER_MODELS)}])")
+    name = found[0]
+    if name == "lugre":
+        return damper_from_dict(data["lugre"], source=f"{path} [lugre]")
+    cls = DAMPER_MODELS[name]
+    values = data[name]
+    names = {f.name for f in fields(cls)}
+    bad = set(values) - names
+    if bad:
+        raise InputError(f"{path} [{name}]: unknown key(s) {sorted(bad)}")
+    try:
+        return cls(**values)
+    except TypeError as exc:
+        raise InputError(f"{path} [{name}]: {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{path} [{name}]: {exc}") from None
+
+
+def damper_toml(damper: DamperModel, **tables) -> str:
+    """TOML text of a damper file of any model: its table (named by :func:`model_name`), then
+    other tables."""
+    from .io import dumps_toml
+
+    name = model_name(damper)
+    if name == "lugre":
+        return lugre_toml(damper, **tables)
+    head = f"# {type(damper).__name__} MR damper model ({name}); SI units, per volt\n"
+    return head + dumps_toml({name: damper.to_dict(), **tables})
 
 
 def lugre_toml(damper: ModifiedLuGre, **tables) -> str:
