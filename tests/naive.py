@@ -158,3 +158,81 @@ def adaptive_law(meas, est, z_hat, zeta, gains, objective, a0, v_max=None, layer
                      g3 * abs(xd) * (z_hat + zeta[2]) * htr])  # fmt: skip
     inputs = np.array([-htr, -v * htr, abs(xd) * htr])  # (24)
     return v_cmd, v, beta, htr, np.concatenate([dphi, dth1, dth2]), inputs
+
+
+# -- the damper model zoo (issue 11): plain NumPy rig simulations --------------------------------
+def zoo_rig_force(d, x, xd, v, dt, substeps=64):
+    """The rig force of any model of ``semiactive.dampers.DAMPER_MODELS`` (not LuGre), written
+    plainly from its equations: per sample interval the velocity is held at its mid value and
+    the stroke moves with it. LuGre-type states by ``z' = x' - a0 |x'| z`` integrated with many
+    plain RK4 substeps (not the exact exponential of the kernels); Bouc-Wen the same with
+    ``substeps`` fixed substeps of RK4."""
+    name = type(d).__name__
+    n = x.size
+    f = np.empty(n)
+    if name == "TanhDamper":
+        h = np.tanh(d.beta * xd + d.delta * np.sign(x))
+        return (
+            (d.c_a + d.c_b * v) * xd
+            + (d.k_a + d.k_b * v) * x
+            + (d.alpha_a + d.alpha_b * v) * h
+            + d.f_offset
+        )
+    if name in ("LuGreStiffness", "Dahl"):
+        a0 = d.a0 if name == "LuGreStiffness" else d.rho
+        z = 0.0
+        for k in range(n):
+            if name == "LuGreStiffness":
+                zd = xd[k] - a0 * abs(xd[k]) * z
+                f[k] = (
+                    (d.sigma_a + d.sigma_0 * v[k]) * z
+                    + d.sigma_1 * zd
+                    + (d.sigma_2 + d.sigma_b * v[k]) * xd[k]
+                    + d.k_acc * x[k]
+                    + d.f_offset
+                )
+            else:
+                f[k] = (
+                    (d.k_a + d.k_b * v[k]) * x[k]
+                    + (d.c_a + d.c_b * v[k]) * xd[k]
+                    + (d.F_a + d.F_b * v[k]) * a0 * z
+                    + d.f_offset
+                )
+            if k + 1 < n:
+                u = 0.5 * (xd[k] + xd[k + 1])
+                h = dt / substeps
+                for _ in range(substeps):
+                    k1 = u - a0 * abs(u) * z
+                    k2 = u - a0 * abs(u) * (z + 0.5 * h * k1)
+                    k3 = u - a0 * abs(u) * (z + 0.5 * h * k2)
+                    k4 = u - a0 * abs(u) * (z + h * k3)
+                    z += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return f
+    if name == "BoucWen":
+
+        def rates(xx, u, y, z, volt):
+            alpha = d.alpha_a + d.alpha_b * volt
+            c0 = d.c0_a + d.c0_b * volt
+            c1 = d.c1_a + d.c1_b * volt
+            yd = (alpha * z + c0 * u + d.k0 * (xx - y)) / (c0 + c1)
+            w = u - yd
+            zd = -d.gamma * abs(w) * z * abs(z) ** (d.n - 1) - d.beta * w * abs(z) ** d.n + d.A * w
+            return yd, zd, c1
+
+        y, z = x[0], 0.0
+        for k in range(n):
+            yd, _, c1 = rates(x[k], xd[k], y, z, v[k])
+            f[k] = c1 * yd + d.k1 * x[k] + d.f_offset
+            if k + 1 < n:
+                u = 0.5 * (xd[k] + xd[k + 1])
+                h = dt / substeps
+                for i in range(substeps):
+                    xx = x[k] + u * i * h
+                    a = rates(xx, u, y, z, v[k])
+                    b = rates(xx + 0.5 * h * u, u, y + 0.5 * h * a[0], z + 0.5 * h * a[1], v[k])
+                    c = rates(xx + 0.5 * h * u, u, y + 0.5 * h * b[0], z + 0.5 * h * b[1], v[k])
+                    e = rates(xx + h * u, u, y + h * c[0], z + h * c[1], v[k])
+                    y += h / 6 * (a[0] + 2 * b[0] + 2 * c[0] + e[0])
+                    z += h / 6 * (a[1] + 2 * b[1] + 2 * c[1] + e[1])
+        return f
+    raise ValueError(name)

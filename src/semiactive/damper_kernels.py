@@ -304,7 +304,7 @@ def _bw_force(p, s, o, x, xd, v):
     return (p.c1_a + p.c1_b * u) * yd + p.k1 * x
 
 
-@njit(inline="always", error_model="numpy")
+@njit(error_model="numpy")  # not inlined: its substep loop inlined into the engine's warns
 def _bw_update(p, s, o, x, xd, v, h):
     """Advance ``(y, z)`` over ``h`` with ``x'`` held (``x`` moving with it) by classical RK4 in
     substeps short enough for the fastest rate; ``u`` relaxes exactly to ``v`` (``u' = -eta (u

@@ -9,7 +9,7 @@ in group cross-validation folds, each fitted on some tests and scored on the oth
 * **frequency**: leave one excitation frequency out.
 
 A test's amplitude [mm] and frequency [Hz] come from its name where it follows the UTFSM
-pattern (``25mm0x1Hz...``), else from its stroke (half its range; the peak of its spectrum).
+pattern (``25mm0x1Hz...``), else from its stroke (half its range; its mid-stroke crossings).
 The best model is the one with the lowest mean held-out NRMSE over all folds.
 """
 
@@ -26,7 +26,7 @@ from .errors import InputError
 from .identification import DamperIdentifier, IdentificationError, fit_mask, nrmse
 from .rigdata import RigTest
 
-__all__ = ["Fold", "ModelScore", "folds", "test_groups", "select_model", "selection_markdown"]
+__all__ = ["Fold", "ModelScore", "folds", "rig_groups", "select_model", "selection_markdown"]
 
 _NAME_RE = re.compile(r"(\d+(?:x\d+)?)mm(\d+(?:x\d+)?)Hz", re.IGNORECASE)
 
@@ -35,18 +35,20 @@ def _number(text: str) -> float:
     return float(text.replace("x", "."))
 
 
-def test_groups(test: RigTest) -> tuple[float, float]:
+def rig_groups(test: RigTest) -> tuple[float, float]:
     """``(amplitude [mm], frequency [Hz])`` of a rig test: from a UTFSM-style name, else from
-    its stroke (half the range, rounded to 0.5 mm; the spectrum's peak, 2 significant
-    digits)."""
+    its stroke (half the range, rounded to 0.5 mm; the rate of its upward mid-stroke
+    crossings, 2 significant digits; NaN with fewer than two)."""
     m = _NAME_RE.search(test.name)
     if m:
         return _number(m.group(1)), _number(m.group(2))
     amp = round(float(np.ptp(test.x)) / 2 * 1e3 * 2) / 2
-    spec = np.abs(np.fft.rfft(test.x - test.x.mean()))
-    freqs = np.fft.rfftfreq(test.x.size, test.dt)
-    f = float(freqs[1:][np.argmax(spec[1:])]) if test.x.size > 2 else math.nan
-    return amp, float(f"{f:.2g}") if math.isfinite(f) else f
+    x = test.x - 0.5 * (test.x.max() + test.x.min())
+    up = np.flatnonzero((x[:-1] < 0.0) & (x[1:] >= 0.0))  # upward crossings of mid-stroke
+    if up.size < 2:
+        return amp, math.nan
+    f = (up.size - 1) / (test.t[up[-1]] - test.t[up[0]])
+    return amp, float(f"{f:.2g}")
 
 
 @dataclass(frozen=True)
@@ -61,13 +63,13 @@ class Fold:
 
 
 def folds(tests) -> list[Fold]:
-    """Leave-one-amplitude-out and leave-one-frequency-out folds (a kind with one group gives
-    none)."""
-    groups = {t.name: test_groups(t) for t in tests}
+    """Leave-one-amplitude-out and leave-one-frequency-out folds (a kind with one group, or
+    with a test whose group is unknown, e.g. a random stroke, gives none)."""
+    groups = {t.name: rig_groups(t) for t in tests}
     out = []
     for kind, i, unit in (("amplitude", 0, "mm"), ("frequency", 1, "Hz")):
         values = sorted({g[i] for g in groups.values()})
-        if len(values) < 2:
+        if len(values) < 2 or any(math.isnan(v) for v in values):
             continue
         for held in values:
             train = tuple(n for n, g in groups.items() if g[i] != held)

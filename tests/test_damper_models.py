@@ -1,0 +1,237 @@
+"""The damper model zoo (issue 11): kernels against their NumPy twins, dissipation,
+recovery of known parameters, model files, model selection by cross-validation."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from semiactive import simulate
+from semiactive.controllers import ConstantVoltage
+from semiactive.dampers import (
+    DAMPER_MODELS,
+    BoucWen,
+    Dahl,
+    LuGreStiffness,
+    TanhDamper,
+    damper_toml,
+    load_damper,
+    model_name,
+)
+from semiactive.errors import InputError
+from semiactive.identification import DamperIdentifier, IdentificationError
+from semiactive.model_selection import folds, rig_groups, select_model
+from semiactive.rigdata import RigTest
+from semiactive.roads import PaperRoad
+
+import naive
+
+# Parameter sets of the order the UTFSM data give (inputs of the checks, not outputs)
+TRUE = {
+    "lugre-stiffness": LuGreStiffness(4.2e5, 6.0e5, 7700.0, 1400.0, 2070.0, 4400.0,
+                                      k_acc=800.0, f_offset=5.0),
+    "dahl": Dahl(400.0, 150.0, 1460.0, 2070.0, 95.0, 136.0, 5800.0, f_offset=-4.0),
+    "tanh": TanhDamper(850.0, 1250.0, 830.0, 290.0, 123.0, 174.0, 134.0, 0.14, f_offset=2.0),
+    "bouc-wen": BoucWen(1720.0, 2490.0, 1100.0, 1500.0, 1.57e4, 2.25e4, 2000.0, 810.0,
+                        5.9e4, 2.0e4, f_offset=3.0),
+}  # fmt: skip
+
+
+def rig_tests(d, noise=0.0, seed=0, cycles=2.0):
+    """Sinusoidal rig tests of the UTFSM kind (10 mm at 1 Hz, 25 mm at 0.25 Hz and 0.5 Hz; 0,
+    2.5 and 5 V), their force from the model ``d`` plus Gaussian noise of ``noise`` times each
+    test's force range."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for amp, freq in ((0.010, 1.0), (0.025, 0.25), (0.025, 0.5)):
+        for volt in (0.0, 2.5, 5.0):
+            dt = 0.002
+            t = np.arange(int((0.5 + cycles / freq) / dt)) * dt
+            w = 2 * np.pi * freq
+            x, xd = amp * np.sin(w * t), amp * w * np.cos(w * t)
+            v = np.full(t.size, volt)
+            f = d.rig_force(x, xd, v, dt)
+            f = f + noise * np.ptp(f) * rng.standard_normal(t.size)
+            name = f"{1e3 * amp:g}mm{freq:g}Hz{volt:g}V".replace(".", "x")
+            out.append(RigTest(name, t, x, xd, f, v))
+    return out
+
+
+@pytest.mark.parametrize("name", list(TRUE))
+def test_kernels_match_their_numpy_twins(name):
+    """The engine's kernel (force, then update over each interval with the mid velocity) and
+    the identification's rig force both equal the equations written plainly in NumPy."""
+    d = TRUE[name]
+    test = rig_tests(d)[1]
+    x, xd, v, dt = test.x[:1500], test.x_dot[:1500], test.voltage[:1500], test.dt
+    twin = naive.zoo_rig_force(d, x, xd, v, dt)
+    span = np.ptp(twin)
+    # Bouc-Wen's kernel takes RK4 substeps with (fastest rate x substep) <= 1: 3e-5 of the
+    # force range here against the twin's 64 substeps per sample (themselves converged to 1e-10)
+    tol = (1e-4 if name == "bouc-wen" else 1e-7) * span
+    np.testing.assert_allclose(d.rig_force(x, xd, v, dt), twin, rtol=0, atol=tol)
+    k, p, s = d.kernel, d.kernel_params(), d.initial_state()
+    if name == "bouc-wen":
+        s[0], s[2] = x[0], v[0]
+    f = np.empty(x.size)
+    for i in range(x.size):
+        f[i] = k.force(p, s, 0, x[i], xd[i], v[i]) + d.f_offset  # the offset is the rig's
+        if i + 1 < x.size:
+            k.update(p, s, 0, x[i], 0.5 * (xd[i] + xd[i + 1]), v[i], dt)
+    np.testing.assert_allclose(f, twin, rtol=0, atol=tol)
+
+
+@pytest.mark.parametrize("name", list(TRUE))
+@settings(max_examples=15, deadline=None)
+@given(amp=st.floats(1e-4, 0.03), freq=st.floats(0.1, 10.0), volt=st.floats(0.0, 5.0))
+def test_every_model_dissipates_over_a_closed_cycle(name, amp, freq, volt):
+    """A passive damper takes energy out over every closed stroke cycle (after the first,
+    which starts the internal states): the loop integral of f dx is positive."""
+    d = TRUE[name]
+    n = 2000
+    t = np.linspace(0.0, 2.0 / freq, 2 * n + 1)
+    w = 2 * np.pi * freq
+    x, xd = amp * np.sin(w * t), amp * w * np.cos(w * t)
+    f = d.rig_force(x, xd, np.full(t.size, volt), t[1] - t[0]) - d.f_offset
+    second = slice(n, 2 * n + 1)
+    work = np.trapezoid(f[second] * xd[second], t[second])
+    assert work > 0.0, work
+
+
+@pytest.mark.parametrize("name", list(TRUE))
+def test_recovery_without_noise_within_1_percent(name):
+    d = TRUE[name]
+    fit = DamperIdentifier(name).fit(rig_tests(d))
+    for k in fit.ci_:
+        true, got = getattr(d, k), getattr(fit.params_, k)
+        assert got == pytest.approx(true, rel=0.01), (k, got, true)
+    assert fit.mean_nrmse_ < 1e-3
+
+
+def test_recovery_with_noise_within_the_95_percent_intervals():
+    """With 2 % white force noise the intervals cover the true values: over every model and
+    two noise seeds, at least 85 % of the (parameter, seed) pairs (95 % expected)."""
+    inside, total, misses = 0, 0, []
+    for name, d in TRUE.items():
+        for seed in (1, 2):
+            fit = DamperIdentifier(name).fit(rig_tests(d, noise=0.02, seed=seed))
+            for k, (lo, hi) in fit.ci_.items():
+                ok = lo <= getattr(d, k) <= hi
+                inside += ok
+                total += 1
+                if not ok:
+                    misses.append((name, seed, k))
+    assert inside / total >= 0.85, (inside, total, misses)
+
+
+def test_model_files_round_trip(tmp_path):
+    for name, d in TRUE.items():
+        path = tmp_path / f"{name}.toml"
+        path.write_text(damper_toml(d, provenance={"note": "test"}))
+        back = load_damper(path)
+        assert model_name(back) == name and back == d
+    path = tmp_path / "bad.toml"
+    path.write_text("[tanh]\nc_a = 1.0\nwhat = 2.0\n")
+    with pytest.raises(InputError, match="unknown key"):
+        load_damper(path)
+    path.write_text("[tanh]\nc_a = 1.0\n")
+    with pytest.raises(InputError, match=r"\[tanh\]"):
+        load_damper(path)
+    path.write_text("[other]\na = 1\n")
+    with pytest.raises(InputError, match="no model table"):
+        load_damper(path)
+
+
+def test_bad_parameters_refused():
+    with pytest.raises(InputError, match="rho"):
+        Dahl(1, 1, 1, 1, 1, 1, rho=0.0)
+    with pytest.raises(InputError, match="beta"):
+        TanhDamper(1, 1, 1, 1, 1, 1, beta=-1.0, delta=0.0)
+    with pytest.raises(InputError, match="c0_a"):
+        BoucWen(1, 1, 0.0, 1, 0.0, 1, 1, 1, 1, 1)
+    with pytest.raises(InputError, match="k_acc"):
+        LuGreStiffness(1, 1, 1, 1, 1, 1, k_acc=-1.0)
+
+
+@pytest.mark.parametrize("name", list(TRUE))
+def test_each_model_drives_the_engine_and_converges_with_the_step(name):
+    d = TRUE[name]
+    runs = [simulate(PaperRoad(seed=2), ConstantVoltage(2.0), duration=14.0, dt=dt, damper=d)
+            for dt in (1e-4, 5e-5)]  # fmt: skip
+    for stage in ("adaptation", "bump"):
+        for j in ("J1", "J4"):
+            a, b = (r.indices[stage][j] for r in runs)
+            assert math.isfinite(a) and a == pytest.approx(b, rel=0.01), (stage, j, a, b)
+
+
+def test_groups_and_folds():
+    tests = rig_tests(TRUE["tanh"])
+    assert rig_groups(tests[0]) == (10.0, 1.0) and rig_groups(tests[4]) == (25.0, 0.25)
+    unnamed = RigTest("run7", tests[4].t, tests[4].x, tests[4].x_dot, tests[4].force,
+                      tests[4].voltage)  # fmt: skip
+    assert rig_groups(unnamed) == (25.0, 0.25)  # from the stroke and its spectrum
+    fs = folds(tests)
+    assert [f.kind for f in fs] == ["amplitude"] * 2 + ["frequency"] * 3
+    for f in fs:
+        assert set(f.train).isdisjoint(f.test) and len(f.train) + len(f.test) == len(tests)
+    assert fs[0].name == "25 mm -> 10 mm" and len(fs[0].test) == 3
+
+
+def test_selection_picks_the_model_that_made_the_data():
+    """Data made by the tanh model (1 % noise): cross-validation ranks tanh above LuGre and
+    Dahl, on every fold."""
+    tests = rig_tests(TRUE["tanh"], noise=0.01, seed=3)
+    scores, fs = select_model(tests, ["lugre", "dahl", "tanh"])
+    assert scores[0].model == "tanh" and not scores[0].failures
+    for f in fs:
+        assert scores[0].folds[f.name]["test"] < min(s.folds[f.name]["test"] for s in scores[1:])
+
+
+def test_single_voltage_refused():
+    tests = [t for t in rig_tests(TRUE["dahl"]) if t.voltage[0] == 0.0]
+    for name in DAMPER_MODELS:
+        with pytest.raises(IdentificationError, match="one voltage"):
+            DamperIdentifier(name).fit(tests)
+    with pytest.raises(InputError, match="unknown damper model"):
+        DamperIdentifier("spring").fit(tests)
+
+
+def test_identify_cli_models(tmp_path, capsys):
+    """`identify --model tanh` prints intervals and writes a damper file that `evaluate` and
+    `load_damper` read; `--model all` prints the selection table and keeps the best; a bad
+    model name or --offset with another model is exit 2 and nothing written."""
+    from semiactive.cli import main
+    from semiactive.datasets import utfsm
+
+    keep = ("10mm1Hz0A.txt", "10mm1Hz1A.txt", "25mm0x25Hz0A.txt", "25mm0x25Hz1A.txt")
+    tests = [t for t in utfsm() if t.name in keep]
+    files = []
+    for t in tests:  # the first 5 s, as CSV files with units, the way a user's rig gives them
+        path = tmp_path / f"{t.name[:-4]}.csv"
+        rows = np.column_stack([t.t, 1e3 * t.x, 1e3 * t.x_dot, t.force, t.voltage / 5.0])
+        rows = rows[t.t - t.t[0] <= 5.0]
+        np.savetxt(path, rows, delimiter=",", header="t[s],x[mm],x_dot[mm/s],F[N],i[A]",
+                   comments="")  # fmt: skip
+        files.append(str(path))
+    out = tmp_path / "tanh.toml"
+    assert main(["identify", *files, "--model", "tanh", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "alpha_b" in text and "N/V" in text and "mean" in text
+    assert model_name(load_damper(out)) == "tanh"
+    assert main(["evaluate", str(out), *files]) == 0
+    best = tmp_path / "best.toml"
+    plots = tmp_path / "plots"
+    code = main(["identify", *files, "--model", "all", "--out", str(best), "--plots", str(plots)])
+    text = capsys.readouterr().out
+    assert code == 0 and "mean held-out" in text and "best by mean held-out NRMSE" in text
+    chosen = text.split("best by mean held-out NRMSE: ")[1].split()[0]
+    assert model_name(load_damper(best)) == chosen
+    assert sorted(p.name for p in plots.glob("loops_*.png")) == sorted(
+        f"loops_{m}.png" for m in DAMPER_MODELS
+    )
+    assert (plots / "selection.md").read_text().startswith("| model |")
+    for bad in (["--model", "spring"], ["--model", "tanh", "--offset"]):
+        assert main(["identify", *files, *bad, "--out", str(tmp_path / "x.toml")]) == 2
+        assert not (tmp_path / "x.toml").exists()
