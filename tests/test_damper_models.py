@@ -173,7 +173,8 @@ def test_groups_and_folds():
                       tests[4].voltage)  # fmt: skip
     assert rig_groups(unnamed) == (25.0, 0.25)  # from the stroke and its spectrum
     fs = folds(tests)
-    assert [f.kind for f in fs] == ["amplitude"] * 2 + ["frequency"] * 3
+    # leaving 1 Hz out is the 10 mm fold again: not repeated
+    assert [f.kind for f in fs] == ["amplitude"] * 2 + ["frequency"] * 2
     for f in fs:
         assert set(f.train).isdisjoint(f.test) and len(f.train) + len(f.test) == len(tests)
     assert fs[0].name == "25 mm -> 10 mm" and len(fs[0].test) == 3

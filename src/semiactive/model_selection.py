@@ -64,7 +64,8 @@ class Fold:
 
 def folds(tests) -> list[Fold]:
     """Leave-one-amplitude-out and leave-one-frequency-out folds (a kind with one group, or
-    with a test whose group is unknown, e.g. a random stroke, gives none)."""
+    with a test whose group is unknown, e.g. a random stroke, gives none; a split already
+    made by an earlier fold is not repeated)."""
     groups = {t.name: rig_groups(t) for t in tests}
     out = []
     for kind, i, unit in (("amplitude", 0, "mm"), ("frequency", 1, "Hz")):
@@ -74,6 +75,8 @@ def folds(tests) -> list[Fold]:
         for held in values:
             train = tuple(n for n, g in groups.items() if g[i] != held)
             test = tuple(n for n, g in groups.items() if g[i] == held)
+            if any(f.train == train and f.test == test for f in out):
+                continue  # the same split as an earlier fold (e.g. 10 mm = the 1 Hz tests)
             rest = ", ".join(f"{v:g}" for v in values if v != held)
             out.append(Fold(f"{rest} {unit} -> {held:g} {unit}", kind, train, test))
     return out
