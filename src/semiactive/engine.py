@@ -54,7 +54,14 @@ from numba import njit, typeof
 from .controllers import Controller, Passive, controller_step, kernel_token
 from .damper_kernels import damper_force, damper_update
 from .dampers import MAX_DAMPER_STATE, DamperModel, default_damper
-from .errors import InputError, Outcome, SimulationError, check_positive
+from .errors import (
+    InputError,
+    Outcome,
+    SimulationError,
+    check_nonnegative,
+    check_positive,
+    check_seed,
+)
 from .io import strict_json, write_json_atomic
 from .jit import FASTMATH, cacheable, stack_like
 from .metrics import INDEX_NAMES
@@ -153,16 +160,16 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
                Aq, Au, Bf, Bd, Ht, body, wheel, wheel_road, vel_max, vmax, coil,
                ctrl, cp, cs, road, q_io, u_io, s_io, veff_io,
                bounds, seg, specials, spec, corner, cursor,
-               stride, row0, rec_mask, out, crec, status):  # fmt: skip
+               stride, row0, rec_mask, out, crec, status, noise):  # fmt: skip
     """Integrate steps ``k_start .. k_start + n_adv`` (compiled per signature by
     :func:`_compiled`; arrays and scalars only).
 
     ``dims`` = tuples of zeros whose lengths are the sizes (coordinates ``n``, road inputs
     ``r``, dampers ``m``, damper-state slots, ``n*n, n*r, n*m`` for the matrices, the
     measurements and the controller's records; then one element if any damper has a coil lag,
-    none otherwise), so that every working array lives on the stack with a compile-time
-    length and, indexed only by constants, in registers, and the coil code is compiled only
-    where it is used.
+    none otherwise; then one element if the sensors are noisy), so that every working array
+    lives on the stack with a compile-time length and, indexed only by constants, in
+    registers, and the coil and noise code is compiled only where it is used.
     ``dampers`` = the dampers' kernel parameters; ``ctrl`` = the controller's kernel token,
     ``cp`` and ``cs`` its parameters and state; ``Aq = -M^-1 K``,
     ``Au = -M^-1 C``, ``Bf = -M^-1 H``, ``Bd = -M^-1 L``, ``Ht = H^T``; ``body`` (rows: body
@@ -206,6 +213,8 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
     S = _to_stack(dims[3], s_io)
     acc = stack_like((0.0,) * 8)
     lagged = len(dims[9]) > 0
+    noisy = len(dims[10]) > 0
+    nmeas = len(dims[7])
     for j in range(m):
         vc[j] = 0.0
     meas = stack_like(dims[7])
@@ -280,6 +289,9 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
             for i in range(n):
                 ab += body[b, i] * a[i]
             meas[2 * n + r + 3 * m + b] = ab
+        if noisy:  # what noisy sensors read: white Gaussian, standard deviation noise[i]
+            for i in range(nmeas):
+                meas[i] += noise[i] * np.random.standard_normal()  # noqa: NPY002 (numba's)
         controller_step(ctrl, k, t, h, meas, cp, cs, vcmd, crow)
         for j in range(m):
             vj = vcmd[j]
@@ -431,6 +443,24 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
 
 
 _COMPILED: dict = {}
+
+
+@njit(cache=True)
+def _seed_noise(seed):
+    """Seed the compiled code's random generator (the sensor noise of the next run)."""
+    np.random.seed(seed)  # noqa: NPY002 (numba's generator, the one compiled code draws from)
+
+
+def _noise_vector(vehicle, sensor_noise) -> np.ndarray:
+    """The standard deviation per measurement slot of :meth:`Vehicle.measurement_names`."""
+    names = list(vehicle.measurement_names())
+    out = np.zeros(len(names))
+    for name, std in (sensor_noise or {}).items():
+        if name not in names:
+            raise InputError(f"sensor_noise: {name!r} is not a measurement of this vehicle "
+                             f"({', '.join(names)})")  # fmt: skip
+        out[names.index(name)] = check_nonnegative(f"sensor_noise[{name!r}]", std)
+    return out
 
 
 def _compiled(args: list, cache: bool):
@@ -815,6 +845,8 @@ def simulate(
     max_samples: int = MAX_RECORD_SAMPLES,
     tracks: str = "independent",
     progress=None,
+    sensor_noise: dict[str, float] | None = None,
+    noise_seed: int = 0,
 ) -> SimulationResult:
     """Simulate a vehicle with MR dampers and a controller on a road.
 
@@ -849,6 +881,13 @@ def simulate(
         (:func:`~semiactive.roads.track_realization`) or the same road on both.
     progress : callable, optional
         ``progress(steps_done, steps_total)`` after every chunk of steps.
+    sensor_noise : dict, optional
+        Standard deviation of white Gaussian noise on each measurement the controller reads,
+        by name of :meth:`~semiactive.vehicles.Vehicle.measurement_names` (e.g. ``{"x2_ddot":
+        0.05, "f_meas": 10.0}``, SI units; a name left out is exact). The recorded signals
+        and the indices stay the true ones.
+    noise_seed : int
+        Seed of that noise (the same seed, the same noise).
 
     Returns
     -------
@@ -881,6 +920,8 @@ def simulate(
     controller.check_vehicle(vehicle)
     token = kernel_token(controller.kernel)
     n, stride, notes = time_grid(duration, dt, record_dt, max_samples)
+    noise = _noise_vector(vehicle, sensor_noise)
+    noise_seed = check_seed("noise_seed", noise_seed)
     roads = _track_roads(road, vehicle, tracks)
     check_step(vehicle, dampers, dt)
     # windows: the whole run, the road's stages inside it, the user's
@@ -947,7 +988,8 @@ def simulate(
     vmax = np.array([float(d.v_max) for d in dampers])
     dims = ((0.0,) * nq, (0.0,) * nr, (0.0,) * m, (0.0,) * (_NS * m), (0.0,) * (nq * nq),
             (0.0,) * (nq * nr), (0.0,) * (nq * m), (0.0,) * (2 * nq + nr + 3 * m + len(body)),
-            (0.0,) * len(rec_names), (0.0,) * int(has_coil))  # fmt: skip
+            (0.0,) * len(rec_names), (0.0,) * int(has_coil),
+            (0.0,) * int(bool(np.any(noise > 0))))  # fmt: skip
     dps = tuple(d.kernel_params() for d in dampers)
     cache = cacheable(type(token)) and all(d.kernel.cacheable for d in dampers)
     eye_q, eye_r = np.eye(nq), np.eye(nr)
@@ -975,9 +1017,11 @@ def simulate(
             road_chunk[i] = d_i
         args = [dims, dps, k_start, n_adv, final, dt, *fixed.values(), token, cp, cs,
                 road_chunk, q_io, u_io, s_io, veff_io, bounds, seg, specials, spec, corner,
-                cursor, stride, rows, rec_mask, out, crec, status]  # fmt: skip
+                cursor, stride, rows, rec_mask, out, crec, status, noise]  # fmt: skip
         if run is None:
             run = _compiled(args, cache)
+            if np.any(noise > 0):
+                _seed_noise(noise_seed)
         rows += run(*args)
         if progress is not None:
             progress(k_start + n_adv, n)

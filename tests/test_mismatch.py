@@ -1,0 +1,81 @@
+"""Sensor noise in the engine, and controllers on a plant that is not their model."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from semiactive import simulate
+from semiactive.controllers import Controller, controller_kernel, make_controller
+from semiactive.dampers import default_damper, model_name
+from semiactive.errors import InputError
+from semiactive.mismatch import SENSOR_NOISE, MismatchConfig, identified_plant, run_mismatch
+from semiactive.roads import PaperRoad
+
+
+@controller_kernel
+def _echo_kernel(k, t, dt, meas, p, s, v, rec):
+    rec[0] = meas[3]  # x2' as the controller reads it
+    v[0] = 0.0
+
+
+@dataclass(frozen=True)
+class EchoX2Dot(Controller):
+    """Passive, recording the body velocity it is given."""
+
+    name: str = "echo"
+    record_names = ("x2_dot_read",)
+    record_units = ("m/s",)
+    kernel = staticmethod(_echo_kernel)
+
+
+def test_sensor_noise_is_white_of_the_asked_size_and_only_in_what_the_controller_reads():
+    sigma = 5e-3
+    clean = simulate(PaperRoad(seed=1), EchoX2Dot(), duration=3.0)
+    noisy = simulate(PaperRoad(seed=1), EchoX2Dot(), duration=3.0,
+                     sensor_noise={"x2_dot": sigma}, noise_seed=4)  # fmt: skip
+    np.testing.assert_array_equal(noisy.x2_dot, clean.x2_dot)  # the truth is untouched
+    np.testing.assert_array_equal(clean.record["x2_dot_read"], clean.x2_dot)
+    e = noisy.record["x2_dot_read"] - noisy.x2_dot
+    assert np.std(e) == pytest.approx(sigma, rel=0.02) and abs(np.mean(e)) < 3 * sigma / 170
+    assert abs(np.corrcoef(e[:-1], e[1:])[0, 1]) < 0.02  # white
+    again = simulate(PaperRoad(seed=1), EchoX2Dot(), duration=3.0,
+                     sensor_noise={"x2_dot": sigma}, noise_seed=4)  # fmt: skip
+    other = simulate(PaperRoad(seed=1), EchoX2Dot(), duration=3.0,
+                     sensor_noise={"x2_dot": sigma}, noise_seed=5)  # fmt: skip
+    assert np.array_equal(again.record["x2_dot_read"], noisy.record["x2_dot_read"])
+    assert not np.array_equal(other.record["x2_dot_read"], noisy.record["x2_dot_read"])
+
+
+def test_sensor_noise_changes_a_feedback_law_and_bad_names_are_refused():
+    sky = make_controller("skyhook")
+    a = simulate(PaperRoad(seed=0), sky, duration=14.0)
+    b = simulate(PaperRoad(seed=0), sky, duration=14.0, sensor_noise=SENSOR_NOISE)
+    assert a.indices["bump"]["J6"] != b.indices["bump"]["J6"]
+    with pytest.raises(InputError, match="not a measurement"):
+        simulate(PaperRoad(), sky, duration=0.1, sensor_noise={"x3": 1.0})
+    with pytest.raises(InputError, match="sensor_noise"):
+        simulate(PaperRoad(), sky, duration=0.1, sensor_noise={"x2": -1.0})
+
+
+def test_the_identified_plant_is_the_selected_model_with_its_coil():
+    plant = identified_plant()
+    assert model_name(plant) == "bouc-wen" and plant.coil_tau == 0.005
+    assert identified_plant(0.0).coil_tau == 0.0
+
+
+def test_mismatch_against_the_matched_case():
+    """With the plant equal to the model and exact sensors nothing changes (every change is
+    0); with the identified plant, a coil lag and noise the indices move."""
+    names, roads = ("passive", "skyhook"), ("bump",)
+    same = run_mismatch(MismatchConfig(controllers=names, roads=roads, duration=2.0,
+                                       plant=default_damper(), sensor_noise={}))  # fmt: skip
+    for by in same.table.values():
+        for c in by["bump"].values():
+            assert c["change"] == 0.0
+    res = run_mismatch(MismatchConfig(controllers=names, roads=roads, duration=2.0))
+    assert set(res.table) == set(names) and not res.failures
+    for by in res.table.values():
+        assert all(abs(c["change"]) > 0.1 for c in by["bump"].values())
+    doc = res.to_json()
+    assert doc["plant"]["model"] == "bouc-wen" and doc["sensor_noise"] == SENSOR_NOISE
