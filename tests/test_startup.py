@@ -68,6 +68,11 @@ def test_importing_the_package_and_the_cli_imports_nothing_heavy(tmp_path):
         ["benchmark", "--help"],
         ["benchmark", "--seeds", "0"],
         ["benchmark", "--roads", "gravel"],
+        ["mismatch", "--help"],
+        ["mismatch", "--coil-lag", "-1"],
+        ["mismatch", "--seed", "-1"],
+        ["mismatch", "--controllers", "passive,nope"],
+        ["identify", "--dataset", "utfsm", "--model", "spring", "--out", "p.toml"],
     ],
     ids=lambda a: " ".join(a),
 )

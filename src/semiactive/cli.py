@@ -485,6 +485,8 @@ def mismatch(names, roads, seed, duration, plant_file, coil_lag, noise, out_dir)
         got = _names(option, value)
         if got is not None:
             over[key] = got
+    for name in over.get("controllers", ()):  # before the engine loads
+        CONTROLLERS.validate(name)
     from .dampers import load_damper
     from .mismatch import (
         SENSOR_NOISE,
