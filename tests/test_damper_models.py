@@ -190,6 +190,19 @@ def test_selection_picks_the_model_that_made_the_data():
         assert scores[0].folds[f.name]["test"] < min(s.folds[f.name]["test"] for s in scores[1:])
 
 
+def test_the_lugre_entry_is_table_1s_identifier_with_every_attribute():
+    """``DamperIdentifier("lugre")`` is :class:`LuGreIdentifier` (the same parameters) and has
+    what the command line and the selection read of any model."""
+    from semiactive.datasets import utfsm
+    from semiactive.identification import LuGreIdentifier
+
+    tests = [t for t in utfsm() if t.name.startswith("10mm")]
+    a, b = DamperIdentifier("lugre").fit(tests), LuGreIdentifier().fit(tests)
+    assert a.params_ == b.params_ and a.ci_ == b.ci_
+    for attr in ("at_bound_", "stderr_", "nrmse_", "aic_", "bic_", "n_params_", "condition_"):
+        assert hasattr(a, attr), attr
+
+
 def test_single_voltage_refused():
     tests = [t for t in rig_tests(TRUE["dahl"]) if t.voltage[0] == 0.0]
     for name in DAMPER_MODELS:

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -358,8 +359,8 @@ class ModelSpec:
     bounds: tuple[tuple[float, float], ...]
     log: tuple[bool, ...]
     starts: tuple[tuple[float, ...], ...]
-    columns: object
-    build: object
+    columns: Callable[[RigTest, np.ndarray], np.ndarray]
+    build: Callable[[dict, float], object]
 
 
 def _lugre_stiffness_columns(test: RigTest, theta) -> np.ndarray:
@@ -483,7 +484,7 @@ class DamperIdentifier:
         elif self.model == "lugre":
             lug = LuGreIdentifier(burn_in=self.burn_in, v_max=self.v_max).fit(tests)
             self.params_, self.ci_, self.stderr_ = lug.params_, lug.ci_, lug.stderr_
-            self.condition_ = lug.condition_
+            self.condition_, self.at_bound_ = lug.condition_, lug.at_bound_
             self.n_params_ = len(PARAM_NAMES)
             self.sse_ = lug.cost_
         else:
