@@ -68,6 +68,7 @@ __all__ = [
     "PLACEHOLDER_LUGRE",
     "damper_from_dict",
     "damper_toml",
+    "lugre_state",
     "model_name",
     "default_damper",
     "load_damper",
@@ -367,7 +368,7 @@ class LinearDamper(DamperModel):
 
 
 # -- the model zoo (issue 11): LuGre with an accumulator, Dahl, hyperbolic tangent ------------
-def _rig_z(x_dot, dt, a0) -> np.ndarray:
+def lugre_state(x_dot, dt, a0) -> np.ndarray:
     """The internal state ``z' = x' - a0 |x'| z`` (3) from ``z = 0`` for a sampled velocity
     (the exact update of :meth:`ModifiedLuGre.response`)."""
     from .damper_kernels import lugre_response
@@ -493,7 +494,7 @@ class Dahl(DamperModel):
         """Force [N] for a sampled stroke, velocity and voltage, from ``w = 0``."""
         x, x_dot = np.asarray(x, dtype=float), np.asarray(x_dot, dtype=float)
         v = np.broadcast_to(np.asarray(v, dtype=float), x_dot.shape)
-        w = self.rho * _rig_z(x_dot, dt, self.rho)
+        w = self.rho * lugre_state(x_dot, dt, self.rho)
         return ((self.k_a + self.k_b * v) * x + (self.c_a + self.c_b * v) * x_dot
                 + (self.F_a + self.F_b * v) * w + self.f_offset)  # fmt: skip
 

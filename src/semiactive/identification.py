@@ -37,8 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import lsq_linear, minimize_scalar
 
-from .damper_kernels import lugre_response
-from .dampers import ModifiedLuGre
+from .dampers import ModifiedLuGre, lugre_state
 from .errors import InputError, check_nonnegative, check_positive
 from .rigdata import RigTest
 
@@ -76,10 +75,8 @@ def fit_mask(test: RigTest, burn_in: float) -> np.ndarray:
 
 
 def _internal_state(test: RigTest, a0: float) -> np.ndarray:
-    """z of (3) for the test's velocity, from z = 0 (the kernel of ModifiedLuGre.response)."""
-    p = np.array([1.0, 0.0, 0.0, 0.0, 0.0, a0])
-    _, z = lugre_response(test.x_dot, np.zeros_like(test.x_dot), test.dt, 0.0, p)
-    return z
+    """z of (3) for the test's velocity, from z = 0 (:func:`~semiactive.dampers.lugre_state`)."""
+    return lugre_state(test.x_dot, test.dt, a0)
 
 
 def _regressors(test: RigTest, a0: float) -> np.ndarray:
@@ -251,23 +248,7 @@ class LuGreIdentifier:
         dn = self._problem(tests, masks, a0 * math.exp(-h)).A @ theta
         J = np.column_stack([prob.A, (up - dn) / (2 * h) / a0])  # d model / d a0
         r = prob.A @ theta - prob.y
-        n, p = J.shape
-        rho = float(np.corrcoef(r[:-1], r[1:])[0, 1]) if n > 3 else 0.0
-        n_eff = max(n * (1 - rho) / (1 + rho), p + 1.0) if rho > 0 else float(n)
-        s2 = float(r @ r) / (n_eff - p)
-        scale = np.linalg.norm(J, axis=0)
-        scale[scale == 0] = 1.0
-        Js = J / scale
-        sv = np.linalg.svd(Js, compute_uv=False)
-        self.condition_ = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-        if not math.isfinite(self.condition_) or self.condition_ > 1e10:
-            raise IdentificationError(
-                f"ill-conditioned fit (condition number {self.condition_:.3g}): the tests do not "
-                "excite every term of the model; add tests at other currents, amplitudes or "
-                "frequencies"
-            )
-        cov = s2 * np.linalg.inv(Js.T @ Js) / np.outer(scale, scale)
-        se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        se, self.condition_, n_eff, rho = gauss_newton_errors(J, r)
         names = PARAM_NAMES
         values = list(theta) + [a0]
         self.stderr_ = {k: float(s) for k, s in zip(names, se, strict=True)}
