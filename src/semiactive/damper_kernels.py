@@ -211,13 +211,7 @@ LuGreStiffnessParams = kernel_type(
 @njit(inline="always", error_model="numpy")
 def _lugre_stiffness_force(p, s, o, x, xd, v):
     """(2) plus the accumulator ``k_acc x``; state ``s[o] = z`` as LuGre's."""
-    z = s[o]
-    return (
-        (p.sigma_a + p.sigma_0 * v) * z
-        + p.sigma_1 * (xd - p.a0 * abs(xd) * z)
-        + (p.sigma_2 + p.sigma_b * v) * xd
-        + p.k_acc * x
-    )
+    return _lugre_kernel_force(p, s, o, x, xd, v) + p.k_acc * x
 
 
 LUGRE_STIFFNESS_KERNEL = register_damper_kernel(
