@@ -337,15 +337,16 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
     ident = LuGreIdentifier().fit([test])
     _echo("rendering figures ...")
     figs = paper_figures(results, rig=(test, ident.predict(test)))
-    md = paper_markdown(results)
+    tv = chattering(results.runs)
+    md = paper_markdown(results, tv)
     doc = results.to_json()
-    doc["chattering"] = chattering(results.runs)
+    doc["chattering"] = tv
     doc["rig_identification"] = {
         "true": cfg.damper.to_dict(),
         "identified": ident.params_.to_dict(),
         "nrmse": ident.mean_nrmse_,
     }
-    page = report_html(results, figs)
+    page = report_html(results, md, figs)
     table_doc = "# The paper's experiment: Table 3, claims, targets\n\n" + md
     with ResultFolder(out_dir, "paper", legacy=LEGACY["paper"]) as folder:
         folder.write_json("results.json", doc, undefined_reason)
@@ -611,17 +612,7 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
         figs = {f"{Path(t.name).stem}.png": figure_png(plot_identification(t, f)) for t, f in
                 zip(tests, forces, strict=True)}  # fmt: skip
         figs["loops.png"] = figure_png(plot_loops_by_current(tests, forces))
-    click.echo(f"{'parameter':10s} {'value':>12s}   {'95 % interval':>27s}  unit")
-    for k in ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0"):
-        lo, hi = ident.ci_[k]
-        v = getattr(ident.params_, k)
-        click.echo(f"{k:10s} {v:12.5g}   [{lo:12.5g}, {hi:12.5g}]  {LUGRE_UNITS[k]}")
-    if ident.at_bound_:
-        click.echo(f"at the bound 0 (interval not meaningful): {', '.join(ident.at_bound_)}")
-    click.echo(f"\n{'file':28s} NRMSE")
-    for name, e in ident.nrmse_.items():
-        click.echo(f"{name:28s} {e:.4f}")
-    click.echo(f"{'mean':28s} {ident.mean_nrmse_:.4f}")
+    _echo_fit(ident, LUGRE_UNITS, "interval not meaningful")
     # everything is computed: write the plots' folder (whole) and then the parameter file
     if plot_dir:
         with ResultFolder(plot_dir, "identify", "--plots") as folder:
@@ -631,6 +622,21 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
     else:
         write_text_atomic(out_file, text)
     click.echo(f"wrote {out_file}" + (f" and {len(figs)} plots in {plot_dir}" if plot_dir else ""))
+
+
+def _echo_fit(ident, units: dict, bound_note: str) -> None:
+    """Print a fit's parameters with their 95 % intervals and units, the ones at their bound 0
+    (with ``bound_note``), and the NRMSE of every training file and their mean."""
+    click.echo(f"{'parameter':10s} {'value':>12s}   {'95 % interval':>27s}  unit")
+    for k, (lo, hi) in ident.ci_.items():
+        v = getattr(ident.params_, k)
+        click.echo(f"{k:10s} {v:12.5g}   [{lo:12.5g}, {hi:12.5g}]  {units.get(k, '')}")
+    if ident.at_bound_:
+        click.echo(f"at the bound 0 ({bound_note}): {', '.join(ident.at_bound_)}")
+    click.echo(f"\n{'file':28s} NRMSE")
+    for name, e in ident.nrmse_.items():
+        click.echo(f"{name:28s} {e:.4f}")
+    click.echo(f"{'mean':28s} {ident.mean_nrmse_:.4f}")
 
 
 def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir) -> None:
@@ -673,17 +679,7 @@ def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir)
     else:
         _echo(f"identifying {model} from {len(tests)} test(s), {n} samples ...")
         ident = DamperIdentifier(model).fit(tests)
-    units = getattr(type(ident.params_), "units", {})
-    click.echo(f"{'parameter':10s} {'value':>12s}   {'95 % interval':>27s}  unit")
-    for k, (lo, hi) in ident.ci_.items():
-        v = getattr(ident.params_, k)
-        click.echo(f"{k:10s} {v:12.5g}   [{lo:12.5g}, {hi:12.5g}]  {units.get(k, '')}")
-    if ident.at_bound_:
-        click.echo(f"at the bound 0 (no interval): {', '.join(ident.at_bound_)}")
-    click.echo(f"\n{'file':28s} NRMSE")
-    for name, e in ident.nrmse_.items():
-        click.echo(f"{name:28s} {e:.4f}")
-    click.echo(f"{'mean':28s} {ident.mean_nrmse_:.4f}")
+    _echo_fit(ident, getattr(type(ident.params_), "units", {}), "no interval")
     provenance = {
         "method": f"{model}: DamperIdentifier (variable projection where linear, bounded "
         "least squares from several starts)",

@@ -363,9 +363,10 @@ def _parameter_markdown(values: dict, units: dict, meaning: dict | None = None) 
     return "\n".join(lines)
 
 
-def paper_markdown(results) -> str:
+def paper_markdown(results, tv: dict | None = None) -> str:
     """Everything ``table3.md`` and the report say in words and tables: Table 3 with its step
-    uncertainty, the improvements, the claims, the targets, the settling gap, chattering."""
+    uncertainty, the improvements, the claims, the targets, the settling gap, chattering
+    (``tv``: :func:`chattering` of the runs, computed here if not given)."""
     cfg = results.config
     held = results.heldout
     parts = ["### Table 3: performance indices", "",
@@ -396,13 +397,14 @@ def paper_markdown(results) -> str:
               "sum |v[k+1] - v[k]| over the stage, divided by its length: about 4 A f for a "
               "smooth command of amplitude A at frequency f, thousands of V/s when it switches "
               "between 0 and v_max every few steps.", "",
-              _chattering_markdown(chattering(results.runs)), ""]  # fmt: skip
+              _chattering_markdown(chattering(results.runs) if tv is None else tv),
+              ""]  # fmt: skip
     return "\n".join(parts)
 
 
-def report_html(results, figs: dict) -> str:
-    """A self-contained HTML page (figures embedded, a caption each) with the set-up, Table 3,
-    the claims, the targets, the estimates and the figures."""
+def report_html(results, md: str, figs: dict) -> str:
+    """A self-contained HTML page (figures embedded, a caption each) with the set-up, the text
+    and tables ``md`` of :func:`paper_markdown`, the estimates and the figures."""
     cfg = results.config
     car_units = dict(zip(ESTIMATE_NAMES[:5], ESTIMATE_UNITS[:5], strict=True))
     car_meaning = dict(zip(ESTIMATE_NAMES[:5], ESTIMATE_MEANINGS[:5], strict=True))
@@ -446,7 +448,7 @@ also checked on the {heldout}.</p>
 {markdown_html(_parameter_markdown(cfg.car.to_dict(), car_units, car_meaning))}
 <h3>MR damper</h3>
 {markdown_html(_parameter_markdown(cfg.damper.to_dict(), LUGRE_UNITS))}
-{markdown_html(paper_markdown(results))}
+{markdown_html(md)}
 <h3>Estimates at the end of adaptation (% off the true value)</h3>
 <table><tr><th>controller</th>{est_head}</tr>{est_rows}</table>
 <h2>Figures</h2>
