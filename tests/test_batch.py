@@ -1,37 +1,62 @@
-"""The batch kernel (issue 12, work in progress) against the engine, run by run."""
+"""The batch kernel against the engine, run by run."""
 
 import numpy as np
 import pytest
 
 from semiactive import QuarterCar, default_damper, simulate
-from semiactive.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch_kernel, window_boundaries
+from semiactive.batch import CONSTANT, LANES, RUN, SKYHOOK_ONOFF, run_batch
 from semiactive.controllers import ConstantVoltage
+from semiactive.errors import Outcome
 from semiactive.laws import SkyhookOnOff
+from semiactive.metrics import INDEX_NAMES
 from semiactive.roads import PaperRoad
 
-J = ("J1", "J2", "J3", "J4", "J5", "J6")
+_DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
+
+
+def _row(car, damper, ctrl, volt):
+    return RUN.pack(**car.to_dict(), **{k: getattr(damper, k) for k in _DAMPER_KEYS},
+                    controller=ctrl, voltage=volt)  # fmt: skip
 
 
 def test_batch_equals_simulate_for_every_run_and_window():
-    car, d = QuarterCar(m2=350.0), default_damper()
+    d = default_damper()
     dt, n = 1e-4, 140000
     road = PaperRoad(seed=3)
     samples = road.profile(np.arange(2 * n + 1) * dt / 2)
-    names = ["all", "adaptation", "bump"]
-    spans = [(0.0, 14.0), *(road.stages()[s] for s in names[1:])]
-    bnd, wi = window_boundaries([(round(a / dt), round(b / dt)) for a, b in spans])
-
-    def row(ctrl, volt):
-        return RUN.pack(**car.to_dict(), **{k: getattr(d, k) for k in ("sigma_a", "sigma_0",
-                        "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")}, controller=ctrl,
-                        voltage=volt)  # fmt: skip
-
-    params = np.array([row(CONSTANT, 0.0), row(CONSTANT, 3.0), row(SKYHOOK_ONOFF, 0.0)])
-    out = np.zeros((3, len(names), 6))
-    run_batch_kernel(params, samples, dt, n, bnd, wi, out)
-    for i, ctrl in enumerate((ConstantVoltage(0.0), ConstantVoltage(3.0), SkyhookOnOff())):
+    spans = {"all": (0.0, 14.0), **{s: road.stages()[s] for s in ("adaptation", "bump")}}
+    windows = {k: (round(a / dt), round(b / dt)) for k, (a, b) in spans.items()}
+    cases = [(QuarterCar(m2=350.0), CONSTANT, 0.0, ConstantVoltage(0.0)),
+             (QuarterCar(m2=300.0), CONSTANT, 3.0, ConstantVoltage(3.0)),
+             (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff()),
+             (QuarterCar(m2=250.0), SKYHOOK_ONOFF, 3.5, SkyhookOnOff(v_on=3.5))]  # fmt: skip
+    res = run_batch(np.array([_row(car, d, c, v) for car, c, v, _ in cases]), samples, dt,
+                    windows)  # fmt: skip
+    assert (res.outcome == 0).all()
+    for i, (car, _, _, ctrl) in enumerate(cases):
         ref = simulate(road, ctrl, duration=14.0, dt=dt, vehicle=car)
-        for w, name in enumerate(names):
-            for j, key in enumerate(J):
-                assert out[i, w, j] == pytest.approx(ref.indices[name][key], rel=1e-10,
-                                                     abs=1e-14), (i, name, key)  # fmt: skip
+        for w, name in enumerate(windows):
+            for j, key in enumerate(INDEX_NAMES):
+                assert res.indices[i, w, j] == pytest.approx(ref.indices[name][key], rel=1e-10,
+                                                             abs=1e-14), (i, name, key)  # fmt: skip
+
+
+def test_lanes_are_independent_and_a_diverged_run_is_reported():
+    """A run's indices do not depend on the runs in its block, and one that diverges (a
+    negative damper coefficient pumps energy in) gets its outcome and NaN, alone."""
+    car, d = QuarterCar(), default_damper()
+    dt, n = 1e-4, 20000
+    samples = PaperRoad(seed=0).profile(np.arange(2 * n + 1) * dt / 2)
+    windows = {"all": (0, n)}
+    good = _row(car, d, SKYHOOK_ONOFF, 5.0)
+    bad = good.copy()
+    bad[RUN.offset("sigma_2")] = -2.0e5
+    block = np.array([good] * (LANES + 3))
+    block[5] = bad
+    res = run_batch(block, samples, dt, windows)
+    alone = run_batch(good[None], samples, dt, windows)
+    assert res.outcome[5] != Outcome.SUCCESS and np.isnan(res.indices[5]).all()
+    assert 0.0 < res.t_fail[5] < n * dt and "diverged" in res.reason(5)
+    ok = np.delete(np.arange(len(block)), 5)
+    assert (res.outcome[ok] == 0).all() and res.reason(0) == ""
+    assert np.array_equal(res.indices[ok], np.repeat(alone.indices, len(ok), axis=0))

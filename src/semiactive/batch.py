@@ -1,167 +1,428 @@
-"""Many quarter-car runs in one compiled call (issue 12, first part: the batch kernel).
+"""Many quarter-car runs in one compiled call: J1-J6 per window, no time series.
 
-WORK IN PROGRESS (branch issue-12): a specialised kernel for the quarter car with the modified
-LuGre damper (2)-(3) and the two simplest controllers (constant voltage, two-state skyhook),
-the engine's split scheme written out for two coordinates, J1-J6 accumulated per window, no
-time series; ``prange`` over the runs. Checked against :func:`semiactive.simulate` in
-``tests/test_batch.py``.
+The batch engine integrates the quarter car (1) with the modified LuGre damper (2)-(3) for
+thousands of parameter sets at once, with the two simplest controllers: a constant voltage (0 V
+is ``passive``) and the two-state skyhook (``skyhook-onoff``: its ``v_on`` when ``x2' (x2' -
+x1') > 0``, else 0). Its scheme is the engine's (:mod:`semiactive.engine`): half a step of the
+damper state ``z`` (exact, (3) with ``x'`` frozen), RK4 of (1) with ``z`` frozen, half a step of
+``z``; its indices are the engine's (:mod:`semiactive.metrics`, trapezoid norms, accumulated
+from every step). It equals :func:`semiactive.simulate` run by run to about 1e-14
+(``tests/test_batch.py``); any other controller or vehicle goes through
+:func:`semiactive.simulate` itself (see :mod:`semiactive.sweep`).
+
+Speed comes from running :data:`LANES` runs side by side in one loop: every per-run quantity is
+a row of ``LANES`` numbers in one work vector (layout :data:`LANE_ROWS`), so LLVM turns the loop
+over the lanes into SIMD instructions, and the blocks of ``LANES`` runs are spread over the
+cores with ``prange``. ``exp`` has no SIMD form in numba, so the ``z`` half step uses its Taylor
+polynomial of degree 15 wherever every lane's exponent is at most :data:`EXP_POLY_MAX` (error
+below 1e-18) and ``math.exp`` otherwise.
+
+A run that leaves its bounds (a non-finite state, a stroke or tyre deflection beyond 1 m, a
+velocity beyond 50 m/s; checked every :data:`~semiactive.engine.CHECK_EVERY` steps like the
+engine) gets its :class:`~semiactive.errors.Outcome` and the time; its indices are NaN.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
 
+from .engine import CHECK_EVERY
+from .errors import Outcome
+from .jit import FASTMATH
 from .layout import Layout
-from .vehicles import GRAVITY
+from .metrics import INDEX_NAMES
+from .vehicles import (
+    GRAVITY,
+    LINEAR_VELOCITY_BOUND,
+    STROKE_BOUND,
+    TYRE_DEFLECTION_BOUND,
+)
 
-__all__ = ["RUN", "CONSTANT", "SKYHOOK_ONOFF", "run_batch_kernel", "window_boundaries"]
+__all__ = [
+    "RUN",
+    "CONSTANT",
+    "SKYHOOK_ONOFF",
+    "LANES",
+    "BatchResult",
+    "run_batch",
+    "run_batch_kernel",
+    "run_batch_serial",
+    "warm_up",
+    "window_boundaries",
+]
 
 RUN = Layout(m1=1, m2=1, c=1, k1=1, k2=1, sigma_a=1, sigma_0=1, sigma_1=1, sigma_2=1,
              sigma_b=1, a0=1, v_max=1, controller=1, voltage=1)  # fmt: skip
-"""One run's packed parameters: the car, the damper, the controller's code and voltage [V]."""
+"""One run's packed parameters: the car [kg, N s/m, N/m], the damper (2)-(3) (SI, as
+:class:`~semiactive.dampers.ModifiedLuGre`), the controller's code and voltage [V]."""
 CONSTANT, SKYHOOK_ONOFF = 0.0, 1.0
 """Controller codes of :data:`RUN`: constant ``voltage`` (0 V = passive); two-state skyhook
-(``v_max`` when ``x2' (x2' - x1') > 0``)."""
+(``voltage`` when ``x2' (x2' - x1') > 0``, else 0). The voltage is clipped to [0, ``v_max``]."""
+LANES = 32
+"""Runs integrated side by side in one block (the SIMD loop's length; 16 is 20 % slower)."""
+EXP_POLY_MAX = 0.5
+"""Largest exponent ``a0 |x'| dt / 2`` of the ``z`` half step evaluated by the polynomial
+(about 2.5 m/s of stroke velocity at dt = 1e-4 s with the identified ``a0``)."""
 
-_M1, _M2, _C, _K1, _K2 = (RUN.offset(k) for k in ("m1", "m2", "c", "k1", "k2"))
-_SA, _S0, _S1, _S2, _SB, _A0 = (RUN.offset(k) for k in ("sigma_a", "sigma_0", "sigma_1",
-                                                        "sigma_2", "sigma_b", "a0"))  # fmt: skip
-_VMAX, _CTRL, _VOLT = RUN.offset("v_max"), RUN.offset("controller"), RUN.offset("voltage")
+LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, sky=1, s1a0=1,
+                   za=1, im1=1, im2=1, a0h=1, iw=1, x1=1, x2=1, u1=1, u2=1, z=1, v=1, arg=1,
+                   dec=1, status=1, step=1, e=6, ch=6)  # fmt: skip
+"""Rows of a block's work vector, each :data:`LANES` long: the run's constants (``s1a0 =
+sigma_1 a0``, ``za = 1/a0``, ``im = 1/m``, ``a0h = a0 dt/2``, ``iw = 1/weight``), its state
+``x1, x2, x1', x2', z``, this step's voltage, the ``z`` decay's exponent and value, the outcome
+and its step, the six per-run index channels summed over the current segment (``e``) and
+their values at this step (``ch``): x2^2, stroke^2, x1^2, x2''^2, v^2, max |f|/weight."""
+_NW = LANE_ROWS.size * LANES
+_R = {k: LANE_ROWS.offset(k) * LANES for k in LANE_ROWS.sizes}
+_SA, _S0, _S1, _S2, _SB, _C, _K1, _K2 = (_R[k] for k in ("sa", "s0", "s1", "s2", "sb", "c",
+                                                          "k1", "k2"))  # fmt: skip
+_VC, _SKY, _S1A0, _ZA, _IM1, _IM2, _A0H, _IW = (
+    _R[k] for k in ("vc", "sky", "s1a0", "za", "im1", "im2", "a0h", "iw")
+)
+_X1, _X2, _U1, _U2, _Z, _V, _ARG, _DEC = (_R[k] for k in ("x1", "x2", "u1", "u2", "z", "v",
+                                                          "arg", "dec"))  # fmt: skip
+_ST, _STK, _E, _CH = _R["status"], _R["step"], _R["e"], _R["ch"]
+_E0, _E1, _E2, _E3, _E4, _E5 = (_E + i * LANES for i in range(6))
+_C0, _C1, _C2, _C3, _C4, _C5 = (_CH + i * LANES for i in range(6))
+_NC = 8
+"""Index channels per segment: d^2, the six per-run ones (``e``), the step count; the per-run
+channel ``c`` is segment channel ``_CHANNEL[c]``."""
+_CHANNEL = (1, 2, 3, 4, 5, 7)
+_CNT = 6
+
+_P_M1, _P_M2, _P_C, _P_K1, _P_K2 = (RUN.offset(k) for k in ("m1", "m2", "c", "k1", "k2"))
+_P_SA, _P_S0, _P_S1, _P_S2, _P_SB, _P_A0 = (
+    RUN.offset(k) for k in ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
+)
+_P_VMAX, _P_CTRL, _P_VOLT = RUN.offset("v_max"), RUN.offset("controller"), RUN.offset("voltage")
+_KW = {"fastmath": FASTMATH, "error_model": "numpy"}
 
 
-@njit(inline="always", fastmath=True)
+@njit(inline="always", **_KW)
+def _exp_neg(x):
+    """``exp(-x)`` for ``0 <= x <=`` :data:`EXP_POLY_MAX`: Taylor to degree 15 by Horner
+    (truncation below 0.5^16/16! = 7e-19), written out so that the lane loop vectorises."""
+    y = -x
+    p = 1.0 + y * (1.0 / 15.0)
+    p = 1.0 + y * (1.0 / 14.0) * p
+    p = 1.0 + y * (1.0 / 13.0) * p
+    p = 1.0 + y * (1.0 / 12.0) * p
+    p = 1.0 + y * (1.0 / 11.0) * p
+    p = 1.0 + y * (1.0 / 10.0) * p
+    p = 1.0 + y * (1.0 / 9.0) * p
+    p = 1.0 + y * (1.0 / 8.0) * p
+    p = 1.0 + y * (1.0 / 7.0) * p
+    p = 1.0 + y * (1.0 / 6.0) * p
+    p = 1.0 + y * (1.0 / 5.0) * p
+    p = 1.0 + y * (1.0 / 4.0) * p
+    p = 1.0 + y * (1.0 / 3.0) * p
+    p = 1.0 + y * (1.0 / 2.0) * p
+    return 1.0 + y * p
+
+
+@njit(inline="always", **_KW)
+def _decay(w):
+    """``dec = exp(-arg)`` for every lane: the polynomial if every ``arg`` allows it."""
+    mx = 0.0
+    for j in range(LANES):
+        mx = max(mx, w[_ARG + j])
+    if mx <= EXP_POLY_MAX:
+        for j in range(LANES):
+            w[_DEC + j] = _exp_neg(w[_ARG + j])
+    else:
+        for j in range(LANES):
+            w[_DEC + j] = math.exp(-w[_ARG + j])
+
+
+@njit(inline="always", **_KW)
 def _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d):
-    """Accelerations of (1) and the force (2) with ``z`` frozen, from the run's constants:
-    ``kz = sigma_a + sigma_0 v``, ``cv = sigma_2 + sigma_b v``, ``s1a0 = sigma_1 a0``,
-    ``im = 1/m``."""
+    """Accelerations of (1) and the force (2) with ``z`` frozen: ``kz = sigma_a + sigma_0 v``,
+    ``cv = sigma_2 + sigma_b v``, ``s1a0 = sigma_1 a0``, ``im = 1/m``."""
     xd = u2 - u1
     f = kz * z + s1 * xd - s1a0 * abs(xd) * z + cv * xd
     fs = c * (u1 - u2) + k2 * (x1 - x2)
     return (-k1 * (x1 - d) - fs + f) * im1, (fs - f) * im2, f
 
 
-@njit(fastmath=True)
-def _one_run(p, road, dt, n, bnd, wi, out):
-    """One run of ``n`` steps on ``road`` (samples at half steps). ``bnd`` = the sorted
-    window-boundary steps, ``wi[w] = (i0, i1)`` window ``w``'s first and last boundary (steps
-    ``bnd[i0] .. bnd[i1]``, both included); ``out[w] = J1..J6``.
+@njit(inline="always", **_KW)
+def _z_half_step(w, j, u1, u2, z):
+    """(3) over half a step with ``x'`` frozen, exactly: ``z -> zs + (z - zs) exp(-a0 |x'|
+    dt/2)``, ``zs = sign(x') / a0`` (``z`` unchanged when ``x' = 0``)."""
+    xd = u2 - u1
+    za = w[_ZA + j]
+    zs = za if xd > 0.0 else (-za if xd < 0.0 else 0.0)
+    dec = w[_DEC + j] if xd != 0.0 else 1.0
+    return zs + (z - zs) * dec
 
-    Per step the index channels (d^2, x2^2, stroke^2, x1^2, x2''^2, v^2, 1, |f|/weight) are
-    summed into the segment between two boundaries, and kept at each boundary step: a window's
-    sums are its segments' plus its last step's, and its trapezoid norms subtract half of its
-    two end steps."""
+
+@njit(cache=True, **_KW)
+def _load(p, w, hh):
+    """The block's constants from its :data:`RUN` rows ``p`` (fewer than LANES rows: the rest
+    are copies of the last)."""
+    for j in range(LANES):
+        r = p[min(j, p.shape[0] - 1)]
+        a0 = r[_P_A0]
+        w[_SA + j], w[_S0 + j], w[_S1 + j] = r[_P_SA], r[_P_S0], r[_P_S1]
+        w[_S2 + j], w[_SB + j] = r[_P_S2], r[_P_SB]
+        w[_C + j], w[_K1 + j], w[_K2 + j] = r[_P_C], r[_P_K1], r[_P_K2]
+        w[_VC + j] = min(max(r[_P_VOLT], 0.0), r[_P_VMAX])
+        w[_SKY + j] = 1.0 if r[_P_CTRL] == SKYHOOK_ONOFF else 0.0
+        w[_S1A0 + j], w[_ZA + j] = r[_P_S1] * a0, 1.0 / a0
+        w[_IM1 + j], w[_IM2 + j] = 1.0 / r[_P_M1], 1.0 / r[_P_M2]
+        w[_A0H + j], w[_IW + j] = a0 * hh, 1.0 / ((r[_P_M1] + r[_P_M2]) * GRAVITY)
+
+
+@njit(cache=True, **_KW)
+def _check(w, d, k):
+    """The engine's state checks for every lane not yet failed (outcome codes of
+    :class:`~semiactive.errors.Outcome`)."""
+    for j in range(LANES):
+        x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
+        code = 0.0
+        if not abs(x1 - d) <= TYRE_DEFLECTION_BOUND:
+            code = 2.0
+        if not abs(x2 - x1) <= STROKE_BOUND:
+            code = 1.0
+        if not (abs(u1) <= LINEAR_VELOCITY_BOUND and abs(u2) <= LINEAR_VELOCITY_BOUND):
+            code = 3.0
+        if not (np.isfinite(x1) and np.isfinite(x2) and np.isfinite(u1) and np.isfinite(u2)):
+            code = 4.0
+        if w[_ST + j] == 0.0 and code != 0.0:
+            w[_ST + j], w[_STK + j] = code, k
+
+
+@njit(cache=True, **_KW)
+def _close(seg, cur, ed, cnt, w):
+    """Store the current segment's sums."""
+    for j in range(LANES):
+        seg[cur, 0, j] = ed
+        seg[cur, _CNT, j] = cnt
+        for c in range(6):
+            seg[cur, _CHANNEL[c], j] = w[_E + c * LANES + j]
+
+
+@njit(cache=True, **_KW)
+def _block(p, road, dt, n, bnd, wi, out, status):
+    """Up to :data:`LANES` runs (rows ``p``) of ``n`` steps on ``road`` (samples at half steps).
+
+    ``bnd`` = the sorted window-boundary steps, ``wi[w] = (i0, i1)`` window ``w``'s first and
+    last boundary; ``out[j, w] = J1..J6``; ``status[j] = (outcome, step)``. Per step the index
+    channels are summed into the segment between two boundaries and kept at each boundary
+    step: a window's sums are its segments' plus its last step's, and its trapezoid norms
+    subtract half of its two end steps (as the engine's ``_window_indices``).
+    """
     nb = bnd.shape[0]
-    seg = np.zeros((nb, 8))
-    pt = np.zeros((nb, 8))
-    x1 = x2 = u1 = u2 = z = 0.0
+    seg = np.zeros((nb, _NC, LANES))
+    pt = np.zeros((nb, _NC, LANES))
+    w = np.zeros(_NW)
     h, hh = dt, 0.5 * dt
-    a0 = p[_A0]
-    sa, s0, s1, s2, sb = p[_SA], p[_S0], p[_S1], p[_S2], p[_SB]
-    c, k1, k2 = p[_C], p[_K1], p[_K2]
-    im1, im2 = 1.0 / p[_M1], 1.0 / p[_M2]
-    s1a0 = s1 * a0
-    iw = 1.0 / ((p[_M1] + p[_M2]) * GRAVITY)
-    vmax = p[_VMAX]
-    v_const = min(max(p[_VOLT], 0.0), vmax)
-    skyhook = p[_CTRL] == SKYHOOK_ONOFF
+    _load(p, w, hh)
     ib, cur = 0, -1
-    e0 = e1 = e2 = e3 = e4 = e5 = e6 = e7 = 0.0  # the current segment's sums (registers)
-    xd_c, decay_c = 0.0, 1.0  # the last exp(-a0 |xd| h/2) (fastmath: no NaN sentinel)
+    ed, cnt = 0.0, 0.0  # the road's channels are the same in every lane
     for k in range(n + 1):
         d = road[2 * k]
-        if skyhook:
-            v = vmax if u2 * (u2 - u1) > 0.0 else 0.0
-        else:
-            v = v_const
-        kz, cv = sa + s0 * v, s2 + sb * v
-        a1, a2, f = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d)
-        s = x2 - x1
-        c0, c1, c2, c3 = d * d, x2 * x2, s * s, x1 * x1
-        c4, c5, c7 = a2 * a2, v * v, abs(f) * iw
-        if ib < nb and k == bnd[ib]:  # a boundary: close the segment, keep this step
+        boundary = ib < nb and k == bnd[ib]
+        if boundary:
             if cur >= 0:
-                seg[cur, 0], seg[cur, 1], seg[cur, 2], seg[cur, 3] = e0, e1, e2, e3
-                seg[cur, 4], seg[cur, 5], seg[cur, 6], seg[cur, 7] = e4, e5, e6, e7
-            e0 = e1 = e2 = e3 = e4 = e5 = e6 = e7 = 0.0
-            pt[ib, 0], pt[ib, 1], pt[ib, 2], pt[ib, 3] = c0, c1, c2, c3
-            pt[ib, 4], pt[ib, 5], pt[ib, 6], pt[ib, 7] = c4, c5, 1.0, c7
+                _close(seg, cur, ed, cnt, w)
+            ed, cnt = 0.0, 0.0
+            for i in range(6 * LANES):
+                w[_E + i] = 0.0
+        for j in range(LANES):  # the controller, the outputs of (1)-(2), the index channels
+            x1, x2, u1, u2, z = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j]
+            v_sky = w[_VC + j] if u2 * (u2 - u1) > 0.0 else 0.0
+            v = v_sky if w[_SKY + j] != 0.0 else w[_VC + j]
+            w[_V + j] = v
+            kz, cv = w[_SA + j] + w[_S0 + j] * v, w[_S2 + j] + w[_SB + j] * v
+            _, a2, f = _acc(kz, w[_S1 + j], w[_S1A0 + j], cv, w[_C + j], w[_K1 + j],
+                            w[_K2 + j], w[_IM1 + j], w[_IM2 + j], x1, x2, u1, u2, z, d)  # fmt: skip
+            s = x2 - x1
+            c0, c1, c2, c3, c4 = x2 * x2, s * s, x1 * x1, a2 * a2, v * v
+            c5 = abs(f) * w[_IW + j]
+            w[_E0 + j] += c0
+            w[_E1 + j] += c1
+            w[_E2 + j] += c2
+            w[_E3 + j] += c3
+            w[_E4 + j] += c4
+            w[_E5 + j] = max(w[_E5 + j], c5)
+            w[_C0 + j], w[_C1 + j], w[_C2 + j] = c0, c1, c2
+            w[_C3 + j], w[_C4 + j], w[_C5 + j] = c3, c4, c5
+            w[_ARG + j] = w[_A0H + j] * abs(u2 - u1)
+        ed += d * d
+        cnt += 1.0
+        if boundary:
+            for j in range(LANES):
+                pt[ib, 0, j], pt[ib, _CNT, j] = d * d, 1.0
+                for c in range(6):
+                    pt[ib, _CHANNEL[c], j] = w[_CH + c * LANES + j]
             cur = ib
             ib += 1
-        e0 += c0
-        e1 += c1
-        e2 += c2
-        e3 += c3
-        e4 += c4
-        e5 += c5
-        e6 += 1.0
-        if c7 > e7:
-            e7 = c7
+        if k % CHECK_EVERY == 0:
+            _check(w, d, k)
         if k == n:
             if cur >= 0:
-                seg[cur, 0], seg[cur, 1], seg[cur, 2], seg[cur, 3] = e0, e1, e2, e3
-                seg[cur, 4], seg[cur, 5], seg[cur, 6], seg[cur, 7] = e4, e5, e6, e7
+                _close(seg, cur, ed, cnt, w)
             break
-        # 1. half step of z (exact); 2. RK4 with z frozen; 3. half step of z
-        xd = u2 - u1
-        if xd != xd_c:
-            xd_c, decay_c = xd, math.exp(-a0 * abs(xd) * hh)
-        if xd != 0.0:
-            zs = 1.0 / a0 if xd > 0.0 else -1.0 / a0
-            z = zs + (z - zs) * decay_c
+        # 1. half step of z (exact); 2. RK4 of (1) with z frozen; 3. half step of z
+        _decay(w)
         dm, de = road[2 * k + 1], road[2 * k + 2]
-        k1a, k1b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d)
-        q1, q2, w1, w2 = x1 + hh * u1, x2 + hh * u2, u1 + hh * k1a, u2 + hh * k1b
-        k2a, k2b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, w1, w2, z, dm)
-        q1, q2, y1, y2 = x1 + hh * w1, x2 + hh * w2, u1 + hh * k2a, u2 + hh * k2b
-        k3a, k3b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, y1, y2, z, dm)
-        q1, q2, r1, r2 = x1 + h * y1, x2 + h * y2, u1 + h * k3a, u2 + h * k3b
-        k4a, k4b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, r1, r2, z, de)
-        x1 += h / 6.0 * (u1 + 2.0 * w1 + 2.0 * y1 + r1)
-        x2 += h / 6.0 * (u2 + 2.0 * w2 + 2.0 * y2 + r2)
-        u1 += h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
-        u2 += h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
-        xd = u2 - u1
-        if xd != xd_c:
-            xd_c, decay_c = xd, math.exp(-a0 * abs(xd) * hh)
-        if xd != 0.0:
-            zs = 1.0 / a0 if xd > 0.0 else -1.0 / a0
-            z = zs + (z - zs) * decay_c
-    tot = np.zeros(8)
-    for w in range(wi.shape[0]):
-        i0, i1 = wi[w, 0], wi[w, 1]
-        for c in range(8):
-            tot[c] = pt[i1, c] if c != 7 else pt[i1, 7]
-        for sgi in range(i0, i1):
-            for c in range(7):
-                tot[c] += seg[sgi, c]
-            if seg[sgi, 7] > tot[7]:
-                tot[7] = seg[sgi, 7]
-        for c in range(4):  # trapezoid: the two end steps count half
-            tot[c] -= 0.5 * (pt[i0, c] + pt[i1, c])
-        nd = math.sqrt(tot[0] * dt)
-        out[w, 0] = math.sqrt(tot[1] * dt) / nd if nd > 0.0 else np.nan
-        out[w, 1] = math.sqrt(tot[2] * dt) / nd if nd > 0.0 else np.nan
-        out[w, 2] = math.sqrt(tot[3] * dt) / nd if nd > 0.0 else np.nan
-        out[w, 3] = math.sqrt(tot[4] / tot[6])
-        out[w, 4] = tot[7]
-        out[w, 5] = math.sqrt(tot[5] / tot[6])
+        for j in range(LANES):
+            x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
+            z = _z_half_step(w, j, u1, u2, w[_Z + j])
+            v = w[_V + j]
+            kz, cv = w[_SA + j] + w[_S0 + j] * v, w[_S2 + j] + w[_SB + j] * v
+            s1, s1a0 = w[_S1 + j], w[_S1A0 + j]
+            c, k1, k2, im1, im2 = w[_C + j], w[_K1 + j], w[_K2 + j], w[_IM1 + j], w[_IM2 + j]
+            k1a, k1b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d)
+            q1, q2, w1, w2 = x1 + hh * u1, x2 + hh * u2, u1 + hh * k1a, u2 + hh * k1b
+            k2a, k2b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, w1, w2, z, dm)
+            q1, q2, y1, y2 = x1 + hh * w1, x2 + hh * w2, u1 + hh * k2a, u2 + hh * k2b
+            k3a, k3b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, y1, y2, z, dm)
+            q1, q2, r1, r2 = x1 + h * y1, x2 + h * y2, u1 + h * k3a, u2 + h * k3b
+            k4a, k4b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, r1, r2, z, de)
+            x1 += h / 6.0 * (u1 + 2.0 * w1 + 2.0 * y1 + r1)
+            x2 += h / 6.0 * (u2 + 2.0 * w2 + 2.0 * y2 + r2)
+            u1 += h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+            u2 += h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
+            w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j] = x1, x2, u1, u2, z
+            w[_ARG + j] = w[_A0H + j] * abs(u2 - u1)
+        _decay(w)
+        for j in range(LANES):
+            w[_Z + j] = _z_half_step(w, j, w[_U1 + j], w[_U2 + j], w[_Z + j])
+    tot = np.zeros(_NC)
+    for j in range(p.shape[0]):
+        status[j, 0], status[j, 1] = w[_ST + j], w[_STK + j]
+        for iw in range(wi.shape[0]):
+            i0, i1 = wi[iw, 0], wi[iw, 1]
+            for c in range(_NC):
+                tot[c] = pt[i1, c, j]
+            for sgi in range(i0, i1):
+                for c in range(_NC - 1):
+                    tot[c] += seg[sgi, c, j]
+                tot[_NC - 1] = max(tot[_NC - 1], seg[sgi, _NC - 1, j])
+            for c in range(4):  # trapezoid: the two end steps count half
+                tot[c] -= 0.5 * (pt[i0, c, j] + pt[i1, c, j])
+            nd = math.sqrt(tot[0] * dt)
+            out[j, iw, 0] = math.sqrt(tot[1] * dt) / nd
+            out[j, iw, 1] = math.sqrt(tot[2] * dt) / nd
+            out[j, iw, 2] = math.sqrt(tot[3] * dt) / nd
+            out[j, iw, 3] = math.sqrt(tot[4] / tot[_CNT])
+            out[j, iw, 4] = tot[_NC - 1]
+            out[j, iw, 5] = math.sqrt(tot[5] / tot[_CNT])
 
 
-@njit(parallel=True)
-def run_batch_kernel(params, road, dt, n, bnd, wi, out):
-    """Every run of ``params`` (one :data:`RUN` row each) on one road, in parallel:
-    ``out[i, w] = J1..J6`` of run ``i`` in window ``w`` (see :func:`_one_run`)."""
-    for i in prange(params.shape[0]):
-        _one_run(params[i], road, dt, n, bnd, wi, out[i])
+@njit(parallel=True, cache=True)
+def run_batch_kernel(params, road, dt, n, bnd, wi, out, status):
+    """Every run of ``params`` (one :data:`RUN` row each) on one road, in blocks of
+    :data:`LANES` spread over the cores: ``out[i, w] = J1..J6`` of run ``i`` in window ``w``,
+    ``status[i] = (outcome, step)`` (see :func:`_block`)."""
+    nblk = (params.shape[0] + LANES - 1) // LANES
+    for b in prange(nblk):
+        lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
+        _block(params[lo:hi], road, dt, n, bnd, wi, out[lo:hi], status[lo:hi])
+
+
+@njit(nogil=True, cache=True)
+def run_batch_serial(params, road, dt, n, bnd, wi, out, status):
+    """:func:`run_batch_kernel` on one core, without the GIL (for threads that run batches
+    side by side, e.g. a Dask worker's)."""
+    for b in range((params.shape[0] + LANES - 1) // LANES):
+        lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
+        _block(params[lo:hi], road, dt, n, bnd, wi, out[lo:hi], status[lo:hi])
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) both batch kernels once."""
+    for parallel in (False, True):
+        run_batch(np.ones((1, RUN.size)), np.zeros(5), 1e-4, {"all": (0, 2)}, parallel=parallel)
 
 
 def window_boundaries(windows) -> tuple[np.ndarray, np.ndarray]:
     """``(bnd, wi)`` of :func:`run_batch_kernel` for windows given as step ranges ``[(k0, k1),
     ...]`` (both ends included)."""
-    bnd = np.array(sorted({k for w in windows for k in w}), dtype=np.int64)
+    bnd = np.array(sorted({int(k) for w in windows for k in w}), dtype=np.int64)
     index = {int(k): i for i, k in enumerate(bnd)}
     wi = np.array([[index[int(a)], index[int(b)]] for a, b in windows], dtype=np.int64)
     return bnd, wi
+
+
+@dataclass
+class BatchResult:
+    """What :func:`run_batch` returns.
+
+    Attributes
+    ----------
+    indices : ndarray, shape (runs, windows, 6)
+        J1-J6 (:data:`~semiactive.metrics.INDEX_NAMES`) of every run in every window; NaN for a
+        run that failed.
+    outcome : ndarray of int, shape (runs,)
+        :class:`~semiactive.errors.Outcome` code of every run (0: success).
+    t_fail : ndarray, shape (runs,)
+        When a failed run was stopped [s] (NaN for a success).
+    windows : tuple of str
+    """
+
+    indices: np.ndarray
+    outcome: np.ndarray
+    t_fail: np.ndarray
+    windows: tuple[str, ...]
+
+    def reason(self, i: int) -> str:
+        """One line on how run ``i`` ended ("" for a success)."""
+        code = Outcome(int(self.outcome[i]))
+        if code == Outcome.SUCCESS:
+            return ""
+        what = {
+            Outcome.STROKE_BOUND: f"the stroke left +-{STROKE_BOUND} m",
+            Outcome.TYRE_BOUND: f"the tyre deflection left +-{TYRE_DEFLECTION_BOUND} m",
+            Outcome.VELOCITY_BOUND: f"a velocity left +-{LINEAR_VELOCITY_BOUND} m/s",
+            Outcome.NONFINITE_STATE: "the state became NaN or infinite",
+        }[code]
+        return f"{code.name.lower()}: {what} at t = {self.t_fail[i]:.4g} s (the run diverged)"
+
+
+def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
+              windows: dict[str, tuple[int, int]],
+              parallel: bool = True) -> BatchResult:  # fmt: skip
+    """Run every row of ``params`` (:data:`RUN`) from rest on one road.
+
+    Parameters
+    ----------
+    params : ndarray, shape (runs, RUN.size)
+    road_samples : ndarray
+        The road [m] at every half step, ``t = i dt / 2`` for ``i = 0 .. 2 n`` (``n`` steps).
+    dt : float
+        Step [s]; its stability for each run is the caller's to check
+        (:func:`semiactive.engine.step_is_stable`).
+    windows : dict of name -> (k0, k1)
+        Index windows as step ranges, both ends included (``0 <= k0 < k1 <= n``).
+    parallel : bool
+        Spread the blocks over numba's threads (else one core, without the GIL).
+
+    Returns
+    -------
+    BatchResult
+    """
+    params = np.ascontiguousarray(params, dtype=float)
+    if params.ndim != 2 or params.shape[1] != RUN.size:
+        raise ValueError(f"params must have shape (runs, {RUN.size}), got {params.shape}")
+    road_samples = np.ascontiguousarray(road_samples, dtype=float)
+    n = (road_samples.shape[0] - 1) // 2
+    spans = list(windows.values())
+    if not spans or any(not 0 <= a < b <= n for a, b in spans):
+        raise ValueError(f"windows must be step ranges 0 <= k0 < k1 <= {n}, got {windows}")
+    bnd, wi = window_boundaries(spans)
+    out = np.zeros((params.shape[0], len(spans), len(INDEX_NAMES)))
+    status = np.zeros((params.shape[0], 2))
+    if params.shape[0]:
+        kernel = run_batch_kernel if parallel else run_batch_serial
+        kernel(params, road_samples, dt, n, bnd, wi, out, status)
+    outcome = status[:, 0].astype(int)
+    failed = outcome != 0
+    out[failed] = np.nan
+    t_fail = np.where(failed, status[:, 1] * dt, np.nan)
+    return BatchResult(out, outcome, t_fail, tuple(windows))

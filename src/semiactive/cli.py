@@ -753,6 +753,91 @@ def evaluate(params, files, dataset, current, resistance, as_json) -> None:
     click.echo(f"{'mean':28s} {mean:.4f}")
 
 
+class _SweepProgress:
+    """Runs done and the time left: a tqdm bar on a terminal, else one line every 15 s."""
+
+    def __init__(self, every: float = 15.0) -> None:
+        import time
+
+        self.every, self.t0, self.last, self.bar = every, time.perf_counter(), 0.0, None
+
+    def __call__(self, done: int, total: int, resumed: int) -> None:
+        import time
+
+        now = time.perf_counter() - self.t0
+        if getattr(sys.stderr, "isatty", lambda: False)():
+            if self.bar is None:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=total, initial=done, desc="sweep", unit="run",
+                                file=sys.stderr, dynamic_ncols=True)  # fmt: skip
+            self.bar.update(done - self.bar.n)
+            return
+        new = done - resumed
+        if done < total and (now - self.last < self.every or new == 0):
+            return
+        self.last = now
+        left = now / new * (total - done) if new else float("nan")
+        eta = f", about {left:.0f} s left" if done < total and new else ""
+        _echo(f"sweep: {done}/{total} runs ({resumed} from before), {now:.0f} s{eta}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+@cli.command()
+@click.argument("study_file", type=click.Path())
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(),
+    help="The study's folder: chunks/, results.parquet, summary, plots, report.html.",
+)
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="tcp://HOST:PORT of a running Dask scheduler; 'inline' runs in this process "
+              "[default: an embedded Dask LocalCluster].")  # fmt: skip
+@click.option(
+    "--workers",
+    type=int,
+    default=None,
+    help="Worker processes of the embedded cluster [default: the cores].",
+)
+@click.option("--resume", is_flag=True, help="Finish a sweep that was stopped (keeps its chunks).")
+def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
+    """Monte Carlo study: every controller of STUDY_FILE (TOML: [sweep], [vary]) on many drawn
+    vehicles; one row per run in results.parquet, the summary, box plots and report.html."""
+    import os
+
+    from .sweep import Study, run_sweep
+
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers: must be >= 1, got {workers}")
+    study = Study.from_toml(study_file)
+    where = "in this process" if scheduler == "inline" else (
+        f"on {scheduler}" if scheduler else
+        f"on a local Dask cluster of {workers or os.cpu_count()} workers")  # fmt: skip
+    _echo(f"sweep: {study.runs} vehicles x {len(study.controllers)} controllers in "
+          f"{len(study.chunks())} chunks, {where} ...")  # fmt: skip
+    bar = _SweepProgress()
+    try:
+        rep = run_sweep(study, out_dir, scheduler=None if scheduler == "local" else scheduler,
+                        workers=workers, resume=resume, progress=bar)  # fmt: skip
+    finally:
+        bar.close()
+    if rep.failed:
+        for i, why in sorted(rep.failed.items()):
+            _echo(f"semiactive: chunk {i} failed: {why}")
+        _echo(f"semiactive: {len(rep.failed)} of {rep.chunks} chunks failed; the others are in "
+              f"{out_dir}/chunks; run again with --resume to retry them")  # fmt: skip
+        return EXIT_SIMULATION_FAILED
+    click.echo(f"{rep.chunks - rep.resumed} chunks in {rep.seconds:.1f} s"
+               + (f" ({rep.resumed} from before)" if rep.resumed else "")
+               + f"; wrote {out_dir}/: {', '.join(rep.files)}")  # fmt: skip
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console entry point: returns the exit status (2 for any bad input, one line)."""
     try:

@@ -78,6 +78,7 @@ __all__ = [
     "SimulationResult",
     "check_step",
     "largest_stable_step",
+    "step_is_stable",
     "simulate",
 ]
 
@@ -535,8 +536,7 @@ def largest_stable_step(vehicle: Vehicle, dampers: tuple) -> tuple[float, float]
     rate = float(np.max(np.abs(np.linalg.eigvals(A))))
 
     def stable(h):
-        step = _split_step_matrix(Minv, C, K, H, lin, h)
-        return float(np.max(np.abs(np.linalg.eigvals(step)))) <= 1.0 + 1e-9
+        return step_is_stable(vehicle, dampers, h)
 
     grid = np.geomspace(0.02, 4.0, 60) / rate
     lo = 0.0
@@ -551,6 +551,16 @@ def largest_stable_step(vehicle: Vehicle, dampers: tuple) -> tuple[float, float]
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
     return float(lo), rate
+
+
+def step_is_stable(vehicle: Vehicle, dampers: tuple, dt: float) -> bool:
+    """Whether the engine's scheme is stable at step ``dt`` [s] on ``vehicle`` with
+    ``dampers`` (one eigenvalue check of the linearised step, :func:`largest_stable_step`'s
+    criterion; about 100 times cheaper than finding the largest stable step)."""
+    M, C, K, H, _ = vehicle.matrices()
+    lin = tuple(np.array(c) for c in zip(*(d.linearization() for d in dampers), strict=True))
+    step = _split_step_matrix(np.linalg.inv(M), C, K, H, lin, dt)
+    return bool(np.max(np.abs(np.linalg.eigvals(step))) <= 1.0 + 1e-9)
 
 
 def check_step(vehicle: Vehicle, dampers: tuple, dt: float) -> None:

@@ -1,0 +1,115 @@
+"""Runs per second of the batch engine (``semiactive.batch``) on 1 and 2 cores, against the
+engine run by run (``semiactive.simulate``) and a straightforward SciPy integration.
+
+The issue-12 workload: the paper's 22 s timeline at dt = 1e-4 s, half the runs passive and half
+``skyhook-onoff``, the sprung mass drawn uniformly in [250, 450] kg; J1-J6 in the paper's
+windows.
+
+    python benchmarks/bench_batch.py [--runs 10000] [--dask]
+
+``--dask`` also runs the same workload as a study (``semiactive.sweep``: chunks of 64 runs on an
+embedded LocalCluster of 2 single-threaded workers, each chunk written to Parquet) and prints
+its overhead against the bare batch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from semiactive import QuarterCar, default_damper, simulate
+from semiactive.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
+from semiactive.laws import SkyhookOnOff
+from semiactive.roads import PaperRoad
+
+DT, DURATION = 1e-4, 22.0
+KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
+
+
+def workload(runs: int, seed: int = 0):
+    d = default_damper()
+    rng = np.random.default_rng(seed)
+    rows = [RUN.pack(**QuarterCar(m2=float(m2)).to_dict(), **{k: getattr(d, k) for k in KEYS},
+                     controller=CONSTANT if i % 2 == 0 else SKYHOOK_ONOFF, voltage=0.0)
+            for i, m2 in enumerate(rng.uniform(250.0, 450.0, runs))]  # fmt: skip
+    return np.array(rows)
+
+
+def scipy_run(road, car, d, duration):
+    """One passive run by ``solve_ivp`` (RK45, rtol 1e-6) of (1)-(3): the straightforward way."""
+    m1, m2, c, k1, k2 = car.m1, car.m2, car.c, car.k1, car.k2
+
+    def rhs(t, y):
+        x1, x2, u1, u2, z = y
+        xd = u2 - u1
+        zd = xd - d.a0 * abs(xd) * z
+        f = d.sigma_a * z + d.sigma_1 * zd + d.sigma_2 * xd
+        fs = c * (u1 - u2) + k2 * (x1 - x2)
+        return [u1, u2, (-k1 * (x1 - float(road.profile(np.array([t]))[0])) - fs + f) / m1,
+                (fs - f) / m2, zd]  # fmt: skip
+
+    return solve_ivp(rhs, (0.0, duration), np.zeros(5), rtol=1e-6, atol=1e-9, max_step=1e-3)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=10_000)
+    ap.add_argument("--dask", action="store_true", help="also time the sweep on a LocalCluster")
+    args = ap.parse_args()
+    road = PaperRoad(seed=0)
+    n = round(DURATION / DT)
+    t0 = time.perf_counter()
+    samples = road.profile(np.arange(2 * n + 1) * DT / 2)
+    t_road = time.perf_counter() - t0
+    windows = {"all": (0, n), **{k: (round(a / DT), round(b / DT))
+                                 for k, (a, b) in road.stages().items()}}  # fmt: skip
+    params = workload(args.runs)
+    run_batch(params[:2], samples, DT, windows)  # compile
+    rates = {}
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        t0 = time.perf_counter()
+        res = run_batch(params, samples, DT, windows)
+        wall = time.perf_counter() - t0
+        rates[threads] = args.runs / wall
+        print(f"batch, {threads} core(s): {args.runs} runs in {wall:.1f} s = "
+              f"{rates[threads]:.0f} runs/s ({(res.outcome == 0).sum()} succeeded)")  # fmt: skip
+    print(f"(sampling the road once: {t_road:.2f} s)")
+    car, d = QuarterCar(), default_damper()
+    simulate(road, SkyhookOnOff(), duration=1.0, dt=DT, vehicle=car)  # compile
+    t0 = time.perf_counter()
+    for ctrl in (SkyhookOnOff(), SkyhookOnOff()):
+        simulate(road, ctrl, duration=DURATION, dt=DT, vehicle=car, record_dt=0.01)
+    t_engine = (time.perf_counter() - t0) / 2
+    print(f"engine (simulate), 1 core: {1 / t_engine:.1f} runs/s; the batch on 1 core is "
+          f"{rates[1] * t_engine:.0f} x faster")  # fmt: skip
+    t0 = time.perf_counter()
+    scipy_run(road, car, d, 2.0)
+    t_scipy = (time.perf_counter() - t0) * DURATION / 2.0
+    print(f"SciPy solve_ivp (RK45, rtol 1e-6), 1 core: {1 / t_scipy:.3f} runs/s (from 2 s of "
+          f"road); the batch on 1 core is {rates[1] * t_scipy:.0f} x faster")  # fmt: skip
+    print(f"10 000 runs on 2 cores: {10_000 / rates[2]:.1f} s (target: 30 s)")
+    if args.dask:
+        import tempfile
+
+        from semiactive.sweep import Study, run_sweep
+
+        study = Study(controllers=("passive", "skyhook-onoff"), runs=args.runs // 2,
+                      vary={"m2": ("uniform", 250.0, 450.0)})  # fmt: skip
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            rep = run_sweep(study, f"{tmp}/study", workers=2)
+            wall = time.perf_counter() - t0
+        print(f"sweep on a LocalCluster of 2 workers: {study.runs * 2} runs in {wall:.1f} s = "
+              f"{study.runs * 2 / wall:.0f} runs/s, of which {rep.seconds:.1f} s for the chunks "
+              f"(cluster start, warm-up, Parquet, summary, plots included); overhead against "
+              f"the bare batch on 2 cores: "
+              f"{wall * rates[2] / (study.runs * 2) - 1:+.0%}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

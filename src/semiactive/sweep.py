@@ -1,0 +1,737 @@
+"""Monte Carlo studies: thousands of vehicles, every controller, on Dask, resumable.
+
+A study file (TOML) names the controllers, the road and the timeline, how many vehicles to
+draw and from which distributions (any car or damper parameter ``simulate --param`` takes)::
+
+    [sweep]
+    controllers = ["passive", "skyhook-onoff", "hinf"]
+    road = "paper"          # any road of simulate: paper, bump, sine, iso-A .. iso-H, FILE.csv
+    duration = 22.0         # [s]
+    dt = 1e-4               # [s]
+    runs = 500              # vehicles; every controller drives every vehicle
+    seed = 0                # of the draws and of a random road
+    chunk = 64              # runs per task (and per file written)
+    voltage = 2.5           # [V], for "constant"
+
+    [vary]
+    m2 = { uniform = [250.0, 450.0] }         # low, high
+    sigma_0 = { normal = [5.49e5, 5.49e4] }   # mean, standard deviation
+
+Vehicle ``i`` is the same for every controller (paired comparisons: "the probability of
+beating passive" compares each controller with passive on the same vehicles). Each parameter
+has its own random stream (from ``seed`` and its name), so adding a parameter leaves the
+others' draws unchanged. Every controller is *designed* for the nominal car and damper (the
+defaults) and drives the drawn one: a robustness study, not a redesign per vehicle.
+
+Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A chunk of
+``passive``, ``constant`` or ``skyhook-onoff`` on the quarter car with a lag-free LuGre damper
+goes through the batch engine (:mod:`semiactive.batch`); any other controller through
+:func:`semiactive.simulate`, run by run. Both give the same indices (tested). Chunks run on an
+embedded Dask ``LocalCluster`` (one single-threaded worker process per core), on an existing
+cluster (``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The
+table does not depend on which.
+
+Nothing is lost: each chunk is written to ``DIR/chunks/`` (atomically, one Parquet file) when
+it completes; a killed sweep loses only the chunks in flight, and ``resume=True`` runs the
+rest. A run that fails (invalid parameters, a step beyond the scheme's stable range, a
+diverged run) is a row with its status and reason. When every chunk is in, the sweep writes
+``results.parquet`` (one row per run), ``summary.csv`` / ``summary.md`` (mean, p5, p50, p95
+per controller and index; the probability of beating passive), box plots and ``report.html``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+import zlib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, Outcome, SimulationError, check_positive, check_seed
+from .metrics import INDEX_NAMES
+
+__all__ = [
+    "DISTRIBUTIONS",
+    "BATCH_CONTROLLERS",
+    "Study",
+    "SweepReport",
+    "run_chunk",
+    "run_sweep",
+    "summarize",
+]
+
+DISTRIBUTIONS = {"uniform": "low, high", "normal": "mean, standard deviation"}
+"""The distributions of ``[vary]`` and their two numbers."""
+BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
+"""Controllers the batch engine runs (on the quarter car, without a coil lag)."""
+_SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "chunk", "voltage")
+_DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
+STUDY_FILE = "study.json"
+"""The normalised study, written first: it marks the folder as this study's."""
+CHUNK_DIR = "chunks"
+STATUS_OK = "ok"
+
+
+def _parameter_names() -> tuple[list[str], list[str]]:
+    from .dampers import default_damper
+    from .vehicles import QuarterCar
+
+    return [f.name for f in fields(QuarterCar)], [f.name for f in fields(default_damper())]
+
+
+@dataclass(frozen=True)
+class Study:
+    """A Monte Carlo study (see the module docstring for the file).
+
+    Attributes
+    ----------
+    controllers : tuple of str
+        Registry names or ``package.module:ClassName``.
+    road : str
+        A road of :func:`semiactive.roads.make_road`.
+    duration, dt : float
+        Timeline and engine step [s].
+    runs : int
+        Vehicles drawn; every controller drives each.
+    seed : int
+        Seed of the draws and of a random road.
+    chunk : int
+        Runs per task and per chunk file.
+    voltage : float
+        [V] of the ``constant`` controller.
+    vary : dict of name -> (distribution, a, b)
+        ``("uniform", low, high)`` or ``("normal", mean, std)``, in SI units.
+    """
+
+    controllers: tuple[str, ...] = ("passive", "skyhook-onoff")
+    road: str = "paper"
+    duration: float = 22.0
+    dt: float = 1e-4
+    runs: int = 500
+    seed: int = 0
+    chunk: int = 64
+    voltage: float = 2.5
+    vary: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Study:
+        """Read and check a study file; every problem is an :class:`InputError` naming the
+        key."""
+        from .io import read_toml
+
+        return cls.from_dict(read_toml(path), where=str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "study") -> Study:
+        """Check ``{"sweep": {...}, "vary": {...}}`` key by key (see :meth:`from_toml`)."""
+        unknown = sorted(set(data) - {"sweep", "vary"})
+        if unknown:
+            raise InputError(f"{where}: unknown table [{unknown[0]}] (expected [sweep], [vary])")
+        sweep, vary = data.get("sweep", {}), data.get("vary", {})
+        for name, table in (("sweep", sweep), ("vary", vary)):
+            if not isinstance(table, dict):
+                raise InputError(f"{where}: [{name}] must be a table")
+        bad = sorted(set(sweep) - set(_SWEEP_KEYS))
+        if bad:
+            raise InputError(f"{where}: [sweep] unknown key {bad[0]!r} (known: "
+                             f"{', '.join(_SWEEP_KEYS)})")  # fmt: skip
+        kw: dict = {}
+
+        def key(k: str) -> str:
+            return f"{where}: [sweep] {k}"
+
+        if "controllers" in sweep:
+            c = sweep["controllers"]
+            if (not isinstance(c, list) or not c or not all(isinstance(x, str) for x in c)
+                    or len(set(c)) != len(c)):  # fmt: skip
+                raise InputError(f"{key('controllers')}: a list of distinct names, got {c!r}")
+            from .registry import CONTROLLERS
+
+            for name in c:
+                try:
+                    CONTROLLERS.validate(name)
+                except InputError as exc:
+                    raise InputError(f"{key('controllers')}: {exc}") from None
+            kw["controllers"] = tuple(c)
+        if "road" in sweep:
+            if not isinstance(sweep["road"], str):
+                raise InputError(f"{key('road')}: a road name, got {sweep['road']!r}")
+            kw["road"] = sweep["road"]
+        for k in ("duration", "dt", "voltage"):
+            if k in sweep:
+                v = sweep[k]
+                if isinstance(v, bool) or not isinstance(v, int | float):
+                    raise InputError(f"{key(k)}: a number, got {v!r}")
+                try:
+                    kw[k] = check_positive(k, v) if k != "voltage" else float(v)
+                except InputError as exc:
+                    raise InputError(f"{key(k)}: {exc}") from None
+        for k in ("runs", "seed", "chunk"):
+            if k in sweep:
+                try:
+                    kw[k] = check_seed(k, sweep[k])
+                except InputError:
+                    low = 0 if k == "seed" else 1
+                    raise InputError(f"{key(k)}: an integer >= {low}, got {sweep[k]!r}") from None
+                if k != "seed" and kw[k] < 1:
+                    raise InputError(f"{key(k)}: an integer >= 1, got {sweep[k]!r}")
+        if kw.get("voltage", 0.0) < 0.0:
+            raise InputError(f"{key('voltage')}: must be >= 0 V, got {kw['voltage']}")
+        car_names, damper_names = _parameter_names()
+        parsed = {}
+        for name, spec in vary.items():
+            k = f"{where}: [vary] {name}"
+            if name not in car_names + damper_names:
+                raise InputError(f"{k}: unknown parameter (known: "
+                                 f"{', '.join(car_names + damper_names)})")  # fmt: skip
+            if not isinstance(spec, dict) or len(spec) != 1:
+                raise InputError(f"{k}: expected {{ uniform = [low, high] }} or "
+                                 f"{{ normal = [mean, std] }}, got {spec!r}")  # fmt: skip
+            ((dist, args),) = spec.items()
+            if dist not in DISTRIBUTIONS:
+                raise InputError(f"{k}: unknown distribution {dist!r} (choose "
+                                 f"{', '.join(DISTRIBUTIONS)})")  # fmt: skip
+            if (not isinstance(args, list) or len(args) != 2
+                    or not all(isinstance(a, int | float) and not isinstance(a, bool)
+                               and math.isfinite(a) for a in args)):  # fmt: skip
+                raise InputError(f"{k}: {dist} takes two finite numbers "
+                                 f"[{DISTRIBUTIONS[dist]}], got {args!r}")  # fmt: skip
+            a, b = float(args[0]), float(args[1])
+            if dist == "uniform" and not a < b:
+                raise InputError(f"{k}: uniform needs low < high, got [{a}, {b}]")
+            if dist == "normal" and not b > 0.0:
+                raise InputError(f"{k}: normal needs a standard deviation > 0, got {b}")
+            parsed[name] = (dist, a, b)
+        kw["vary"] = parsed
+        study = cls(**kw)
+        study.check()
+        return study
+
+    def check(self) -> None:
+        """Check the road and the timeline (before any work)."""
+        from .timegrid import time_grid
+
+        road = self.make_road()
+        if self.duration > getattr(road, "t_end", math.inf) + 1e-12:
+            raise InputError(f"[sweep] duration: {self.duration} s exceeds the road file, "
+                             f"which ends at {road.t_end} s")  # fmt: skip
+        time_grid(self.duration, self.dt, None)
+
+    def make_road(self):
+        """The study's road (a random one drawn from ``seed``)."""
+        from .roads import make_road
+
+        try:
+            return make_road(self.road, seed=self.seed)
+        except InputError as exc:
+            raise InputError(f"[sweep] road: {exc}") from None
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["controllers"] = list(self.controllers)
+        d["vary"] = {k: list(v) for k, v in self.vary.items()}
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> Study:
+        d = dict(d)
+        d["controllers"] = tuple(d["controllers"])
+        d["vary"] = {k: (v[0], float(v[1]), float(v[2])) for k, v in d["vary"].items()}
+        return cls(**d)
+
+    def fingerprint(self) -> str:
+        """A hash of everything that determines the table."""
+        return zlib.crc32(json.dumps(self.to_dict(), sort_keys=True).encode()).to_bytes(4).hex()
+
+    def draws(self) -> dict[str, np.ndarray]:
+        """Every varied parameter's value for each vehicle (``runs`` values each)."""
+        out = {}
+        for name, (dist, a, b) in self.vary.items():
+            rng = np.random.default_rng([self.seed, zlib.crc32(name.encode())])
+            out[name] = (
+                rng.uniform(a, b, self.runs) if dist == "uniform" else rng.normal(a, b, self.runs)
+            )
+        return out
+
+    def chunks(self) -> list[tuple[str, int, int]]:
+        """``(controller, first run, end)`` of every task, in table order."""
+        return [(c, a, min(a + self.chunk, self.runs)) for c in self.controllers
+                for a in range(0, self.runs, self.chunk)]  # fmt: skip
+
+    def windows(self) -> dict[str, tuple[float, float]]:
+        """The index windows [s]: ``all`` and the road's stages inside the timeline."""
+        out = {"all": (0.0, self.duration)}
+        stages = getattr(self.make_road(), "stages", None)
+        if stages is not None:
+            out.update({k: v for k, v in stages().items() if v[1] <= self.duration + 1e-12})
+        return out
+
+    def index_columns(self) -> list[str]:
+        """``WINDOW.J1`` .. ``WINDOW.J6`` for every window."""
+        return [f"{w}.{j}" for w in self.windows() for j in INDEX_NAMES]
+
+
+# -- one chunk (runs on a worker) ---------------------------------------------------------------
+_ROAD_CACHE: dict = {}
+
+
+def _road_samples(study: Study) -> np.ndarray:
+    """The road at every half step (cached per process: a chunk reuses it)."""
+    key = (study.road, study.seed, study.duration, study.dt)
+    if key not in _ROAD_CACHE:
+        n = round(study.duration / study.dt)
+        _ROAD_CACHE.clear()
+        _ROAD_CACHE[key] = study.make_road().profile(np.arange(2 * n + 1) * study.dt / 2)
+    return _ROAD_CACHE[key]
+
+
+def _plants(study: Study, lo: int, hi: int):
+    """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1``."""
+    from .dampers import default_damper
+    from .vehicles import QuarterCar
+
+    car_names, _ = _parameter_names()
+    draws = study.draws()
+    base = default_damper()
+    out = []
+    for i in range(lo, hi):
+        car_kw = {k: float(v[i]) for k, v in draws.items() if k in car_names}
+        d_kw = {k: float(v[i]) for k, v in draws.items() if k not in car_names}
+        try:
+            out.append((QuarterCar(**car_kw), type(base)(**{**base.to_dict(), **d_kw})))
+        except InputError as exc:
+            out.append(exc)
+    return out
+
+
+def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
+              parallel: bool = False) -> dict[str, list]:  # fmt: skip
+    """Runs ``lo .. hi - 1`` of ``controller``: the chunk's columns (``run``, ``controller``,
+    the varied parameters, ``status``, ``reason``, the indices), one entry per run.
+    ``parallel``: the batch engine on every core (in a Dask task: one core, so that the
+    worker's threads may run chunks side by side).
+
+    ``status`` is ``"ok"`` or the failure (``invalid`` parameters, an :class:`Outcome` name
+    in lower case) and ``reason`` says why in one line; a failed run's indices are NaN."""
+    from .batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
+    from .dampers import default_damper
+    from .engine import simulate, step_is_stable
+    from .registry import CONTROLLERS, ControllerSetup
+    from .vehicles import QuarterCar
+
+    study = Study.from_json(study_json)
+    windows = study.windows()
+    nw = len(windows)
+    status = [STATUS_OK] * (hi - lo)
+    reason = [""] * (hi - lo)
+    indices = np.full((hi - lo, nw, len(INDEX_NAMES)), np.nan)
+    plants = _plants(study, lo, hi)
+    for r, p in enumerate(plants):
+        if isinstance(p, InputError):
+            status[r], reason[r] = "invalid", str(p)
+        elif not step_is_stable(p[0], (p[1],), study.dt):
+            status[r] = Outcome.STEP_TOO_LARGE.name.lower()
+            reason[r] = (f"dt = {study.dt:g} s is beyond the scheme's stable range for this "
+                         "vehicle and damper")  # fmt: skip
+    todo = [r for r in range(hi - lo) if status[r] == STATUS_OK]
+    nominal_car, nominal_damper = QuarterCar(), default_damper()
+    options = {"voltage": study.voltage, "road": study.make_road(), "duration": study.duration}
+    ctrl = CONTROLLERS.build(ControllerSetup(controller, nominal_car, nominal_damper, study.dt,
+                                             options))  # fmt: skip
+    batchable = controller in BATCH_CONTROLLERS and all(
+        getattr(plants[r][1], "coil_tau", 0.0) == 0.0 for r in todo
+    )
+    if batchable and todo:
+        code = SKYHOOK_ONOFF if controller == "skyhook-onoff" else CONSTANT
+        volt = {"passive": 0.0, "constant": study.voltage}.get(controller, nominal_damper.v_max)
+        rows = np.array([RUN.pack(**plants[r][0].to_dict(),
+                                  **{k: getattr(plants[r][1], k) for k in _DAMPER_KEYS},
+                                  controller=code, voltage=volt) for r in todo])  # fmt: skip
+        steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
+        res = run_batch(rows, _road_samples(study), study.dt, steps, parallel=parallel)
+        for q, r in enumerate(todo):
+            indices[r] = res.indices[q]
+            if res.outcome[q] != 0:
+                status[r] = Outcome(int(res.outcome[q])).name.lower()
+                reason[r] = res.reason(q)
+    else:
+        road = options["road"]
+        for r in todo:
+            car, damper = plants[r]
+            try:
+                out = simulate(road, ctrl, duration=study.duration, dt=study.dt, vehicle=car,
+                               damper=damper, windows=windows, record_dt=study.duration / 2
+                               if _multiple(study.duration / 2, study.dt) else None,
+                               max_samples=3)  # fmt: skip
+            except SimulationError as exc:
+                status[r] = exc.outcome.name.lower()
+                reason[r] = str(exc)
+                continue
+            for w, name in enumerate(windows):
+                indices[r, w] = [out.indices[name][j] for j in INDEX_NAMES]
+    cols: dict[str, list] = {"run": list(range(lo, hi)), "controller": [controller] * (hi - lo)}
+    for name, values in study.draws().items():
+        cols[name] = [float(x) for x in values[lo:hi]]
+    cols["status"], cols["reason"] = status, reason
+    flat = indices.reshape(hi - lo, -1)
+    for c, col in enumerate(study.index_columns()):
+        cols[col] = [float(x) for x in flat[:, c]]
+    return cols
+
+
+def _multiple(x: float, dt: float) -> bool:
+    k = round(x / dt)
+    return k >= 1 and abs(k * dt - x) <= 1e-9 * max(1.0, x)
+
+
+# -- the sweep (runs here) ----------------------------------------------------------------------
+def _need(module: str) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        raise InputError(f"semiactive sweep needs {module}: pip install 'semiactive[sweep]'")
+
+
+def _chunk_path(out: Path, index: int) -> Path:
+    return out / CHUNK_DIR / f"chunk-{index:05d}.parquet"
+
+
+def _write_chunk(path: Path, cols: dict) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from .io import atomic_path
+
+    with atomic_path(path) as tmp:
+        pq.write_table(pa.table(cols), tmp)
+
+
+def _prepare(study: Study, out: Path, resume: bool) -> None:
+    """Create ``out`` for ``study``, or check that it holds this study when resuming; never
+    overwrite another study or files semiactive did not write."""
+    from .io import write_json_atomic
+
+    marker = out / STUDY_FILE
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file; a directory is expected")
+    if marker.exists():
+        try:
+            held = json.loads(marker.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise InputError(f"--out {out}: cannot read {STUDY_FILE} ({exc})") from None
+        if held.get("study") != study.to_dict():
+            raise InputError(f"--out {out}: holds a different study; choose a new folder "
+                             "(nothing was changed)")  # fmt: skip
+        if not resume:
+            raise InputError(f"--out {out}: holds this study already; pass --resume to finish "
+                             "it, or choose a new folder")  # fmt: skip
+        return
+    if out.is_dir() and any(p.name not in (".DS_Store",) for p in out.iterdir()):
+        raise InputError(f"--out {out}: the folder holds files semiactive did not write; "
+                         "choose a new folder or empty it")  # fmt: skip
+    if resume:
+        raise InputError(f"--resume: {out} holds no sweep to resume (no {STUDY_FILE})")
+    (out / CHUNK_DIR).mkdir(parents=True, exist_ok=True)
+    write_json_atomic(marker, {"study": study.to_dict(), "fingerprint": study.fingerprint()})
+
+
+@dataclass
+class SweepReport:
+    """How a sweep went: chunks done now and before, chunks that failed (and why), times."""
+
+    chunks: int
+    resumed: int
+    failed: dict[int, str]
+    seconds: float
+    files: list[str]
+
+
+def _worker_plugin():
+    """A Dask worker plugin: a numba cache on the worker's local disk (``NUMBA_CACHE_DIR``, unless
+    the worker has one; a cache on a shared file system would be written by every worker at
+    once) and one warm-up compile of the batch kernel when the worker joins. Defined here so
+    that it travels by value and sets the cache before the worker imports semiactive."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class SemiactiveWorker(WorkerPlugin):
+        name = "semiactive-setup"
+
+        def setup(self, worker) -> None:
+            import importlib
+
+            if "NUMBA_CACHE_DIR" not in os.environ:
+                os.environ["NUMBA_CACHE_DIR"] = os.path.join(
+                    tempfile.gettempdir(), f"semiactive-numba-{os.getuid()}"
+                )
+                importlib.import_module("numba").config.reload_config()
+            importlib.import_module("semiactive.batch").warm_up()
+
+    return SemiactiveWorker()
+
+
+def _client(scheduler: str | None, workers: int):
+    """A Dask client: an embedded LocalCluster (``scheduler=None``) or an existing one."""
+    _need("distributed")
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=40)  # fmt: skip
+        return Client(cluster), cluster
+    if not scheduler.startswith(("tcp://", "tls://", "ucx://", "inproc://")):
+        raise InputError(f"--scheduler {scheduler}: give tcp://HOST:PORT, 'local' or 'inline'")
+    try:
+        return Client(scheduler, timeout=20), None
+    except OSError as exc:
+        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+
+
+def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
+              workers: int | None = None, resume: bool = False,
+              progress: Callable[[int, int, int], None] | None = None) -> SweepReport:  # fmt: skip
+    """Run ``study`` into the folder ``out`` (see the module docstring).
+
+    Parameters
+    ----------
+    study : Study
+    out : path
+        The study's folder (created; or holding this study when ``resume``).
+    scheduler : str, optional
+        None: an embedded LocalCluster of ``workers`` processes; ``"inline"``: this process;
+        ``"tcp://HOST:PORT"``: an existing Dask cluster.
+    workers : int, optional
+        LocalCluster workers [default: the cores].
+    resume : bool
+        Finish a sweep that was stopped: the chunks on disk are kept.
+    progress : callable(done_runs, total_runs, resumed_runs), optional
+
+    Returns
+    -------
+    SweepReport
+        ``failed`` maps chunk numbers to reasons; the final files are written only when no
+        chunk failed (``--resume`` runs the failed ones again).
+    """
+    _need("pyarrow")
+    out = Path(out)
+    _prepare(study, out, resume)
+    tasks = study.chunks()
+    sizes = [b - a for _, a, b in tasks]
+    total = sum(sizes)
+    done_before = [i for i in range(len(tasks)) if _chunk_path(out, i).exists()]
+    pending = [i for i in range(len(tasks)) if i not in set(done_before)]
+    done = sum(sizes[i] for i in done_before)
+    resumed = done
+    failed: dict[int, str] = {}
+    t0 = time.perf_counter()
+    if progress:
+        progress(done, total, resumed)
+    sj = study.to_dict()
+    if scheduler == "inline":
+        for i in pending:
+            c, a, b = tasks[i]
+            _write_chunk(_chunk_path(out, i), run_chunk(sj, c, a, b, parallel=True))
+            done += sizes[i]
+            if progress:
+                progress(done, total, resumed)
+    elif pending:
+        client, cluster = _client(scheduler, workers or os.cpu_count() or 1)
+        try:
+            from distributed import as_completed
+
+            client.register_plugin(_worker_plugin())
+            futures = {client.submit(run_chunk, sj, *tasks[i], pure=False,
+                                     key=f"semiactive-{study.fingerprint()}-{i}"): i
+                       for i in pending}  # fmt: skip
+            for fut in as_completed(futures):
+                i = futures[fut]
+                if fut.status == "finished":
+                    _write_chunk(_chunk_path(out, i), fut.result())
+                    done += sizes[i]
+                else:
+                    failed[i] = f"{type(fut.exception()).__name__}: {fut.exception()}"
+                if progress:
+                    progress(done, total, resumed)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    files: list[str] = []
+    if not failed:
+        files = _finish(study, out)
+    return SweepReport(len(tasks), len(done_before), failed, time.perf_counter() - t0, files)
+
+
+# -- the table, the summary, the report -----------------------------------------------------
+def load_table(study: Study, out: Path) -> dict[str, np.ndarray]:
+    """Every chunk's columns, concatenated in table order (controller, then run)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    tables = [pq.read_table(_chunk_path(out, i)) for i in range(len(study.chunks()))]
+    return pa.concat_tables(tables)
+
+
+def summarize(table, study: Study) -> list[dict]:
+    """One row per controller and index column: ``n_ok``, ``n_failed``, ``mean``, ``p5``,
+    ``p50``, ``p95`` over the successful runs, and ``p_beats_passive``: the fraction of the
+    vehicles on which both ran where the controller's index is strictly below passive's
+    (None without passive in the study, or for passive itself)."""
+    cols = table.to_pydict()
+    ctrl = np.array(cols["controller"])
+    run = np.array(cols["run"])
+    ok = np.array(cols["status"]) == STATUS_OK
+    rows = []
+    for c in study.controllers:
+        sel = ctrl == c
+        for col in study.index_columns():
+            x = np.array(cols[col], dtype=float)
+            good = sel & ok & np.isfinite(x)
+            v = x[good]
+            row = {"controller": c, "index": col, "n_ok": int(good.sum()),
+                   "n_failed": int((sel & ~ok).sum())}  # fmt: skip
+            if v.size:
+                p5, p50, p95 = np.percentile(v, [5, 50, 95])
+                row.update(mean=float(v.mean()), p5=float(p5), p50=float(p50), p95=float(p95))
+            else:
+                row.update(mean=None, p5=None, p50=None, p95=None)
+            row["p_beats_passive"] = None
+            if "passive" in study.controllers and c != "passive":
+                ps = (ctrl == "passive") & ok & np.isfinite(x)
+                mine = dict(zip(run[good], v, strict=True))
+                theirs = dict(zip(run[ps], x[ps], strict=True))
+                both = sorted(set(mine) & set(theirs))
+                if both:
+                    row["p_beats_passive"] = float(np.mean([mine[r] < theirs[r] for r in both]))
+            rows.append(row)
+    return rows
+
+
+def _fmt(v) -> str:
+    return "–" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
+
+
+def summary_markdown(rows: list[dict], study: Study) -> str:
+    head = ["controller", "index", "n ok", "failed", "mean", "p5", "p50", "p95", "P(beats passive)"]
+    keys = ["controller", "index", "n_ok", "n_failed", "mean", "p5", "p50", "p95",
+            "p_beats_passive"]  # fmt: skip
+    lines = [f"Study: {study.runs} vehicles x {len(study.controllers)} controllers on road "
+             f"{study.road!r}, {study.duration} s at dt = {study.dt} s, seed {study.seed}.", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]  # fmt: skip
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r[k]) for k in keys) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _boxplots(table, study: Study) -> dict[str, bytes]:
+    """One PNG per window: box plots of J1-J6 per controller."""
+    import io
+
+    from .plotting import new_figure
+
+    cols = table.to_pydict()
+    ctrl = np.array(cols["controller"])
+    ok = np.array(cols["status"]) == STATUS_OK
+    out = {}
+    for w in study.windows():
+        fig, axes = new_figure(2, 3, figsize=(11, 6.5))
+        for ax, j in zip(axes.ravel(), INDEX_NAMES, strict=True):
+            data, labels = [], []
+            for c in study.controllers:
+                x = np.array(cols[f"{w}.{j}"], dtype=float)[(ctrl == c) & ok]
+                x = x[np.isfinite(x)]
+                if x.size:
+                    data.append(x)
+                    labels.append(c)
+            if data:
+                ax.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
+                ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30, ha="right",
+                              fontsize=8)  # fmt: skip
+            ax.set_title(f"{j} ({_INDEX_MEANING[j]})", fontsize=9)
+            ax.grid(True, axis="y", alpha=0.3)
+        fig.suptitle(f"window {w!r}: {study.runs} vehicles per controller (boxes: quartiles, "
+                     "whiskers: 5th-95th percentile)", fontsize=10)  # fmt: skip
+        fig.tight_layout()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        out[f"box_{w}.png"] = buf.getvalue()
+    return out
+
+
+_INDEX_MEANING = {
+    "J1": "body displacement / road, RMS",
+    "J2": "stroke / road, RMS",
+    "J3": "wheel displacement / road, RMS",
+    "J4": "body acceleration RMS [m/s²]",
+    "J5": "peak damper force / weight",
+    "J6": "voltage RMS [V]",
+}
+
+
+def _report_html(study: Study, md: str, pngs: dict[str, bytes], failures: list[str]) -> str:
+    import base64
+    import html
+
+    vary = "".join(f"<tr><td>{html.escape(k)}</td><td>{d}</td><td>{a:.6g}</td><td>{b:.6g}</td>"
+                   "</tr>" for k, (d, a, b) in study.vary.items()) or (
+        "<tr><td colspan=4>nothing varied</td></tr>")  # fmt: skip
+    rows = [line for line in md.splitlines() if line.startswith("| ") and "---" not in line]
+    table = "".join("<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>"
+                                     for c in r.strip("|").split("|")) + "</tr>"
+                    for r in rows)  # fmt: skip
+    figs = "".join(f"<figure><img src='data:image/png;base64,{base64.b64encode(b).decode()}'>"
+                   f"<figcaption>{html.escape(n)}: J1-J6 in window "
+                   f"{html.escape(n[4:-4])!r}; J1-J3 are RMS ratios to the road's RMS "
+                   "(dimensionless), J4 in m/s², J5 the peak damper force over the vehicle's "
+                   "weight, J6 in V.</figcaption></figure>" for n, b in pngs.items())  # fmt: skip
+    fail = "".join(f"<li>{html.escape(f)}</li>" for f in failures) or "<li>none</li>"
+    return f"""<!doctype html><html><head><meta charset="utf-8"><title>semiactive sweep</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}table{{border-collapse:collapse;
+font-size:13px}}td{{border:1px solid #ccc;padding:2px 6px}}img{{max-width:100%}}</style></head>
+<body><h1>Monte Carlo study</h1>
+<p>{study.runs} vehicles, controllers {", ".join(study.controllers)}; road {study.road!r}
+(seed {study.seed}), {study.duration} s at dt = {study.dt} s. Each controller is designed for
+the nominal car and damper and drives every drawn vehicle.</p>
+<h2>Varied parameters (SI units)</h2><table><tr><td>parameter</td><td>distribution</td>
+<td>low / mean</td><td>high / std</td></tr>{vary}</table>
+<h2>Summary</h2><p>Over the successful runs; P(beats passive): the fraction of vehicles on which
+the index is below passive's.</p><table>{table}</table>
+<h2>Failed runs</h2><ul>{fail}</ul>
+<h2>Distributions</h2>{figs}</body></html>"""
+
+
+def _finish(study: Study, out: Path) -> list[str]:
+    """results.parquet, summary.csv / .md / .json, box plots, report.html (each atomic)."""
+    import csv
+    import io as _io
+
+    import pyarrow.parquet as pq
+
+    from .io import atomic_path, write_bytes_atomic, write_json_atomic, write_text_atomic
+
+    table = load_table(study, out)
+    with atomic_path(out / "results.parquet") as tmp:
+        pq.write_table(table, tmp)
+    rows = summarize(table, study)
+    buf = _io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
+    write_text_atomic(out / "summary.csv", buf.getvalue())
+    write_json_atomic(out / "summary.json", {"study": study.to_dict(), "summary": rows})
+    md = summary_markdown(rows, study)
+    write_text_atomic(out / "summary.md", md)
+    pngs = _boxplots(table, study)
+    for name, data in pngs.items():
+        write_bytes_atomic(out / name, data)
+    cols = table.to_pydict()
+    failures = [f"{c} run {r}: {s}: {why}" for c, r, s, why in zip(
+        cols["controller"], cols["run"], cols["status"], cols["reason"], strict=True)
+        if s != STATUS_OK]  # fmt: skip
+    write_text_atomic(out / "report.html", _report_html(study, md, pngs, failures[:200]))
+    return ["results.parquet", "summary.csv", "summary.json", "summary.md", *pngs, "report.html"]

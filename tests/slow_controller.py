@@ -1,0 +1,15 @@
+"""A user's controller that takes 0.3 s to build (for the kill-and-resume test of the sweep:
+each chunk then lasts long enough to be interrupted)."""
+
+import time
+
+from semiactive.controllers import Passive
+
+
+class SlowPassive(Passive):
+    name = "slow-passive"
+
+    @classmethod
+    def from_setup(cls, setup):
+        time.sleep(0.3)
+        return cls()

@@ -1,0 +1,223 @@
+"""Monte Carlo studies: the study file, the table, Dask, kill-and-resume, failed runs."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from semiactive import QuarterCar, default_damper, simulate
+from semiactive.cli import main
+from semiactive.controllers import Passive
+from semiactive.laws import SkyhookOnOff
+from semiactive.metrics import INDEX_NAMES
+from semiactive.sweep import Study, run_sweep, summarize
+
+HERE = Path(__file__).parent
+
+SMALL = """
+[sweep]
+controllers = ["passive", "skyhook-onoff", "skyhook"]
+road = "iso-C"
+duration = 0.5
+runs = 7
+chunk = 3
+seed = 4
+[vary]
+m2 = { uniform = [250.0, 450.0] }
+sigma_0 = { normal = [5.49e5, 5.49e4] }
+"""
+
+
+def _study(tmp_path, text, name="study.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def _table(folder):
+    return pq.read_table(Path(folder) / "results.parquet")
+
+
+@pytest.fixture(scope="module")
+def inline_small(tmp_path_factory):
+    d = tmp_path_factory.mktemp("inline")
+    study = Study.from_dict(__import__("tomllib").loads(SMALL))
+    run_sweep(study, d / "out", scheduler="inline")
+    return study, d / "out"
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("[sweep]\nrunz = 5\n", "runz"),
+        ("[sweep]\nruns = 0\n", "runs"),
+        ("[sweep]\ndt = -1.0\n", "dt"),
+        ("[sweep]\ncontrollers = ['passive', 'nope']\n", "controllers"),
+        ("[sweep]\nroad = 'moon'\n", "road"),
+        ("[vary]\nmass = { uniform = [1.0, 2.0] }\n", "mass"),
+        ("[vary]\nm2 = { gamma = [1.0, 2.0] }\n", "gamma"),
+        ("[vary]\nm2 = { uniform = [450.0, 250.0] }\n", "m2"),
+        ("[vary]\nm2 = { normal = [300.0, -1.0] }\n", "m2"),
+        ("[vary]\nm2 = { uniform = [1.0] }\n", "m2"),
+        ("[vary]\nm2 = 300.0\n", "m2"),
+        ("[study]\nx = 1\n", "study"),
+        ("not = toml = at all\n", "study.toml"),
+    ],
+)
+def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, key):
+    p = _study(tmp_path, text)
+    assert main(["sweep", str(p), "--out", str(tmp_path / "out"), "--scheduler", "inline"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert key in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
+    """The sweep's passive and skyhook-onoff rows (the batch engine) against simulate on the
+    same drawn car and damper, in every window of the paper's road."""
+    study = Study(controllers=("passive", "skyhook-onoff"), duration=14.0, runs=2, chunk=2,
+                  seed=1, vary={"m2": ("uniform", 250.0, 450.0), "sigma_2": ("normal", 1.4e3,
+                                                                             1e2)})  # fmt: skip
+    run_sweep(study, tmp_path / "out", scheduler="inline")
+    cols = _table(tmp_path / "out").to_pydict()
+    road = study.make_road()
+    base = default_damper()
+    for row in range(4):
+        assert cols["status"][row] == "ok"
+        car = QuarterCar(m2=cols["m2"][row])
+        damper = type(base)(**{**base.to_dict(), "sigma_2": cols["sigma_2"][row]})
+        ctrl = Passive() if cols["controller"][row] == "passive" else SkyhookOnOff()
+        ref = simulate(road, ctrl, duration=14.0, dt=study.dt, vehicle=car, damper=damper)
+        assert set(study.windows()) == {"all", "adaptation", "bump"}
+        for w in study.windows():
+            for j in INDEX_NAMES:
+                assert cols[f"{w}.{j}"][row] == pytest.approx(ref.indices[w][j], rel=1e-10,
+                                                              abs=1e-14), (row, w, j)  # fmt: skip
+
+
+def test_the_table_summary_and_report(inline_small):
+    study, out = inline_small
+    table = _table(out)
+    cols = table.to_pydict()
+    assert table.num_rows == study.runs * len(study.controllers)
+    assert cols["controller"] == [c for c in study.controllers for _ in range(study.runs)]
+    assert cols["run"] == list(range(study.runs)) * len(study.controllers)
+    draws = study.draws()
+    assert np.array_equal(cols["m2"][: study.runs], draws["m2"])
+    assert np.array_equal(cols["m2"][study.runs :], np.tile(draws["m2"], 2))  # paired
+    assert set(cols["status"]) == {"ok"}
+    rows = summarize(table, study)
+    key = "all.J4"
+    x = np.array(cols[key])
+    sky = next(r for r in rows if r["controller"] == "skyhook" and r["index"] == key)
+    mine, passive = x[2 * study.runs :], x[: study.runs]
+    assert sky["p50"] == pytest.approx(np.median(mine))
+    assert sky["p5"] <= sky["p50"] <= sky["p95"]
+    assert sky["p_beats_passive"] == pytest.approx(np.mean(mine < passive))
+    assert next(r for r in rows if r["controller"] == "passive")["p_beats_passive"] is None
+    html = (out / "report.html").read_text()
+    assert "data:image/png;base64" in html and "m2" in html and "P(beats passive)" in html
+    assert (out / "box_all.png").stat().st_size > 10_000
+    assert "skyhook-onoff" in (out / "summary.md").read_text()
+
+
+def test_local_cluster_of_1_and_2_workers_give_the_inline_table(tmp_path, inline_small):
+    study, ref = inline_small
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        rep = run_sweep(study, out, workers=workers)
+        assert rep.failed == {} and rep.chunks == len(study.chunks())
+        assert _table(out).equals(_table(ref)), workers
+
+
+def test_failed_runs_are_rows_with_their_reason(tmp_path):
+    """Invalid draws (a negative mass) and diverging vehicles (negative damping) are rows with
+    a status and a reason, through both the batch and the engine; the sweep goes on."""
+    study = Study(controllers=("passive", "skyhook"), road="bump", duration=1.0, runs=12,
+                  chunk=5, seed=2, vary={"m2": ("normal", 300.0, 200.0),
+                                         "sigma_2": ("uniform", -4e5, 4e5)})  # fmt: skip
+    rep = run_sweep(study, tmp_path / "out", scheduler="inline")
+    assert rep.failed == {}
+    cols = _table(tmp_path / "out").to_pydict()
+    status = np.array(cols["status"])
+    ok = status == "ok"
+    assert ok.any() and (~ok).any()
+    for i in range(len(status)):
+        values = [cols[c][i] for c in study.index_columns()]
+        if ok[i]:
+            assert np.isfinite(values).all() and cols["reason"][i] == ""
+        else:
+            assert np.isnan(values).all() and cols["reason"][i]
+        if cols["m2"][i] < 0.1:
+            assert status[i] == "invalid" and "m2" in cols["reason"][i]
+    negative = np.array(cols["sigma_2"]) < -3e5
+    assert not ok[negative & (np.array(cols["m2"]) > 100)].any()  # every one diverged
+    assert (status == "invalid").any()
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "| passive | all.J1 |" in md
+
+
+def test_the_folder_is_never_overwritten(tmp_path, inline_small):
+    study, _ = inline_small
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep")
+    p = _study(tmp_path, SMALL)
+    assert main(["sweep", str(p), "--out", str(tmp_path / "mine"), "--scheduler", "inline"]) == 2
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "keep"
+    assert main(["sweep", str(p), "--out", str(tmp_path / "new"), "--resume"]) == 2
+    other = _study(tmp_path, SMALL.replace("runs = 7", "runs = 8"), "other.toml")
+    run_sweep(study, tmp_path / "done", scheduler="inline")
+    for args in ([str(p)], [str(other), "--resume"]):
+        assert main(["sweep", *args, "--out", str(tmp_path / "done"), "--scheduler",
+                     "inline"]) == 2  # fmt: skip
+
+
+KILL = """
+[sweep]
+controllers = ["slow_controller:SlowPassive"]
+road = "iso-C"
+duration = 0.2
+runs = 12
+chunk = 1
+[vary]
+m2 = { uniform = [250.0, 450.0] }
+"""
+
+
+def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path):
+    """A sweep killed (SIGKILL) after some chunks keeps them; --resume runs the rest, and the
+    table equals an uninterrupted sweep's."""
+    p = _study(tmp_path, KILL)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get(
+        "PYTHONPATH", "")])}  # fmt: skip
+    cmd = [sys.executable, "-c", "import sys; from semiactive.cli import main; "
+           "sys.exit(main(sys.argv[1:]))", "sweep", str(p), "--scheduler", "inline"]  # fmt: skip
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([*cmd, "--out", str(killed)], env=env, start_new_session=True,
+                            stderr=subprocess.PIPE)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list((killed / "chunks").glob("chunk-*.parquet"))) >= 3:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = len(list((killed / "chunks").glob("chunk-*.parquet")))
+    assert 3 <= kept < 12 and not (killed / "results.parquet").exists()
+    done = subprocess.run([*cmd, "--out", str(killed), "--resume"], env=env,
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert f"({kept} from before)" in done.stdout
+    whole = subprocess.run([*cmd, "--out", str(tmp_path / "whole")], env=env,
+                           capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert whole.returncode == 0, whole.stderr
+    assert _table(killed).equals(_table(tmp_path / "whole"))
+    assert _table(killed).num_rows == 12
