@@ -60,3 +60,19 @@ def test_lanes_are_independent_and_a_diverged_run_is_reported():
     ok = np.delete(np.arange(len(block)), 5)
     assert (res.outcome[ok] == 0).all() and res.reason(0) == ""
     assert np.array_equal(res.indices[ok], np.repeat(alone.indices, len(ok), axis=0))
+
+
+def test_several_roads_in_one_call_equal_one_road_at_a_time():
+    car, d = QuarterCar(), default_damper()
+    dt, n = 1e-4, 5000
+    roads = np.array([PaperRoad(seed=s).profile(np.arange(2 * n + 1) * dt / 2)
+                      for s in (0, 1)])  # fmt: skip
+    rows = np.array([_row(car, d, SKYHOOK_ONOFF, 5.0), _row(car, d, CONSTANT, 1.0)] * 3)
+    which = np.array([0, 1, 1, 0, 1, 0])
+    both = run_batch(rows, roads, dt, {"all": (0, n)}, road_of_run=which)
+    for r in (0, 1):
+        alone = run_batch(rows[which == r], roads[r], dt, {"all": (0, n)}, parallel=False)
+        assert np.array_equal(both.indices[which == r], alone.indices)
+    assert not np.allclose(both.indices[0], both.indices[2])  # one law, two roads
+    with pytest.raises(ValueError, match="road_of_run"):
+        run_batch(rows, roads, dt, {"all": (0, n)})

@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -83,14 +84,15 @@ def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
     """The sweep's passive and skyhook-onoff rows (the batch engine) against simulate on the
     same drawn car and damper, in every window of the paper's road."""
     study = Study(controllers=("passive", "skyhook-onoff"), duration=14.0, runs=2, chunk=2,
-                  seed=1, vary={"m2": ("uniform", 250.0, 450.0), "sigma_2": ("normal", 1.4e3,
-                                                                             1e2)})  # fmt: skip
+                  seed=1, road_seeds=2, vary={"m2": ("uniform", 250.0, 450.0),
+                                              "sigma_2": ("normal", 1.4e3, 1e2)})  # fmt: skip
     run_sweep(study, tmp_path / "out", scheduler="inline")
     cols = _table(tmp_path / "out").to_pydict()
-    road = study.make_road()
+    assert cols["road_seed"] == [1, 2, 1, 2]
     base = default_damper()
     for row in range(4):
         assert cols["status"][row] == "ok"
+        road = study.make_road(cols["road_seed"][row] - study.seed)
         car = QuarterCar(m2=cols["m2"][row])
         damper = type(base)(**{**base.to_dict(), "sigma_2": cols["sigma_2"][row]})
         ctrl = Passive() if cols["controller"][row] == "passive" else SkyhookOnOff()
@@ -125,7 +127,8 @@ def test_the_table_summary_and_report(inline_small):
     html = (out / "report.html").read_text()
     assert "data:image/png;base64" in html and "m2" in html and "P(beats passive)" in html
     assert (out / "box_all.png").stat().st_size > 10_000
-    assert "skyhook-onoff" in (out / "summary.md").read_text()
+    md = (out / "summary.md").read_text()
+    assert "P(skyhook-onoff < passive)" in md and "**all**" in md
 
 
 def test_local_cluster_of_1_and_2_workers_give_the_inline_table(tmp_path, inline_small):
@@ -135,6 +138,33 @@ def test_local_cluster_of_1_and_2_workers_give_the_inline_table(tmp_path, inline
         rep = run_sweep(study, out, workers=workers)
         assert rep.failed == {} and rep.chunks == len(study.chunks())
         assert _table(out).equals(_table(ref)), workers
+
+
+def test_an_existing_cluster_and_a_killed_worker(tmp_path, inline_small, monkeypatch):
+    """--scheduler tcp://...: the same table; a worker killed (SIGKILL) while it holds chunks
+    costs their time, not the sweep (its nanny restarts it and Dask runs them again)."""
+    from distributed import Client, LocalCluster
+
+    study, _ = inline_small
+    slow = replace(study, controllers=("slow_controller:SlowPassive", "passive"), chunk=1, runs=8)
+    monkeypatch.syspath_prepend(str(HERE))
+    ref = tmp_path / "ref"
+    run_sweep(slow, ref, scheduler="inline")
+    env = {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
+                      env=env) as cluster, Client(cluster) as client:  # fmt: skip
+        pids = list(client.run(os.getpid).values())
+        done = []
+
+        def kill_when_started(done_runs, total, resumed):
+            if done_runs >= 2 and not done:
+                os.kill(pids[0], signal.SIGKILL)
+                done.append(done_runs)
+
+        rep = run_sweep(slow, tmp_path / "out", scheduler=cluster.scheduler_address,
+                        progress=kill_when_started)  # fmt: skip
+    assert done and rep.failed == {}
+    assert _table(tmp_path / "out").equals(_table(ref))
 
 
 def test_failed_runs_are_rows_with_their_reason(tmp_path):
@@ -161,7 +191,7 @@ def test_failed_runs_are_rows_with_their_reason(tmp_path):
     assert not ok[negative & (np.array(cols["m2"]) > 100)].any()  # every one diverged
     assert (status == "invalid").any()
     md = (tmp_path / "out" / "summary.md").read_text()
-    assert "| passive | all.J1 |" in md
+    assert "| J1 |" in md and "P(skyhook < passive)" in md and "Failed runs: passive" in md
 
 
 def test_the_folder_is_never_overwritten(tmp_path, inline_small):

@@ -386,15 +386,17 @@ class BatchResult:
 
 
 def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
-              windows: dict[str, tuple[int, int]],
-              parallel: bool = True) -> BatchResult:  # fmt: skip
-    """Run every row of ``params`` (:data:`RUN`) from rest on one road.
+              windows: dict[str, tuple[int, int]], parallel: bool = True,
+              road_of_run: np.ndarray | None = None) -> BatchResult:  # fmt: skip
+    """Run every row of ``params`` (:data:`RUN`) from rest on one road, or each on one of
+    several roads.
 
     Parameters
     ----------
     params : ndarray, shape (runs, RUN.size)
-    road_samples : ndarray
-        The road [m] at every half step, ``t = i dt / 2`` for ``i = 0 .. 2 n`` (``n`` steps).
+    road_samples : ndarray, shape (2 n + 1,) or (roads, 2 n + 1)
+        The road [m] at every half step, ``t = i dt / 2`` for ``i = 0 .. 2 n`` (``n`` steps);
+        several roads: one per row.
     dt : float
         Step [s]; its stability for each run is the caller's to check
         (:func:`semiactive.engine.step_is_stable`).
@@ -402,6 +404,9 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
         Index windows as step ranges, both ends included (``0 <= k0 < k1 <= n``).
     parallel : bool
         Spread the blocks over numba's threads (else one core, without the GIL).
+    road_of_run : ndarray of int, optional
+        With several roads: the row of ``road_samples`` each run drives (the runs of one road
+        go through the kernel together).
 
     Returns
     -------
@@ -410,17 +415,28 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
     params = np.ascontiguousarray(params, dtype=float)
     if params.ndim != 2 or params.shape[1] != RUN.size:
         raise ValueError(f"params must have shape (runs, {RUN.size}), got {params.shape}")
-    road_samples = np.ascontiguousarray(road_samples, dtype=float)
-    n = (road_samples.shape[0] - 1) // 2
+    roads = np.atleast_2d(np.asarray(road_samples, dtype=float))
+    if road_samples.ndim == 1:
+        road_of_run = np.zeros(params.shape[0], dtype=np.int64)
+    if road_of_run is None or np.shape(road_of_run) != (params.shape[0],):
+        raise ValueError("several roads need road_of_run, one road index per run")
+    road_of_run = np.asarray(road_of_run, dtype=np.int64)
+    if params.shape[0] and not 0 <= road_of_run.min() <= road_of_run.max() < roads.shape[0]:
+        raise ValueError(f"road_of_run must index the {roads.shape[0]} roads")
+    n = (roads.shape[1] - 1) // 2
     spans = list(windows.values())
     if not spans or any(not 0 <= a < b <= n for a, b in spans):
         raise ValueError(f"windows must be step ranges 0 <= k0 < k1 <= {n}, got {windows}")
     bnd, wi = window_boundaries(spans)
     out = np.zeros((params.shape[0], len(spans), len(INDEX_NAMES)))
     status = np.zeros((params.shape[0], 2))
-    if params.shape[0]:
-        kernel = run_batch_kernel if parallel else run_batch_serial
-        kernel(params, road_samples, dt, n, bnd, wi, out, status)
+    kernel = run_batch_kernel if parallel else run_batch_serial
+    for r in np.unique(road_of_run):
+        sel = np.flatnonzero(road_of_run == r)
+        o, st = np.zeros((sel.size, *out.shape[1:])), np.zeros((sel.size, 2))
+        kernel(np.ascontiguousarray(params[sel]), np.ascontiguousarray(roads[r]), dt, n, bnd,
+               wi, o, st)  # fmt: skip
+        out[sel], status[sel] = o, st
     outcome = status[:, 0].astype(int)
     failed = outcome != 0
     out[failed] = np.nan

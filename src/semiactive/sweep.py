@@ -10,6 +10,7 @@ draw and from which distributions (any car or damper parameter ``simulate --para
     dt = 1e-4               # [s]
     runs = 500              # vehicles; every controller drives every vehicle
     seed = 0                # of the draws and of a random road
+    road_seeds = 1          # road realisations: vehicle i drives seed + i % road_seeds
     chunk = 64              # runs per task (and per file written)
     voltage = 2.5           # [V], for "constant"
 
@@ -17,11 +18,11 @@ draw and from which distributions (any car or damper parameter ``simulate --para
     m2 = { uniform = [250.0, 450.0] }         # low, high
     sigma_0 = { normal = [5.49e5, 5.49e4] }   # mean, standard deviation
 
-Vehicle ``i`` is the same for every controller (paired comparisons: "the probability of
-beating passive" compares each controller with passive on the same vehicles). Each parameter
-has its own random stream (from ``seed`` and its name), so adding a parameter leaves the
-others' draws unchanged. Every controller is *designed* for the nominal car and damper (the
-defaults) and drives the drawn one: a robustness study, not a redesign per vehicle.
+Vehicle ``i`` is the same for every controller, on the same road (paired comparisons: "the
+probability of beating passive" compares each controller with passive on the same vehicles).
+Each parameter has its own random stream (from ``seed`` and its name), so adding a parameter
+leaves the others' draws unchanged. Every controller is *designed* for the nominal car and
+damper (the defaults) and drives the drawn one: a robustness study, not a redesign per vehicle.
 
 Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A chunk of
 ``passive``, ``constant`` or ``skyhook-onoff`` on the quarter car with a lag-free LuGre damper
@@ -70,7 +71,8 @@ DISTRIBUTIONS = {"uniform": "low, high", "normal": "mean, standard deviation"}
 """The distributions of ``[vary]`` and their two numbers."""
 BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
 """Controllers the batch engine runs (on the quarter car, without a coil lag)."""
-_SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "chunk", "voltage")
+_SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "road_seeds", "chunk",
+               "voltage")  # fmt: skip
 _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 STUDY_FILE = "study.json"
 """The normalised study, written first: it marks the folder as this study's."""
@@ -101,6 +103,9 @@ class Study:
         Vehicles drawn; every controller drives each.
     seed : int
         Seed of the draws and of a random road.
+    road_seeds : int
+        Realisations of a random road: vehicle ``i`` drives the one of seed ``seed + i %
+        road_seeds`` (1: every vehicle the same road).
     chunk : int
         Runs per task and per chunk file.
     voltage : float
@@ -115,6 +120,7 @@ class Study:
     dt: float = 1e-4
     runs: int = 500
     seed: int = 0
+    road_seeds: int = 1
     chunk: int = 64
     voltage: float = 2.5
     vary: dict[str, tuple[str, float, float]] = field(default_factory=dict)
@@ -172,7 +178,7 @@ class Study:
                     kw[k] = check_positive(k, v) if k != "voltage" else float(v)
                 except InputError as exc:
                     raise InputError(f"{key(k)}: {exc}") from None
-        for k in ("runs", "seed", "chunk"):
+        for k in ("runs", "seed", "road_seeds", "chunk"):
             if k in sweep:
                 try:
                     kw[k] = check_seed(k, sweep[k])
@@ -223,12 +229,12 @@ class Study:
                              f"which ends at {road.t_end} s")  # fmt: skip
         time_grid(self.duration, self.dt, None)
 
-    def make_road(self):
-        """The study's road (a random one drawn from ``seed``)."""
+    def make_road(self, realisation: int = 0):
+        """The study's road (a random one: realisation ``r`` drawn from ``seed + r``)."""
         from .roads import make_road
 
         try:
-            return make_road(self.road, seed=self.seed)
+            return make_road(self.road, seed=self.seed + realisation)
         except InputError as exc:
             raise InputError(f"[sweep] road: {exc}") from None
 
@@ -279,15 +285,18 @@ class Study:
 
 # -- one chunk (runs on a worker) ---------------------------------------------------------------
 _ROAD_CACHE: dict = {}
+_ROADS_KEPT = 8
+"""Road realisations a worker keeps sampled (3.5 MB each for 22 s at dt = 1e-4 s)."""
 
 
-def _road_samples(study: Study) -> np.ndarray:
-    """The road at every half step (cached per process: a chunk reuses it)."""
-    key = (study.road, study.seed, study.duration, study.dt)
+def _road_samples(study: Study, realisation: int) -> np.ndarray:
+    """A road at every half step (cached per process: later chunks reuse it)."""
+    key = (study.road, study.seed + realisation, study.duration, study.dt)
     if key not in _ROAD_CACHE:
+        if len(_ROAD_CACHE) >= _ROADS_KEPT:
+            _ROAD_CACHE.clear()
         n = round(study.duration / study.dt)
-        _ROAD_CACHE.clear()
-        _ROAD_CACHE[key] = study.make_road().profile(np.arange(2 * n + 1) * study.dt / 2)
+        _ROAD_CACHE[key] = study.make_road(realisation).profile(np.arange(2 * n + 1) * study.dt / 2)
     return _ROAD_CACHE[key]
 
 
@@ -340,10 +349,19 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
             reason[r] = (f"dt = {study.dt:g} s is beyond the scheme's stable range for this "
                          "vehicle and damper")  # fmt: skip
     todo = [r for r in range(hi - lo) if status[r] == STATUS_OK]
+    realisation = np.arange(lo, hi) % study.road_seeds
     nominal_car, nominal_damper = QuarterCar(), default_damper()
-    options = {"voltage": study.voltage, "road": study.make_road(), "duration": study.duration}
-    ctrl = CONTROLLERS.build(ControllerSetup(controller, nominal_car, nominal_damper, study.dt,
-                                             options))  # fmt: skip
+    built: dict = {}
+
+    def controller_for(k: int):  # a preview controller is built for its road
+        if k not in built:
+            options = {"voltage": study.voltage, "road": study.make_road(k),
+                       "duration": study.duration}  # fmt: skip
+            setup = ControllerSetup(controller, nominal_car, nominal_damper, study.dt, options)
+            built[k] = CONTROLLERS.build(setup)
+        return built[k]
+
+    controller_for(int(realisation[0]))  # a controller that cannot be built fails the chunk
     batchable = controller in BATCH_CONTROLLERS and all(
         getattr(plants[r][1], "coil_tau", 0.0) == 0.0 for r in todo
     )
@@ -354,28 +372,33 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
                                   **{k: getattr(plants[r][1], k) for k in _DAMPER_KEYS},
                                   controller=code, voltage=volt) for r in todo])  # fmt: skip
         steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
-        res = run_batch(rows, _road_samples(study), study.dt, steps, parallel=parallel)
+        used = sorted({int(realisation[r]) for r in todo})
+        roads = np.array([_road_samples(study, k) for k in used])
+        which = np.array([used.index(int(realisation[r])) for r in todo])
+        res = run_batch(rows, roads, study.dt, steps, parallel=parallel, road_of_run=which)
         for q, r in enumerate(todo):
             indices[r] = res.indices[q]
             if res.outcome[q] != 0:
                 status[r] = Outcome(int(res.outcome[q])).name.lower()
                 reason[r] = res.reason(q)
     else:
-        road = options["road"]
+        half = study.duration / 2  # record next to nothing
+        record_dt = half if _multiple(half, study.dt) else None
         for r in todo:
             car, damper = plants[r]
+            k = int(realisation[r])
             try:
-                out = simulate(road, ctrl, duration=study.duration, dt=study.dt, vehicle=car,
-                               damper=damper, windows=windows, record_dt=study.duration / 2
-                               if _multiple(study.duration / 2, study.dt) else None,
-                               max_samples=3)  # fmt: skip
+                out = simulate(study.make_road(k), controller_for(k), duration=study.duration,
+                               dt=study.dt, vehicle=car, damper=damper, windows=windows,
+                               record_dt=record_dt, max_samples=3)  # fmt: skip
             except SimulationError as exc:
                 status[r] = exc.outcome.name.lower()
                 reason[r] = str(exc)
                 continue
             for w, name in enumerate(windows):
                 indices[r, w] = [out.indices[name][j] for j in INDEX_NAMES]
-    cols: dict[str, list] = {"run": list(range(lo, hi)), "controller": [controller] * (hi - lo)}
+    cols: dict[str, list] = {"run": list(range(lo, hi)), "controller": [controller] * (hi - lo),
+                             "road_seed": [study.seed + int(k) for k in realisation]}  # fmt: skip
     for name, values in study.draws().items():
         cols[name] = [float(x) for x in values[lo:hi]]
     cols["status"], cols["reason"] = status, reason
@@ -425,6 +448,12 @@ def _prepare(study: Study, out: Path, resume: bool) -> None:
             held = json.loads(marker.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError) as exc:
             raise InputError(f"--out {out}: cannot read {STUDY_FILE} ({exc})") from None
+        from . import __version__
+
+        if held.get("semiactive") != __version__:
+            raise InputError(f"--out {out}: was written by semiactive {held.get('semiactive')}, "
+                             f"this is {__version__}; finish it with that version or choose a "
+                             "new folder")  # fmt: skip
         if held.get("study") != study.to_dict():
             raise InputError(f"--out {out}: holds a different study; choose a new folder "
                              "(nothing was changed)")  # fmt: skip
@@ -438,7 +467,10 @@ def _prepare(study: Study, out: Path, resume: bool) -> None:
     if resume:
         raise InputError(f"--resume: {out} holds no sweep to resume (no {STUDY_FILE})")
     (out / CHUNK_DIR).mkdir(parents=True, exist_ok=True)
-    write_json_atomic(marker, {"study": study.to_dict(), "fingerprint": study.fingerprint()})
+    from . import __version__
+
+    write_json_atomic(marker, {"study": study.to_dict(), "fingerprint": study.fingerprint(),
+                               "semiactive": __version__})  # fmt: skip
 
 
 @dataclass
@@ -617,15 +649,59 @@ def _fmt(v) -> str:
 
 
 def summary_markdown(rows: list[dict], study: Study) -> str:
-    head = ["controller", "index", "n ok", "failed", "mean", "p5", "p50", "p95", "P(beats passive)"]
-    keys = ["controller", "index", "n_ok", "n_failed", "mean", "p5", "p50", "p95",
-            "p_beats_passive"]  # fmt: skip
+    """The summary as one table per window: a row per index, a column per controller with the
+    median and the 5th-95th percentiles, then P(beats passive) per controller."""
+    by = {(r["controller"], r["index"]): r for r in rows}
+    others = [c for c in study.controllers if c != "passive"] if "passive" in study.controllers \
+        else []  # fmt: skip
     lines = [f"Study: {study.runs} vehicles x {len(study.controllers)} controllers on road "
-             f"{study.road!r}, {study.duration} s at dt = {study.dt} s, seed {study.seed}.", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]  # fmt: skip
-    for r in rows:
-        lines.append("| " + " | ".join(_fmt(r[k]) for k in keys) + " |")
+             f"{study.road!r}, {study.duration} s at dt = {study.dt} s, seed {study.seed}. "
+             "Cells: median (5th - 95th percentile) over the successful runs; P: the fraction "
+             "of vehicles on which the index is below passive's. J1-J3 are ratios to the "
+             "road's RMS, J4 in m/s², J5 the peak force over the weight, J6 in V.", ""]  # fmt: skip
+    for w in study.windows():
+        head = ["index", *study.controllers, *(f"P({c} < passive)" for c in others)]
+        lines += [f"**{w}**", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for j in INDEX_NAMES:
+            cells = [j]
+            for c in study.controllers:
+                r = by[(c, f"{w}.{j}")]
+                cells.append("–" if r["p50"] is None else
+                             f"{r['p50']:.4g} ({r['p5']:.4g} - {r['p95']:.4g})")  # fmt: skip
+            cells += [_fmt(by[(c, f"{w}.{j}")]["p_beats_passive"]) for c in others]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    failed = {c: by[(c, study.index_columns()[0])]["n_failed"] for c in study.controllers}
+    lines.append("Failed runs: " + ", ".join(f"{c} {n}" for c, n in failed.items()) + ".")
     return "\n".join(lines) + "\n"
+
+
+def _md_tables_html(md: str) -> str:
+    """The markdown of :func:`summary_markdown` as HTML (paragraphs and tables)."""
+    import html
+
+    out, rows = [], []
+
+    def flush():
+        if rows:
+            cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows]
+            body = "".join("<tr>" + "".join(f"<{t}>{html.escape(c)}</{t}>" for c in r) + "</tr>"
+                           for t, r in zip(["th"] + ["td"] * (len(cells) - 1), cells,
+                                           strict=True))  # fmt: skip
+            out.append(f"<table>{body}</table>")
+            rows.clear()
+
+    for line in md.splitlines():
+        if line.startswith("|"):
+            if "---" not in line:
+                rows.append(line)
+            continue
+        flush()
+        if line.strip():
+            text = html.escape(line.strip("*"))
+            out.append(f"<h3>{text}</h3>" if line.startswith("**") else f"<p>{text}</p>")
+    flush()
+    return "".join(out)
 
 
 def _boxplots(table, study: Study) -> dict[str, bytes]:
@@ -680,10 +756,7 @@ def _report_html(study: Study, md: str, pngs: dict[str, bytes], failures: list[s
     vary = "".join(f"<tr><td>{html.escape(k)}</td><td>{d}</td><td>{a:.6g}</td><td>{b:.6g}</td>"
                    "</tr>" for k, (d, a, b) in study.vary.items()) or (
         "<tr><td colspan=4>nothing varied</td></tr>")  # fmt: skip
-    rows = [line for line in md.splitlines() if line.startswith("| ") and "---" not in line]
-    table = "".join("<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>"
-                                     for c in r.strip("|").split("|")) + "</tr>"
-                    for r in rows)  # fmt: skip
+    table = _md_tables_html(md)
     figs = "".join(f"<figure><img src='data:image/png;base64,{base64.b64encode(b).decode()}'>"
                    f"<figcaption>{html.escape(n)}: J1-J6 in window "
                    f"{html.escape(n[4:-4])!r}; J1-J3 are RMS ratios to the road's RMS "
@@ -699,8 +772,7 @@ font-size:13px}}td{{border:1px solid #ccc;padding:2px 6px}}img{{max-width:100%}}
 the nominal car and damper and drives every drawn vehicle.</p>
 <h2>Varied parameters (SI units)</h2><table><tr><td>parameter</td><td>distribution</td>
 <td>low / mean</td><td>high / std</td></tr>{vary}</table>
-<h2>Summary</h2><p>Over the successful runs; P(beats passive): the fraction of vehicles on which
-the index is below passive's.</p><table>{table}</table>
+<h2>Summary</h2>{table}
 <h2>Failed runs</h2><ul>{fail}</ul>
 <h2>Distributions</h2>{figs}</body></html>"""
 
