@@ -13,3 +13,14 @@ class SlowPassive(Passive):
     def from_setup(cls, setup):
         time.sleep(0.3)
         return cls()
+
+
+class BrokenPassive(Passive):
+    """A user's controller whose builder fails (a bug of theirs): its chunks fail, not the
+    sweep."""
+
+    name = "broken-passive"
+
+    @classmethod
+    def from_setup(cls, setup):
+        raise RuntimeError("a bug in the user's controller")

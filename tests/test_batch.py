@@ -76,3 +76,31 @@ def test_several_roads_in_one_call_equal_one_road_at_a_time():
     assert not np.allclose(both.indices[0], both.indices[2])  # one law, two roads
     with pytest.raises(ValueError, match="road_of_run"):
         run_batch(rows, roads, dt, {"all": (0, n)})
+
+
+def test_batch_matches_the_numpy_twin_of_the_scheme():
+    """The batch kernel against the obvious NumPy implementation of the engine's split scheme
+    (tests/naive.py), at two held voltages: J1-J3 from the twin's coordinates (trapezoid)."""
+    from scipy.integrate import trapezoid
+
+    from naive import lugre_force, lugre_update, split_scheme
+
+    car, d = QuarterCar(m2=380.0, c=500.0), default_damper()
+    p = d.as_array()
+    dt, n = 1e-4, 3000
+    road = PaperRoad(seed=5)
+    t_half = np.arange(2 * n + 1) * dt / 2
+    samples = road.profile(t_half)
+    rows = np.array([_row(car, d, CONSTANT, v) for v in (0.0, 4.0)])
+    res = run_batch(rows, samples, dt, {"all": (0, n)})
+    for i, v in enumerate((0.0, 4.0)):
+        q = split_scheme(car.matrices(), [lambda s, x, xd, v: lugre_force(p, s[0], xd, v)],
+                         [lambda s, x, xd, v, h: lugre_update(p, s, x, xd, v, h)], [[0.0]],
+                         lambda t: road.profile(np.array([t])), [v], dt, n)  # fmt: skip
+        x1, x2, dd = q[:, 0], q[:, 1], samples[::2]
+
+        def rms(y):
+            return np.sqrt(trapezoid(y**2, dx=dt))
+
+        twin = [rms(x2) / rms(dd), rms(x2 - x1) / rms(dd), rms(x1) / rms(dd)]
+        assert res.indices[i, 0, :3] == pytest.approx(twin, rel=1e-9), v

@@ -125,7 +125,8 @@ def test_the_table_summary_and_report(inline_small):
     assert sky["p_beats_passive"] == pytest.approx(np.mean(mine < passive))
     assert next(r for r in rows if r["controller"] == "passive")["p_beats_passive"] is None
     html = (out / "report.html").read_text()
-    assert "data:image/png;base64" in html and "m2" in html and "P(beats passive)" in html
+    assert "data:image/png;base64" in html and "<td>m2</td>" in html
+    assert "<th>P(skyhook &lt; passive)</th>" in html and "{" not in html.split("<body>")[1]
     assert (out / "box_all.png").stat().st_size > 10_000
     md = (out / "summary.md").read_text()
     assert "P(skyhook-onoff < passive)" in md and "**all**" in md
@@ -163,8 +164,15 @@ def test_an_existing_cluster_and_a_killed_worker(tmp_path, inline_small, monkeyp
 
         rep = run_sweep(slow, tmp_path / "out", scheduler=cluster.scheduler_address,
                         progress=kill_when_started)  # fmt: skip
+        broken = replace(slow, controllers=("passive", "slow_controller:BrokenPassive"))
+        bad = run_sweep(broken, tmp_path / "bad", scheduler=cluster.scheduler_address)
     assert done and rep.failed == {}
     assert _table(tmp_path / "out").equals(_table(ref))
+    # the broken controller's chunks failed with its reason; the others are kept
+    assert sorted(bad.failed) == list(range(8, 16)) and bad.files == []
+    assert all("a bug in the user's controller" in why for why in bad.failed.values())
+    assert len(list((tmp_path / "bad" / "chunks").glob("chunk-*.parquet"))) == 8
+    assert not (tmp_path / "bad" / "results.parquet").exists()
 
 
 def test_failed_runs_are_rows_with_their_reason(tmp_path):

@@ -550,6 +550,8 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         chunk failed (``--resume`` runs the failed ones again).
     """
     _need("pyarrow")
+    if scheduler != "inline":
+        _need("distributed")
     out = Path(out)
     _prepare(study, out, resume)
     tasks = study.chunks()
@@ -585,8 +587,11 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
                 if fut.status == "finished":
                     _write_chunk(_chunk_path(out, i), fut.result())
                     done += sizes[i]
+                elif fut.status == "error":
+                    exc = fut.exception()
+                    failed[i] = f"{type(exc).__name__}: {exc}".replace("\n", " ")
                 else:
-                    failed[i] = f"{type(fut.exception()).__name__}: {fut.exception()}"
+                    failed[i] = f"the task was {fut.status}"
                 if progress:
                     progress(done, total, resumed)
         finally:
