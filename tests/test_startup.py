@@ -73,12 +73,18 @@ def test_importing_the_package_and_the_cli_imports_nothing_heavy(tmp_path):
         ["mismatch", "--seed", "-1"],
         ["mismatch", "--controllers", "passive,nope"],
         ["identify", "--dataset", "utfsm", "--model", "spring", "--out", "p.toml"],
+        ["sweep", "--help"],
+        ["sweep", "missing.toml", "--out", "o"],
+        ["sweep", "bad.csv", "--out", "o"],
+        ["sweep", "study.toml", "--out", "o", "--scheduler", "nowhere"],
+        ["sweep", "study.toml", "--out", "o", "--workers", "0"],
     ],
     ids=lambda a: " ".join(a),
 )
 def test_help_and_bad_input_never_load_the_heavy_libraries(tmp_path, argv):
     (tmp_path / "bad.csv").write_text("t,d\n0,0\n1,nan\n")
     (tmp_path / "afile.txt").write_text("x")
+    (tmp_path / "study.toml").write_text("[sweep]\nruns = 3\n")
     code, heavy, err = imported(argv, tmp_path)
     assert code in (0, 2), err
     assert heavy == [], f"{argv} imported {heavy}"

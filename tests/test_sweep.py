@@ -202,6 +202,14 @@ def test_failed_runs_are_rows_with_their_reason(tmp_path):
     assert "| J1 |" in md and "P(skyhook < passive)" in md and "Failed runs: passive" in md
 
 
+@pytest.mark.parametrize("extra", [["--scheduler", "nowhere"], ["--workers", "0"],
+                                   ["--scheduler", "tcp://127.0.0.1:1"]])  # fmt: skip
+def test_bad_options_exit_2_and_write_nothing(tmp_path, capsys, extra):
+    p = _study(tmp_path, SMALL)
+    assert main(["sweep", str(p), "--out", str(tmp_path / "out"), *extra]) == 2
+    assert extra[-1] in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
 def test_the_folder_is_never_overwritten(tmp_path, inline_small):
     study, _ = inline_small
     (tmp_path / "mine").mkdir()

@@ -810,10 +810,13 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
     vehicles; one row per run in results.parquet, the summary, box plots and report.html."""
     import os
 
-    from .sweep import Study, run_sweep
+    from .sweep import Study, check_scheduler, run_sweep
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
+    if scheduler == "local":
+        scheduler = None
+    check_scheduler(scheduler)
     study = Study.from_toml(study_file)
     where = "in this process" if scheduler == "inline" else (
         f"on {scheduler}" if scheduler else
@@ -822,8 +825,8 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
           f"{len(study.chunks())} chunks, {where} ...")  # fmt: skip
     bar = _SweepProgress()
     try:
-        rep = run_sweep(study, out_dir, scheduler=None if scheduler == "local" else scheduler,
-                        workers=workers, resume=resume, progress=bar)  # fmt: skip
+        rep = run_sweep(study, out_dir, scheduler=scheduler, workers=workers, resume=resume,
+                        progress=bar)  # fmt: skip
     finally:
         bar.close()
     if rep.failed:

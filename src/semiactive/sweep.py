@@ -59,6 +59,7 @@ from .metrics import INDEX_NAMES
 
 __all__ = [
     "DISTRIBUTIONS",
+    "check_scheduler",
     "BATCH_CONTROLLERS",
     "Study",
     "SweepReport",
@@ -435,9 +436,18 @@ def _write_chunk(path: Path, cols: dict) -> None:
         pq.write_table(pa.table(cols), tmp)
 
 
-def _prepare(study: Study, out: Path, resume: bool) -> None:
-    """Create ``out`` for ``study``, or check that it holds this study when resuming; never
-    overwrite another study or files semiactive did not write."""
+def check_scheduler(scheduler: str | None) -> None:
+    """:class:`InputError` unless ``scheduler`` is None, ``"inline"`` or a Dask address."""
+    if scheduler not in (None, "inline") and not str(scheduler).startswith(
+        ("tcp://", "tls://", "ucx://", "inproc://")
+    ):
+        raise InputError(f"--scheduler {scheduler}: give tcp://HOST:PORT, 'local' or 'inline'")
+
+
+def _prepare(study: Study, out: Path, resume: bool, create: bool) -> None:
+    """Check that ``out`` can hold ``study`` (a new or empty folder; or this study's when
+    resuming), and with ``create`` make it; never overwrite another study or files semiactive
+    did not write."""
     from .io import write_json_atomic
 
     marker = out / STUDY_FILE
@@ -466,6 +476,8 @@ def _prepare(study: Study, out: Path, resume: bool) -> None:
                          "choose a new folder or empty it")  # fmt: skip
     if resume:
         raise InputError(f"--resume: {out} holds no sweep to resume (no {STUDY_FILE})")
+    if not create:
+        return
     (out / CHUNK_DIR).mkdir(parents=True, exist_ok=True)
     from . import __version__
 
@@ -516,10 +528,8 @@ def _client(scheduler: str | None, workers: int):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=40)  # fmt: skip
         return Client(cluster), cluster
-    if not scheduler.startswith(("tcp://", "tls://", "ucx://", "inproc://")):
-        raise InputError(f"--scheduler {scheduler}: give tcp://HOST:PORT, 'local' or 'inline'")
     try:
-        return Client(scheduler, timeout=20), None
+        return Client(scheduler, timeout=10), None
     except OSError as exc:
         raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
 
@@ -552,8 +562,9 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
     _need("pyarrow")
     if scheduler != "inline":
         _need("distributed")
+    check_scheduler(scheduler)
     out = Path(out)
-    _prepare(study, out, resume)
+    _prepare(study, out, resume, create=False)
     tasks = study.chunks()
     sizes = [b - a for _, a, b in tasks]
     total = sum(sizes)
@@ -567,6 +578,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         progress(done, total, resumed)
     sj = study.to_dict()
     if scheduler == "inline":
+        _prepare(study, out, resume, create=True)
         for i in pending:
             c, a, b = tasks[i]
             _write_chunk(_chunk_path(out, i), run_chunk(sj, c, a, b, parallel=True))
@@ -578,6 +590,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         try:
             from distributed import as_completed
 
+            _prepare(study, out, resume, create=True)  # the folder once the cluster answers
             client.register_plugin(_worker_plugin())
             futures = {client.submit(run_chunk, sj, *tasks[i], pure=False,
                                      key=f"semiactive-{study.fingerprint()}-{i}"): i
@@ -598,6 +611,8 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
             client.close()
             if cluster is not None:
                 cluster.close()
+    else:
+        _prepare(study, out, resume, create=True)
     files: list[str] = []
     if not failed:
         files = _finish(study, out)
