@@ -416,7 +416,7 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
     if params.ndim != 2 or params.shape[1] != RUN.size:
         raise ValueError(f"params must have shape (runs, {RUN.size}), got {params.shape}")
     roads = np.atleast_2d(np.asarray(road_samples, dtype=float))
-    if road_samples.ndim == 1:
+    if np.ndim(road_samples) == 1:
         road_of_run = np.zeros(params.shape[0], dtype=np.int64)
     if road_of_run is None or np.shape(road_of_run) != (params.shape[0],):
         raise ValueError("several roads need road_of_run, one road index per run")
