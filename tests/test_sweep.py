@@ -17,7 +17,8 @@ from semiactive.cli import main
 from semiactive.controllers import Passive
 from semiactive.laws import SkyhookOnOff
 from semiactive.metrics import INDEX_NAMES
-from semiactive.sweep import Study, run_sweep, summarize
+from semiactive.sweep import Study, run_sweep
+from semiactive.sweep_report import summarize
 
 HERE = Path(__file__).parent
 
