@@ -525,18 +525,16 @@ def largest_stable_step(vehicle: Vehicle, dampers: tuple) -> tuple[float, float]
     a LuGre damper's saturation keeps the run bounded but wrong (J1 four times too large), so
     the step is refused rather than left to the divergence checks.
     """
-    M, C, K, H, _ = vehicle.matrices()
-    lin = tuple(np.array(c) for c in zip(*(d.linearization() for d in dampers), strict=True))
+    Minv, C, K, H, lin = _linearised(vehicle, dampers)
     kw, kx, cd = lin
     keff = K + H @ np.diag(kw + kx) @ H.T
     ceff = C + H @ np.diag(cd) @ H.T
-    n = M.shape[0]
-    Minv = np.linalg.inv(M)
+    n = Minv.shape[0]
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ keff, -Minv @ ceff]])
     rate = float(np.max(np.abs(np.linalg.eigvals(A))))
 
     def stable(h):
-        return step_is_stable(vehicle, dampers, h)
+        return _stable(Minv, C, K, H, lin, h)
 
     grid = np.geomspace(0.02, 4.0, 60) / rate
     lo = 0.0
@@ -557,9 +555,20 @@ def step_is_stable(vehicle: Vehicle, dampers: tuple, dt: float) -> bool:
     """Whether the engine's scheme is stable at step ``dt`` [s] on ``vehicle`` with
     ``dampers`` (one eigenvalue check of the linearised step, :func:`largest_stable_step`'s
     criterion; about 100 times cheaper than finding the largest stable step)."""
+    return _stable(*_linearised(vehicle, dampers), dt)
+
+
+def _linearised(vehicle: Vehicle, dampers: tuple) -> tuple:
+    """``(M^-1, C, K, H, lin)`` of the vehicle with its dampers linearised (see
+    :func:`_split_step_matrix`)."""
     M, C, K, H, _ = vehicle.matrices()
     lin = tuple(np.array(c) for c in zip(*(d.linearization() for d in dampers), strict=True))
-    step = _split_step_matrix(np.linalg.inv(M), C, K, H, lin, dt)
+    return np.linalg.inv(M), C, K, H, lin
+
+
+def _stable(Minv, C, K, H, lin, h: float) -> bool:
+    """The stability criterion: the linearised step's spectral radius is at most 1."""
+    step = _split_step_matrix(Minv, C, K, H, lin, h)
     return bool(np.max(np.abs(np.linalg.eigvals(step))) <= 1.0 + 1e-9)
 
 
