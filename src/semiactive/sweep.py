@@ -301,13 +301,12 @@ def _road_samples(study: Study, realisation: int) -> np.ndarray:
     return _ROAD_CACHE[key]
 
 
-def _plants(study: Study, lo: int, hi: int):
-    """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1``."""
+def _plants(draws: dict[str, np.ndarray], lo: int, hi: int):
+    """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1`` of the study's ``draws``."""
     from .dampers import default_damper
     from .vehicles import QuarterCar
 
     car_names, _ = _parameter_names()
-    draws = study.draws()
     base = default_damper()
     out = []
     for i in range(lo, hi):
@@ -341,7 +340,8 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     status = [STATUS_OK] * (hi - lo)
     reason = [""] * (hi - lo)
     indices = np.full((hi - lo, nw, len(INDEX_NAMES)), np.nan)
-    plants = _plants(study, lo, hi)
+    draws = study.draws()
+    plants = _plants(draws, lo, hi)
     for r, p in enumerate(plants):
         if isinstance(p, InputError):
             status[r], reason[r] = "invalid", str(p)
@@ -400,7 +400,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
                 indices[r, w] = [out.indices[name][j] for j in INDEX_NAMES]
     cols: dict[str, list] = {"run": list(range(lo, hi)), "controller": [controller] * (hi - lo),
                              "road_seed": [study.seed + int(k) for k in realisation]}  # fmt: skip
-    for name, values in study.draws().items():
+    for name, values in draws.items():
         cols[name] = [float(x) for x in values[lo:hi]]
     cols["status"], cols["reason"] = status, reason
     flat = indices.reshape(hi - lo, -1)
@@ -592,9 +592,9 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
 
             _prepare(study, out, resume, create=True)  # the folder once the cluster answers
             client.register_plugin(_worker_plugin())
+            tag = study.fingerprint()
             futures = {client.submit(run_chunk, sj, *tasks[i], pure=False,
-                                     key=f"semiactive-{study.fingerprint()}-{i}"): i
-                       for i in pending}  # fmt: skip
+                                     key=f"semiactive-{tag}-{i}"): i for i in pending}  # fmt: skip
             for fut in as_completed(futures):
                 i = futures[fut]
                 if fut.status == "finished":
