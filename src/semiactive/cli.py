@@ -43,6 +43,21 @@ def _echo(msg: str) -> None:
     click.echo(msg, err=True)
 
 
+def _tqdm_bar(stream, **kw):
+    """A tqdm bar on the terminal ``stream``, sized to it (80 x 24 when it reports no size, as
+    some pseudo-terminals do)."""
+    import os
+
+    from tqdm import tqdm
+
+    try:
+        size = os.get_terminal_size(stream.fileno())
+    except (OSError, AttributeError, ValueError):
+        size = os.terminal_size((0, 0))
+    size = {"dynamic_ncols": True} if min(size) > 0 else {"ncols": 80, "nrows": 24}
+    return tqdm(file=stream, **kw, **size)
+
+
 class _Progress:
     """A progress bar on stderr (tqdm) for runs that take longer than about two seconds, and
     only when stderr is a terminal; ``__call__(done, total)`` is the engine's callback."""
@@ -62,17 +77,8 @@ class _Progress:
             isatty = getattr(self.stream, "isatty", lambda: False)()
             if not isatty or done >= total or elapsed / done * total < self.min_seconds:
                 return
-            import os
-
-            from tqdm import tqdm
-
-            try:  # a terminal that reports no size (some pseudo-terminals): 80 x 24
-                size = os.get_terminal_size(self.stream.fileno())
-            except (OSError, AttributeError, ValueError):
-                size = os.terminal_size((0, 0))
-            size = {"dynamic_ncols": True} if min(size) > 0 else {"ncols": 80, "nrows": 24}
-            self.bar = tqdm(total=total, desc=self.label, unit="step", unit_scale=True,
-                            file=self.stream, leave=False, **size)  # fmt: skip
+            self.bar = _tqdm_bar(self.stream, total=total, desc=self.label, unit="step",
+                                 unit_scale=True, leave=False)  # fmt: skip
         self.bar.update(done - self.bar.n)
 
     def close(self) -> None:
@@ -767,10 +773,8 @@ class _SweepProgress:
         now = time.perf_counter() - self.t0
         if getattr(sys.stderr, "isatty", lambda: False)():
             if self.bar is None:
-                from tqdm import tqdm
-
-                self.bar = tqdm(total=total, initial=done, desc="sweep", unit="run",
-                                file=sys.stderr, dynamic_ncols=True)  # fmt: skip
+                self.bar = _tqdm_bar(sys.stderr, total=total, initial=done, desc="sweep",
+                                     unit="run")  # fmt: skip
             self.bar.update(done - self.bar.n)
             return
         new = done - resumed
