@@ -59,7 +59,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from .controllers import (
     M_D,
@@ -75,6 +74,7 @@ from .controllers import (
 from .damper_kernels import z_relax
 from .dampers import ModifiedLuGre
 from .errors import InputError, check_positive
+from .jit import njit_cached
 from .layout import Layout
 from .roads import PaperRoad
 from .vehicles import QuarterCar
@@ -346,7 +346,7 @@ class AdaptiveController(Controller):
 
 
 # -- compiled kernel --------------------------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _filters_update(dt, meas, p, s):
     """First-order filters ``F = lf/(s + lf)`` of x1', x2', x1, x2, d and f_meas (exact ZOH)."""
     ef = np.exp(-p[_LF] * dt)
@@ -355,7 +355,7 @@ def _filters_update(dt, meas, p, s):
                                                                 M_F)[i]]  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _rls_row(s, pofs, base, w0, w1, w2, w3, w4, target, p):
     """One recursive-least-squares update of 5 estimates ``s[base:base+5]`` from the row
     ``w . est = target``, in coordinates normalised by the initial estimates (scales in p)."""
@@ -383,7 +383,7 @@ def _rls_row(s, pofs, base, w0, w1, w2, w3, w4, target, p):
             s[pofs + 5 * i + j] -= pw[i] * pw[j] / den
 
 
-@njit(cache=True)
+@njit_cached()
 def _composite_update(dt, meas, p, s, zh, v_prev, xd, axd):
     """Prediction-error (RLS) terms of the composite law, from the damper's load cell."""
     lf = p[_LF]
@@ -399,7 +399,7 @@ def _composite_update(dt, meas, p, s, zh, v_prev, xd, axd):
     _filters_update(dt, meas, p, s)
 
 
-@njit(cache=True)
+@njit_cached()
 def adaptive_law(meas, p, s, clip):
     """Control law (10)-(13) and the right-hand sides of the adaptation laws (22) and filters
     (24) at one instant (no integration: the kernel and the Lyapunov tests share this).

@@ -17,9 +17,10 @@ cores with ``prange``. ``exp`` has no SIMD form in numba, so the ``z`` half step
 polynomial of degree 15 wherever every lane's exponent is at most :data:`EXP_POLY_MAX` (error
 below 1e-18) and ``math.exp`` otherwise.
 
-A run that leaves its bounds (a non-finite state, a stroke or tyre deflection beyond 1 m, a
-velocity beyond 50 m/s; checked every :data:`~semiactive.engine.CHECK_EVERY` steps like the
-engine) gets its :class:`~semiactive.errors.Outcome` and the time; its indices are NaN.
+A run that leaves its bounds (a non-finite state, a velocity beyond 50 m/s, a stroke or tyre
+deflection beyond 1 m; checked every :data:`~semiactive.engine.CHECK_EVERY` steps like the
+engine) gets its :class:`~semiactive.errors.Outcome`, classified and described as the engine
+does (:mod:`semiactive.failures`), and the time; its indices are NaN.
 """
 
 from __future__ import annotations
@@ -32,15 +33,12 @@ from numba import njit, prange
 
 from .engine import CHECK_EVERY
 from .errors import Outcome
-from .jit import FASTMATH
+from .failures import ST_INDEX, ST_OUTCOME, ST_STEP, ST_VALUE, STATUS, classify_state
+from .failures import describe_failure
+from .jit import FASTMATH, njit_cached, stack_like
 from .layout import Layout
 from .metrics import INDEX_NAMES
-from .vehicles import (
-    GRAVITY,
-    LINEAR_VELOCITY_BOUND,
-    STROKE_BOUND,
-    TYRE_DEFLECTION_BOUND,
-)
+from .vehicles import GRAVITY, LINEAR_VELOCITY_BOUND, QuarterCar
 
 __all__ = [
     "RUN",
@@ -70,11 +68,11 @@ EXP_POLY_MAX = 0.5
 
 LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, sky=1, s1a0=1,
                    za=1, im1=1, im2=1, a0h=1, iw=1, x1=1, x2=1, u1=1, u2=1, z=1, v=1, arg=1,
-                   dec=1, status=1, step=1, e=6, ch=6)  # fmt: skip
+                   dec=1, status=1, step=1, where=1, value=1, e=6, ch=6)  # fmt: skip
 """Rows of a block's work vector, each :data:`LANES` long: the run's constants (``s1a0 =
 sigma_1 a0``, ``za = 1/a0``, ``im = 1/m``, ``a0h = a0 dt/2``, ``iw = 1/weight``), its state
-``x1, x2, x1', x2', z``, this step's voltage, the ``z`` decay's exponent and value, the outcome
-and its step, the six per-run index channels summed over the current segment (``e``) and
+``x1, x2, x1', x2', z``, this step's voltage, the ``z`` decay's exponent and value, the run's
+:data:`~semiactive.failures.STATUS` (outcome, step, index, value), the six per-run index channels summed over the current segment (``e``) and
 their values at this step (``ch``): x2^2, stroke^2, x1^2, x2''^2, v^2, max |f|/weight."""
 _NW = LANE_ROWS.size * LANES
 _R = {k: LANE_ROWS.offset(k) * LANES for k in LANE_ROWS.sizes}
@@ -85,7 +83,8 @@ _VC, _SKY, _S1A0, _ZA, _IM1, _IM2, _A0H, _IW = (
 )
 _X1, _X2, _U1, _U2, _Z, _V, _ARG, _DEC = (_R[k] for k in ("x1", "x2", "u1", "u2", "z", "v",
                                                           "arg", "dec"))  # fmt: skip
-_ST, _STK, _E, _CH = _R["status"], _R["step"], _R["e"], _R["ch"]
+_ST, _STK, _SIX, _SVAL = _R["status"], _R["step"], _R["where"], _R["value"]
+_E, _CH = _R["e"], _R["ch"]
 _E0, _E1, _E2, _E3, _E4, _E5 = (_E + i * LANES for i in range(6))
 _C0, _C1, _C2, _C3, _C4, _C5 = (_CH + i * LANES for i in range(6))
 _NC = 8
@@ -159,7 +158,7 @@ def _z_half_step(w, j, u1, u2, z):
     return zs + (z - zs) * dec
 
 
-@njit(cache=True, **_KW)
+@njit_cached(**_KW)
 def _load(p, w, hh):
     """The block's constants from its :data:`RUN` rows ``p`` (fewer than LANES rows: the rest
     are copies of the last)."""
@@ -176,26 +175,25 @@ def _load(p, w, hh):
         w[_A0H + j], w[_IW + j] = a0 * hh, 1.0 / ((r[_P_M1] + r[_P_M2]) * GRAVITY)
 
 
-@njit(cache=True, **_KW)
+@njit_cached(**_KW)
 def _check(w, d, k):
-    """The engine's state checks for every lane not yet failed (outcome codes of
-    :class:`~semiactive.errors.Outcome`)."""
+    """The engine's state checks for every lane not yet failed, classified as the engine does
+    (:func:`~semiactive.failures.classify_state`)."""
+    q, u = stack_like((0.0, 0.0)), stack_like((0.0, 0.0))
+    stroke, tyre = stack_like((0.0,)), stack_like((0.0,))
+    vel_max = stack_like((0.0, 0.0))
+    vel_max[0], vel_max[1] = LINEAR_VELOCITY_BOUND, LINEAR_VELOCITY_BOUND
     for j in range(LANES):
-        x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
-        code = 0.0
-        if not abs(x1 - d) <= TYRE_DEFLECTION_BOUND:
-            code = 2.0
-        if not abs(x2 - x1) <= STROKE_BOUND:
-            code = 1.0
-        if not (abs(u1) <= LINEAR_VELOCITY_BOUND and abs(u2) <= LINEAR_VELOCITY_BOUND):
-            code = 3.0
-        if not (np.isfinite(x1) and np.isfinite(x2) and np.isfinite(u1) and np.isfinite(u2)):
-            code = 4.0
-        if w[_ST + j] == 0.0 and code != 0.0:
-            w[_ST + j], w[_STK + j] = code, k
+        if w[_ST + j] != Outcome.SUCCESS.value:
+            continue
+        q[0], q[1], u[0], u[1] = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
+        stroke[0], tyre[0] = q[1] - q[0], q[0] - d
+        code, where, value = classify_state(q, u, stroke, tyre, vel_max)
+        if code != Outcome.SUCCESS.value:
+            w[_ST + j], w[_STK + j], w[_SIX + j], w[_SVAL + j] = code, k, where, value
 
 
-@njit(cache=True, **_KW)
+@njit_cached(**_KW)
 def _close(seg, cur, ed, cnt, w):
     """Store the current segment's sums."""
     for j in range(LANES):
@@ -205,12 +203,13 @@ def _close(seg, cur, ed, cnt, w):
             seg[cur, _CHANNEL[c], j] = w[_E + c * LANES + j]
 
 
-@njit(cache=True, **_KW)
+@njit_cached(**_KW)
 def _block(p, road, dt, n, bnd, wi, out, status):
     """Up to :data:`LANES` runs (rows ``p``) of ``n`` steps on ``road`` (samples at half steps).
 
     ``bnd`` = the sorted window-boundary steps, ``wi[w] = (i0, i1)`` window ``w``'s first and
-    last boundary; ``out[j, w] = J1..J6``; ``status[j] = (outcome, step)``. Per step the index
+    last boundary; ``out[j, w] = J1..J6``; ``status[j]`` = run ``j``'s
+    :data:`~semiactive.failures.STATUS`. Per step the index
     channels are summed into the segment between two boundaries and kept at each boundary
     step: a window's sums are its segments' plus its last step's, and its trapezoid norms
     subtract half of its two end steps (as the engine's ``_window_indices``).
@@ -295,7 +294,8 @@ def _block(p, road, dt, n, bnd, wi, out, status):
             w[_Z + j] = _z_half_step(w, j, w[_U1 + j], w[_U2 + j], w[_Z + j])
     tot = np.zeros(_NC)
     for j in range(p.shape[0]):
-        status[j, 0], status[j, 1] = w[_ST + j], w[_STK + j]
+        status[j, ST_OUTCOME], status[j, ST_STEP] = w[_ST + j], w[_STK + j]
+        status[j, ST_INDEX], status[j, ST_VALUE] = w[_SIX + j], w[_SVAL + j]
         for iw in range(wi.shape[0]):
             i0, i1 = wi[iw, 0], wi[iw, 1]
             for c in range(_NC):
@@ -315,18 +315,18 @@ def _block(p, road, dt, n, bnd, wi, out, status):
             out[j, iw, 5] = math.sqrt(tot[5] / tot[_CNT])
 
 
-@njit(parallel=True, cache=True)
+@njit_cached(parallel=True)
 def run_batch_kernel(params, road, dt, n, bnd, wi, out, status):
     """Every run of ``params`` (one :data:`RUN` row each) on one road, in blocks of
     :data:`LANES` spread over the cores: ``out[i, w] = J1..J6`` of run ``i`` in window ``w``,
-    ``status[i] = (outcome, step)`` (see :func:`_block`)."""
+    ``status[i]`` its :data:`~semiactive.failures.STATUS` (see :func:`_block`)."""
     nblk = (params.shape[0] + LANES - 1) // LANES
     for b in prange(nblk):
         lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
         _block(params[lo:hi], road, dt, n, bnd, wi, out[lo:hi], status[lo:hi])
 
 
-@njit(nogil=True, cache=True)
+@njit_cached(nogil=True)
 def run_batch_serial(params, road, dt, n, bnd, wi, out, status):
     """:func:`run_batch_kernel` on one core, without the GIL (for threads that run batches
     side by side, e.g. a Dask worker's)."""
@@ -364,25 +364,25 @@ class BatchResult:
     t_fail : ndarray, shape (runs,)
         When a failed run was stopped [s] (NaN for a success).
     windows : tuple of str
+    status : ndarray, shape (runs, STATUS.size)
+        Every run's :data:`~semiactive.failures.STATUS` (outcome, step, index, value).
+    dt : float
+        The step [s].
     """
 
     indices: np.ndarray
     outcome: np.ndarray
     t_fail: np.ndarray
     windows: tuple[str, ...]
+    status: np.ndarray
+    dt: float
 
     def reason(self, i: int) -> str:
-        """One line on how run ``i`` ended ("" for a success)."""
-        code = Outcome(int(self.outcome[i]))
-        if code == Outcome.SUCCESS:
+        """One line on how run ``i`` ended ("" for a success): the engine's message
+        (:func:`~semiactive.failures.describe_failure`)."""
+        if self.outcome[i] == Outcome.SUCCESS:
             return ""
-        what = {
-            Outcome.STROKE_BOUND: f"the stroke left +-{STROKE_BOUND} m",
-            Outcome.TYRE_BOUND: f"the tyre deflection left +-{TYRE_DEFLECTION_BOUND} m",
-            Outcome.VELOCITY_BOUND: f"a velocity left +-{LINEAR_VELOCITY_BOUND} m/s",
-            Outcome.NONFINITE_STATE: "the state became NaN or infinite",
-        }[code]
-        return f"{code.name.lower()}: {what} at t = {self.t_fail[i]:.4g} s (the run diverged)"
+        return describe_failure(QuarterCar(), self.status[i], self.dt)[2]
 
 
 def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
@@ -429,16 +429,16 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
         raise ValueError(f"windows must be step ranges 0 <= k0 < k1 <= {n}, got {windows}")
     bnd, wi = window_boundaries(spans)
     out = np.zeros((params.shape[0], len(spans), len(INDEX_NAMES)))
-    status = np.zeros((params.shape[0], 2))
+    status = np.zeros((params.shape[0], STATUS.size))
     kernel = run_batch_kernel if parallel else run_batch_serial
     for r in np.unique(road_of_run):
         sel = np.flatnonzero(road_of_run == r)
-        o, st = np.zeros((sel.size, *out.shape[1:])), np.zeros((sel.size, 2))
+        o, st = np.zeros((sel.size, *out.shape[1:])), np.zeros((sel.size, STATUS.size))
         kernel(np.ascontiguousarray(params[sel]), np.ascontiguousarray(roads[r]), dt, n, bnd,
                wi, o, st)  # fmt: skip
         out[sel], status[sel] = o, st
-    outcome = status[:, 0].astype(int)
-    failed = outcome != 0
+    outcome = status[:, ST_OUTCOME].astype(int)
+    failed = outcome != Outcome.SUCCESS
     out[failed] = np.nan
-    t_fail = np.where(failed, status[:, 1] * dt, np.nan)
-    return BatchResult(out, outcome, t_fail, tuple(windows))
+    t_fail = np.where(failed, status[:, ST_STEP] * dt, np.nan)
+    return BatchResult(out, outcome, t_fail, tuple(windows), status, dt)

@@ -40,11 +40,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from numba.extending import overload
 
 from .damper_kernels import lugre_inverse, z_relax
 from .errors import InputError, check_nonnegative
-from .jit import kernel_type
+from .jit import bind_kernel, inline_overload, kernel_type
 from .layout import Layout
 
 __all__ = [
@@ -95,6 +94,7 @@ def controller_kernel(fn):
     token_type = kernel_type(f"{fn.__name__}_kernel", (), fn.__module__)
     _KERNELS[token_type] = jitted
     _TOKENS[id(jitted)] = token_type()
+    bind_kernel(token_type, jitted)
     return jitted
 
 
@@ -113,7 +113,7 @@ def controller_step(token, k, t, dt, meas, p, s, v, rec):
     raise NotImplementedError("controller_step is only callable from compiled code")
 
 
-@overload(controller_step, inline="always")
+@inline_overload(controller_step)
 def _controller_step_impl(token, k, t, dt, meas, p, s, v, rec):
     kernel = _KERNELS[token.instance_class]
 

@@ -14,10 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, types
-from numba.extending import overload
 
 from .dampers import MAX_DAMPER_STATE
-from .jit import cacheable, kernel_type
+from .jit import bind_kernel, cacheable, inline_overload, kernel_type, njit_cached
 
 __all__ = [
     "DamperKernel",
@@ -82,8 +81,10 @@ _KERNELS: dict[type, DamperKernel] = {}
 
 
 def register_damper_kernel(kernel: DamperKernel) -> DamperKernel:
-    """Register ``kernel`` so that the engine can dispatch on its parameters type."""
+    """Register ``kernel`` so that the engine can dispatch on its parameters type (and the
+    compiled-code cache knows the functions an engine on that type inlines)."""
     _KERNELS[kernel.params] = kernel
+    bind_kernel(kernel.params, kernel.force, kernel.update)
     return kernel
 
 
@@ -112,7 +113,7 @@ def _homogeneous(dampers) -> bool:
     return isinstance(dampers, types.UniTuple)
 
 
-@overload(damper_force, inline="always")
+@inline_overload(damper_force)
 def _damper_force_impl(dampers, j, s, o, x, xd, v):
     first = kernel_of(dampers[0].instance_class).force
     if _homogeneous(dampers):  # one model: index the tuple directly
@@ -130,7 +131,7 @@ def _damper_force_impl(dampers, j, s, o, x, xd, v):
     return impl
 
 
-@overload(damper_update, inline="always")
+@inline_overload(damper_update)
 def _damper_update_impl(dampers, j, s, o, x, xd, v, h):
     first = kernel_of(dampers[0].instance_class).update
     if _homogeneous(dampers):
@@ -331,15 +332,11 @@ BOUC_WEN_KERNEL = register_damper_kernel(
 )  # fmt: skip
 
 
-@njit
+@njit_cached()
 def bouc_wen_response(x, x_dot, v, dt, p, f_offset):
     """Rig force of Spencer's model for sampled ``x``, ``x'`` and ``v`` from rest at the first
     sample (``y = x[0]``, ``z = 0``, ``u = v[0]``); the velocity of each interval is its mid
-    value, as :func:`lugre_response`'s. ``p`` is a :data:`BoucWenParams`.
-
-    Not cached on disk: numba's cache index would name the parameters type, whose name
-    changes with every source change (:func:`semiactive.jit.kernel_type`), and then fail to
-    load; it compiles in about a second on first use."""
+    value, as :func:`lugre_response`'s. ``p`` is a :data:`BoucWenParams`."""
     n = x.shape[0]
     f = np.empty(n)
     s = np.zeros(3)
@@ -372,13 +369,13 @@ LINEAR_KERNEL = register_damper_kernel(
 
 
 # -- compiled kernels of the rig simulation and the inverse model ------------------------------
-@njit(cache=True, inline="always", error_model="numpy")
+@njit_cached(inline="always", error_model="numpy")
 def lugre_force_array(z, xd, v, p):
     """Equation (2) with z' from (3); ``p = [sa, s0, s1, s2, sb, a0]`` (array form)."""
     return (p[0] + p[1] * v) * z + p[2] * (xd - p[5] * abs(xd) * z) + (p[3] + p[4] * v) * xd
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit_cached(inline="always", error_model="numpy")
 def lugre_inverse(fc, z, xd, p, vmax, eps):
     """Inverse model (34), clipped to ``[0, vmax]``; ``p = [sa, s0, s1, s2, sb, a0]``.
 
@@ -397,7 +394,7 @@ def lugre_inverse(fc, z, xd, p, vmax, eps):
     return vmax if v > vmax else v
 
 
-@njit(cache=True)
+@njit_cached()
 def inverse_array(fc, z, xd, p, vmax, eps):
     out = np.empty(fc.shape[0])
     for i in range(fc.shape[0]):
@@ -405,7 +402,7 @@ def inverse_array(fc, z, xd, p, vmax, eps):
     return out
 
 
-@njit(cache=True)
+@njit_cached()
 def lugre_response(x_dot, v, dt, z0, p):
     """Compiled kernel of :meth:`ModifiedLuGre.response` (arrays and scalars only)."""
     n = x_dot.shape[0]

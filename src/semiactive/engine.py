@@ -62,8 +62,9 @@ from .errors import (
     check_positive,
     check_seed,
 )
+from .failures import ST_INDEX, ST_OUTCOME, ST_STEP, ST_VALUE, STATUS, classify_state, describe_failure
 from .io import strict_json, write_json_atomic
-from .jit import FASTMATH, cacheable, stack_like
+from .jit import FASTMATH, bound_kernels, cacheable, compile_cached, njit_cached, stack_like
 from .metrics import INDEX_NAMES
 from .registry import check_controller
 from .timegrid import MAX_RECORD_SAMPLES, MAX_STEPS, time_grid
@@ -121,30 +122,21 @@ def _accelerations(dims, dampers, yq, yu, road, col, AQ, AU, BF, BD, HT, S, veff
             out[i] += BF[i * m + j] * fj
 
 
-@njit
+@njit(error_model="numpy")
 def _classify(q, u, x, road, c0, wheel, wheel_road, vel_max, k, status):
-    """``status = [outcome, k, index, value]`` of the state check that failed at step ``k``:
-    a non-finite state if any, else the (last) bound that is exceeded."""
-    for i in range(q.shape[0]):
-        if not (np.isfinite(q[i]) and np.isfinite(u[i])):
-            status[0], status[1], status[2], status[3] = 4, k, i, q[i] + u[i]
-            return
-    code, where, value = 4, 0, np.nan
-    for i in range(q.shape[0]):
-        if not abs(u[i]) <= vel_max[i]:
-            code, where, value = 3, i, u[i]
-    for j in range(x.shape[0]):
-        if not abs(x[j]) <= STROKE_BOUND:
-            code, where, value = 1, j, x[j]
+    """``status`` (:data:`~semiactive.failures.STATUS`) of the state at step ``k`` that failed
+    the loop's checks, by :func:`~semiactive.failures.classify_state` (strokes ``x``, the tyre
+    deflections from the wheel rows of ``q`` and the road column ``c0``)."""
+    tyre = np.empty(wheel.shape[0])
     for w in range(wheel.shape[0]):
         dw = 0.0
         for i in range(q.shape[0]):
             dw += wheel[w, i] * q[i]
         for i in range(road.shape[0]):
             dw -= wheel_road[w, i] * road[i, c0]
-        if not abs(dw) <= TYRE_DEFLECTION_BOUND:
-            code, where, value = 2, w, dw
-    status[0], status[1], status[2], status[3] = code, k, where, value
+        tyre[w] = dw
+    code, where, value = classify_state(q, u, x, tyre, vel_max)
+    status[ST_OUTCOME], status[ST_STEP], status[ST_INDEX], status[ST_VALUE] = code, k, where, value
 
 
 @njit(inline="always")
@@ -240,9 +232,9 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
         # -- strokes, and the divergence checks of the state at t_k: NaN and infinity at every
         #    step, the bounds every CHECK_EVERY steps (branch-free; _classify names the failure)
         chk = 0.0
-        for i in range(n):
-            chk += q[i] + u[i]
-        ok = abs(chk) < np.inf
+        for i in range(n):  # 0 if every element is finite, NaN otherwise (inf * 0 = NaN)
+            chk += q[i] * 0.0 + u[i] * 0.0
+        ok = chk == 0.0
         bounds_now = (k & (CHECK_EVERY - 1)) == 0
         for j in range(m):
             sx = 0.0
@@ -265,7 +257,8 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
                     dw -= wheel_road[w, i] * road[i, c0]
                 ok &= abs(dw) <= TYRE_DEFLECTION_BOUND
         if not ok:
-            if status[0] == 0:  # heap copies: a stack array passed to a call would stay in memory
+            if status[ST_OUTCOME] == Outcome.SUCCESS.value:  # heap copies: a stack array passed to a
+                # call could not stay in registers
                 qh, uh, xh = np.empty(n), np.empty(n), np.empty(m)
                 for i in range(n):
                     qh[i], uh[i] = q[i], u[i]
@@ -297,8 +290,9 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
         for j in range(m):
             vj = vcmd[j]
             if not abs(vj) < np.inf:  # the first failure is kept; NaN then stops the run
-                if status[0] == 0:
-                    status[0], status[1], status[2], status[3] = 5, k, j, vj
+                if status[ST_OUTCOME] == Outcome.SUCCESS.value:
+                    status[ST_OUTCOME], status[ST_STEP] = Outcome.NONFINITE_COMMAND.value, k
+                    status[ST_INDEX], status[ST_VALUE] = j, vj
                 vj = np.nan
             elif not vj > 0.0:
                 vj = 0.0
@@ -446,7 +440,7 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
 _COMPILED: dict = {}
 
 
-@njit(cache=True)
+@njit_cached()
 def _seed_noise(seed):
     """Seed the compiled code's random generator (the sensor noise of the next run)."""
     np.random.seed(seed)  # noqa: NPY002 (numba's generator, the one compiled code draws from)
@@ -466,21 +460,25 @@ def _noise_vector(vehicle, sensor_noise) -> np.ndarray:
 
 def _compiled(args: list, cache: bool):
     """:func:`_run_chunk` compiled for the types of ``args`` (the sizes, damper models and
-    controller kernel are in them), or loaded from numba's on-disk cache, once per process.
+    controller kernel are in them), or loaded from the on-disk cache, once per process.
 
     Every other argument has a fixed type, so the sizes (``args[0]``), the damper parameters'
-    types (``args[1]``) and the controller's token type (``args[17]``) are the key."""
+    types (``args[1]``) and the controller's token type (``args[17]``) are the key; the cache
+    is keyed on the content of the loop and of the kernels bound to those types
+    (:func:`semiactive.jit.fingerprint`)."""
     sizes = tuple(len(d) for d in args[0])
-    kinds = tuple(type(p).__qualname__ for p in args[1]) + (type(args[17]).__qualname__,)
-    key = (sizes, tuple(type(p) for p in args[1]), type(args[17]), cache)
+    kinds = (*(type(p) for p in args[1]), type(args[17]))
+    key = (sizes, kinds, tuple(bound_kernels(t) for t in kinds), cache)
     if key not in _COMPILED:
         # each combination gets its own copy of the function, hence its own cache index: an
         # index naming a kernel type that another process cannot import never gets in the way
-        name = "_run_chunk_" + hashlib.sha1(repr((sizes, kinds)).encode()).hexdigest()[:16]
+        names = repr((sizes, tuple(f"{t.__module__}.{t.__qualname__}" for t in kinds)))
+        name = "_run_chunk_" + hashlib.sha1(names.encode()).hexdigest()[:16]
         fn = types.FunctionType(_run_chunk.__code__, _run_chunk.__globals__, name)
         fn.__qualname__ = name
         sig = typeof(0)(*(typeof(a) for a in args))  # returns int64 (rows recorded)
-        _COMPILED[key] = njit(sig, cache=cache, error_model="numpy", fastmath=FASTMATH)(fn)
+        _COMPILED[key] = compile_cached(fn, sig, deps=kinds, cache=cache, error_model="numpy",
+                                        fastmath=FASTMATH)  # fmt: skip
     return _COMPILED[key]
 
 
@@ -819,37 +817,6 @@ def _window_steps(windows: dict, n: int, h: float) -> np.ndarray:
     return out
 
 
-def _failure(vehicle: Vehicle, status: np.ndarray, dt: float) -> tuple[Outcome, float, str]:
-    """The outcome, time and one-line message of a failed run from the kernel's status."""
-    outcome, k, idx, value = Outcome(int(status[0])), int(status[1]), int(status[2]), status[3]
-    t = k * dt
-    what = {
-        Outcome.STROKE_BOUND: lambda: (
-            f"the stroke of damper {vehicle.damper_names[idx] or 0} left +-{STROKE_BOUND} m"
-        ),
-        Outcome.TYRE_BOUND: lambda: (
-            f"the tyre deflection under "
-            f"{vehicle.coordinates[vehicle.wheel_coordinates[idx]]} left +-"
-            f"{TYRE_DEFLECTION_BOUND} m"
-        ),
-        Outcome.VELOCITY_BOUND: lambda: (
-            f"the velocity of {vehicle.coordinates[idx]} left "
-            f"+-{vehicle.velocity_bounds()[idx]:g} {vehicle.coordinate_units[idx]}/s"
-        ),
-        Outcome.NONFINITE_STATE: lambda: "the state became NaN or infinite",
-        Outcome.NONFINITE_COMMAND: lambda: (
-            "the controller returned a non-finite voltage "
-            f"for damper {vehicle.damper_names[idx] or 0}"
-        ),
-    }[outcome]()
-    hint = (
-        "check the controller's kernel"
-        if outcome == Outcome.NONFINITE_COMMAND
-        else "the run diverged: try a smaller dt, or check the parameters and the road"
-    )
-    return outcome, t, f"simulation failed at t = {t:.6g} s: {what} (value {value:.6g}); {hint}"
-
-
 def simulate(
     road,
     controller: Controller | None = None,
@@ -1001,7 +968,7 @@ def simulate(
     seg = np.zeros((bounds.size, len(_ACC)))
     spec = np.zeros((specials.size, 4))
     cursor = np.zeros(2, dtype=np.int64)
-    status = np.zeros(4)
+    status = np.zeros(STATUS.size)
     coil = np.array([math.exp(-0.5 * dt / d.coil_tau) if d.coil_tau > 0 else 0.0
                      for d in dampers])  # fmt: skip
     vmax = np.array([float(d.v_max) for d in dampers])
@@ -1044,7 +1011,7 @@ def simulate(
         rows += run(*args)
         if progress is not None:
             progress(k_start + n_adv, n)
-        if status[0] != 0:
+        if status[ST_OUTCOME] != Outcome.SUCCESS.value:
             break
     result = SimulationResult(
         t=out[:rows, 0],
@@ -1056,8 +1023,8 @@ def simulate(
         vehicle=vehicle, dampers=dampers, controller=controller, roads=roads,
         dt=dt, record_dt=stride * dt, notes=notes,
     )  # fmt: skip
-    if status[0] != 0:
-        outcome, t_fail, message = _failure(vehicle, status, dt)
+    if status[ST_OUTCOME] != Outcome.SUCCESS:
+        outcome, t_fail, message = describe_failure(vehicle, status, dt)
         raise SimulationError(outcome, message, t=t_fail, result=result)
     result.indices = dict(zip(all_windows, _window_indices(win, bounds, seg, specials, spec, dt),
                               strict=True))  # fmt: skip

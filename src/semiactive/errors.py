@@ -12,6 +12,7 @@ import numbers
 from enum import IntEnum
 
 __all__ = [
+    "CacheWarning",
     "InputError",
     "Outcome",
     "SimulationError",
@@ -24,6 +25,11 @@ __all__ = [
 
 class InputError(ValueError):
     """A user-supplied value, file or option is not acceptable (one-line message)."""
+
+
+class CacheWarning(UserWarning):
+    """The on-disk cache of compiled code could not be read or written (the code is compiled
+    in memory instead: slower, never wrong)."""
 
 
 class Outcome(IntEnum):

@@ -264,10 +264,10 @@ def _kernels():
     importing this module (e.g. to check a road name) does not import numba."""
     from types import SimpleNamespace
 
-    from numba import njit
+    from .jit import njit_cached
 
-    return SimpleNamespace(ou_filter=njit(cache=True)(_ou_filter),
-                           interp_uniform=njit(cache=True)(_interp_uniform))  # fmt: skip
+    return SimpleNamespace(ou_filter=njit_cached()(_ou_filter),
+                           interp_uniform=njit_cached()(_interp_uniform))  # fmt: skip
 
 
 def _ou_fields(obj: Any) -> None:
