@@ -104,3 +104,37 @@ def test_batch_matches_the_numpy_twin_of_the_scheme():
 
         twin = [rms(x2) / rms(dd), rms(x2 - x1) / rms(dd), rms(x1) / rms(dd)]
         assert res.indices[i, 0, :3] == pytest.approx(twin, rel=1e-9), v
+
+
+class _Cliff:
+    """A road that rises 1000 m in 1 ms from t = 10 ms: the wheel is thrown past its velocity
+    bound and its tyre past its deflection bound between two checks."""
+
+    name = "cliff"
+
+    def profile(self, t):
+        return np.clip((np.asarray(t, dtype=float) - 0.01) / 1e-3, 0.0, 1.0) * 1000.0
+
+
+def test_a_car_past_several_bounds_at_once_gets_one_status_through_both_engines():
+    """The same car on the same road through ``simulate`` and the batch engine: the same
+    outcome, step, coordinate and message. At the failing check the wheel's velocity is beyond
+    50 m/s and its tyre deflection far beyond 1 m; the documented precedence (non-finite,
+    velocity, stroke, tyre) names the velocity of x1 (the engine used to say the tyre, the batch
+    the velocity)."""
+    from semiactive import SimulationError
+
+    car, d, dt, n = QuarterCar(), default_damper(), 1e-4, 400
+    with pytest.raises(SimulationError) as info:
+        simulate(_Cliff(), ConstantVoltage(0.0), duration=n * dt, dt=dt)
+    err = info.value
+    samples = _Cliff().profile(np.arange(2 * n + 1) * dt / 2)
+    res = run_batch(_row(car, d, CONSTANT, 0.0)[None], samples, dt, {"all": (0, n)})
+    assert err.outcome == Outcome.VELOCITY_BOUND == res.outcome[0]
+    assert err.t == res.t_fail[0] and str(err) == res.reason(0)
+    assert "the velocity of x1 left +-50 m/s" in str(err)
+    # several bounds at once: the tyre deflection at the failing step, from the road and the
+    # wheel's last recorded position (it cannot have moved more than 50 m/s * dt since)
+    x1_last = err.result.x1[-1]
+    tyre = abs(_Cliff().profile(err.t) - x1_last) - 50.0 * dt
+    assert tyre > 10.0 and err.result.t[-1] == pytest.approx(err.t - dt)

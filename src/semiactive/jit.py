@@ -186,7 +186,6 @@ _LIBRARIES = frozenset({"numpy", "numba", "llvmlite", "math", "cmath", "builtins
 implementation of what a kernel calls from them)."""
 
 
-@functools.lru_cache(maxsize=4096)
 def fingerprint(*objects) -> str:
     """sha256 (hex) of what compiled code made from ``objects`` depends on.
 
@@ -196,12 +195,21 @@ def fingerprint(*objects) -> str:
     of every global name it reads (numbers, strings, tuples, arrays, enum members, attributes of
     this package's modules) and, recursively, every function it calls or inlines that is not a
     library's (numba dispatchers, intrinsics, :func:`inline_overload` implementations).
+    Memoised on the objects (and the functions bound to the types among them).
     """
+    return _fingerprint(*objects, *(fn for obj in objects for fn in _BOUND.get(obj, ())))
+
+
+@functools.lru_cache(maxsize=4096)
+def _fingerprint(*objects) -> str:
     h = hashlib.sha256()
     seen: set[int] = set()
     for obj in objects:
         _feed_value("", obj, h, seen, frozenset())
     return h.hexdigest()
+
+
+fingerprint.cache_clear = _fingerprint.cache_clear  # type: ignore[attr-defined]
 
 
 def _feed_function(fn, h, seen: set[int]) -> None:
@@ -304,9 +312,11 @@ class _Unreadable(Exception):
     """A cache file exists but cannot be read or decoded."""
 
 
-def _warn(message: str) -> None:
-    if message not in _WARNED:
-        _WARNED.add(message)
+def _warn(message: str, once: str | None = None) -> None:
+    """A :class:`CacheWarning`, once per process per message (or per ``once`` key)."""
+    key = message if once is None else once
+    if key not in _WARNED:
+        _WARNED.add(key)
         warnings.warn(message, CacheWarning, stacklevel=3)
 
 
@@ -469,7 +479,7 @@ class _ContentCache(FunctionCache):
                 self._impl = _Impl(self._py_func)
             except RuntimeError as e:  # numba: "cannot cache function ...: no locator available"
                 _warn(f"compiled code is not cached on disk ({e}); set NUMBA_CACHE_DIR to a "
-                      "writable directory to keep it between runs")  # fmt: skip
+                      "writable directory to keep it between runs", once="no-locator")  # fmt: skip
                 self._enabled = False
                 return False
             self._cache_path = self._impl.locator.get_cache_path()
