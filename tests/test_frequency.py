@@ -83,3 +83,38 @@ def test_shadd_default_is_the_measured_crossing():
     from semiactive.laws import SHADD_CROSSING_HZ
 
     assert shadd_crossing() == pytest.approx(SHADD_CROSSING_HZ, abs=5e-3)
+
+
+def test_band_indices_weight_comfort_by_wk_from_the_standards_table():
+    """Two frequencies, 1 and 5 Hz, where ISO 2631-1 Table 3 gives |Wk| = 0.482 and 1.039. A
+    response equal to passive's at 1 Hz and zero at 5 Hz: with the trapezoidal rule on two
+    points the widths cancel, so comfort^2 = Wk(1)^2 / (Wk(1)^2 + Wk(5)^2) = 0.232324 /
+    (0.232324 + 1.079521) = 0.177097, comfort = 0.42083 (0.70711 without the weighting). Road
+    holding is not weighted: the same pattern gives sqrt(1/2). The table's three digits bound
+    the error at about 0.2 %."""
+    from semiactive.frequency import band_indices
+
+    f = [1.0, 5.0]
+    passive = _resp(f, [1.0, 1.0], [1.0, 1.0])
+    resp = _resp(f, [1.0, 0.0], [1.0, 0.0])
+    got = band_indices(resp, passive)
+    assert got["comfort"] == pytest.approx(0.42083, rel=2e-3)
+    assert got["road_holding"] == pytest.approx(np.sqrt(0.5), rel=1e-12)
+    # the other way round: comfort^2 = 1.079521 / 1.311845 = 0.822903
+    got = band_indices(_resp(f, [0.0, 1.0], [0.0, 1.0]), passive)
+    assert got["comfort"] == pytest.approx(np.sqrt(0.822903), rel=2e-3)
+    assert got["road_holding"] == pytest.approx(np.sqrt(0.5), rel=1e-12)
+
+
+def test_band_indices_keep_only_the_band():
+    """Frequencies outside the band do not count: with band (1, 5) Hz a response that differs
+    from passive only at 0.5 and 20 Hz scores exactly 1."""
+    from semiactive.frequency import band_indices
+
+    f = [0.5, 1.0, 2.0, 5.0, 20.0]
+    passive = _resp(f, [1.0, 2.0, 3.0, 1.0, 4.0])
+    resp = _resp(f, [9.0, 2.0, 3.0, 1.0, 0.1])
+    assert band_indices(resp, passive, band=(1.0, 5.0)) == pytest.approx(
+        {"comfort": 1.0, "road_holding": 1.0}, rel=1e-12
+    )
+    assert band_indices(resp, passive)["road_holding"] != pytest.approx(1.0)

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from semiactive import QuarterCar, simulate
 from semiactive.controllers import QUARTER_MEAS, make_controller
@@ -184,3 +186,118 @@ def test_the_accelerometer_reads_the_acceleration_at_t_k_with_the_previous_volta
     np.testing.assert_allclose(a_meas[same], a_rec[same], rtol=1e-12, atol=1e-12)
     changed = np.flatnonzero(np.diff(v) != 0) + 1
     assert np.max(np.abs(a_meas[changed] - a_rec[changed])) > 1e-3  # the voltage's effect
+
+
+# -- oracles written out from the equations, not from the kernels' helpers ---------------------
+def _inverse_34(d, f_c, z, xd):
+    """Equation (34) by hand from the damper's named fields, clipped to [0, v_max]."""
+    f0 = d.sigma_a * z - d.sigma_1 * d.a0 * abs(xd) * z + (d.sigma_1 + d.sigma_2) * xd
+    v = (f_c - f0) / (d.sigma_0 * z + d.sigma_b * xd)
+    return min(max(v, 0.0), d.v_max)
+
+
+def _observer_17(d, z, xd, dt):
+    """z' = x' - a0 |x'| z with x' held over dt, solved in closed form: z -> z_ss + (z - z_ss)
+    exp(-a0 |x'| dt), z_ss = sign(x') / a0."""
+    z_ss = math.copysign(1.0 / d.a0, xd)
+    return z_ss + (z - z_ss) * math.exp(-d.a0 * abs(xd) * dt)
+
+
+def _lqr_and_hook():
+    from semiactive.laws import LQRClipped
+
+    d = default_damper()
+    # K on xi = [x1 - d, x2 - d, x1', x2']; with xi = [1, 2, -10, 10] mm(/s):
+    # f_lqr = -(1e5 * 0.001 - 1e5 * 0.002 - 5000 * -0.01 - 2e4 * 0.01) = -(100 - 200 + 50 - 200)
+    # = 250 N, and x' = 0.02 m/s > 0: dissipative
+    lqr = LQRClipped(K=np.array([1e5, -1e5, -5000.0, -2e4]), damper=d)
+    # skyhook: c_sky x2' = 2.5e4 * 0.01 = 250 N where x2' x' > 0
+    sky = HookController(d, alpha=1.0, c_sky=2.5e4, c_gnd=0.0)
+    m = meas(x1=0.004, x2=0.005, x1d=-0.01, x2d=0.01, d=0.003)
+    return d, m, {"lqr": (lqr, 2), "sky": (sky, 1)}
+
+
+@pytest.mark.parametrize("law", ["lqr", "sky"])
+def test_force_laws_invert_34_and_advance_the_observer_17_with_the_dampers_a0(law):
+    """One step of the clipped-LQR and skyhook kernels from z^ = 1e-4 m: the voltage is (34)
+    written out by hand for the wanted 250 N at that z^ (strictly inside (0, v_max)), the
+    recorded z^ is the one used, and the observer state after the step is (17)'s closed form
+    with the damper's own a0 (a wrong offset into the parameter vector reads sigma_b or v_max
+    instead). A second wish of 5000 N is clipped at v_max."""
+    d, m, laws = _lqr_and_hook()
+    ctrl, iz = laws[law]
+    z0, xd, dt = 1e-4, 0.02, 1e-3
+    s = np.array([z0])
+    v, rec = step(ctrl, m, s=s, dt=dt)
+    want = _inverse_34(d, 250.0, z0, xd)
+    assert 0.5 < want < d.v_max - 0.5  # the clip does not decide
+    assert v == pytest.approx(want, rel=1e-12)
+    assert rec[iz] == z0
+    assert s[0] == pytest.approx(_observer_17(d, z0, xd, dt), rel=1e-12)
+    assert abs(s[0] - z0) > 1e-6  # it moved (x' a0 dt = 0.08)
+    # the next step uses the advanced z^
+    z1 = s[0]
+    v, rec = step(ctrl, m, s=s, dt=dt)
+    assert rec[iz] == z1 and v == pytest.approx(_inverse_34(d, 250.0, z1, xd), rel=1e-12)
+    # 20 times the force: beyond what 5 V gives, so v_max exactly
+    from dataclasses import replace
+
+    big = replace(ctrl, K=20 * ctrl.K) if law == "lqr" else replace(ctrl, c_sky=20 * ctrl.c_sky)
+    assert step(big, m, s=np.array([z0]), dt=dt)[0] == d.v_max
+
+
+def _sh_add_by_hand(a2, x2d, x1d, alpha, v_on):
+    """Savaresi and Spelta's rule written as a frequency test: for a sinusoid |x2''| = w |x2'|,
+    so skyhook (x2' x' > 0) where |x2''| <= alpha |x2'|, ADD (x2'' x' > 0) above."""
+    xd = x2d - x1d
+    fast = abs(a2) > alpha * abs(x2d)
+    on = a2 * xd > 0 if fast else x2d * xd > 0
+    return (v_on if on else 0.0), fast
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    a2=st.floats(-50.0, 50.0),
+    x2d=st.floats(-1.0, 1.0),
+    x1d=st.floats(-1.0, 1.0),
+    alpha=st.floats(0.2, 60.0),
+    v_on=st.floats(0.5, 5.0),
+)
+def test_sh_add_switches_where_the_acceleration_exceeds_alpha_times_the_velocity(
+    a2, x2d, x1d, alpha, v_on
+):
+    """The kernel against the rule by hand at random measurements, with alpha below and above
+    1 (where alpha x2'^2 and alpha^2 x2'^2 differ), away from the switching surface where
+    rounding may decide either way."""
+    assume(abs(abs(a2) - alpha * abs(x2d)) > 1e-6 * (1.0 + abs(a2)))
+    assume(abs(a2 * (x2d - x1d)) > 1e-9 and abs(x2d * (x2d - x1d)) > 1e-9)
+    v_want, fast = _sh_add_by_hand(a2, x2d, x1d, alpha, v_on)
+    v, rec = step(SHADD(v_on, alpha=alpha), meas(a2=a2, x2d=x2d, x1d=x1d))
+    assert v == v_want and rec.tolist() == [float(v_want > 0), float(fast)]
+
+
+def test_sh_add_between_alpha_and_alpha_squared_and_on_the_switching_surface():
+    """alpha = 2, x2' = 1, x2'' = -1.5: |x2''| = 1.5 < alpha |x2'| = 2, the skyhook rule (on);
+    a rule with alpha x2'^2 = 2 < x2''^2 = 2.25 would take ADD (off). On the surface itself
+    (x2'' = -2: x2''^2 - alpha^2 x2'^2 = 0) the docstring's rule is skyhook's (<= 0)."""
+    for a2 in (-1.5, -2.0):
+        v, rec = step(SHADD(5.0, alpha=2.0), meas(a2=a2, x2d=1.0, x1d=0.0))
+        assert v == 5.0 and rec.tolist() == [1.0, 0.0], a2
+
+
+@settings(max_examples=150, deadline=None)
+@given(a2=st.floats(-50.0, 50.0), x2d=st.floats(-1.0, 1.0), x1d=st.floats(-1.0, 1.0))
+def test_two_state_laws_at_random_measurements(a2, x2d, x1d):
+    """Skyhook on-off is on exactly when x2' (x2' - x1') > 0 and ADD when x2'' (x2' - x1') > 0,
+    the products written here from the measurements' meaning (body velocity 0.3 with wheel
+    velocity -0.1 and the like: every sign combination of x1', x2', x2'')."""
+    xd = x2d - x1d
+    m = meas(a2=a2, x2d=x2d, x1d=x1d)
+    assert step(SkyhookOnOff(4.0), m)[0] == (4.0 if x2d * xd > 0 else 0.0)
+    assert step(ADD(4.0), m)[0] == (4.0 if a2 * xd > 0 else 0.0)
+
+
+@pytest.mark.parametrize(("x2d", "x1d", "expected"), [(0.3, -0.1, 5.0), (-0.3, 0.1, 5.0)])
+def test_skyhook_onoff_with_body_and_wheel_moving_apart(x2d, x1d, expected):
+    """x2' and x1' of opposite signs: x2' x' = 0.3 * 0.4 > 0 (on), where x1' x' < 0."""
+    assert step(SkyhookOnOff(5.0), meas(x1d=x1d, x2d=x2d))[0] == expected

@@ -8,7 +8,7 @@ import pytest
 
 from semiactive import simulate
 from semiactive.controllers import make_controller
-from semiactive.metrics import comfort_indices, iso2631_wk, standard_indices
+from semiactive.metrics import comfort_indices, iso2631_wk, standard_indices, wk_weighted
 from semiactive.roads import ISO8608Road
 
 # ISO 2631-1:1997 Table 3, Wk weighting factors x 1000 at the nominal one-third-octave band
@@ -58,3 +58,60 @@ def test_standard_indices_of_a_run():
     assert ind["tyre_load"] == pytest.approx(np.sqrt(np.mean(tyre**2)) / car.weight)
     # comfort weighting: a_w below the unweighted RMS on a road whose energy is low-frequency
     assert 0 < ind["a_w"] < np.sqrt(np.mean(res.x2_ddot**2))
+
+
+def _wk_lti():
+    """The Wk filter of ISO 2631-1:1997 Annex A (Table A.2 parameters for Wk) as a SciPy LTI
+    system, multiplied out from the standard's factors: high-pass Hh = s^2 / (s^2 + w1 s / Q1
+    + w1^2) and low-pass Hl = w2^2 / (s^2 + w2 s / Q2 + w2^2) (Butterworth, Q1 = Q2 = 1/sqrt2),
+    acceleration-velocity transition Ht = (1 + s / w3) / (1 + s / (Q4 w4) + s^2 / w4^2), upward
+    step Hs = (w5 / w6)^2 (1 + s / (Q5 w5) + s^2 / w5^2) / (1 + s / (Q6 w6) + s^2 / w6^2); the
+    frequencies written here from the standard, not read from the code."""
+    from scipy import signal
+
+    w1, w2, w3, w4, w5, w6 = (2 * math.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
+    q12, q4, q5, q6 = 1 / math.sqrt(2), 0.63, 0.91, 0.91
+    num = np.polymul(
+        np.polymul([1.0, 0.0, 0.0], [w2**2]),
+        np.polymul(
+            np.array([1.0 / w3, 1.0]), (w5 / w6) ** 2 * np.array([1 / w5**2, 1 / (q5 * w5), 1.0])
+        ),
+    )
+    den = np.polymul(
+        np.polymul([1.0, w1 / q12, w1**2], [1.0, w2 / q12, w2**2]),
+        np.polymul([1 / w4**2, 1 / (q4 * w4), 1.0], [1 / w6**2, 1 / (q6 * w6), 1.0]),
+    )
+    return signal.lti(num, den)
+
+
+def test_the_oracle_filter_matches_the_standards_table():
+    """The SciPy filter of _wk_lti is the weighting of Table 3 (so that it can judge the
+    time-domain filtering below): within one unit of the table's last digit."""
+    from scipy import signal
+
+    f = np.array(list(WK_TABLE))
+    table = np.array(list(WK_TABLE.values())) / 1000.0
+    _, h = signal.freqs(_wk_lti().num, _wk_lti().den, worN=2 * np.pi * f)
+    unit = 10.0 ** (np.floor(np.log10(table)) - 2)
+    assert np.all(np.abs(np.abs(h) - table) <= unit)
+
+
+def test_wk_weighting_of_a_transient_from_rest_is_scipys_lsim():
+    """A 0.6 s record (eight sines of 3-15 Hz with random phases: not periodic on the record)
+    weighted by the FFT filter against SciPy's lsim of the standard's filter started from rest.
+    The time series agrees within 0.77 % of its peak and a_w within 0.06 % (measured); a filter
+    without its zero padding (circular convolution: the record's end leaks into its start, as if
+    the filter were in periodic steady state) is off by 100 % of the peak and 4.9 % in a_w."""
+    from scipy import signal
+
+    dt = 1e-3
+    t = np.arange(0.0, 0.6, dt)
+    rng = np.random.default_rng(2)
+    f, phase = rng.uniform(3.0, 15.0, 8), rng.uniform(0.0, 2 * np.pi, 8)
+    a = np.sum(np.sin(2 * np.pi * f[:, None] * t[None, :] + phase[:, None]), axis=0)
+    _, ref, _ = signal.lsim(_wk_lti(), a, t)
+    ours = wk_weighted(a, dt)
+    assert np.max(np.abs(ours - ref)) <= 0.05 * np.max(np.abs(ref))
+    res = comfort_indices(a, dt)
+    assert res["a_w"] == pytest.approx(np.sqrt(np.mean(ref**2)), rel=5e-3)
+    assert res["vdv"] == pytest.approx((np.sum(ref**4) * dt) ** 0.25, rel=5e-3)

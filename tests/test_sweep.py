@@ -1,5 +1,6 @@
 """Monte Carlo studies: the study file, the table, Dask, kill-and-resume, failed runs."""
 
+import math
 import os
 import signal
 import subprocess
@@ -11,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from semiactive import QuarterCar, default_damper, simulate
 from semiactive.cli import main
@@ -268,3 +271,135 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path):
     assert whole.returncode == 0, whole.stderr
     assert _table(killed).equals(_table(tmp_path / "whole"))
     assert _table(killed).num_rows == 12
+
+
+# -- the summary against hand computations on a table with failures ----------------------------
+def _hand_table(study, rows):
+    """A results table as the sweep writes it, from ``rows`` of (controller, run, status,
+    {column: value}) (a column left out is NaN)."""
+    import pyarrow as pa
+
+    cols = {"controller": [], "run": [], "status": []}
+    cols.update({c: [] for c in study.index_columns()})
+    for ctrl, run, status, values in rows:
+        cols["controller"].append(ctrl)
+        cols["run"].append(run)
+        cols["status"].append(status)
+        for c in study.index_columns():
+            cols[c].append(float(values.get(c, np.nan)))
+    return pa.table(cols)
+
+
+def _linear_percentile(values, p):
+    """The p-th percentile by linear interpolation between the sorted values at rank
+    p / 100 (n - 1) (Hyndman and Fan's definition 7), by hand."""
+    v = sorted(values)
+    r = p / 100.0 * (len(v) - 1)
+    lo = int(math.floor(r))
+    hi = min(lo + 1, len(v) - 1)
+    return v[lo] + (r - lo) * (v[hi] - v[lo])
+
+
+def _small_study():
+    return Study(controllers=("passive", "skyhook", "add"), road="bump", duration=1.0, runs=21)
+
+
+def _table_with_failures(study):
+    """passive: run 5 failed, J1 = 100 elsewhere; skyhook: runs 3 and 7 failed, run 11 ran but
+    its J1 is undefined (NaN), J1 = 10 run elsewhere; add: no failure, J1 = 50. The other
+    indices are run + 1 on every successful run."""
+    rows = []
+    for ctrl in study.controllers:
+        for run in range(21):
+            failed = (ctrl, run) in {("passive", 5), ("skyhook", 3), ("skyhook", 7)}
+            vals = {} if failed else {f"all.J{j}": run + 1.0 for j in range(2, 7)}
+            if not failed:
+                j1 = {"passive": 100.0, "skyhook": 10.0 * run, "add": 50.0}[ctrl]
+                vals["all.J1"] = np.nan if (ctrl, run) == ("skyhook", 11) else j1
+            rows.append((ctrl, run, "diverged" if failed else "ok", vals))
+    return _hand_table(study, rows)
+
+
+def test_summary_statistics_by_hand_on_a_table_with_failures():
+    """skyhook's J1 over its 18 successful finite runs, 10 x {0..20} without 3, 7 and 11:
+    mean (2100 - 210) / 18 = 105; sorted, p5 is at rank 0.05 * 17 = 0.85 (0 + 0.85 * 10 = 8.5),
+    p50 at rank 8.5 (between 100 and 120: 110), p95 at rank 16.15 (between 190 and 200: 191.5;
+    p90 would be 183). Failed runs are counted per controller (passive 1, skyhook 2, add 0),
+    a NaN index of a successful run is not a failure. P(skyhook < passive) over the 17 runs
+    where both have a J1 (skyhook's good runs without passive's failed run 5): J1 < 100 on runs
+    0, 1, 2, 4, 6, 8, 9, so 7 / 17."""
+    from semiactive.sweep_report import summarize
+
+    study = _small_study()
+    rows = {(r["controller"], r["index"]): r for r in summarize(_table_with_failures(study),
+                                                                study)}  # fmt: skip
+    sky = rows[("skyhook", "all.J1")]
+    assert (sky["n_ok"], sky["n_failed"]) == (18, 2)
+    assert sky["mean"] == pytest.approx(105.0, rel=1e-12)
+    assert (sky["p5"], sky["p50"], sky["p95"]) == pytest.approx((8.5, 110.0, 191.5), rel=1e-12)
+    assert sky["p_beats_passive"] == pytest.approx(7 / 17, rel=1e-12)
+    assert (rows[("skyhook", "all.J2")]["n_ok"], rows[("skyhook", "all.J2")]["n_failed"]) == (19, 2)
+    for ctrl, failed in (("passive", 1), ("skyhook", 2), ("add", 0)):
+        for col in study.index_columns():
+            assert rows[(ctrl, col)]["n_failed"] == failed, (ctrl, col)
+    assert rows[("passive", "all.J1")]["p_beats_passive"] is None
+    assert rows[("add", "all.J1")]["p_beats_passive"] == 1.0  # 50 < 100 on all 20 common runs
+
+
+def test_summary_markdown_by_hand():
+    """The markdown cell is the median with the 5th-95th percentiles of the hand computation,
+    and the failed runs are listed per controller."""
+    from semiactive.sweep_report import summarize, summary_markdown
+
+    study = _small_study()
+    md = summary_markdown(summarize(_table_with_failures(study), study), study)
+    row = next(line for line in md.splitlines() if line.startswith("| J1 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1:4] == ["100 (100 - 100)", "110 (8.5 - 191.5)", "50 (50 - 50)"]
+    assert cells[4:] == [f"{7 / 17:.4g}", "1"]
+    assert "Failed runs: passive 1, skyhook 2, add 0." in md
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    status=st.lists(st.sampled_from(["ok", "ok", "ok", "diverged", "invalid"]), min_size=18,
+                    max_size=18),
+    values=st.lists(st.one_of(st.floats(-10.0, 10.0), st.just(float("nan"))), min_size=18,
+                    max_size=18),
+)  # fmt: skip
+def test_summary_against_a_plain_twin(status, values):
+    """Random statuses and values for 3 controllers x 6 runs (J1 random, the others the run
+    number; failed rows keep their values, which must not count): every statistic against a
+    plain loop over the rows."""
+    from semiactive.sweep_report import summarize
+
+    study = Study(controllers=("passive", "skyhook", "add"), road="bump", duration=1.0, runs=6)
+    rows = []
+    for i, (s, x) in enumerate(zip(status, values, strict=True)):
+        ctrl, run = study.controllers[i // 6], i % 6
+        # a failed row's values (NaN in the sweep's tables) must not count even when finite
+        vals = {"all.J1": x, **{f"all.J{j}": float(run) for j in range(2, 7)}}
+        rows.append((ctrl, run, s, vals))
+    got = {(r["controller"], r["index"]): r for r in summarize(_hand_table(study, rows), study)}
+    j1 = {}
+    for ctrl, run, s, vals in rows:
+        if s == "ok" and not math.isnan(vals["all.J1"]):
+            j1.setdefault(ctrl, {})[run] = vals["all.J1"]
+    for ctrl in study.controllers:
+        r = got[(ctrl, "all.J1")]
+        mine = j1.get(ctrl, {})
+        assert r["n_failed"] == sum(1 for c, _, s, _ in rows if c == ctrl and s != "ok")
+        assert r["n_ok"] == len(mine)
+        if not mine:
+            assert r["mean"] is None and r["p50"] is None
+            continue
+        v = list(mine.values())
+        assert r["mean"] == pytest.approx(sum(v) / len(v), rel=1e-12, abs=1e-12)
+        for p in (5, 50, 95):
+            assert r[f"p{p}"] == pytest.approx(_linear_percentile(v, p), rel=1e-12, abs=1e-12)
+        both = sorted(set(mine) & set(j1.get("passive", {})))
+        if ctrl == "passive" or not both:
+            assert r["p_beats_passive"] is None
+        else:
+            want = sum(mine[k] < j1["passive"][k] for k in both) / len(both)
+            assert r["p_beats_passive"] == pytest.approx(want, rel=1e-12)
