@@ -2,32 +2,46 @@
 
 import doctest
 import importlib
+import pkgutil
 
 import pytest
 
+import semiactive
+
 MODULES = [
-    "vehicles",
-    "layout",
-    "dampers",
-    "roads",
     "controllers",
-    "engine",
-    "metrics",
-    "identification",
-    "adaptive",
-    "hinf",
-    "robust",
-    "rigdata",
-    "paper",
+    "dampers",
     "datasets",
-    "registry",
-    "io",
-    "csvtable",
+    "engine",
+    "hinf",
+    "identification",
+    "jit",
+    "layout",
+    "metrics",
+    "roads",
+    "robust",
+    "vehicles",
 ]
+"""The modules whose docstrings hold examples (each is required to keep at least one)."""
 
 
+# jit's example compiles a function defined in the doctest itself, which has no file to cache in
+@pytest.mark.filterwarnings("ignore:compiled code is not cached on disk")
 @pytest.mark.parametrize("name", MODULES)
 def test_docstring_examples(name):
     module = importlib.import_module(f"semiactive.{name}")
     result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0, f"semiactive.{name} has no docstring example left to run"
     assert result.failed == 0
+
+
+def test_every_module_with_examples_is_run():
+    """A module that gains examples is added to MODULES (a module without any is not listed,
+    where its run would pass vacuously)."""
+    finder = doctest.DocTestFinder()
+    with_examples = set()
+    for info in pkgutil.iter_modules(semiactive.__path__):
+        module = importlib.import_module(f"semiactive.{info.name}")
+        if any(t.examples for t in finder.find(module)):
+            with_examples.add(info.name)
+    assert with_examples == set(MODULES)
