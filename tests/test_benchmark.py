@@ -2,6 +2,7 @@
 the bound's place in it, and bad input (exit 2, nothing written)."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -124,3 +125,54 @@ def test_without_casadi_the_bound_says_how_to_install_it(tmp_path, capsys, monke
     assert main(["benchmark", "--roads", "bump", "--out", str(out)]) == 2
     assert "pip install 'semiactive[optimal]'" in capsys.readouterr().err
     assert not out.exists()
+
+
+# -- the statistics of BenchmarkResults by hand, on runs written here --------------------------
+def _results(runs):
+    from semiactive.benchmark import BenchmarkConfig, BenchmarkResults
+
+    cfg = BenchmarkConfig(controllers=("passive", "skyhook", "add"), roads=("iso-C", "bump"),
+                          seeds=3, n_freqs=0)  # fmt: skip
+    return BenchmarkResults(cfg, runs=runs)
+
+
+def _row(seed, a_w, **kw):
+    return {"seed": seed, "a_w": a_w, "vdv": 2 * a_w, "J4": 3 * a_w, "tyre_load": 0.1,
+            "susp_rms": 0.01, "susp_peak": 0.02, "power": 1.0, **kw}  # fmt: skip
+
+
+def test_summary_mean_std_and_seeds_by_hand():
+    """skyhook on iso-C ran seeds 0 and 2 (seed 1 failed): a_w 1.0 and 1.6, mean 1.3, sample
+    std (ddof 1) sqrt(((-0.3)^2 + 0.3^2) / 1) = 0.424264; vdv twice that. One run (bump):
+    std None. Every seed failed (add on iso-C): mean NaN, std NaN, n 0."""
+    res = _results({"skyhook": {"iso-C": [_row(0, 1.0), _row(2, 1.6)], "bump": [_row(0, 0.7)]},
+                    "add": {"iso-C": []}})  # fmt: skip
+    s = res.summary()
+    cell = s["skyhook"]["iso-C"]["a_w"]
+    assert cell["mean"] == pytest.approx(1.3, rel=1e-12)
+    assert cell["std"] == pytest.approx(math.sqrt(0.18), rel=1e-12)
+    assert (cell["n"], cell["seeds"]) == (2, [0, 2])
+    assert s["skyhook"]["iso-C"]["vdv"]["mean"] == pytest.approx(2.6, rel=1e-12)
+    assert s["skyhook"]["bump"]["a_w"] == {"mean": 0.7, "std": None, "n": 1, "seeds": [0]}
+    empty = s["add"]["iso-C"]["a_w"]
+    assert math.isnan(empty["mean"]) and math.isnan(empty["std"]) and empty["n"] == 0
+
+
+def test_above_bound_and_ranking_by_hand():
+    """above_bound: the mean over the seeds both ran of a_w / bound - 1: seeds 0 and 1 common
+    (skyhook's seed 2 has no bound), (1.2 / 1.0 - 1 + 3.0 / 2.0 - 1) / 2 = 0.35. The ranking
+    sorts by the mean, ascending, with a controller whose every run failed last."""
+    from semiactive.benchmark import BOUND
+
+    res = _results({
+        BOUND: {"iso-C": [_row(0, 1.0), _row(1, 2.0)]},
+        "skyhook": {"iso-C": [_row(0, 1.2), _row(1, 3.0), _row(2, 9.0)]},
+        "passive": {"iso-C": [_row(0, 2.0), _row(1, 2.4)]},
+        "add": {"iso-C": []},
+    })  # fmt: skip
+    assert res.above_bound("skyhook", "iso-C") == pytest.approx(0.35, rel=1e-12)
+    assert math.isnan(res.above_bound("add", "iso-C"))
+    ranking = res.ranking("iso-C")
+    assert [r[0] for r in ranking] == [BOUND, "passive", "skyhook", "add"]
+    assert ranking[1][1:] == pytest.approx((2.2, math.sqrt(0.08)), rel=1e-12)
+    assert ranking[2][1] == pytest.approx(13.2 / 3, rel=1e-12)

@@ -424,3 +424,52 @@ def test_docstring_examples():
 
     result = doctest.testmod(semiactive.hinf, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 2 and result.failed == 0
+
+
+def test_clipped_controller_kernel_steps_its_state_space_and_observer_by_hand():
+    """One step of the clipped H-infinity kernel with a literal 2nd-order controller: the wanted
+    force f_c = Cd x + Dd y (y = [x1, x2, x1', x2', d]), the state update x+ = Ad x + Bd y, the
+    voltage of (34) written out from the damper's fields at the observer's z^ = 1e-4 m, and the
+    observer (17) in closed form with the damper's a0: f_c = 100 + 150 = 250 N with x' = 0.02 m/s
+    (dissipative, 0 < v < v_max)."""
+    from semiactive.controllers import QUARTER_MEAS, ForceTrackingController
+    from semiactive.dampers import default_damper
+
+    d = default_damper()
+    Ad = np.array([[0.9, 0.1], [-0.2, 0.8]])
+    Bd = np.array([[1.0, 2.0, 3.0, 4.0, 5.0], [5.0, 4.0, 3.0, 2.0, 1.0]]) * 1e-2
+    Cd = np.array([[300.0, -200.0]])
+    Dd = np.array([[1e4, 3e4, 3000.0, 2000.0, -1e4]])
+    x, z0, dt = np.array([0.5, 0.25]), 1e-4, 1e-3
+    y = np.array([0.004, 0.005, -0.01, 0.01, 0.003])
+    # Cd x = 150 - 50 = 100 N; Dd y = 40 + 150 - 30 + 20 - 30 = 150 N
+    f_c = 250.0
+    ctrl = ForceTrackingController(Ad, Bd, Cd, Dd, d)
+    meas = QUARTER_MEAS.pack(
+        x1=y[0],
+        x2=y[1],
+        x1_dot=y[2],
+        x2_dot=y[3],
+        d=y[4],
+        stroke=y[1] - y[0],
+        stroke_dot=0.02,
+        f_meas=0.0,
+        x2_ddot=0.0,
+    )
+    s = np.concatenate([x, [z0], np.zeros(2)])
+    v, rec = np.zeros(1), np.zeros(2)
+    ctrl.kernel(0, 0.0, dt, meas, ctrl.params(), s, v, rec)
+    assert rec[0] == pytest.approx(f_c, rel=1e-12) and rec[1] == z0
+    f0 = d.sigma_a * z0 - d.sigma_1 * d.a0 * 0.02 * z0 + (d.sigma_1 + d.sigma_2) * 0.02
+    v_want = (f_c - f0) / (d.sigma_0 * z0 + d.sigma_b * 0.02)
+    assert 0.5 < v_want < d.v_max - 0.5 and v[0] == pytest.approx(v_want, rel=1e-12)
+    # x+ by hand: 0.45 + 0.025 + 1e-2 (0.004 + 0.01 - 0.03 + 0.04 + 0.015) = 0.47539 and
+    # -0.1 + 0.2 + 1e-2 (0.02 + 0.02 - 0.03 + 0.02 + 0.003) = 0.10033
+    np.testing.assert_allclose(s[:2], [0.47539, 0.10033], rtol=1e-12)
+    z_ss = 1.0 / d.a0
+    assert s[2] == pytest.approx(z_ss + (z0 - z_ss) * math.exp(-d.a0 * 0.02 * dt), rel=1e-12)
+    # a wish far beyond 5 V's force is clipped at v_max exactly
+    big = ForceTrackingController(Ad, Bd, 30 * Cd, 30 * Dd, d)
+    s = np.concatenate([x, [z0], np.zeros(2)])
+    big.kernel(0, 0.0, dt, meas, big.params(), s, v, rec)
+    assert v[0] == d.v_max

@@ -79,3 +79,27 @@ def test_mismatch_against_the_matched_case():
         assert all(abs(c["change"]) > 0.1 for c in by["bump"].values())
     doc = res.to_json()
     assert doc["plant"]["model"] == "bouc-wen" and doc["sensor_noise"] == SENSOR_NOISE
+
+
+def test_mismatch_table_is_the_two_runs_it_describes():
+    """The matched value is the run on the model with exact sensors, the mismatched one the run
+    on the identified plant with the noise, each recomputed here by simulate on the bump
+    (skyhook, 1 s: a_w and tyre load over the run), and change = 100 (mismatched / matched - 1)
+    from those two numbers."""
+    from semiactive.metrics import standard_indices
+    from semiactive.roads import make_road
+
+    cfg = MismatchConfig(controllers=("skyhook",), roads=("bump",), duration=1.0)
+    res = run_mismatch(cfg)
+    sky = make_controller("skyhook")
+    road = make_road("bump", 0)
+    a = standard_indices(simulate(road, sky, duration=1.0, damper=default_damper()))
+    b = standard_indices(simulate(road, sky, duration=1.0, damper=identified_plant(),
+                                  sensor_noise=SENSOR_NOISE, noise_seed=0))  # fmt: skip
+    cells = res.table["skyhook"]["bump"]
+    assert set(cells) == {"a_w", "tyre_load"}
+    for k, cell in cells.items():
+        assert cell["matched"] == pytest.approx(a[k], rel=1e-12)
+        assert cell["mismatched"] == pytest.approx(b[k], rel=1e-12)
+        assert cell["change"] == pytest.approx(100.0 * (b[k] / a[k] - 1.0), rel=1e-12)
+        assert abs(cell["change"]) > 0.1

@@ -241,3 +241,73 @@ def test_a_failed_held_out_run_counts_as_not_met(monkeypatch):
         for f in by.values():
             assert f["of"] == 2 and f["passes"] <= 1
     assert held["targets"]["adaptive-composite"]["estimates"]["passes"] == 1  # only seed 9
+
+
+# -- the claims and targets by hand, on tables written here -------------------------------------
+def _table(over):
+    """J1-J6 of passive, hinf and one adaptive controller on the test stages; ``over`` sets
+    ``(controller, stage, J)`` entries."""
+    base = {"passive": 1.0, "hinf": 0.5, "ada": 0.4}
+    t = {c: {s: {f"J{i}": v for i in range(1, 7)} for s in ("bump", "sine", "cgrade")}
+         for c, v in base.items()}  # fmt: skip
+    for (c, s, j), v in over.items():
+        t[c][s][j] = v
+    return t
+
+
+def _estimates(worst):
+    from semiactive.adaptive import ESTIMATE_NAMES
+
+    est = {n: {"initial": 1.1, "final": 1.0, "true": 1.0} for n in ESTIMATE_NAMES}
+    est["k2"]["final"] = 1.0 + worst
+    return {"ada": est}
+
+
+def test_targets_by_hand_at_their_limits():
+    """Each target against its documented limit: J4 at or below passive (J4 equal to passive's
+    holds), J1 strictly below 0.9 x H-inf (exactly 0.9 x 0.5 = 0.45 does not hold, 0.449 does),
+    J6 strictly below H-inf, every estimate within 5 % (4 % holds, 5.1 % does not)."""
+    from semiactive.paper import evaluate_targets
+
+    table = _table({("ada", "bump", "J4"): 1.0, ("ada", "sine", "J4"): 1.01,
+                      ("ada", "bump", "J1"): 0.45, ("ada", "cgrade", "J1"): 0.449,
+                      ("ada", "sine", "J1"): 0.5, ("ada", "bump", "J6"): 0.5})  # fmt: skip
+    got = {t["id"]: t for t in evaluate_targets(table, _estimates(0.04), "ada")}
+    holds = {k: v["holds"] for k, v in got.items()}
+    assert holds == {"J4-bump": True, "J4-sine": False, "J4-cgrade": True, "J1-bump": False,
+                     "J1-cgrade": True, "J1-sine": False, "J6-bump": False, "J6-cgrade": True,
+                     "estimates": True}  # fmt: skip
+    assert got["J1-bump"]["limit"] == pytest.approx(0.45) and got["J4-sine"]["limit"] == 1.0
+    assert got["estimates"]["ours"] == pytest.approx(4.0) and got["estimates"]["limit"] == 5.0
+    assert not {t["id"]: t["holds"] for t in evaluate_targets(table, _estimates(0.051),
+                                                              "ada")}["estimates"]  # fmt: skip
+
+
+def test_claims_by_hand():
+    """A claim's number is the reduction against H-inf in %, 100 (hinf - ours) / hinf: J1 0.4
+    against 0.5 is 20 % (holds, a reduction), J6 0.6 against 0.5 is -20 % (does not); J4 is
+    claimed to get worse, so 0.6 against 0.5 holds. The voltage is cut 0.1 s after the bump
+    (it stays below 5 % of v_max from then on) against H-inf's 0.3 s: holds. The worst
+    estimate 4 % off: converged."""
+    from types import SimpleNamespace
+
+    from semiactive.paper import evaluate_claims
+
+    t = np.linspace(10.0, 15.0, 5001)
+
+    def run(t_off):
+        v = np.where((t > 11.25) & (t <= 11.25 + t_off), 3.0, 0.01)
+        return SimpleNamespace(t=t, v=v, damper=SimpleNamespace(v_max=5.0))
+
+    table = _table({("ada", "bump", "J6"): 0.6, ("ada", "sine", "J4"): 0.6})
+    claims = evaluate_claims(table, {"ada": run(0.1), "hinf": run(0.3)}, _estimates(0.04))
+    by = {c["id"]: c for c in claims}
+    assert by["J1-bump"]["ours"] == pytest.approx(20.0) and by["J1-bump"]["holds"]
+    assert by["J6-bump"]["ours"] == pytest.approx(-20.0) and not by["J6-bump"]["holds"]
+    assert by["J4-sine"]["holds"] and not by["J4-bump"]["holds"]
+    cut = by["voltage-cut"]
+    assert cut["ours"] == pytest.approx(0.1, abs=1.5e-3) and cut["reference"] == pytest.approx(
+        0.3, abs=1.5e-3) and cut["holds"]  # fmt: skip
+    assert by["converge-quarter-car"]["ours"] == pytest.approx(4.0)
+    assert by["converge-quarter-car"]["worst"] == "k2" and by["converge-quarter-car"]["holds"]
+    assert by["converge-damper"]["ours"] == pytest.approx(0.0)

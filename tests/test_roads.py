@@ -515,3 +515,24 @@ def test_streamed_road_is_the_one_piece_grid_bit_for_bit():
     t = road.t_start + (np.arange(1000, 1010) + 0.5) * road.dt_road
     np.testing.assert_allclose(road.profile(t), 0.5 * (ref[1000:1010] + ref[1001:1011]),
                                rtol=1e-9, atol=1e-15)  # fmt: skip
+
+
+def test_track_realizations_are_the_documented_independent_seeds():
+    """Track 0 is the road itself; track 1 of a seeded road is the same road with the seed
+    SeedSequence([seed, 1]) (the docstring's definition, recomputed here), so it is neither
+    track 0 nor the neighbouring seed's track 0; a deterministic road is the same on every
+    track."""
+    from dataclasses import replace
+
+    from semiactive.roads import track_realization
+
+    road = ISO8608Road("C", seed=4)
+    assert track_realization(road, 0) is road
+    child = int(np.random.SeedSequence([4, 1]).generate_state(1, dtype=np.uint64)[0])
+    assert track_realization(road, 1) == replace(road, seed=child)
+    t = np.linspace(0.0, 2.0, 2001)
+    right = track_realization(road, 1).profile(t)
+    for other in (road, ISO8608Road("C", seed=5), ISO8608Road("C", seed=3)):
+        assert not np.array_equal(right, other.profile(t))
+    bump = BumpRoad()
+    assert track_realization(bump, 1) is bump

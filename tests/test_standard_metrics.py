@@ -53,6 +53,7 @@ def test_standard_indices_of_a_run():
     car = res.vehicle
     stroke = res.x2 - res.x1
     assert ind["susp_peak"] == pytest.approx(np.max(np.abs(stroke)))
+    assert ind["susp_rms"] == pytest.approx(np.sqrt(np.mean(stroke**2)), rel=1e-12)
     assert ind["power"] == pytest.approx(2.0**2 / 5.0)  # 2 V on 5 ohm, every sample
     tyre = car.k1 * (res.x1 - res.d)
     assert ind["tyre_load"] == pytest.approx(np.sqrt(np.mean(tyre**2)) / car.weight)
@@ -115,3 +116,26 @@ def test_wk_weighting_of_a_transient_from_rest_is_scipys_lsim():
     res = comfort_indices(a, dt)
     assert res["a_w"] == pytest.approx(np.sqrt(np.mean(ref**2)), rel=5e-3)
     assert res["vdv"] == pytest.approx((np.sum(ref**4) * dt) ** 0.25, rel=5e-3)
+
+
+def test_standard_indices_of_a_window():
+    """A window [2, 5] s: the road-holding metrics of its samples only (NumPy on the recorded
+    series), the power of v^2 / R at the given resistance, and a_w of the whole record
+    Wk-weighted from rest and then cut to the window (the filter is not restarted: a_w of the
+    window's samples weighted alone is different)."""
+    from semiactive.roads import ISO8608Road
+
+    res = simulate(ISO8608Road("C", seed=2), make_controller("skyhook"), duration=6.0)
+    ind = standard_indices(res, 2.0, 5.0, resistance=4.0)
+    m = (res.t >= 2.0) & (res.t <= 5.0)
+    car, stroke = res.vehicle, (res.x2 - res.x1)[m]
+    assert ind["susp_rms"] == pytest.approx(np.sqrt(np.mean(stroke**2)), rel=1e-12)
+    assert ind["susp_peak"] == pytest.approx(np.max(np.abs(stroke)), rel=1e-12)
+    tyre = car.k1 * (res.x1 - res.d)[m] / ((car.m1 + car.m2) * 9.80665)
+    assert ind["tyre_load"] == pytest.approx(np.sqrt(np.mean(tyre**2)), rel=1e-12)
+    assert ind["power"] == pytest.approx(np.mean(res.v[m] ** 2) / 4.0, rel=1e-12)
+    aw = wk_weighted(res.x2_ddot, res.record_dt)[m]
+    assert ind["a_w"] == pytest.approx(np.sqrt(np.mean(aw**2)), rel=1e-12)
+    assert ind["vdv"] == pytest.approx((np.sum(aw**4) * res.record_dt) ** 0.25, rel=1e-12)
+    alone = comfort_indices(res.x2_ddot[m], res.record_dt)["a_w"]
+    assert abs(alone / ind["a_w"] - 1) > 1e-3

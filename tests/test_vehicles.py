@@ -1,7 +1,10 @@
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
 from semiactive import InputError, QuarterCar
+from semiactive.controllers import Controller, controller_kernel
 
 
 @pytest.mark.parametrize(
@@ -336,3 +339,73 @@ def test_corner_loads_by_the_lever_rule():
                                rtol=1e-12)  # fmt: skip
     np.testing.assert_allclose(HalfCar().corner_loads(), g * np.array([front, rear]), rtol=1e-12)
     assert QuarterCar().corner_loads() == pytest.approx([340.0 * g], rel=1e-12)
+
+
+@controller_kernel
+def _copy_meas(k, t, dt, meas, p, s, v, rec):
+    for i in range(rec.shape[0]):
+        rec[i] = meas[i]
+    for j in range(v.shape[0]):
+        v[j] = 0.0
+
+
+@dataclass(frozen=True)
+class _MeasSpy(Controller):
+    """Passive, recording every element of the measurement vector it is given."""
+
+    record_names: tuple = ()
+    record_units: tuple = ()
+    name: str = "spy"
+    kernel = staticmethod(_copy_meas)
+
+
+def _spy_for(vehicle):
+    n = len(vehicle.measurement_names())
+    return _MeasSpy(tuple(f"m{i}" for i in range(n)), ("",) * n)
+
+
+@pytest.mark.parametrize("vehicle", [QuarterCar(), HalfCar(), FullCar()], ids=["quarter", "half",
+                                                                           "full"])  # fmt: skip
+def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
+    """What a controller reads, element by element, against the run's own signals by the
+    documented layout: q, q', the road inputs, per damper its stroke and rod velocity (written
+    out here from the geometry: heave + a pitch - x_front and so on), the load cell's force,
+    then the body accelerations. Passive dampers, so the force and accelerations read at t_k
+    (previous voltage) are those recorded (new voltage)."""
+    from semiactive.controllers import QUARTER_MEAS
+
+    roads = [sines(4, amp=0.01), sines(7, amp=0.01)][: vehicle.n_tracks]  # two tracks: rolls
+    res = simulate(roads, _spy_for(vehicle), duration=0.3, dt=1e-4, vehicle=vehicle)
+    sig = res.signals
+    if vehicle.name == "quarter":
+        strokes = [sig["x2"] - sig["x1"]]
+        rates = [sig["x2_dot"] - sig["x1_dot"]]
+        forces, roads, acc = [sig["f"]], [sig["d"]], [sig["x2_ddot"]]
+        assert [QUARTER_MEAS.offset(n) for n in QUARTER_MEAS.sizes] == list(range(9))
+        assert list(QUARTER_MEAS.sizes) == ["x1", "x2", "x1_dot", "x2_dot", "d", "stroke",
+                                            "stroke_dot", "f_meas", "x2_ddot"]  # fmt: skip
+    else:
+        if vehicle.name == "half":
+            a, b = vehicle.a, vehicle.b
+            corners = {"front": (a, 0.0), "rear": (-b, 0.0)}
+        else:
+            a, b, tf, tr = vehicle.a, vehicle.b, vehicle.track_front / 2, vehicle.track_rear / 2
+            corners = {"fl": (a, tf), "fr": (a, -tf), "rl": (-b, tr), "rr": (-b, -tr)}
+        strokes, rates = [], []
+        for c, (s_, y) in corners.items():
+            for out, suffix in ((strokes, ""), (rates, "_dot")):
+                body = sig[f"heave{suffix}"] + s_ * sig[f"pitch{suffix}"]
+                if vehicle.name == "full":
+                    body = body + y * sig[f"roll{suffix}"]
+                out.append(body - sig[f"x_{c}{suffix}"])
+        forces = [sig[f"f_{c}"] for c in corners]
+        roads = [sig[f"d_{c}"] for c in corners]
+        body_names = ("heave", "pitch", "roll")[: 2 if vehicle.name == "half" else 3]
+        acc = [sig[f"{c}_ddot"] for c in body_names]
+    want = ([sig[c] for c in vehicle.coordinates] + [sig[f"{c}_dot"] for c in vehicle.coordinates]
+            + roads + strokes + rates + forces + acc)  # fmt: skip
+    assert len(want) == len(res.record)
+    for i, w in enumerate(want):
+        got = res.record[f"m{i}"]
+        np.testing.assert_allclose(got, w, rtol=1e-9, atol=1e-12 * np.max(np.abs(w)),
+                                   err_msg=vehicle.measurement_names()[i])  # fmt: skip
