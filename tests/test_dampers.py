@@ -52,7 +52,7 @@ def test_steady_state_force_closed_form(xd, v):
     n = int(20.0 / (D.a0 * abs(xd)) / dt) + 10  # 20 time constants of (3)
     f, z = D.response(np.full(n, xd), v, dt)
     closed = (D.sigma_a + D.sigma_0 * v) / D.a0 * np.sign(xd) + (D.sigma_2 + D.sigma_b * v) * xd
-    assert f[-1] == pytest.approx(closed, rel=1e-7)
+    assert f[-1] == pytest.approx(closed, rel=2e-8)
     assert D.steady_state_force(xd, v) == pytest.approx(closed, rel=1e-12)
 
 
@@ -77,7 +77,7 @@ def test_response_kernel_matches_solve_ivp_and_converges():
         f, z = D.response(xdot(t), 2.0, dt)
         f_ref, z_ref = naive_response(D.as_array(), t, xdot, lambda _: 2.0)
         errs.append(np.max(np.abs(f - f_ref)) / np.ptp(f_ref))
-    assert errs[-1] < 2e-3
+    assert errs[-1] < 3e-6
     order = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(order > 1.6), (errs, order)
 
@@ -112,7 +112,7 @@ def test_inverse_round_trips_forward_model():
     f = D.force(z, xd, v)
     v_back = D.inverse(f, z, xd)
     ok = np.abs(D.sigma_0 * z + D.sigma_b * xd) > 1e-3
-    np.testing.assert_allclose(v_back[ok], v[ok], rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(v_back[ok], v[ok], rtol=1e-12, atol=1e-12)
     assert np.all((v_back >= 0) & (v_back <= D.v_max))
 
 

@@ -43,7 +43,7 @@ def test_linear_damper_matches_python_control():
     for i, x in enumerate((res.x1, res.x2)):
         ref = resp.outputs[i]
         rel = np.linalg.norm(x - ref) / np.linalg.norm(ref)
-        assert rel < 1e-4, (i, rel)
+        assert rel < 3e-5, (i, rel)
 
 
 def _transmissibility(car, c_d, freq):
@@ -68,7 +68,7 @@ def test_body_transmissibility_analytic(freq):
     t = res.t[last]
     basis = np.column_stack([np.sin(2 * np.pi * freq * t), np.cos(2 * np.pi * freq * t)])
     coef, *_ = np.linalg.lstsq(basis, res.x2[last], rcond=None)
-    assert np.hypot(*coef) / amp == pytest.approx(_transmissibility(car, c_d, freq), rel=2e-3)
+    assert np.hypot(*coef) / amp == pytest.approx(_transmissibility(car, c_d, freq), rel=1e-7)
 
 
 def test_lugre_engine_matches_solve_ivp_twin():
@@ -81,7 +81,7 @@ def test_lugre_engine_matches_solve_ivp_twin():
     for i, x in enumerate((res.x1, res.x2, res.x1_dot, res.x2_dot, res.z)):
         ref = y[i]
         err = np.max(np.abs(x[::20] - ref)) / np.max(np.abs(ref))
-        assert err < 2e-3, (i, err)
+        assert err < 1e-4, (i, err)
 
 
 def test_engine_second_order_convergence():
@@ -145,7 +145,7 @@ def test_result_saves_csv_and_npz(tmp_path):
 
 @pytest.mark.parametrize("controller", [None, ConstantVoltage(2.5)], ids=["passive", "constant"])
 def test_indices_converge_on_paper_road(controller):
-    """J1-J5 at dt and dt/4 differ by < 0.5 % in every stage of the paper road."""
+    """J1-J5 at dt and dt/4 differ by < 0.2 % in every stage of the paper road."""
     from semiactive.metrics import stage_indices
     from semiactive.roads import PaperRoad
 
@@ -154,7 +154,7 @@ def test_indices_converge_on_paper_road(controller):
     coarse, fine = (stage_indices(r, road.stages()) for r in runs)
     for stage in coarse:
         for j in ("J1", "J2", "J3", "J4", "J5"):
-            assert coarse[stage][j] == pytest.approx(fine[stage][j], rel=5e-3), (stage, j)
+            assert coarse[stage][j] == pytest.approx(fine[stage][j], rel=2e-3), (stage, j)
 
 
 def test_kernel_without_the_decorator_is_refused():

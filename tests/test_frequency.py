@@ -24,10 +24,10 @@ def test_linear_car_gains_are_its_transfer_functions():
     D = np.vstack([B[3], [[-car.k1 / car.weight]]])
     sys_ = control.ss(A, B, out, D)
     resp = sys_(2j * np.pi * f)  # (outputs, inputs, freqs)
-    np.testing.assert_allclose(fr.acc, np.abs(resp[0, 0]), rtol=1e-2)
+    np.testing.assert_allclose(fr.acc, np.abs(resp[0, 0]), rtol=1e-3)
     # the road amplitudes: 0.02 m/s of road velocity at every frequency, A = 0.02 / (2 pi f)
     np.testing.assert_allclose(fr.amplitude, 0.02 / (2 * np.pi * f), rtol=1e-15)
-    np.testing.assert_allclose(fr.tyre, np.abs(resp[1, 0]), rtol=1e-2)
+    np.testing.assert_allclose(fr.tyre, np.abs(resp[1, 0]), rtol=1e-3)
 
 
 def test_bad_frequencies():

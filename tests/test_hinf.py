@@ -403,7 +403,7 @@ def test_quarter_car_discretization_matches_continuous(design):
         z = np.exp(1j * w * dt)
         Gd = Cd @ np.linalg.solve(z * np.eye(Ad.shape[0]) - Ad, Bd) + Dd
         Gc = freqresp(K.A, K.B, K.C, K.D, 1j * w)
-        assert np.linalg.norm(Gd - Gc) <= 0.01 * np.linalg.norm(Gc)
+        assert np.linalg.norm(Gd - Gc) <= 5e-3 * np.linalg.norm(Gc)
     with pytest.raises(InputError):
         design.discretize(0.0)
 

@@ -59,7 +59,7 @@ def test_csv_loader_units_constant_current_and_differentiator(tmp_path):
 
 def test_differentiator_is_exact_on_cubics_and_quiet_on_noise():
     t = np.arange(200) * 0.01
-    np.testing.assert_allclose(differentiate(t**3 - t, 0.01), 3 * t**2 - 1, atol=1e-9)
+    np.testing.assert_allclose(differentiate(t**3 - t, 0.01), 3 * t**2 - 1, atol=1e-12)
     noise = np.random.default_rng(0).normal(size=5000)
     assert np.std(differentiate(noise, 1.0)) < 0.2 * np.std(np.gradient(noise, 1.0))
 

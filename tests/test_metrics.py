@@ -26,7 +26,7 @@ def test_indices_on_hand_checkable_signals():
     assert j["J1"] == pytest.approx(0.5, rel=1e-9)
     assert j["J2"] == pytest.approx(0.25, rel=1e-9)  # |x2 - x1| = 0.005 s
     assert j["J3"] == pytest.approx(0.25, rel=1e-9)
-    assert j["J4"] == pytest.approx(3.0 / math.sqrt(2), rel=1e-4)
+    assert j["J4"] == pytest.approx(3.0 / math.sqrt(2), rel=3e-5)
     assert j["J5"] == pytest.approx(0.4)
     assert j["J6"] == pytest.approx(2.0)
 

@@ -255,11 +255,12 @@ def _table(over):
     return t
 
 
-def _estimates(worst):
+def _estimates(worst, damper_worst=0.0):
     from semiactive.adaptive import ESTIMATE_NAMES
 
     est = {n: {"initial": 1.1, "final": 1.0, "true": 1.0} for n in ESTIMATE_NAMES}
     est["k2"]["final"] = 1.0 + worst
+    est["theta12"]["final"] = 1.0 - damper_worst
     return {"ada": est}
 
 
@@ -287,8 +288,8 @@ def test_claims_by_hand():
     """A claim's number is the reduction against H-inf in %, 100 (hinf - ours) / hinf: J1 0.4
     against 0.5 is 20 % (holds, a reduction), J6 0.6 against 0.5 is -20 % (does not); J4 is
     claimed to get worse, so 0.6 against 0.5 holds. The voltage is cut 0.1 s after the bump
-    (it stays below 5 % of v_max from then on) against H-inf's 0.3 s: holds. The worst
-    estimate 4 % off: converged."""
+    (1 V, more than 5 % of v_max = 0.25 V, then 0.01 V) against H-inf's 0.3 s: holds. The
+    worst car estimate 4 % off: converged; the worst damper estimate 6 % off: not."""
     from types import SimpleNamespace
 
     from semiactive.paper import evaluate_claims
@@ -296,11 +297,11 @@ def test_claims_by_hand():
     t = np.linspace(10.0, 15.0, 5001)
 
     def run(t_off):
-        v = np.where((t > 11.25) & (t <= 11.25 + t_off), 3.0, 0.01)
+        v = np.where((t > 11.25) & (t <= 11.25 + t_off), 1.0, 0.01)
         return SimpleNamespace(t=t, v=v, damper=SimpleNamespace(v_max=5.0))
 
     table = _table({("ada", "bump", "J6"): 0.6, ("ada", "sine", "J4"): 0.6})
-    claims = evaluate_claims(table, {"ada": run(0.1), "hinf": run(0.3)}, _estimates(0.04))
+    claims = evaluate_claims(table, {"ada": run(0.1), "hinf": run(0.3)}, _estimates(0.04, 0.06))
     by = {c["id"]: c for c in claims}
     assert by["J1-bump"]["ours"] == pytest.approx(20.0) and by["J1-bump"]["holds"]
     assert by["J6-bump"]["ours"] == pytest.approx(-20.0) and not by["J6-bump"]["holds"]
@@ -310,4 +311,6 @@ def test_claims_by_hand():
         0.3, abs=1.5e-3) and cut["holds"]  # fmt: skip
     assert by["converge-quarter-car"]["ours"] == pytest.approx(4.0)
     assert by["converge-quarter-car"]["worst"] == "k2" and by["converge-quarter-car"]["holds"]
-    assert by["converge-damper"]["ours"] == pytest.approx(0.0)
+    damper = by["converge-damper"]
+    assert damper["ours"] == pytest.approx(6.0) and damper["worst"] == "theta12"
+    assert not damper["holds"]

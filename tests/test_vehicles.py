@@ -102,7 +102,7 @@ def _closed_loop(vehicle, c_d):
 @pytest.mark.parametrize("vehicle", [HalfCar(), FullCar(k_arb_front=8000.0)], ids=["half", "full"])
 def test_linear_vehicle_matches_python_control(vehicle):
     """With linear dampers each vehicle is linear: the engine must match python-control's
-    simulation of state_space() (relative L2 error < 1e-4 on every coordinate), with the rear
+    simulation of state_space() (relative L2 error < 1e-5 on every coordinate), with the rear
     inputs delayed by the wheelbase over the speed and two different tracks for the full car."""
     c_d = 1500.0
     roads = (sines(1), sines(2))[: vehicle.n_tracks]
@@ -113,7 +113,7 @@ def test_linear_vehicle_matches_python_control(vehicle):
     ref = control.forced_response(_closed_loop(vehicle, c_d), T=t, U=U).outputs
     for i, name in enumerate(vehicle.coordinates):
         rel = np.linalg.norm(res.signals[name] - ref[i]) / np.linalg.norm(ref[i])
-        assert rel < 1e-4, (name, rel)
+        assert rel < 1e-5, (name, rel)
 
 
 def _two_dof(m2, m1, k2, k1):
@@ -177,7 +177,7 @@ def test_half_car_with_pitch_inertia_m_a_b_is_two_quarter_cars():
         for got, want in ((body_point, ref.x2), (res.signals[f"x_{axle}"], ref.x1),
                           (res.signals[f"f_{axle}"], ref.f)):  # fmt: skip
             rel = np.max(np.abs(got - want)) / np.max(np.abs(want))
-            assert rel < 1e-8, (axle, rel)
+            assert rel < 1e-12, (axle, rel)
 
 
 def test_rear_input_arrives_wheelbase_over_speed_after_the_front():
@@ -409,3 +409,22 @@ def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
         got = res.record[f"m{i}"]
         np.testing.assert_allclose(got, w, rtol=1e-9, atol=1e-12 * np.max(np.abs(w)),
                                    err_msg=vehicle.measurement_names()[i])  # fmt: skip
+
+
+def test_half_car_matrices_by_hand():
+    """Strokes heave + a pitch - x_front and heave - b pitch - x_rear; the springs' energy
+    1/2 (kf s_f^2 + kr s_r^2) gives heave kf + kr, heave-pitch kf a - kr b, pitch kf a^2 +
+    kr b^2, front wheel -kf against heave and -kf a against pitch, rear wheel -kr and +kr b,
+    plus the tyre on each wheel; L = -k_t on each wheel's own input."""
+    a, b, kf, kr, kt = 1.2, 1.5, 2.0e4, 1.5e4, 1.8e5
+    car = HalfCar(a=a, b=b, k_front=kf, k_rear=kr, k_tyre=kt, c_front=100.0, c_rear=200.0)
+    M, C, K, H, L = car.matrices()
+    np.testing.assert_array_equal(H, [[1.0, 1.0], [a, -b], [-1.0, 0.0], [0.0, -1.0]])
+    want = np.array([[kf + kr, kf * a - kr * b, -kf, -kr],
+                     [kf * a - kr * b, kf * a**2 + kr * b**2, -kf * a, kr * b],
+                     [-kf, -kf * a, kf + kt, 0.0],
+                     [-kr, kr * b, 0.0, kr + kt]])  # fmt: skip
+    np.testing.assert_allclose(K, want, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(C[0], [300.0, 100.0 * a - 200.0 * b, -100.0, -200.0], rtol=1e-12)
+    np.testing.assert_array_equal(L, [[0.0, 0.0], [0.0, 0.0], [-kt, 0.0], [0.0, -kt]])
+    np.testing.assert_array_equal(np.diag(M), [car.m_body, car.i_pitch, 40.0, 35.5])
