@@ -146,3 +146,52 @@ def test_literal_voltage_minimises_the_residual_of_13(law, state):
     assert best.x == pytest.approx(v_cmd, abs=1e-6 * scale)
     step = 1e-3 * scale
     assert residual(v_cmd) <= min(residual(v_cmd + step), residual(v_cmd - step))
+
+
+def _kernel_step(ctrl, meas, s, t=0.0, dt=1e-4):
+    v, rec = np.zeros(1), np.zeros(len(ctrl.record_names))
+    ctrl.kernel(0, t, dt, meas, ctrl.params(), s, v, rec)
+    return v[0]
+
+
+@pytest.mark.parametrize("factor, bound", [(10.0, 2.0), (0.1, 0.5)])
+def test_projection_clips_every_estimate_to_half_and_twice_its_initial_value(factor, bound):
+    """adaptive-composite projects each estimate onto [0.5, 2] times its initial value (the
+    docstring's bounds): estimates put at 10 (0.1) times their initial values are at exactly 2
+    (0.5) times them after one step of adaptation (all but a few the update moves inside);
+    adaptive-body, without projection, keeps
+    them near where they were."""
+    meas = QUARTER_MEAS.pack(x1=0.001, x2=0.002, x1_dot=0.05, x2_dot=-0.02, d=0.0005,
+                             stroke=0.001, stroke_dot=-0.07, f_meas=120.0, x2_ddot=0.3)  # fmt: skip
+    for name, projected in (("adaptive-composite", True), ("adaptive-body", False)):
+        ctrl = AdaptiveController.variant(name, CAR, DAMPER)
+        init = ctrl.initial_estimates()
+        s = ctrl.initial_state()
+        s[STATE.slice("estimates")] = factor * init
+        _kernel_step(ctrl, meas, s)
+        est = s[STATE.slice("estimates")]
+        if projected:  # (the update itself may move a few inside the bounds)
+            assert np.all((est >= 0.5 * init * (1 - 1e-15)) & (est <= 2.0 * init * (1 + 1e-15)))
+            assert np.sum(est == bound * init) >= 7, est / init
+        else:
+            assert np.all(np.abs(est / (factor * init) - 1) < 0.05)
+
+
+def test_the_filters_24_integrate_their_inputs_exactly_over_a_step():
+    """zeta_i' = -a0 |x'| zeta_i + u_i with (24)'s inputs u = (-r2, -v r2, |x'| r2) for the body
+    objective (r2 = x2' + a2 x2, a2 = 20 1/s; v the applied voltage), held over the step:
+    zeta_i(dt) = zeta_i e^(-lam dt) + u_i (1 - e^(-lam dt)) / lam, lam = a0 |x'|."""
+    x2, x2d, x1d, dt = 0.01, 0.1, -0.05, 1e-4  # a state where v = v_max
+    meas = QUARTER_MEAS.pack(x1=0.001, x2=x2, x1_dot=x1d, x2_dot=x2d, d=0.0005, stroke=0.001,
+                             stroke_dot=x2d - x1d, f_meas=0.0, x2_ddot=0.0)  # fmt: skip
+    ctrl = AdaptiveController.variant("adaptive-body", CAR, DAMPER)
+    s = ctrl.initial_state()
+    zeta0 = np.array([2e-4, -3e-4, 5e-4])
+    s[STATE.slice("zeta")] = zeta0
+    v = _kernel_step(ctrl, meas, s, dt=dt)
+    r2, axd = x2d + 20.0 * x2, abs(x2d - x1d)
+    u = np.array([-r2, -v * r2, axd * r2])
+    lam = DAMPER.a0 * axd
+    want = zeta0 * np.exp(-lam * dt) + u * (1 - np.exp(-lam * dt)) / lam
+    assert v == DAMPER.v_max  # the voltage term of u2 counts
+    np.testing.assert_allclose(s[STATE.slice("zeta")], want, rtol=1e-12)

@@ -165,10 +165,10 @@ def test_above_bound_and_ranking_by_hand():
     from semiactive.benchmark import BOUND
 
     res = _results({
+        "add": {"iso-C": []},  # first: a NaN key would not sort last by itself
         BOUND: {"iso-C": [_row(0, 1.0), _row(1, 2.0)]},
         "skyhook": {"iso-C": [_row(0, 1.2), _row(1, 3.0), _row(2, 9.0)]},
         "passive": {"iso-C": [_row(0, 2.0), _row(1, 2.4)]},
-        "add": {"iso-C": []},
     })  # fmt: skip
     assert res.above_bound("skyhook", "iso-C") == pytest.approx(0.35, rel=1e-12)
     assert math.isnan(res.above_bound("add", "iso-C"))
