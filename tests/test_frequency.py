@@ -40,7 +40,9 @@ def _resp(f, acc, tyre=None):
 
     f = np.asarray(f, dtype=float)
     acc = np.asarray(acc, dtype=float)
-    return FrequencyResponse(f, 0.02 / (2 * np.pi * f), acc, acc if tyre is None else tyre)
+    return FrequencyResponse(
+        f, 0.02 / (2 * np.pi * f), acc, acc if tyre is None else np.asarray(tyre, dtype=float)
+    )
 
 
 def test_crossing_frequency_by_hand():

@@ -405,6 +405,17 @@ def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
     want = ([sig[c] for c in vehicle.coordinates] + [sig[f"{c}_dot"] for c in vehicle.coordinates]
             + roads + strokes + rates + forces + acc)  # fmt: skip
     assert len(want) == len(res.record)
+    # the documented layout and names say the same: q, q', d, stroke, stroke_dot, f_meas, q''
+    n, r, m = vehicle.n_dof, len(roads), vehicle.n_dampers
+    layout, names = vehicle.measurement_layout(), vehicle.measurement_names()
+    firsts = {"q": 0, "q_dot": n, "d": 2 * n, "stroke": 2 * n + r, "stroke_dot": 2 * n + r + m,
+              "f_meas": 2 * n + r + 2 * m, "body_ddot": 2 * n + r + 3 * m}  # fmt: skip
+    assert {k: layout.offset(k) for k in firsts} == firsts and layout.size == len(want)
+    suffix = "" if vehicle.name == "quarter" else "_" + vehicle.damper_names[0]
+    for k in ("stroke", "stroke_dot", "f_meas"):
+        assert names[firsts[k]] == k + suffix
+    assert names[firsts["d"]] == ("d" if vehicle.name == "quarter" else "d" + suffix)
+    assert names[firsts["body_ddot"]] == vehicle.coordinates[vehicle.body_coordinates[0]] + "_ddot"
     for i, w in enumerate(want):
         got = res.record[f"m{i}"]
         np.testing.assert_allclose(got, w, rtol=1e-9, atol=1e-12 * np.max(np.abs(w)),
