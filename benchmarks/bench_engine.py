@@ -10,7 +10,10 @@ on the same 1e-4 s grid). Prints both, their ratio and how far the two solutions
 (the two ``simulate`` calls alternate, so a busy machine slows both alike) and prints the median
 ratio of their times: how much faster or slower the current engine is.
 
-Run: ``python benchmarks/bench_engine.py [--repeat N] [--before 776516c]``.
+``--controllers a,b,...`` times those registered controllers side by side instead of passive.
+
+Run: ``python benchmarks/bench_engine.py [--repeat N] [--before 776516c] [--controllers
+passive,skyhook,adaptive-composite]``.
 """
 
 from __future__ import annotations
@@ -72,15 +75,32 @@ def load_revision(rev: str, into: Path):
     return module, roads_before
 
 
-def side_by_side(before, roads_before, duration, dt, pairs):
-    """Median ratio (current / before) of alternating timed runs, and both best times."""
-    from semiactive import Passive, simulate
+def _build_before(before, name: str, dt: float):
+    """The registered controller ``name`` built by the revision ``before`` (its registry names
+    builders as ``semiactive.module:attr``: resolved in ``semiactive_before``)."""
+    entry = before.registry.CONTROLLERS.get(name)
+    module, _, attr = entry.target.partition(":")
+    obj = importlib.import_module(module.replace("semiactive", "semiactive_before", 1))
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    setup = before.registry.ControllerSetup(name, before.vehicles.QuarterCar(),
+                                            before.dampers.default_damper(), dt, {})  # fmt: skip
+    return obj.from_setup(setup) if isinstance(obj, type) else obj(setup)
+
+
+def side_by_side(before, roads_before, duration, dt, pairs, name="passive"):
+    """Median ratio (current / before) of alternating timed runs of the controller ``name``
+    (built by each revision's ``make_controller``), and both best times."""
+    from semiactive import simulate
+    from semiactive.controllers import make_controller
     from semiactive.roads import PaperRoad
 
     now = PaperRoad(seed=0)
     then = roads_before.PaperRoad(seed=0)
-    cur = lambda: simulate(now, Passive(), duration=duration, dt=dt)  # noqa: E731
-    old = lambda: before.simulate(then, before.Passive(), duration=duration, dt=dt)  # noqa: E731
+    c_now = make_controller(name, dt=dt)
+    c_then = _build_before(before, name, dt)
+    cur = lambda: simulate(now, c_now, duration=duration, dt=dt)  # noqa: E731
+    old = lambda: before.simulate(then, c_then, duration=duration, dt=dt)  # noqa: E731
     cur(), old()
     ratios, t_cur, t_old = [], [], []
     for _ in range(pairs):
@@ -102,6 +122,8 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=1e-4)
     ap.add_argument("--before", default=None, help="git revision to time side by side")
     ap.add_argument("--pairs", type=int, default=40, help="alternating runs for --before")
+    ap.add_argument("--controllers", default="passive",
+                    help="controllers timed side by side with --before: a,b,...")  # fmt: skip
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -145,12 +167,16 @@ def main() -> None:
     if args.before:
         with tempfile.TemporaryDirectory() as tmp:
             before, roads_before = load_revision(args.before, Path(tmp))
-            med, best_cur, best_old, (p25, p75) = side_by_side(
-                before, roads_before, duration, args.dt, args.pairs
-            )
-        print(f"side by side with {args.before} ({args.pairs} alternating pairs):")
-        print(f"  best {args.before}: {best_old * 1e3:.1f} ms, best now: {best_cur * 1e3:.1f} ms")
-        print(f"  median ratio now / {args.before}: {med:.3f} (quartiles {p25:.3f}, {p75:.3f})")
+            for name in args.controllers.split(","):
+                med, best_cur, best_old, (p25, p75) = side_by_side(
+                    before, roads_before, duration, args.dt, args.pairs, name
+                )
+                print(f"{name}, side by side with {args.before} ({args.pairs} pairs):")
+                print(
+                    f"  best {args.before}: {best_old * 1e3:.1f} ms, now: {best_cur * 1e3:.1f} ms"
+                )
+                print(f"  median ratio now / {args.before}: {med:.3f} "
+                      f"(quartiles {p25:.3f}, {p75:.3f})")  # fmt: skip
 
 
 if __name__ == "__main__":

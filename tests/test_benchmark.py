@@ -14,6 +14,9 @@ from semiactive.io import verify_result_folder
 from semiactive.metrics import standard_indices
 from semiactive.roads import make_road
 
+# the module fixture runs once: every test of this module on one xdist worker
+pytestmark = pytest.mark.xdist_group("benchmark")
+
 pytest.importorskip("casadi")
 
 ARGS = ["benchmark", "--controllers", "passive,skyhook,add,optimal-preview",
@@ -33,6 +36,7 @@ def run(tmp_path_factory):
     return out, doc
 
 
+@pytest.mark.slow
 def test_folder_is_whole(run):
     out, _ = run
     assert verify_result_folder(out) == []
@@ -44,6 +48,7 @@ def test_folder_is_whole(run):
     assert "### iso-C (2 seeds, mean ± std)" in md and "the bound" in md
 
 
+@pytest.mark.slow
 def test_schema(run):
     _, doc = run
     res = doc["results"]
@@ -77,6 +82,7 @@ def test_schema(run):
     assert "undefined" not in doc
 
 
+@pytest.mark.slow
 def test_statistics_are_those_of_the_runs(run):
     """mean and std (ddof 1) over seeds 0 and 1, recomputed here from two plain runs."""
     _, doc = run
@@ -90,6 +96,7 @@ def test_statistics_are_those_of_the_runs(run):
     assert vals[0] != vals[1]  # the seeds are different roads
 
 
+@pytest.mark.slow
 def test_the_bound_is_the_lowest_on_its_road(run):
     _, doc = run
     bump = {c: r["bump"]["a_w"]["mean"] for c, r in doc["results"].items()}

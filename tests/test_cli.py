@@ -176,6 +176,7 @@ LONG_RUN = ["-m", "semiactive.cli", "simulate", "--road", "iso-B", "--duration",
 """4e7 steps: about 4 s, long enough for a progress bar."""
 
 
+@pytest.mark.slow
 def test_progress_bar_only_when_stderr_is_a_terminal(tmp_path):
     """The same long run: a bar on a (pseudo-)terminal, nothing when stderr is a pipe."""
     import os

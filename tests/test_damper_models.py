@@ -100,7 +100,9 @@ def test_every_model_dissipates_over_a_closed_cycle(name, amp, freq, volt):
     assert work > 0.0, work
 
 
-@pytest.mark.parametrize("name", list(TRUE))
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n == "bouc-wen" else n for n in TRUE]
+)  # Bouc-Wen's fit takes about 10 s
 def test_recovery_without_noise_within_1_percent(name):
     d = TRUE[name]
     fit = DamperIdentifier(name).fit(rig_tests(d))
@@ -110,6 +112,7 @@ def test_recovery_without_noise_within_1_percent(name):
     assert fit.mean_nrmse_ < 1e-3
 
 
+@pytest.mark.slow
 def test_recovery_with_noise_within_the_95_percent_intervals():
     """With 2 % white force noise the intervals cover the true values: over every model and
     two noise seeds, at least 85 % of the (parameter, seed) pairs (95 % expected)."""
@@ -155,7 +158,9 @@ def test_bad_parameters_refused():
         LuGreStiffness(1, 1, 1, 1, 1, 1, k_acc=-1.0)
 
 
-@pytest.mark.parametrize("name", list(TRUE))
+@pytest.mark.parametrize(
+    "name", [n if n == "bouc-wen" else pytest.param(n, marks=pytest.mark.slow) for n in TRUE]
+)  # each model is a compilation of the engine: the selected model's in the quick subset
 def test_each_model_drives_the_engine_and_converges_with_the_step(name):
     d = TRUE[name]
     runs = [simulate(PaperRoad(seed=2), ConstantVoltage(2.0), duration=14.0, dt=dt, damper=d)
@@ -180,6 +185,7 @@ def test_groups_and_folds():
     assert fs[0].name == "25 mm -> 10 mm" and len(fs[0].test) == 3
 
 
+@pytest.mark.slow
 def test_selection_picks_the_model_that_made_the_data():
     """Data made by the tanh model (1 % noise): cross-validation ranks tanh above LuGre and
     Dahl, on every fold."""
@@ -212,6 +218,7 @@ def test_single_voltage_refused():
         DamperIdentifier("spring").fit(tests)
 
 
+@pytest.mark.slow
 def test_identify_cli_models(tmp_path, capsys):
     """`identify --model tanh` prints intervals and writes a damper file that `evaluate` and
     `load_damper` read; `--model all` prints the selection table and keeps the best; a bad

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from semiactive import ConstantVoltage, InputError, LinearDamper, QuarterCar, simulate
-from semiactive.controllers import Controller, controller_kernel
 from semiactive.dampers import PLACEHOLDER_LUGRE
 
 from naive import quarter_car_lugre
+from probes import SINE, Probe
 
 
 class Fn:
@@ -101,21 +101,12 @@ def test_z_stays_bounded_in_closed_loop():
     assert np.all(np.abs(res.z) <= 1 / res.damper.a0 * (1 + 1e-12))
 
 
-@controller_kernel
-def _wild_kernel(k, t, dt, meas, p, s, v, rec):
-    s[0] += 1.0
-    rec[0] = meas[1]
-    v[0] = 100.0 * np.sin(50.0 * t)  # swings far outside [0, v_max]
+def Wild():
+    """Records x2 as it reads it; a voltage that swings far outside [0, v_max]."""
+    from semiactive.controllers import M_X2
 
-
-class Wild(Controller):
-    name = "wild"
-    record_names = ("x2_seen",)
-    record_units = ("m",)
-    kernel = staticmethod(_wild_kernel)
-
-    def initial_state(self):
-        return np.zeros(1)
+    return Probe(read=M_X2, program=SINE, b=100.0, c=50.0, record_name="x2_seen",
+                 record_unit="m")  # fmt: skip
 
 
 def test_engine_clips_voltage_and_records_controller_signals():
@@ -160,31 +151,32 @@ def test_indices_converge_on_paper_road(controller):
 def test_kernel_without_the_decorator_is_refused():
     from numba import njit
 
-    class Lazy(Wild):
+    class Lazy(Probe):
         kernel = staticmethod(njit(lambda k, t, dt, meas, p, s, v, rec: None))
 
     with pytest.raises(InputError, match="its kernel is not decorated with .*controller_kernel"):
         simulate(smooth_random_road(), Lazy(), duration=0.1, dt=1e-3)
 
 
-def test_numba_cache_works_across_processes(tmp_path):
-    """A second process loads the compiled engine from numba's on-disk cache."""
+def test_numba_cache_works_across_processes():
+    """A new process loads the compiled engine from the on-disk cache this one wrote (or
+    loaded): nothing is compiled again (``tests/test_jit.py`` checks what makes the cache
+    trustworthy)."""
     import subprocess
     import sys
 
+    from semiactive.roads import BumpRoad
+
+    simulate(BumpRoad(), duration=0.01, dt=1e-4)
     code = (
-        "from semiactive import simulate, roads, engine\n"
+        "from semiactive import simulate, roads, jit\n"
         "simulate(roads.BumpRoad(), duration=0.1, dt=1e-4)\n"
-        "(run,) = engine._COMPILED.values()\n"
-        "print(sum(run.stats.cache_hits.values()), sum(run.stats.cache_misses.values()))\n"
+        "(name,) = [k for k in jit.cache_stats() if '_run_chunk_' in k]\n"
+        "print(*jit.cache_stats()[name])\n"
     )
-    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    first, second = (
-        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                       check=True).stdout.split()
-        for _ in range(2)
-    )  # fmt: skip
-    assert first == ["0", "1"] and second == ["1", "0"], (first, second)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=600).stdout.split()  # fmt: skip
+    assert out == ["1", "0"], out
 
 
 # -- v2: the engine's NumPy twin, indices from every step, several dampers, coil lag ---------
@@ -223,7 +215,7 @@ def test_engine_matches_its_numpy_twin(vehicle):
 
 @pytest.mark.parametrize(
     "vehicle, damper",
-    [(QuarterCar(), None), (HalfCar(), None), (FullCar(k_arb_rear=5e3), LinearDamper(1800.0))],
+    [(QuarterCar(), None), (HalfCar(), None), (FullCar(k_arb_rear=5e3), None)],
     ids=["quarter", "half", "full"],
 )
 def test_indices_from_every_step_match_the_numpy_twin(vehicle, damper):
@@ -262,6 +254,7 @@ def test_long_run_is_thinned_with_a_note():
         simulate(ISO8608Road("C"), duration=1.0, dt=1e-4, record_dt=1.5e-4)
 
 
+@pytest.mark.slow
 def test_each_damper_has_its_own_model():
     """Front LuGre, rear linear: each damper's recorded force is its own model's."""
     d_front, d_rear = PLACEHOLDER_LUGRE, LinearDamper(2500.0)

@@ -81,6 +81,7 @@ def test_band_indices_are_one_for_passive_and_scale():
     assert band_indices(half, p) == pytest.approx({"comfort": 0.5, "road_holding": 2.0})
 
 
+@pytest.mark.slow
 def test_shadd_default_is_the_measured_crossing():
     """The constant behind sh-add's default alpha is what the measurement gives today."""
     from semiactive.frequency import shadd_crossing

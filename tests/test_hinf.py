@@ -38,6 +38,9 @@ from semiactive.robust import (
 )
 from semiactive.vehicles import QuarterCar
 
+# the module fixture runs once: every test of this module on one xdist worker
+pytestmark = pytest.mark.xdist_group("hinf")
+
 # ------------------------------------------------------------------------------------------
 # helpers (independent of the module under test)
 # ------------------------------------------------------------------------------------------

@@ -225,20 +225,27 @@ with warnings.catch_warnings(record=True) as caught:
 print(out, [str(w.message) for w in caught], racer.stats())
 """
 
-RACER = """
+RACER = (
+    """
 from semiactive.jit import njit_cached, cache_stats
 N = {n}
-""" + "".join(f"""
+"""
+    + "".join(
+        f"""
 @njit_cached()
 def f{i}(x):
     y = 0.0
     for k in range(100):
         y += (x + {i}) / (k + 1)
     return y
-""" for i in range(6)) + """
+"""
+        for i in range(6)
+    )
+    + """
 def stats():
     return sorted(cache_stats().values())
 """
+)
 
 
 def _expected(i, x=3.0):

@@ -16,6 +16,8 @@ from semiactive.laws import ADD, HOOK_PARAMS, SHADD, HookController, SkyhookOnOf
 from semiactive.registry import CONTROLLERS
 from semiactive.roads import BumpRoad, ISO8608Road
 
+from probes import SQUARE, Probe
+
 LAWS = ("skyhook-onoff", "skyhook", "groundhook", "hybrid", "add", "sh-add", "lqr-clipped")
 
 
@@ -164,23 +166,12 @@ def test_the_accelerometer_reads_the_acceleration_at_t_k_with_the_previous_volta
     """The measured x2'' equals the engine's body acceleration of the state at t_k with the
     voltage of the step before (recorded x2_ddot uses the new voltage: they agree where the
     voltage did not change)."""
-    from dataclasses import dataclass
+    from semiactive.controllers import M_A2
 
-    from semiactive.controllers import M_A2, Controller, controller_kernel
-
-    @controller_kernel
-    def _spy(k, t, dt, meas, p, s, v, rec):
-        rec[0] = meas[M_A2]
-        v[0] = 2.5 if (k // 50) % 2 else 0.0
-
-    @dataclass(frozen=True)
-    class Spy(Controller):
-        name = "spy"
-        kernel = staticmethod(_spy)
-        record_names = ("a_meas",)
-        record_units = ("m/s^2",)
-
-    res = simulate(BumpRoad(), Spy(), duration=1.0)
+    spy = Probe(
+        read=M_A2, program=SQUARE, a=2.5, b=0.0, c=50, record_name="a_meas", record_unit="m/s^2"
+    )  # 2.5 V on every other block of 50 steps
+    res = simulate(BumpRoad(), spy, duration=1.0)
     a_meas, a_rec, v = res.record["a_meas"], res.x2_ddot, res.v
     same = np.flatnonzero(np.diff(v) == 0) + 1  # steps where the voltage was kept
     np.testing.assert_allclose(a_meas[same], a_rec[same], rtol=1e-12, atol=1e-12)

@@ -16,6 +16,7 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("road, dt", [("paper", 1e-4), ("iso-C", 1e-3)])
 def test_peak_memory_of_the_longest_run_is_under_1_gib(road, dt):
     """5e7 steps (5000 s at 1e-4 s; 50 000 s at 1e-3 s, where the road itself is 5e7 samples

@@ -1,32 +1,23 @@
 """Sensor noise in the engine, and controllers on a plant that is not their model."""
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
 from semiactive import simulate
-from semiactive.controllers import Controller, controller_kernel, make_controller
+from semiactive.controllers import make_controller
 from semiactive.dampers import default_damper, model_name
 from semiactive.errors import InputError
 from semiactive.mismatch import SENSOR_NOISE, MismatchConfig, identified_plant, run_mismatch
 from semiactive.roads import PaperRoad
 
-
-@controller_kernel
-def _echo_kernel(k, t, dt, meas, p, s, v, rec):
-    rec[0] = meas[3]  # x2' as the controller reads it
-    v[0] = 0.0
+from probes import Probe
 
 
-@dataclass(frozen=True)
-class EchoX2Dot(Controller):
+def EchoX2Dot():
     """Passive, recording the body velocity it is given."""
+    from semiactive.controllers import M_X2D
 
-    name: str = "echo"
-    record_names = ("x2_dot_read",)
-    record_units = ("m/s",)
-    kernel = staticmethod(_echo_kernel)
+    return Probe(read=M_X2D, record_name="x2_dot_read", record_unit="m/s", name="echo")
 
 
 def test_sensor_noise_is_white_of_the_asked_size_and_only_in_what_the_controller_reads():
@@ -47,6 +38,7 @@ def test_sensor_noise_is_white_of_the_asked_size_and_only_in_what_the_controller
     assert not np.array_equal(other.record["x2_dot_read"], noisy.record["x2_dot_read"])
 
 
+@pytest.mark.slow
 def test_sensor_noise_changes_a_feedback_law_and_bad_names_are_refused():
     sky = make_controller("skyhook")
     a = simulate(PaperRoad(seed=0), sky, duration=14.0)
@@ -64,6 +56,7 @@ def test_the_identified_plant_is_the_selected_model_with_its_coil():
     assert identified_plant(0.0).coil_tau == 0.0
 
 
+@pytest.mark.slow
 def test_mismatch_against_the_matched_case():
     """With the plant equal to the model and exact sensors nothing changes (every change is
     0); with the identified plant, a coil lag and noise the indices move."""
@@ -81,6 +74,7 @@ def test_mismatch_against_the_matched_case():
     assert doc["plant"]["model"] == "bouc-wen" and doc["sensor_noise"] == SENSOR_NOISE
 
 
+@pytest.mark.slow
 def test_mismatch_table_is_the_two_runs_it_describes():
     """The matched value is the run on the model with exact sensors, the mismatched one the run
     on the identified plant with the noise, each recomputed here by simulate on the bump

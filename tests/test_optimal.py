@@ -12,6 +12,9 @@ from semiactive.optimal import VoltageSchedule, bound_cost, optimal_preview, wk_
 from semiactive.registry import CONTROLLERS
 from semiactive.roads import make_road
 
+# the module fixture runs once: every test of this module on one xdist worker
+pytestmark = pytest.mark.xdist_group("optimal")
+
 pytest.importorskip("casadi")
 
 ROAD, SEED, T = "iso-C", 7, 0.6  # a seed not used while the bound was developed (3)
@@ -43,6 +46,7 @@ def test_wk_state_space_is_the_analog_weighting():
     np.testing.assert_allclose(h, iso2631_wk(f), rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_bound_below_every_causal_controller(bound):
     road = make_road(ROAD, seed=SEED)
     names = ["passive", *CONTROLLERS.names(tag="benchmark"), "hinf"]
@@ -55,6 +59,7 @@ def test_bound_below_every_causal_controller(bound):
     assert np.all((bound.v >= 0) & (bound.v <= 5.0))
 
 
+@pytest.mark.slow
 def test_bound_replayed_in_the_engine_reproduces_its_cost(bound):
     res = simulate(make_road(ROAD, seed=SEED), bound.controller(), duration=T)
     assert bound_cost(res) == pytest.approx(bound.cost, rel=0.02)
@@ -65,12 +70,14 @@ def test_bound_replayed_in_the_engine_reproduces_its_cost(bound):
     np.testing.assert_array_equal(v[19::20][:n], bound.v[:n])
 
 
+@pytest.mark.slow
 def test_refining_the_discretization_changes_the_cost_by_under_1_percent(bound):
     fine = optimal_preview(make_road(ROAD, seed=SEED), T, interval=1e-3, substeps=2)
     assert fine.cost == pytest.approx(bound.cost, rel=0.01)
     assert fine.cost <= bound.cost * (1 + 1e-3)  # more freedom can only help (to tolerance)
 
 
+@pytest.mark.slow
 def test_weighted_variant_trades_comfort_for_road_holding(bound):
     """The comfort / road-holding weighted variant (rho > 0): its own cost is reproduced by the
     replay, its tyre load is lower than the comfort bound's and its a_w not lower."""
@@ -88,6 +95,7 @@ def test_weighted_variant_trades_comfort_for_road_holding(bound):
     assert bound_cost(res_m) >= bound_cost(res_c) * (1 - 1e-3)
 
 
+@pytest.mark.slow
 def test_literal_objective_integral_of_body_acceleration_squared():
     """wk=False minimises the integral of x2''^2 itself (J4^2): below every causal law's J4."""
     road = make_road(ROAD, seed=SEED)

@@ -16,29 +16,18 @@ from semiactive import (
     SimulationError,
     simulate,
 )
-from semiactive.controllers import Controller, controller_kernel
 from semiactive.damper_kernels import DamperKernel, register_damper_kernel
 from semiactive.dampers import PLACEHOLDER_LUGRE, DamperModel
 from semiactive.engine import largest_stable_step
 from semiactive.jit import kernel_type
 from semiactive.roads import BumpRoad, PaperRoad
 
-
-@controller_kernel
-def _nan_after_kernel(k, t, dt, meas, p, s, v, rec):
-    v[0] = np.nan if t >= p[0] else 1.0
+from probes import NAN_AFTER, Probe
 
 
-@dataclass(frozen=True)
-class NanAfter(Controller):
-    """Returns a NaN voltage from ``t_nan`` on."""
-
-    t_nan: float = 0.05
-    name = "nan-after"
-    kernel = staticmethod(_nan_after_kernel)
-
-    def params(self):
-        return np.array([self.t_nan])
+def NanAfter(t_nan):
+    """1 V, then a NaN voltage from ``t_nan`` on."""
+    return Probe(program=NAN_AFTER, a=t_nan, b=1.0, name="nan-after")
 
 
 def test_nan_command_fails_the_run_at_its_time():

@@ -177,6 +177,7 @@ def _wait_for_partial(out: Path, proc: subprocess.Popen, timeout: float = 300.0)
     return None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_interrupted_or_killed_while_writing_leaves_the_previous_result(tmp_path, capsys, sig):
     out = tmp_path / "o"

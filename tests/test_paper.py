@@ -17,6 +17,9 @@ from semiactive.paper import (
 )
 from semiactive.roads import PaperRoad
 
+# the module fixture runs once: every test of this module on one xdist worker
+pytestmark = pytest.mark.xdist_group("paper")
+
 STAGES = ["adaptation", "bump", "sine", "cgrade"]
 PARAMS = ["m1", "m2", "c", "k1", "k2", "theta11", "theta12", "theta13", "theta21", "theta22"]
 
@@ -29,6 +32,7 @@ def paper_out(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_outputs_and_layout(paper_out, capsys):
     a = paper_out / "a"
     res = json.loads((a / "results.json").read_text())
@@ -63,12 +67,14 @@ def test_outputs_and_layout(paper_out, capsys):
     assert set(res["chattering"]) == set(res["controllers"])
 
 
+@pytest.mark.slow
 def test_bit_identical_for_the_same_seed(paper_out):
     a = (paper_out / "a" / "results.json").read_bytes()
     b = (paper_out / "b" / "results.json").read_bytes()
     assert a == b
 
 
+@pytest.mark.slow
 def test_a_different_seed_changes_the_random_stages():
     a = run_paper(PaperConfig(seed=0, controllers=("passive",)))
     b = run_paper(PaperConfig(seed=1, controllers=("passive",)))
@@ -77,6 +83,7 @@ def test_a_different_seed_changes_the_random_stages():
     assert ta["sine"]["J4"] == pytest.approx(tb["sine"]["J4"], rel=0.2)  # same deterministic road
 
 
+@pytest.mark.slow
 def test_best_variant_meets_the_targets(paper_out):
     """The earlier targets for adaptive-composite on the default seed (0: a tuning seed; the
     held-out seeds are checked below)."""
@@ -93,6 +100,7 @@ def test_best_variant_meets_the_targets(paper_out):
         assert abs(v["final"] / v["true"] - 1) < 0.05
 
 
+@pytest.mark.slow
 def test_targets_on_held_out_seeds(paper_out):
     """adaptive-smooth on the seeds never used for tuning: what the README states holds on at
     least 6 of 8 held-out seeds (J1 10 % below H-inf on the bump and C-grade, below it on the
@@ -117,6 +125,7 @@ def test_targets_on_held_out_seeds(paper_out):
         assert tv["adaptive-smooth"][stage] < 0.01 * tv["adaptive-composite"][stage]
 
 
+@pytest.mark.slow
 def test_settling_gap_removes_the_seed_dependence_of_the_bump():
     """Without a gap passive's bump J1 depends on the random road before it (the car meets the
     bump moving); with a 2 s gap the car is nearly at rest and the bump stage is the same test
@@ -142,12 +151,14 @@ def test_settle_road():
             PaperRoad(settle=bad)
 
 
+@pytest.mark.slow
 def test_hinf_voltage_within_limits():
     r = run_paper(PaperConfig(controllers=("hinf",)))
     v = r.runs["hinf"].v
     assert np.all((v >= 0) & (v <= r.config.damper.v_max)) and v.max() > 0
 
 
+@pytest.mark.slow
 def test_config_file(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
     cfg.write_text('controllers = ["passive", "adaptive-body"]\nseed = 2\nheldout_seeds = []\n'
@@ -193,6 +204,7 @@ def test_bad_paper_options_exit_2(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_a_failed_run_gives_no_claim(monkeypatch, tmp_path, capsys):
     """A controller whose run fails is reported as failed; no claim is evaluated from it, the
     others still are, and the command exits with status 3 after writing the report."""
@@ -219,6 +231,7 @@ def test_a_failed_run_gives_no_claim(monkeypatch, tmp_path, capsys):
     assert {c["controller"] for c in res["claims"]} == {"adaptive-composite"}
 
 
+@pytest.mark.slow
 def test_a_failed_held_out_run_counts_as_not_met(monkeypatch):
     """A held-out seed on which a reference run fails is a failure with its reason, and every
     target and claim counts it as not met (the fractions keep their denominator)."""

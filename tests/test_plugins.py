@@ -82,6 +82,7 @@ def test_a_registered_short_name_works_everywhere(user_module, tmp_path, capsys,
     assert code == 0
 
 
+@pytest.mark.slow
 def test_paper_runs_a_users_controller(user_module, tmp_path, capsys):
     out = tmp_path / "p"
     code, stdout, err = run(capsys, "paper", "--controllers", "passive,hinf,my_skyhook:Skyhook",

@@ -23,6 +23,9 @@ from semiactive.metrics import INDEX_NAMES
 from semiactive.sweep import Study, run_sweep
 from semiactive.sweep_report import summarize
 
+# the module fixture runs once: every test of this module on one xdist worker
+pytestmark = pytest.mark.xdist_group("sweep")
+
 HERE = Path(__file__).parent
 
 SMALL = """
@@ -84,6 +87,7 @@ def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, key):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
     """The sweep's passive and skyhook-onoff rows (the batch engine) against simulate on the
     same drawn car and damper, in every window of the paper's road."""
@@ -136,6 +140,7 @@ def test_the_table_summary_and_report(inline_small):
     assert "P(skyhook-onoff < passive)" in md and "**all**" in md
 
 
+@pytest.mark.slow
 def test_local_cluster_of_1_and_2_workers_give_the_inline_table(tmp_path, inline_small):
     study, ref = inline_small
     for workers in (1, 2):
@@ -145,6 +150,7 @@ def test_local_cluster_of_1_and_2_workers_give_the_inline_table(tmp_path, inline
         assert _table(out).equals(_table(ref)), workers
 
 
+@pytest.mark.slow
 def test_an_existing_cluster_and_a_killed_worker(tmp_path, inline_small, monkeypatch):
     """--scheduler tcp://...: the same table; a worker killed (SIGKILL) while it holds chunks
     costs their time, not the sweep (its nanny restarts it and Dask runs them again)."""
@@ -206,8 +212,14 @@ def test_failed_runs_are_rows_with_their_reason(tmp_path):
     assert "| J1 |" in md and "P(skyhook < passive)" in md and "Failed runs: passive" in md
 
 
-@pytest.mark.parametrize("extra", [["--scheduler", "nowhere"], ["--workers", "0"],
-                                   ["--scheduler", "tcp://127.0.0.1:1"]])  # fmt: skip
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--scheduler", "nowhere"],
+        ["--workers", "0"],
+        pytest.param(["--scheduler", "tcp://127.0.0.1:1"], marks=pytest.mark.slow),
+    ],
+)  # 10 s connect timeout
 def test_bad_options_exit_2_and_write_nothing(tmp_path, capsys, extra):
     p = _study(tmp_path, SMALL)
     assert main(["sweep", str(p), "--out", str(tmp_path / "out"), *extra]) == 2
@@ -241,6 +253,7 @@ m2 = { uniform = [250.0, 450.0] }
 """
 
 
+@pytest.mark.slow
 def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path):
     """A sweep killed (SIGKILL) after some chunks keeps them; --resume runs the rest, and the
     table equals an uninterrupted sweep's."""

@@ -202,7 +202,8 @@ def test_symmetric_full_car_on_identical_tracks_does_not_roll():
                    vehicle=FullCar(), tracks="identical")  # fmt: skip
     assert np.max(np.abs(res.roll)) < 1e-12 and np.max(np.abs(res.heave)) > 1e-3
     np.testing.assert_array_equal(res.d_fl, res.d_fr)
-    other = simulate(ISO8608Road("C", seed=3), duration=3.0, dt=1e-4, vehicle=FullCar())
+    other = simulate(ISO8608Road("C", seed=3), ConstantVoltage(1.0), duration=3.0, dt=1e-4,
+                     vehicle=FullCar())  # fmt: skip
     assert np.max(np.abs(other.roll)) > 1e-4  # independent tracks do roll the car
     assert not np.array_equal(other.d_fl, other.d_fr)
 
@@ -364,8 +365,14 @@ def _spy_for(vehicle):
     return _MeasSpy(tuple(f"m{i}" for i in range(n)), ("",) * n)
 
 
-@pytest.mark.parametrize("vehicle", [QuarterCar(), HalfCar(), FullCar()], ids=["quarter", "half",
-                                                                           "full"])  # fmt: skip
+@pytest.mark.parametrize(
+    "vehicle",
+    [
+        pytest.param(QuarterCar(), marks=pytest.mark.slow, id="quarter"),
+        pytest.param(HalfCar(), marks=pytest.mark.slow, id="half"),
+        pytest.param(FullCar(), id="full"),
+    ],
+)  # each is a compilation of the engine: the full car's is in the quick subset
 def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
     """What a controller reads, element by element, against the run's own signals by the
     documented layout: q, q', the road inputs, per damper its stroke and rod velocity (written

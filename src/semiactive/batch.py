@@ -33,8 +33,15 @@ from numba import njit, prange
 
 from .engine import CHECK_EVERY
 from .errors import Outcome
-from .failures import ST_INDEX, ST_OUTCOME, ST_STEP, ST_VALUE, STATUS, classify_state
-from .failures import describe_failure
+from .failures import (
+    ST_INDEX,
+    ST_OUTCOME,
+    ST_STEP,
+    ST_VALUE,
+    STATUS,
+    classify_state,
+    describe_failure,
+)
 from .jit import FASTMATH, njit_cached, stack_like
 from .layout import Layout
 from .metrics import INDEX_NAMES
@@ -72,8 +79,9 @@ LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, sky=1, s
 """Rows of a block's work vector, each :data:`LANES` long: the run's constants (``s1a0 =
 sigma_1 a0``, ``za = 1/a0``, ``im = 1/m``, ``a0h = a0 dt/2``, ``iw = 1/weight``), its state
 ``x1, x2, x1', x2', z``, this step's voltage, the ``z`` decay's exponent and value, the run's
-:data:`~semiactive.failures.STATUS` (outcome, step, index, value), the six per-run index channels summed over the current segment (``e``) and
-their values at this step (``ch``): x2^2, stroke^2, x1^2, x2''^2, v^2, max |f|/weight."""
+:data:`~semiactive.failures.STATUS` (outcome, step, index, value), the six per-run index
+channels summed over the current segment (``e``) and their values at this step (``ch``): x2^2,
+stroke^2, x1^2, x2''^2, v^2, max |f|/weight."""
 _NW = LANE_ROWS.size * LANES
 _R = {k: LANE_ROWS.offset(k) * LANES for k in LANE_ROWS.sizes}
 _SA, _S0, _S1, _S2, _SB, _C, _K1, _K2 = (_R[k] for k in ("sa", "s0", "s1", "s2", "sb", "c",

@@ -62,7 +62,15 @@ from .errors import (
     check_positive,
     check_seed,
 )
-from .failures import ST_INDEX, ST_OUTCOME, ST_STEP, ST_VALUE, STATUS, classify_state, describe_failure
+from .failures import (
+    ST_INDEX,
+    ST_OUTCOME,
+    ST_STEP,
+    ST_VALUE,
+    STATUS,
+    classify_state,
+    describe_failure,
+)
 from .io import strict_json, write_json_atomic
 from .jit import FASTMATH, bound_kernels, cacheable, compile_cached, njit_cached, stack_like
 from .metrics import INDEX_NAMES
@@ -139,16 +147,6 @@ def _classify(q, u, x, road, c0, wheel, wheel_road, vel_max, k, status):
     status[ST_OUTCOME], status[ST_STEP], status[ST_INDEX], status[ST_VALUE] = code, k, where, value
 
 
-@njit(inline="always")
-def _to_stack(shape, src):
-    """A stack copy (:func:`~semiactive.jit.stack_like`) of the flattened array ``src``."""
-    dst = stack_like(shape)
-    flat = src.ravel()
-    for i in range(len(shape)):
-        dst[i] = flat[i]
-    return dst
-
-
 def _run_chunk(dims, dampers, k_start, n_adv, final, h,
                Aq, Au, Bf, Bd, Ht, body, wheel, wheel_road, vel_max, vmax, coil,
                ctrl, cp, cs, road, q_io, u_io, s_io, veff_io,
@@ -165,7 +163,9 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
     registers, and the coil and noise code is compiled only where it is used.
     ``dampers`` = the dampers' kernel parameters; ``ctrl`` = the controller's kernel token,
     ``cp`` and ``cs`` its parameters and state; ``Aq = -M^-1 K``,
-    ``Au = -M^-1 C``, ``Bf = -M^-1 H``, ``Bd = -M^-1 L``, ``Ht = H^T``; ``body`` (rows: body
+    ``Au = -M^-1 C``, ``Bf = -M^-1 H``, ``Bd = -M^-1 L``, ``Ht = H^T`` (flattened row-major,
+    copied onto the stack by plain loops: an inlined helper costs a second of compilation per
+    combination); ``body`` (rows: body
     coordinates), ``wheel`` (rows: wheels) and ``wheel_road`` (the road input under each wheel)
     are 0/1 selection matrices; ``road[i, j]`` = road input ``i`` at ``(2 k_start + j) h / 2``;
     ``*_io`` = the state, read at the start and written back at the end.
@@ -182,13 +182,27 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
     n, r, m = len(dims[0]), len(dims[1]), len(dampers)
     nb, nwh = body.shape[0], wheel.shape[0]
     nrec = len(dims[8])
-    AQ = _to_stack(dims[4], Aq)
-    AU = _to_stack(dims[4], Au)
-    BD = _to_stack(dims[5], Bd)
-    BF = _to_stack(dims[6], Bf)
-    HT = _to_stack(dims[6], Ht)
-    q = _to_stack(dims[0], q_io)
-    u = _to_stack(dims[0], u_io)
+    AQ = stack_like(dims[4])
+    for i in range(len(dims[4])):
+        AQ[i] = Aq[i]
+    AU = stack_like(dims[4])
+    for i in range(len(dims[4])):
+        AU[i] = Au[i]
+    BD = stack_like(dims[5])
+    for i in range(len(dims[5])):
+        BD[i] = Bd[i]
+    BF = stack_like(dims[6])
+    for i in range(len(dims[6])):
+        BF[i] = Bf[i]
+    HT = stack_like(dims[6])
+    for i in range(len(dims[6])):
+        HT[i] = Ht[i]
+    q = stack_like(dims[0])
+    for i in range(len(dims[0])):
+        q[i] = q_io[i]
+    u = stack_like(dims[0])
+    for i in range(len(dims[0])):
+        u[i] = u_io[i]
     yq = stack_like(dims[0])
     y2 = stack_like(dims[0])
     y3 = stack_like(dims[0])
@@ -202,8 +216,12 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
     x = stack_like(dims[2])
     xd = stack_like(dims[2])
     vc = stack_like(dims[2])
-    veff = _to_stack(dims[2], veff_io)
-    S = _to_stack(dims[3], s_io)
+    veff = stack_like(dims[2])
+    for i in range(len(dims[2])):
+        veff[i] = veff_io[i]
+    S = stack_like(dims[3])
+    for i in range(len(dims[3])):
+        S[i] = s_io[i]
     acc = stack_like((0.0,) * 8)
     lagged = len(dims[9]) > 0
     noisy = len(dims[10]) > 0
@@ -257,8 +275,8 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
                     dw -= wheel_road[w, i] * road[i, c0]
                 ok &= abs(dw) <= TYRE_DEFLECTION_BOUND
         if not ok:
-            if status[ST_OUTCOME] == Outcome.SUCCESS.value:  # heap copies: a stack array passed to a
-                # call could not stay in registers
+            if status[ST_OUTCOME] == Outcome.SUCCESS.value:
+                # heap copies: a stack array passed to a call could not stay in registers
                 qh, uh, xh = np.empty(n), np.empty(n), np.empty(m)
                 for i in range(n):
                     qh[i], uh[i] = q[i], u[i]
@@ -980,8 +998,9 @@ def simulate(
     cache = cacheable(type(token)) and all(d.kernel.cacheable for d in dampers)
     eye_q, eye_r = np.eye(nq), np.eye(nr)
     corner = vehicle.corner_loads()
-    fixed = dict(
-        Aq=Aq, Au=Au, Bf=np.ascontiguousarray(Bf), Bd=Bd, Ht=Ht,
+    fixed = dict(  # the matrices flattened (row-major)
+        Aq=Aq.ravel(), Au=Au.ravel(), Bf=np.ascontiguousarray(Bf).ravel(), Bd=Bd.ravel(),
+        Ht=Ht.ravel(),
         body=np.ascontiguousarray(eye_q[list(body)]),
         wheel=np.ascontiguousarray(eye_q[list(vehicle.wheel_coordinates)]),
         wheel_road=np.ascontiguousarray(eye_r[list(vehicle.wheel_inputs)]),

@@ -78,8 +78,8 @@ def describe_failure(vehicle: Vehicle, status, dt: float) -> tuple[Outcome, floa
         wheel = vehicle.coordinates[vehicle.wheel_coordinates[idx]]
         what = f"the tyre deflection under {wheel} left +-{TYRE_DEFLECTION_BOUND} m"
     elif outcome == Outcome.VELOCITY_BOUND:
-        what = (f"the velocity of {vehicle.coordinates[idx]} left "
-                f"+-{vehicle.velocity_bounds()[idx]:g} {vehicle.coordinate_units[idx]}/s")  # fmt: skip
+        bound, unit = vehicle.velocity_bounds()[idx], vehicle.coordinate_units[idx]
+        what = f"the velocity of {vehicle.coordinates[idx]} left +-{bound:g} {unit}/s"
     elif outcome == Outcome.NONFINITE_STATE:
         what = f"the state became NaN or infinite ({vehicle.coordinates[idx]} or its velocity)"
     elif outcome == Outcome.NONFINITE_COMMAND:

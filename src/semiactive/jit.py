@@ -237,8 +237,9 @@ def _feed_function(fn, h, seen: set[int]) -> None:
 def _feed_code(co: pytypes.CodeType, h, names: set[str], doc=None) -> None:
     h.update(co.co_code)
     h.update(getattr(co, "co_exceptiontable", b""))
-    h.update(repr((co.co_argcount, co.co_posonlyargcount, co.co_kwonlyargcount, co.co_flags,
-                   co.co_names, co.co_varnames, co.co_freevars, co.co_cellvars)).encode())  # fmt: skip
+    shape = (co.co_argcount, co.co_posonlyargcount, co.co_kwonlyargcount, co.co_flags,
+             co.co_names, co.co_varnames, co.co_freevars, co.co_cellvars)  # fmt: skip
+    h.update(repr(shape).encode())
     for i, const in enumerate(co.co_consts):
         if isinstance(const, pytypes.CodeType):
             _feed_code(const, h, names)
@@ -256,7 +257,7 @@ def _const_repr(value) -> str:
 
 
 def _ours(module: str | None) -> bool:
-    return bool(module) and module.partition(".")[0] not in _LIBRARIES
+    return module is not None and module.partition(".")[0] not in _LIBRARIES
 
 
 def _feed_value(name: str, value, h, seen: set[int], names) -> None:
@@ -518,7 +519,7 @@ class _ContentCache(FunctionCache):
 
 
 def _attach(dispatcher: Dispatcher, deps: tuple) -> Dispatcher:
-    dispatcher._cache = _ContentCache(dispatcher.py_func, tuple(deps))  # numba's cache hook
+    dispatcher._cache = _ContentCache(dispatcher.py_func, tuple(deps))  # type: ignore[attr-defined] # numba's cache hook
     _CACHED.append(dispatcher)
     return dispatcher
 
@@ -556,7 +557,7 @@ def compile_cached(fn, sig, *, deps: tuple = (), cache: bool = True, **options) 
 def cache_stats() -> dict[str, tuple[int, int]]:
     """``{function: (loaded from the cache, compiled)}`` over this process's cached functions
     (signatures summed), for the functions used so far."""
-    out = {}
+    out: dict[str, tuple[int, int]] = {}
     for d in _CACHED:
         hits, misses = sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())
         if hits or misses:

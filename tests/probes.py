@@ -1,0 +1,61 @@
+"""One scripted test controller for the tests that need a controller doing something particular.
+
+Every controller kernel is a new compilation of the engine (about 6 s on the quarter car), so the
+tests share this one instead of writing their own: it records one element of the measurement
+vector it is given and commands a scripted voltage on every damper.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from semiactive.controllers import Controller, controller_kernel
+
+SINE, SQUARE, NAN_AFTER = 0.0, 1.0, 2.0
+"""Voltage programs: ``a + b sin(c t)``; ``a`` on odd blocks of ``c`` steps, ``b`` on even ones
+(``(k // c) % 2``); NaN from ``t >= a`` on, ``b`` before."""
+
+
+@controller_kernel
+def _probe_kernel(k, t, dt, meas, p, s, v, rec):
+    """p = [read, program, a, b, c]; s[0] counts the calls."""
+    s[0] += 1.0
+    rec[0] = meas[int(p[0])]
+    if p[1] == SINE:
+        volt = p[2] + p[3] * np.sin(p[4] * t)
+    elif p[1] == SQUARE:
+        volt = p[2] if (k // int(p[4])) % 2 else p[3]
+    else:
+        volt = np.nan if t >= p[2] else p[3]
+    for j in range(v.shape[0]):
+        v[j] = volt
+
+
+@dataclass(frozen=True)
+class Probe(Controller):
+    """Records ``meas[read]`` as ``record_name`` and commands the voltage ``program``
+    (:data:`SINE`, :data:`SQUARE`, :data:`NAN_AFTER`) with ``a, b, c``."""
+
+    read: int = 0
+    program: float = SINE
+    a: float = 0.0
+    b: float = 0.0
+    c: float = 0.0
+    record_name: str = "probe"
+    record_unit: str = ""
+    name: str = "probe"
+    kernel = staticmethod(_probe_kernel)
+
+    @property
+    def record_names(self):
+        return (self.record_name,)
+
+    @property
+    def record_units(self):
+        return (self.record_unit,)
+
+    def params(self):
+        return np.array([self.read, self.program, self.a, self.b, self.c], dtype=float)
+
+    def initial_state(self):
+        return np.zeros(1)
