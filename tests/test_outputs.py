@@ -150,10 +150,10 @@ def test_write_json_atomic_names_the_path(tmp_path):
         write_json_atomic(tmp_path, {"x": 1})
 
 
-def _start_long_simulate(out: Path) -> subprocess.Popen:
+def _start_long_simulate(out: Path, duration: float = 40.0) -> subprocess.Popen:
     """A run whose CSV takes seconds to write (40 s at dt = 1e-4: 400 001 rows)."""
     cmd = [sys.executable, "-m", "semiactive.cli", "simulate", "--road", "bump", "--duration",
-           "40", "--no-plot", "--out", str(out)]  # fmt: skip
+           str(duration), "--no-plot", "--out", str(out)]  # fmt: skip
     # Ctrl-C as on a terminal: a process started in the background by a shell without job
     # control inherits SIGINT ignored, and Python then leaves it ignored
     return subprocess.Popen(
@@ -185,9 +185,17 @@ def test_interrupted_or_killed_while_writing_leaves_the_previous_result(tmp_path
                    "--out", str(out))  # fmt: skip
     assert code == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    proc = _start_long_simulate(out)
-    partial = _wait_for_partial(out, proc)
-    assert partial is not None, proc.communicate()
+    # the signal must reach the run while it writes: if it wrote its series faster than the
+    # poll could see it (a fast disk), it is tried again with a run twice as long
+    for duration in (40.0, 80.0, 160.0):
+        proc = _start_long_simulate(out, duration)
+        partial = _wait_for_partial(out, proc)
+        if partial is not None:
+            break
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, err  # it ended on its own, whole: replace the reference
+        before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert partial is not None, "three runs wrote their series faster than the poll looked"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err

@@ -262,15 +262,22 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path):
         "PYTHONPATH", "")])}  # fmt: skip
     cmd = [sys.executable, "-c", "import sys; from semiactive.cli import main; "
            "sys.exit(main(sys.argv[1:]))", "sweep", str(p), "--scheduler", "inline"]  # fmt: skip
-    killed = tmp_path / "killed"
-    proc = subprocess.Popen([*cmd, "--out", str(killed)], env=env, start_new_session=True,
-                            stderr=subprocess.PIPE)  # fmt: skip
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if len(list((killed / "chunks").glob("chunk-*.parquet"))) >= 3:
+    # each chunk builds its controller for 0.3 s, so the 12 take 3.6 s or more while the poll
+    # looks every 20 ms (deadline: 120 s, for a cold compile on a busy machine); a sweep that
+    # still ended before three chunks were seen is tried again in a new folder
+    for attempt in range(3):
+        killed = tmp_path / f"killed-{attempt}"
+        proc = subprocess.Popen([*cmd, "--out", str(killed)], env=env, start_new_session=True,
+                                stderr=subprocess.PIPE)  # fmt: skip
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if len(list((killed / "chunks").glob("chunk-*.parquet"))) >= 3:
+                break
+            time.sleep(0.02)
+        if proc.poll() is None:
             break
-        time.sleep(0.02)
-    assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
+        assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
+    assert proc.poll() is None, "three sweeps ended before three of their chunks were seen"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     kept = len(list((killed / "chunks").glob("chunk-*.parquet")))
