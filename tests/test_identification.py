@@ -21,7 +21,6 @@ from semiactive.rigdata import (
 )
 
 DATA = Path(__file__).parent / "data"
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mr-damper-utfsm"
 KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
 TRUE = ModifiedLuGre(4.0e5, 5.5e5, 7.0e3, 1.4e3, 2.1e3, 4.0e3)  # of the identified size
 
@@ -212,14 +211,41 @@ def test_shipped_dataset_reproduces_table_1(tmp_path, capsys):
     assert np.mean(list(scores.values())) <= 0.075
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="shared data folder not beside the repository")
+MEASURED_SHA256 = {
+    "10mm1Hz0A.txt": "6395aa08a04e2eca5e5d9408be8a80db34abb807c702d85e6e17d7983af8966e",
+    "10mm1Hz0x25A.txt": "98bba6112668995e7d3dd863fcecd09af0179f11ddc8b89c2a77825e6ddaea1b",
+    "10mm1Hz0x5A.txt": "97499bb9fe73fbcbb835e35301c68f9b2d8774a170f22d891a455832f862f633",
+    "10mm1Hz0x75A.txt": "8cc34302062e09b6dfc29e1bb1dbf7143d86e5604159c9baa01357f3a728a7c6",
+    "10mm1Hz1A.txt": "ad95cce92764b7868499393d4fc5a9df1b088c468aa5be3e05603b6e79c1f2fa",
+    "25mm0x1Hz0A.txt": "ef9e04068efb1ccf09e3bcaa431d9da09adbbb7c46e49840611e7ea4b5f102aa",
+    "25mm0x1Hz0x25A.txt": "7d47a644d2a5119d140a21118c182501f9c3cd6b8093be6ef377883c9493b087",
+    "25mm0x1Hz0x5A.txt": "eeecdc7ad4e02c509adca6dab27bfb461464f495512e0adfa6eba5b362c09549",
+    "25mm0x1Hz0x75A.txt": "d806ee93bb32adbb054d6a1145c730057aafb58aab41558e4023ebbce8b0e401",
+    "25mm0x1Hz1A.txt": "8292998386f973f7e8670c5968b5941e7529b6b505bbad3630e35d0ceac25d8a",
+    "25mm0x25Hz0A.txt": "e0c31192d979f7081b5e33d59b73354aae62ae7ebcc24c937fc4399df275eb7e",
+    "25mm0x25Hz0x25A.txt": "0b4645666adab4e15079a49539034462a0e72b7a5d7bee686ad5a37dd69651d4",
+    "25mm0x25Hz0x5A.txt": "67930e76bc1cf4077bd6bdb81a27ec85c8006db3a5512cb39aa6e17890ee50be",
+    "25mm0x25Hz0x75A.txt": "2594af3e98f120a0718bfe86729d05a89f101a44215d8bcbb9398045277688b0",
+    "25mm0x25Hz1A.txt": "087924d11d249eb1e78b3aaa9d164194b226673cfa72345def927efb2def363f",
+    "25mm0x5Hz0A.txt": "cb51ba6b70a3cf561a957419cbe9f3d99f26e03c44fec5309578d67678a6d20c",
+    "25mm0x5Hz0x25A.txt": "620633f2695c867160a0993f34770367aa27752045b5cc49ec6e88683b0785fd",
+    "25mm0x5Hz0x5A.txt": "a9fadb9ea709996785258f5788c53ff66a0c57840d9af0743b16222aafe38e27",
+    "25mm0x5Hz0x75A.txt": "99d102830a6ace8aeb28dc2fa3b5e192ae8de1a898e00978ef81ee1ac0522256",
+    "25mm0x5Hz1A.txt": "fe6fd7e8f87435aca9bc23e932e14d7bfbd82a3bee58ea51237eb070408d0c68",
+}
+"""SHA-256 of the 20 measured files of the source repository (DanielMaurelE/vRTHS_AMBC_MRdamper,
+commit 08753ffd7abd5b19053f7e79149c3a68f49bf73c), computed from the files themselves."""
+
+
 def test_shipped_dataset_is_the_measured_files_byte_for_byte():
+    import hashlib
+
     from semiactive.datasets import utfsm_files
 
     shipped = utfsm_files()
-    assert sorted(shipped) == sorted(p.name for p in SHARED.glob("*.txt"))
+    assert sorted(shipped) == sorted(MEASURED_SHA256)
     for name, text in shipped.items():
-        assert text.encode("utf-8") == (SHARED / name).read_bytes(), name
+        assert hashlib.sha256(text.encode("utf-8")).hexdigest() == MEASURED_SHA256[name], name
 
 
 def test_bad_identifier_options():
