@@ -17,11 +17,11 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench_engine import extract_revision
+
 CASES = ("quarter/passive", "quarter/skyhook", "quarter/adaptive-composite", "half/passive",
          "full/passive")  # fmt: skip
 
@@ -47,16 +47,7 @@ print(json.dumps(out))
 
 def _source(rev: str | None, into: Path) -> Path | None:
     """A folder holding the ``semiactive`` package of ``rev`` (None: the installed one)."""
-    if rev is None:
-        return None
-    into.mkdir(parents=True)
-    archive = into / "src.tar"
-    with open(archive, "wb") as fh:
-        subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src/semiactive"], stdout=fh,
-                       check=True)  # fmt: skip
-    with tarfile.open(archive) as tar:
-        tar.extractall(into, filter="data")
-    return into / "src"
+    return None if rev is None else extract_revision(rev, into)
 
 
 def _time(src: Path | None, cache: Path) -> dict:

@@ -55,15 +55,21 @@ def scipy_paper_run(road, car, damper, duration, dt, rtol=1e-6, atol=1e-9):
     return grid, sol
 
 
-def load_revision(rev: str, into: Path):
-    """Import the ``semiactive`` package of git revision ``rev`` as ``semiactive_before``."""
+def extract_revision(rev: str, into: Path) -> Path:
+    """The folder ``into/src`` holding the ``semiactive`` package of git revision ``rev``."""
+    into.mkdir(parents=True, exist_ok=True)
     archive = into / "src.tar"
     with open(archive, "wb") as fh:
         subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src/semiactive"], stdout=fh,
                        check=True)  # fmt: skip
     with tarfile.open(archive) as tar:
         tar.extractall(into, filter="data")
-    pkg = into / "src" / "semiactive"
+    return into / "src"
+
+
+def load_revision(rev: str, into: Path):
+    """Import the ``semiactive`` package of git revision ``rev`` as ``semiactive_before``."""
+    pkg = extract_revision(rev, into) / "semiactive"
     spec = importlib.util.spec_from_file_location(
         "semiactive_before", pkg / "__init__.py", submodule_search_locations=[str(pkg)]
     )

@@ -138,3 +138,28 @@ def test_a_car_past_several_bounds_at_once_gets_one_status_through_both_engines(
     x1_last = err.result.x1[-1]
     tyre = abs(_Cliff().profile(err.t) - x1_last) - 50.0 * dt
     assert tyre > 10.0 and err.result.t[-1] == pytest.approx(err.t - dt)
+
+
+class _Overflow:
+    """A road that jumps to 1e308 m at 10.05 ms: the next step's state is infinite."""
+
+    name = "overflow"
+
+    def profile(self, t):
+        return np.where(np.asarray(t, dtype=float) >= 0.01005, 1e308, 0.0)
+
+
+def test_a_non_finite_state_is_found_at_the_same_step_by_both_engines():
+    """NaN and infinity are caught at every step by both engines (the bounds every 8): the
+    same outcome, step and message, at a step that is not a multiple of 8."""
+    from semiactive import SimulationError
+
+    car, d, dt, n = QuarterCar(), default_damper(), 1e-4, 400
+    with pytest.raises(SimulationError) as info:
+        simulate(_Overflow(), ConstantVoltage(0.0), duration=n * dt, dt=dt)
+    err = info.value
+    samples = _Overflow().profile(np.arange(2 * n + 1) * dt / 2)
+    res = run_batch(_row(car, d, CONSTANT, 0.0)[None], samples, dt, {"all": (0, n)})
+    assert err.outcome == Outcome.NONFINITE_STATE == res.outcome[0]
+    assert err.t == res.t_fail[0] and str(err) == res.reason(0)
+    assert round(err.t / dt) % 8 != 0 and 0.01 < err.t < 0.0104

@@ -7,6 +7,7 @@ read or written is a warning and never an error (also with two processes compili
 old files do not pile up.
 """
 
+import importlib
 import json
 import os
 import shutil
@@ -104,6 +105,71 @@ def test_a_kernel_type_stands_for_its_bound_functions(tmp_path):
     del sys.modules["fp_bound"]
 
 
+VARIANTS = {
+    "options": ("@njit_cached()", "@njit_cached(fastmath=True)"),
+    "enum": ("DEFAULT = Mode.A", "DEFAULT = Mode.B"),
+    "fields": ('P = collections.namedtuple("P", ("a", "b"))',
+               'P = collections.namedtuple("P", ("b", "a"))'),
+    "numba type": ("DT = types.float64", "DT = types.float32"),
+    "overload": ("return lambda x: 2.0 * x", "return lambda x: 3.0 * x"),
+    "module attribute": ("K = 1.0", "K = 2.0"),
+}  # fmt: skip
+VARIANT_SOURCE = """
+import collections
+from enum import Enum
+from numba import types
+from numba.extending import overload
+from semiactive.jit import njit_cached
+import {name}_b as other
+
+class Mode(Enum):
+    A = 1
+    B = 2
+
+DEFAULT = Mode.A
+P = collections.namedtuple("P", ("a", "b"))
+CONST = P(1.0, 2.0)
+DT = types.float64
+K = 1.0
+
+def stub(x):
+    raise NotImplementedError
+
+@overload(stub)
+def _stub_impl(x):
+    return lambda x: 2.0 * x
+
+@njit_cached()
+def kernel(x):
+    return stub(x) + CONST.a + (1.0 if DEFAULT == Mode.A else 0.0) + other.me.K + DT(1.0)
+"""
+
+
+@pytest.mark.parametrize("what", list(VARIANTS))
+def test_fingerprint_sees_options_enums_tuples_numba_types_overloads_cycles(tmp_path, what):
+    """Each edit changes what the kernel compiles to, so it must change the fingerprint: the
+    decorator's options, a plain ``Enum`` member, a named tuple's fields, a numba type, an
+    implementation registered by numba's plain ``overload``, and a constant read through two
+    modules that import each other (which must not recurse without end)."""
+    old, new = VARIANTS[what]
+    name = f"variant_{what.replace(' ', '_')}"
+    src = VARIANT_SOURCE.format(name=name)
+    assert src.count(old) == 1
+    prints = []
+    for i, text in enumerate((old, old, new)):  # the same module, in three folders
+        folder = tmp_path / str(i)
+        folder.mkdir()
+        (folder / f"{name}.py").write_text(src.replace(old, text))
+        (folder / f"{name}_b.py").write_text(f"import {name} as me\n")
+        sys.path.insert(0, str(folder))
+        try:
+            prints.append(jit.fingerprint(importlib.import_module(name).kernel))
+        finally:
+            sys.path.remove(str(folder))
+            del sys.modules[name], sys.modules[f"{name}_b"]
+    assert prints[0] == prints[1] != prints[2]
+
+
 # -- a copy of the package: moved, rewritten, edited ----------------------------------------------
 PROBE = """
 import json, sys, warnings
@@ -116,9 +182,10 @@ from semiactive.dampers import default_damper
 from semiactive.roads import PaperRoad
 assert __import__("semiactive").__file__.startswith(sys.argv[1]), "not the copy"
 road, dt, n = PaperRoad(seed=0), 1e-4, 500
+x2_end = v_max = None
 try:
-    simulate(road, duration=n * dt, dt=dt)
-    engine = "SUCCESS"
+    sim = simulate(road, duration=n * dt, dt=dt)
+    engine, x2_end, v_max = "SUCCESS", float(sim.x2[-1]), float(sim.v.max())
 except SimulationError as e:
     engine = e.outcome.name
 car, d = QuarterCar(), default_damper()
@@ -126,7 +193,8 @@ row = RUN.pack(m1=car.m1, m2=car.m2, c=car.c, k1=car.k1, k2=car.k2, sigma_a=d.si
                sigma_0=d.sigma_0, sigma_1=d.sigma_1, sigma_2=d.sigma_2, sigma_b=d.sigma_b,
                a0=d.a0, v_max=d.v_max, controller=CONSTANT, voltage=0.0)
 res = run_batch(row[None], road.profile(np.arange(2 * n + 1) * dt / 2), dt, {"all": (0, n)})
-print(json.dumps({"engine": engine, "batch": int(res.outcome[0]), "stats": jit.cache_stats()}))
+print(json.dumps({"engine": engine, "batch": int(res.outcome[0]), "stats": jit.cache_stats(),
+                  "x2_end": x2_end, "v_max": v_max}))
 """
 
 
@@ -151,7 +219,10 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     it) and a comment in ``cli.py``: the engine and the batch engine see the new bound (the run
     fails with ``STROKE_BOUND``), the kernels that do not read it (the road's, the batch's
     loader) are loaded from the cache, and the cache holds the same files as before (replaced,
-    none piled up); a cache file of numba's own naming (an earlier version's) is removed."""
+    none piled up); a cache file of numba's own naming (an earlier version's) is removed. Then
+    the bound back and a literal of the passive controller's kernel edited (the engine inlines
+    it through its token's type): the passive run commands 1 V; then the damper dispatch's
+    overload edited (half the step for the damper state): the run moves differently."""
     from semiactive.batch import CONSTANT, RUN, run_batch, run_batch_kernel
     from semiactive.roads import PaperRoad
 
@@ -205,6 +276,23 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     assert not legacy.exists()
     assert sorted(after) == sorted(before)  # replaced in place: no file piled up
     assert any(after[k] != before[k] for k in after)
+
+    vehicles.write_text(text)  # the bound back, and the passive kernel commands 1 V
+    controllers = dst / "controllers.py"
+    src_ctrl = controllers.read_text()
+    edit = "def _passive_kernel(k, t, dt, meas, p, s, v, rec):\n    for j in range(v.shape[0]):\n"
+    zero, one = edit + "        v[j] = 0.0\n", edit + "        v[j] = 1.0\n"
+    assert src_ctrl.count(zero) == 1
+    controllers.write_text(src_ctrl.replace(zero, one))
+    third = _probe(root)
+    assert third["engine"] == "SUCCESS" and third["v_max"] == 1.0 and first["v_max"] == 0.0
+    kernels = dst / "damper_kernels.py"
+    src_k = kernels.read_text()
+    call = "            first(dampers[j], s, o, x, xd, v, h)\n"
+    assert src_k.count(call) == 1
+    kernels.write_text(src_k.replace(call, call.replace(", h)", ", 0.5 * h)")))
+    fourth = _probe(root)
+    assert fourth["engine"] == "SUCCESS" and fourth["x2_end"] != third["x2_end"]
 
 
 # -- caches that cannot be read or written; two processes at once --------------------------------
@@ -314,6 +402,66 @@ def test_damaged_or_unwritable_cache_files_are_a_warning_and_the_code_still_runs
     assert out.startswith(want) and "cannot be read" in err and "cannot be cached" in err
 
 
+SWAP = """from semiactive.jit import njit_cached, cache_stats
+K = {k}
+
+
+@njit_cached()
+def f(x):
+    return K * x
+"""
+
+
+def _run_swap(tmp_path, k, cache):
+    (tmp_path / "swap.py").write_text(SWAP.format(k=k))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONDONTWRITEBYTECODE": "1"}
+    code = ("import sys, warnings; sys.path.insert(0, sys.argv[1]); "
+            "warnings.simplefilter('always'); import swap; "
+            "print(swap.f(3.0), *swap.cache_stats()['swap.f'])")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env,
+                          capture_output=True, text=True, timeout=TIMEOUT)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc.stdout.split(), proc.stderr
+
+
+def test_a_data_file_of_another_version_or_damaged_is_never_loaded(tmp_path):
+    """A data file carries its stamp, key and checksum. One written for another version of the
+    function and swapped in under the same name (numba's own key does not see a global's
+    value, so the name is the same) is not loaded; one with a flipped byte is a warning; the
+    code computes the right value each time."""
+    assert _run_swap(tmp_path, 2.0, tmp_path / "x")[0] == ["6.0", "0", "1"]
+    assert _run_swap(tmp_path, 3.0, tmp_path / "y")[0] == ["9.0", "0", "1"]
+    (ours,), (theirs,) = (list((tmp_path / c).rglob("swap.f-sa.*.nbc")) for c in "xy")
+    assert ours.name == theirs.name
+    shutil.copy(theirs, ours)  # K = 3's code where K = 2's was
+    out, err = _run_swap(tmp_path, 2.0, tmp_path / "x")
+    assert out == ["6.0", "0", "1"] and "CacheWarning" not in err  # compiled, not loaded
+    assert _run_swap(tmp_path, 2.0, tmp_path / "x")[0] == ["6.0", "1", "0"]  # written anew
+    raw = bytearray(ours.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    ours.write_bytes(bytes(raw))
+    out, err = _run_swap(tmp_path, 2.0, tmp_path / "x")
+    assert out == ["6.0", "0", "1"] and "damaged (its checksum does not match)" in err
+
+
+def test_code_compiled_after_a_global_changed_at_run_time_is_not_cached(tmp_path):
+    """numba compiles a new signature with the global's value of the moment; cached under the
+    source's fingerprint it would hand that value to the next process. It is not saved."""
+    (tmp_path / "swap.py").write_text(SWAP.format(k=2.0))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "c"), "PYTHONDONTWRITEBYTECODE": "1"}
+    code = ("import sys, warnings; sys.path.insert(0, sys.argv[1]); "
+            "warnings.simplefilter('always'); import swap; a = swap.f(3.0); swap.K = 5.0; "
+            "print(a, swap.f(3))")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env,
+                          capture_output=True, text=True, timeout=TIMEOUT)  # fmt: skip
+    assert proc.returncode == 0 and proc.stdout.split() == ["6.0", "15.0"], proc.stderr
+    assert "changed while the program ran" in proc.stderr
+    code = "import sys; sys.path.insert(0, sys.argv[1]); import swap; print(swap.f(3))"
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env,
+                         capture_output=True, text=True, timeout=TIMEOUT).stdout  # fmt: skip
+    assert out.split() == ["6.0"]  # K = 2 of the source, not the 5 of that run
+
+
 def test_no_writable_cache_directory_is_a_warning(tmp_path):
     """Every place numba could cache in is blocked (each is below a regular file): one warning,
     the code runs."""
@@ -330,24 +478,29 @@ def test_no_writable_cache_directory_is_a_warning(tmp_path):
 
 
 def test_stale_cache_files_are_removed_and_others_kept(tmp_path):
-    """A cache file of this naming unused for longer than CACHE_KEEP_DAYS and a killed writer's
-    temporary file go when the directory is next written; a fresh one and numba's own files of
-    a module outside the package stay."""
+    """A cache file of this naming unused for longer than CACHE_KEEP_DAYS, a data file of no
+    index older than ORPHAN_SECONDS and a killed writer's temporary file go when the directory
+    is next written; a fresh index, a fresh data file of no index (another process may be
+    about to write its index) and numba's own files of a module outside the package stay."""
     (tmp_path / "racer.py").write_text(RACER.format(n=1))
     pyc = tmp_path / "__pycache__"
     pyc.mkdir()
     old = time.time() - (jit.CACHE_KEEP_DAYS + 1) * 86400
     names = {"stale": "gone.f-sa.py311.nbi", "stale_data": "gone.f-sa.py311.0123abcd.nbc",
              "orphan": "lost.f-sa.py311.0123abcd.nbc", "tmp": "x-sa.py311.nbi.tmp.0123",
-             "fresh": "kept.f-sa.py311.nbi", "foreign": "other.g-12.py311.nbi"}  # fmt: skip
+             "fresh": "kept.f-sa.py311.nbi", "foreign": "other.g-12.py311.nbi",
+             "new_orphan": "soon.f-sa.py311.0123abcd.nbc"}  # fmt: skip
     for key, name in names.items():
         (pyc / name).write_bytes(b"x")
         if key in ("stale", "stale_data", "tmp"):
             os.utime(pyc / name, (old, old))
+        if key == "orphan":
+            hour_ago = time.time() - jit.ORPHAN_SECONDS - 60
+            os.utime(pyc / name, (hour_ago, hour_ago))
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     out, _ = _run_racer(tmp_path, env)
     left = {p.name for p in pyc.iterdir()}
     for key in ("stale", "stale_data", "orphan", "tmp"):
         assert names[key] not in left, key
-    assert {names["fresh"], names["foreign"]} <= left
+    assert {names["fresh"], names["foreign"], names["new_orphan"]} <= left
     assert any(n.startswith("racer.f0-sa.") and n.endswith(".nbi") for n in left)

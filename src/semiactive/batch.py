@@ -17,10 +17,11 @@ cores with ``prange``. ``exp`` has no SIMD form in numba, so the ``z`` half step
 polynomial of degree 15 wherever every lane's exponent is at most :data:`EXP_POLY_MAX` (error
 below 1e-18) and ``math.exp`` otherwise.
 
-A run that leaves its bounds (a non-finite state, a velocity beyond 50 m/s, a stroke or tyre
-deflection beyond 1 m; checked every :data:`~semiactive.engine.CHECK_EVERY` steps like the
-engine) gets its :class:`~semiactive.errors.Outcome`, classified and described as the engine
-does (:mod:`semiactive.failures`), and the time; its indices are NaN.
+A run that leaves its bounds (a non-finite state, checked at every step; a velocity beyond 50
+m/s, a stroke or tyre deflection beyond 1 m, checked every
+:data:`~semiactive.engine.CHECK_EVERY` steps; like the engine) gets its
+:class:`~semiactive.errors.Outcome`, classified and described as the engine does
+(:mod:`semiactive.failures`), and the time; its indices are NaN.
 """
 
 from __future__ import annotations
@@ -183,10 +184,22 @@ def _load(p, w, hh):
         w[_A0H + j], w[_IW + j] = a0 * hh, 1.0 / ((r[_P_M1] + r[_P_M2]) * GRAVITY)
 
 
+@njit(inline="always", **_KW)
+def _finite(w):
+    """Whether every lane not yet failed has a finite state (one comparison an element)."""
+    ok = True
+    for j in range(LANES):
+        ok &= (w[_ST + j] != Outcome.SUCCESS.value) | (
+            (abs(w[_X1 + j]) < np.inf) & (abs(w[_X2 + j]) < np.inf)
+            & (abs(w[_U1 + j]) < np.inf) & (abs(w[_U2 + j]) < np.inf))  # fmt: skip
+    return ok
+
+
 @njit_cached(**_KW)
-def _check(w, d, k):
+def _check(w, d, k, bounds):
     """The engine's state checks for every lane not yet failed, classified as the engine does
-    (:func:`~semiactive.failures.classify_state`)."""
+    (:func:`~semiactive.failures.classify_state`): the bounds if ``bounds`` (every
+    :data:`~semiactive.engine.CHECK_EVERY` steps), else only a non-finite state."""
     q, u = stack_like((0.0, 0.0)), stack_like((0.0, 0.0))
     stroke, tyre = stack_like((0.0,)), stack_like((0.0,))
     vel_max = stack_like((0.0, 0.0))
@@ -195,6 +208,9 @@ def _check(w, d, k):
         if w[_ST + j] != Outcome.SUCCESS.value:
             continue
         q[0], q[1], u[0], u[1] = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
+        if not bounds and (np.isfinite(q[0]) and np.isfinite(q[1]) and np.isfinite(u[0])
+                           and np.isfinite(u[1])):  # fmt: skip
+            continue
         stroke[0], tyre[0] = q[1] - q[0], q[0] - d
         code, where, value = classify_state(q, u, stroke, tyre, vel_max)
         if code != Outcome.SUCCESS.value:
@@ -268,8 +284,9 @@ def _block(p, road, dt, n, bnd, wi, out, status):
                     pt[ib, _CHANNEL[c], j] = w[_CH + c * LANES + j]
             cur = ib
             ib += 1
-        if k % CHECK_EVERY == 0:
-            _check(w, d, k)
+        bounds = k % CHECK_EVERY == 0  # the bounds as the engine: NaN at every step
+        if bounds or not _finite(w):
+            _check(w, d, k, bounds)
         if k == n:
             if cur >= 0:
                 _close(seg, cur, ed, cnt, w)

@@ -144,6 +144,9 @@ def _classify(q, u, x, road, c0, wheel, wheel_road, vel_max, k, status):
             dw -= wheel_road[w, i] * road[i, c0]
         tyre[w] = dw
     code, where, value = classify_state(q, u, x, tyre, vel_max)
+    if code == Outcome.SUCCESS.value:  # the loop's checks and classify_state test the same
+        code, where, value = Outcome.NONFINITE_STATE.value, 0, np.nan  # values: never reached;
+        # a stopped run must not pass for a success
     status[ST_OUTCOME], status[ST_STEP], status[ST_INDEX], status[ST_VALUE] = code, k, where, value
 
 
@@ -182,27 +185,17 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
     n, r, m = len(dims[0]), len(dims[1]), len(dampers)
     nb, nwh = body.shape[0], wheel.shape[0]
     nrec = len(dims[8])
-    AQ = stack_like(dims[4])
+    AQ, AU = stack_like(dims[4]), stack_like(dims[4])
+    BD, BF, HT = stack_like(dims[5]), stack_like(dims[6]), stack_like(dims[6])
+    q, u = stack_like(dims[0]), stack_like(dims[0])
     for i in range(len(dims[4])):
-        AQ[i] = Aq[i]
-    AU = stack_like(dims[4])
-    for i in range(len(dims[4])):
-        AU[i] = Au[i]
-    BD = stack_like(dims[5])
+        AQ[i], AU[i] = Aq[i], Au[i]
     for i in range(len(dims[5])):
         BD[i] = Bd[i]
-    BF = stack_like(dims[6])
     for i in range(len(dims[6])):
-        BF[i] = Bf[i]
-    HT = stack_like(dims[6])
-    for i in range(len(dims[6])):
-        HT[i] = Ht[i]
-    q = stack_like(dims[0])
-    for i in range(len(dims[0])):
-        q[i] = q_io[i]
-    u = stack_like(dims[0])
-    for i in range(len(dims[0])):
-        u[i] = u_io[i]
+        BF[i], HT[i] = Bf[i], Ht[i]
+    for i in range(n):
+        q[i], u[i] = q_io[i], u_io[i]
     yq = stack_like(dims[0])
     y2 = stack_like(dims[0])
     y3 = stack_like(dims[0])
@@ -249,10 +242,9 @@ def _run_chunk(dims, dampers, k_start, n_adv, final, h,
         c0 = 2 * kk
         # -- strokes, and the divergence checks of the state at t_k: NaN and infinity at every
         #    step, the bounds every CHECK_EVERY steps (branch-free; _classify names the failure)
-        chk = 0.0
-        for i in range(n):  # 0 if every element is finite, NaN otherwise (inf * 0 = NaN)
-            chk += q[i] * 0.0 + u[i] * 0.0
-        ok = chk == 0.0
+        ok = True  # one comparison an element: fast-math may reassociate a sum, not these
+        for i in range(n):
+            ok &= (abs(q[i]) < np.inf) & (abs(u[i]) < np.inf)
         bounds_now = (k & (CHECK_EVERY - 1)) == 0
         for j in range(m):
             sx = 0.0

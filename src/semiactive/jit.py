@@ -21,26 +21,32 @@ numba's own cache (``cache=True``) checks only the source file of the function i
 constant read from another module (``STROKE_BOUND`` of :mod:`semiactive.vehicles` in the batch
 engine) or a kernel inlined from another module can change without the cached machine code
 noticing. :func:`njit_cached` and :func:`compile_cached` replace it by a cache whose key is a
-:func:`fingerprint` of the function: its byte code and constants, the value of every global it
-reads, and, recursively, the fingerprints of the functions it calls or inlines (the overloads
-of :func:`inline_overload` and the kernels bound to the types it is specialised on included).
-So
+:func:`fingerprint` of the dispatcher (its options: ``fastmath``, ``error_model``, ...) and of
+the function: its byte code and constants, the value of every global it reads (numbers,
+arrays, enum members, named tuples, numba types, attributes of this package's modules) and,
+recursively, the fingerprints of the functions it calls or inlines (overloads and the kernels
+bound to the types it is specialised on included), with numba's version. So
 
-* a changed constant or kernel is always seen, wherever it is defined;
+* a changed constant, option or kernel is always seen, wherever it is defined;
 * an edit recompiles only the functions that reach what was edited (a comment in ``cli.py``
   recompiles nothing; a docstring is not part of a fingerprint);
-* the same sources recompile nothing, wherever they are installed or whenever they were
-  written (no file times, no line numbers in the key or the file names).
+* the same sources recompile nothing whenever they were written: reinstalled in place, or moved
+  with their ``__pycache__`` (no file times, no line numbers in the key or the file names;
+  with ``NUMBA_CACHE_DIR`` or numba's user-wide folder the cache folder is named after the
+  source folder's path, so a package moved elsewhere starts a new one).
 
 The files are numba's (an index per function, one data file per signature) in numba's cache
-directory (``NUMBA_CACHE_DIR``, else the package's ``__pycache__``, else a user-wide one), named
-``<module>.<function>-sa.pyXY.nbi`` and ``...-sa.pyXY.<key digest>.nbc``. A data file carries its
-fingerprint and key and is used only if both match, so two processes that write the same
-function's cache at once cannot make a third load the wrong code. A cache that cannot be read or
-written is a :class:`~semiactive.errors.CacheWarning` and the function is compiled in memory. Data
-files the index no longer lists are removed when it is written, and a cache file not used for
-:data:`CACHE_KEEP_DAYS` days (or beyond the newest :data:`CACHE_KEEP_FILES` indices) is removed
-the first time a process writes the directory, so old files do not pile up.
+directory (``NUMBA_CACHE_DIR`` as numba read it, else the package's ``__pycache__``, else a
+user-wide one), named ``<module>.<function>-sa.pyXY.nbi`` and ``...-sa.pyXY.<key digest>.nbc``.
+A data file carries the checksum of its payload, its fingerprint and its key, all checked
+before it is used, so a damaged file, or two processes writing the same function's cache at
+once, cannot make a process load the wrong code. A cache that cannot be read or written is a
+:class:`~semiactive.errors.CacheWarning` and the function is compiled in memory; code compiled
+after a global it reads was changed while the program ran is not saved. Data files the index
+no longer lists are removed when it is written (once :data:`ORPHAN_SECONDS` old: another
+process may be writing its index), and a cache file not used for :data:`CACHE_KEEP_DAYS` days
+(or beyond the newest :data:`CACHE_KEEP_FILES` indices) is removed the first time a process
+writes the directory, so old files do not pile up.
 """
 
 from __future__ import annotations
@@ -59,10 +65,12 @@ from enum import Enum
 
 import llvmlite.ir as llvm_ir
 import numpy as np
+from numba import __version__ as numba_version
 from numba import njit, types
 from numba.core import cgutils
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, IndexDataCacheFile
 from numba.core.dispatcher import Dispatcher
+from numba.core.types import Type as NumbaType
 from numba.extending import intrinsic, overload
 from numba.np.arrayobj import make_array, populate_array
 
@@ -71,6 +79,7 @@ from .errors import CacheWarning
 __all__ = [
     "CACHE_KEEP_DAYS",
     "CACHE_KEEP_FILES",
+    "ORPHAN_SECONDS",
     "FASTMATH",
     "bind_kernel",
     "bound_kernels",
@@ -189,12 +198,13 @@ implementation of what a kernel calls from them)."""
 def fingerprint(*objects) -> str:
     """sha256 (hex) of what compiled code made from ``objects`` depends on.
 
-    ``objects`` are Python functions, numba dispatchers, or kernel types (:func:`kernel_type`,
-    standing for their :func:`bind_kernel` functions). A function's fingerprint covers its byte
-    code and constants (not its docstring or line numbers), its defaults and closure, the value
-    of every global name it reads (numbers, strings, tuples, arrays, enum members, attributes of
-    this package's modules) and, recursively, every function it calls or inlines that is not a
-    library's (numba dispatchers, intrinsics, :func:`inline_overload` implementations).
+    ``objects`` are Python functions, numba dispatchers (their options included), or kernel
+    types (:func:`kernel_type`, standing for their :func:`bind_kernel` functions). A function's
+    fingerprint covers its byte code and constants (not its docstring or line numbers), its
+    defaults and closure, the value of every global name it reads (numbers, strings, tuples and
+    named tuples, arrays, enum members, numba types, attributes of this package's modules) and,
+    recursively, every function it calls or inlines that is not a library's (numba
+    dispatchers, intrinsics, the implementations numba has for an overloaded stub).
     Memoised on the objects (and the functions bound to the types among them).
     """
     return _fingerprint(*objects, *(fn for obj in objects for fn in _BOUND.get(obj, ())))
@@ -203,7 +213,7 @@ def fingerprint(*objects) -> str:
 @functools.lru_cache(maxsize=4096)
 def _fingerprint(*objects) -> str:
     h = hashlib.sha256()
-    seen: set[int] = set()
+    seen: set = set()
     for obj in objects:
         _feed_value("", obj, h, seen, frozenset())
     return h.hexdigest()
@@ -212,7 +222,22 @@ def _fingerprint(*objects) -> str:
 fingerprint.cache_clear = _fingerprint.cache_clear  # type: ignore[attr-defined]
 
 
-def _feed_function(fn, h, seen: set[int]) -> None:
+def _overloads_of(fn) -> list:
+    """The implementations numba has for the stub ``fn``: those of :func:`inline_overload` and
+    any registered by a plain ``numba.extending.overload`` (numba's typing registry)."""
+    impls = list(_OVERLOADS.get(fn, ()))
+    from numba.core.typing.templates import builtin_registry
+
+    for key, typ in builtin_registry.globals:
+        if key is fn:
+            for template in getattr(typ, "templates", ()):
+                impl = getattr(template, "_overload_func", None)
+                if impl is not None and impl not in impls:
+                    impls.append(impl)
+    return impls
+
+
+def _feed_function(fn, h, seen: set) -> None:
     h.update(f"def {fn.__module__}.{fn.__qualname__}".encode())
     if id(fn) in seen:  # a recursion: the name is enough
         return
@@ -230,7 +255,7 @@ def _feed_function(fn, h, seen: set[int]) -> None:
         except ValueError:  # an empty cell
             continue
         _feed_value(name, value, h, seen, names)
-    for impl in _OVERLOADS.get(fn, ()):
+    for impl in _overloads_of(fn):
         _feed_function(impl, h, seen)
 
 
@@ -260,14 +285,24 @@ def _ours(module: str | None) -> bool:
     return module is not None and module.partition(".")[0] not in _LIBRARIES
 
 
-def _feed_value(name: str, value, h, seen: set[int], names) -> None:
+_SCALARS = (bool, int, float, complex, str, bytes, np.generic)
+
+
+def _feed_value(name: str, value, h, seen: set, names) -> None:
     h.update(f"|{name}:".encode())
-    if value is None or isinstance(value, bool | int | float | complex | str | bytes | np.generic):
-        h.update(repr(value).encode())  # an IntEnum member is an int: its repr names it
+    if isinstance(value, Enum):  # its class, name and value
+        h.update(f"{type(value).__module__}.{type(value).__qualname__}.{value.name}=".encode())
+        _feed_value("", value.value, h, seen, frozenset())
+    elif value is None or isinstance(value, _SCALARS):
+        h.update(repr(value).encode())
+    elif isinstance(value, NumbaType):  # e.g. types.float64 as a global
+        h.update(f"numba.{value}".encode())
     elif isinstance(value, np.ndarray):
         h.update(f"{value.dtype.str}{value.shape}".encode())
         h.update(hashlib.sha256(np.ascontiguousarray(value).tobytes()).digest())
     elif isinstance(value, tuple | list | frozenset | set):
+        if type(value) not in (tuple, list, frozenset, set):  # a named tuple: its type too
+            _feed_value("", type(value), h, seen, frozenset())
         if isinstance(value, frozenset | set):
             value = sorted(value, key=_const_repr)
         for item in value:
@@ -276,12 +311,15 @@ def _feed_value(name: str, value, h, seen: set[int], names) -> None:
         h.update(value.__name__.encode())
         if _ours(value.__name__):  # the attributes it may read: module.NAME (no lazy imports)
             for attr in sorted(names):
-                if attr in vars(value):
+                if attr in vars(value) and (id(value), attr) not in seen:  # modules import
+                    seen.add((id(value), attr))  # each other: each attribute once
                     _feed_value(f"{value.__name__}.{attr}", vars(value)[attr], h, seen, names)
     elif isinstance(value, type):
         h.update(f"{value.__module__}.{value.__qualname__}".encode())
         if issubclass(value, Enum):
             h.update(repr([(m.name, m.value) for m in value]).encode())
+        if issubclass(value, tuple) and hasattr(value, "_fields"):
+            h.update(repr(value._fields).encode())
         for fn in _BOUND.get(value, ()):
             _feed_value("", fn, h, seen, frozenset())
     elif isinstance(value, Dispatcher):
@@ -295,15 +333,21 @@ def _feed_value(name: str, value, h, seen: set[int], names) -> None:
             h.update(f"{value.__module__}.{value.__qualname__}".encode())
     elif isinstance(getattr(value, "__wrapped__", None), pytypes.FunctionType):  # an intrinsic
         _feed_function(value.__wrapped__, h, seen)
-    else:  # an object numba cannot freeze as a constant: its type is what matters
+    else:  # an object numba cannot freeze as a constant (a registry dict the typing of an
+        # overload reads, whose entries are bound to the types): its type is what matters
         h.update(f"{type(value).__module__}.{type(value).__qualname__}".encode())
 
 
 # -- the cache ----------------------------------------------------------------------------------
 _UNPICKLING_ERRORS = (pickle.UnpicklingError, EOFError, AttributeError, ImportError,
-                      IndexError, KeyError, TypeError, ValueError)  # fmt: skip
-"""What unpickling a damaged file may raise (the ``pickle`` documentation names the first five;
-a truncated tuple or a wrong type adds the last three)."""
+                      IndexError, KeyError, TypeError, ValueError, MemoryError, OverflowError,
+                      RecursionError)  # fmt: skip
+"""What unpickling a damaged index may raise (the ``pickle`` documentation names the first five;
+a truncated tuple or a wrong type adds three more; a damaged length or nesting the last three,
+as fuzzing the files showed). A data file is checked by its checksum before it is unpickled."""
+ORPHAN_SECONDS = 3600
+"""A data file no index lists is removed only once it is this old [s]: another process may
+have written it and not yet its index."""
 _CACHED: list[Dispatcher] = []
 _WARNED: set[str] = set()
 _PRUNED: set[str] = set()
@@ -331,10 +375,14 @@ class _Impl(CompileResultCacheImpl):
 
 class _IndexFile(IndexDataCacheFile):
     """numba's index and data files with a content stamp (computed on first use), data files
-    named by their key and checked against it when loaded, and pruning."""
+    named by their key, carrying their stamp, key and the checksum of their payload (all
+    checked before the payload is unpickled), and pruning.
 
-    def __init__(self, cache_path: str, filename_base: str, stamp, package: bool) -> None:
-        self._stamp_of = stamp
+    ``stamp()`` is the stamp (memoised fingerprints), ``fresh()`` the same computed anew: a
+    global changed while the program ran makes them differ, and nothing is then saved."""
+
+    def __init__(self, cache_path: str, filename_base: str, stamp, fresh, package: bool) -> None:
+        self._stamp_of, self._fresh = stamp, fresh
         super().__init__(cache_path, filename_base, None)
         self._base = filename_base
         self._package = package
@@ -383,8 +431,11 @@ class _IndexFile(IndexDataCacheFile):
             return None
         except OSError as e:
             raise _Unreadable(f"{path}: {e}") from None
+        head, _, payload = raw.partition(b"\n")
+        if head != hashlib.sha256(payload).hexdigest().encode():
+            raise _Unreadable(f"{path}: damaged (its checksum does not match)")
         try:
-            stamp, stored_key, data = pickle.loads(raw)
+            stamp, stored_key, data = pickle.loads(payload)
         except _UNPICKLING_ERRORS as e:
             raise _Unreadable(f"{path}: {type(e).__name__}: {e}") from None
         if stamp != self._source_stamp or stored_key != key:  # written by another version
@@ -395,7 +446,16 @@ class _IndexFile(IndexDataCacheFile):
             pass
         return data
 
+    def _save_data(self, name: str, data) -> None:
+        payload = self._dump(data)
+        with self._open_for_write(self._data_path(name)) as f:
+            f.write(hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
+
     def save(self, key, data) -> None:
+        if self._fresh() != self._source_stamp:
+            _warn(f"a global that {self._base} reads changed while the program ran: the code "
+                  "compiled now is not cached")  # fmt: skip
+            return
         name = self._data_name_of(key)
         self._save_data(name, (self._source_stamp, key, data))
         try:
@@ -407,9 +467,16 @@ class _IndexFile(IndexDataCacheFile):
         keep = set(overloads.values())
         for path in glob.glob(os.path.join(glob.escape(self._cache_path),
                                            glob.escape(self._base) + ".*.nbc")):  # fmt: skip
-            if os.path.basename(path) not in keep:
+            if os.path.basename(path) not in keep and _older_than(path, ORPHAN_SECONDS):
                 _remove(path)
         _prune_directory(self._cache_path, legacy=self._package)
+
+
+def _older_than(path: str, seconds: float) -> bool:
+    try:
+        return time.time() - os.stat(path).st_mtime > seconds
+    except OSError:
+        return False
 
 
 def _remove(path: str) -> None:
@@ -435,7 +502,7 @@ def _prune_directory(path: str, legacy: bool) -> None:
         return
     now = time.time()
     indices: list[tuple[float, str]] = []
-    files: dict[str, str] = {}
+    files: list[tuple[str, str, float]] = []
     for e in entries:
         try:
             mtime = e.stat().st_mtime
@@ -443,12 +510,12 @@ def _prune_directory(path: str, legacy: bool) -> None:
             continue
         name = e.name
         if ".tmp." in name and (".nbi" in name or ".nbc" in name):
-            if now - mtime > 3600:
+            if now - mtime > ORPHAN_SECONDS:
                 _remove(e.path)
         elif name.endswith(".nbi") and "-sa.py" in name:
             indices.append((mtime, name[: -len(".nbi")]))
         elif name.endswith(".nbc") and "-sa.py" in name:
-            files[e.path] = name.rsplit(".", 2)[0]
+            files.append((e.path, name.rsplit(".", 2)[0], mtime))
         elif legacy and name.endswith((".nbi", ".nbc")):  # numba's naming: earlier versions
             _remove(e.path)
     indices.sort(reverse=True)
@@ -457,22 +524,31 @@ def _prune_directory(path: str, legacy: bool) -> None:
     for _, base in indices:
         if base not in keep:
             _remove(os.path.join(path, base + ".nbi"))
-    for file, base in files.items():
-        if base not in keep:
+    indexed = {base for _, base in indices}
+    for file, base, mtime in files:  # a stale index's, or no index's once it is old enough
+        if base not in keep and (base in indexed or now - mtime > ORPHAN_SECONDS):
             _remove(file)
 
 
 class _ContentCache(FunctionCache):
-    """numba's per-function cache with a :func:`fingerprint` key (see the module docstring).
-    Set up on first use, so that ``NUMBA_CACHE_DIR`` may be set after import."""
+    """numba's per-function cache keyed on the :func:`fingerprint` of the dispatcher (its
+    function and its target options) and of ``deps``, and numba's version (see the module
+    docstring). Set up on first use, when the whole module is defined: the cache folder is
+    numba's setting then (``NUMBA_CACHE_DIR`` is read by numba when it is imported, or by
+    ``numba.config.reload_config()``, as the sweep's workers call it)."""
 
-    def __init__(self, py_func, deps: tuple) -> None:
-        self._name = repr(py_func)
-        self._py_func = py_func
-        self._deps = deps
+    def __init__(self, dispatcher: Dispatcher, deps: tuple) -> None:
+        self._name = repr(dispatcher.py_func)
+        self._py_func = dispatcher.py_func
+        self._objects = (dispatcher, *deps)
         self._impl = None
         self._cache_file = None
         self._enabled = True
+
+    def _stamp(self, fresh: bool = False) -> tuple[str, str]:
+        objects = (*self._objects, *(f for o in self._objects for f in _BOUND.get(o, ())))
+        fp = _fingerprint.__wrapped__(*objects) if fresh else fingerprint(*self._objects)
+        return fp, numba_version
 
     def _ready(self) -> bool:
         if self._enabled and self._impl is None:
@@ -486,7 +562,7 @@ class _ContentCache(FunctionCache):
             self._cache_path = self._impl.locator.get_cache_path()
             package = self._py_func.__module__.partition(".")[0] == __name__.partition(".")[0]
             self._cache_file = _IndexFile(self._cache_path, self._impl.filename_base,
-                                          lambda: fingerprint(self._py_func, *self._deps),
+                                          self._stamp, lambda: self._stamp(fresh=True),
                                           package)  # fmt: skip
         return self._enabled
 
@@ -513,13 +589,13 @@ class _ContentCache(FunctionCache):
             return
         try:
             self._save_overload(sig, data)
-        except OSError as e:
+        except (OSError, pickle.PicklingError) as e:
             _warn(f"compiled code cannot be cached in {self._cache_path} ({e}); it is compiled "
                   "again in the next process")  # fmt: skip
 
 
 def _attach(dispatcher: Dispatcher, deps: tuple) -> Dispatcher:
-    dispatcher._cache = _ContentCache(dispatcher.py_func, tuple(deps))  # type: ignore[attr-defined] # numba's cache hook
+    dispatcher._cache = _ContentCache(dispatcher, tuple(deps))  # type: ignore[attr-defined] # numba's hook
     _CACHED.append(dispatcher)
     return dispatcher
 

@@ -379,7 +379,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         res = run_batch(rows, roads, study.dt, steps, parallel=parallel, road_of_run=which)
         for q, r in enumerate(todo):
             indices[r] = res.indices[q]
-            if res.outcome[q] != 0:
+            if res.outcome[q] != Outcome.SUCCESS:
                 status[r] = Outcome(int(res.outcome[q])).name.lower()
                 reason[r] = res.reason(q)
     else:
