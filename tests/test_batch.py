@@ -116,20 +116,26 @@ class _Cliff:
         return np.clip((np.asarray(t, dtype=float) - 0.01) / 1e-3, 0.0, 1.0) * 1000.0
 
 
+def _fail_both_ways(road, dt=1e-4, n=400):
+    """The default car at 0 V on ``road`` through ``simulate`` (its ``SimulationError``) and
+    through the batch engine (its ``BatchResult``)."""
+    from semiactive import SimulationError
+
+    with pytest.raises(SimulationError) as info:
+        simulate(road, ConstantVoltage(0.0), duration=n * dt, dt=dt)
+    samples = road.profile(np.arange(2 * n + 1) * dt / 2)
+    row = _row(QuarterCar(), default_damper(), CONSTANT, 0.0)
+    return info.value, run_batch(row[None], samples, dt, {"all": (0, n)})
+
+
 def test_a_car_past_several_bounds_at_once_gets_one_status_through_both_engines():
     """The same car on the same road through ``simulate`` and the batch engine: the same
     outcome, step, coordinate and message. At the failing check the wheel's velocity is beyond
     50 m/s and its tyre deflection far beyond 1 m; the documented precedence (non-finite,
     velocity, stroke, tyre) names the velocity of x1 (the engine used to say the tyre, the batch
     the velocity)."""
-    from semiactive import SimulationError
-
-    car, d, dt, n = QuarterCar(), default_damper(), 1e-4, 400
-    with pytest.raises(SimulationError) as info:
-        simulate(_Cliff(), ConstantVoltage(0.0), duration=n * dt, dt=dt)
-    err = info.value
-    samples = _Cliff().profile(np.arange(2 * n + 1) * dt / 2)
-    res = run_batch(_row(car, d, CONSTANT, 0.0)[None], samples, dt, {"all": (0, n)})
+    dt = 1e-4
+    err, res = _fail_both_ways(_Cliff(), dt)
     assert err.outcome == Outcome.VELOCITY_BOUND == res.outcome[0]
     assert err.t == res.t_fail[0] and str(err) == res.reason(0)
     assert "the velocity of x1 left +-50 m/s" in str(err)
@@ -152,14 +158,8 @@ class _Overflow:
 def test_a_non_finite_state_is_found_at_the_same_step_by_both_engines():
     """NaN and infinity are caught at every step by both engines (the bounds every 8): the
     same outcome, step and message, at a step that is not a multiple of 8."""
-    from semiactive import SimulationError
-
-    car, d, dt, n = QuarterCar(), default_damper(), 1e-4, 400
-    with pytest.raises(SimulationError) as info:
-        simulate(_Overflow(), ConstantVoltage(0.0), duration=n * dt, dt=dt)
-    err = info.value
-    samples = _Overflow().profile(np.arange(2 * n + 1) * dt / 2)
-    res = run_batch(_row(car, d, CONSTANT, 0.0)[None], samples, dt, {"all": (0, n)})
+    dt = 1e-4
+    err, res = _fail_both_ways(_Overflow(), dt)
     assert err.outcome == Outcome.NONFINITE_STATE == res.outcome[0]
     assert err.t == res.t_fail[0] and str(err) == res.reason(0)
     assert round(err.t / dt) % 8 != 0 and 0.01 < err.t < 0.0104

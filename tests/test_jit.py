@@ -96,6 +96,12 @@ def test_a_kernel_type_stands_for_its_bound_functions(tmp_path):
     from semiactive.damper_kernels import LUGRE_KERNEL, LuGreParams
 
     assert jit.bound_kernels(LuGreParams) == (LUGRE_KERNEL.force, LUGRE_KERNEL.update)
+    # the engine's dispatch stubs: their overloads are found in numba's typing registry
+    from semiactive.controllers import controller_step
+    from semiactive.damper_kernels import damper_force, damper_update
+
+    for stub in (damper_force, damper_update, controller_step):
+        assert [f.__name__ for f in jit.overloads_of(stub)] == [f"_{stub.__name__}_impl"]
     mod = _module(tmp_path, "fp_bound", SOURCE.format(scale="2.0", tail="", doc=""))
     T = jit.kernel_type("T", ("a",), "fp_bound")
     jit.bind_kernel(T, mod.helper)
@@ -369,15 +375,21 @@ def test_two_processes_compiling_the_same_kernels_at_once_then_a_third_loads_the
                                                      "(1, 0)]"), out  # fmt: skip
 
 
-def _run_racer(tmp_path, env):
-    (tmp_path / "racer.py").write_text(RACER.format(n=2))
-    code = ("import sys, warnings; sys.path.insert(0, sys.argv[1]); "
-            "warnings.simplefilter('always'); import racer; "
-            "print(racer.f0(3.0), racer.f1(3.0), racer.stats())")  # fmt: skip
-    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env,
-                          capture_output=True, text=True, timeout=TIMEOUT)  # fmt: skip
+def _python(folder, code, env):
+    """``code`` in a new Python with ``folder`` on its path and every warning shown: its
+    stdout (stripped) and stderr, once it exits 0."""
+    head = f"import sys, warnings; sys.path.insert(0, {str(folder)!r}); "
+    head += "warnings.simplefilter('always'); "
+    proc = subprocess.run([sys.executable, "-c", head + code], env=env, capture_output=True,
+                          text=True, timeout=TIMEOUT)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc.stdout.strip(), proc.stderr
+
+
+def _run_racer(tmp_path, env):
+    (tmp_path / "racer.py").write_text(RACER.format(n=2))
+    return _python(tmp_path, "import racer; print(racer.f0(3.0), racer.f1(3.0), racer.stats())",
+                   env)  # fmt: skip
 
 
 def test_damaged_or_unwritable_cache_files_are_a_warning_and_the_code_still_runs(tmp_path):
@@ -412,16 +424,15 @@ def f(x):
 """
 
 
+def _swap_env(cache):
+    return {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONDONTWRITEBYTECODE": "1"}
+
+
 def _run_swap(tmp_path, k, cache):
     (tmp_path / "swap.py").write_text(SWAP.format(k=k))
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONDONTWRITEBYTECODE": "1"}
-    code = ("import sys, warnings; sys.path.insert(0, sys.argv[1]); "
-            "warnings.simplefilter('always'); import swap; "
-            "print(swap.f(3.0), *swap.cache_stats()['swap.f'])")  # fmt: skip
-    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env,
-                          capture_output=True, text=True, timeout=TIMEOUT)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return proc.stdout.split(), proc.stderr
+    out, err = _python(tmp_path, "import swap; print(swap.f(3.0), *swap.cache_stats()['swap.f'])",
+                       _swap_env(cache))  # fmt: skip
+    return out.split(), err
 
 
 def test_a_data_file_of_another_version_or_damaged_is_never_loaded(tmp_path):
@@ -448,17 +459,11 @@ def test_code_compiled_after_a_global_changed_at_run_time_is_not_cached(tmp_path
     """numba compiles a new signature with the global's value of the moment; cached under the
     source's fingerprint it would hand that value to the next process. It is not saved."""
     (tmp_path / "swap.py").write_text(SWAP.format(k=2.0))
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "c"), "PYTHONDONTWRITEBYTECODE": "1"}
-    code = ("import sys, warnings; sys.path.insert(0, sys.argv[1]); "
-            "warnings.simplefilter('always'); import swap; a = swap.f(3.0); swap.K = 5.0; "
-            "print(a, swap.f(3))")  # fmt: skip
-    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env,
-                          capture_output=True, text=True, timeout=TIMEOUT)  # fmt: skip
-    assert proc.returncode == 0 and proc.stdout.split() == ["6.0", "15.0"], proc.stderr
-    assert "changed while the program ran" in proc.stderr
-    code = "import sys; sys.path.insert(0, sys.argv[1]); import swap; print(swap.f(3))"
-    out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env,
-                         capture_output=True, text=True, timeout=TIMEOUT).stdout  # fmt: skip
+    env = _swap_env(tmp_path / "c")
+    out, err = _python(tmp_path, "import swap; a = swap.f(3.0); swap.K = 5.0; print(a, swap.f(3))",
+                       env)  # fmt: skip
+    assert out.split() == ["6.0", "15.0"] and "changed while the program ran" in err
+    out, _ = _python(tmp_path, "import swap; print(swap.f(3))", env)
     assert out.split() == ["6.0"]  # K = 2 of the source, not the 5 of that run
 
 

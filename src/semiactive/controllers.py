@@ -40,10 +40,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from .damper_kernels import lugre_inverse, z_relax
 from .errors import InputError, check_nonnegative
-from .jit import bind_kernel, inline_overload, kernel_type
+from .jit import bind_kernel, kernel_type
 from .layout import Layout
 
 __all__ = [
@@ -113,7 +114,7 @@ def controller_step(token, k, t, dt, meas, p, s, v, rec):
     raise NotImplementedError("controller_step is only callable from compiled code")
 
 
-@inline_overload(controller_step)
+@overload(controller_step, inline="always")
 def _controller_step_impl(token, k, t, dt, meas, p, s, v, rec):
     kernel = _KERNELS[token.instance_class]
 

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, types
+from numba.extending import overload
 
 from .dampers import MAX_DAMPER_STATE
-from .jit import bind_kernel, cacheable, inline_overload, kernel_type, njit_cached
+from .jit import bind_kernel, cacheable, kernel_type, njit_cached
 
 __all__ = [
     "DamperKernel",
@@ -113,7 +114,7 @@ def _homogeneous(dampers) -> bool:
     return isinstance(dampers, types.UniTuple)
 
 
-@inline_overload(damper_force)
+@overload(damper_force, inline="always")
 def _damper_force_impl(dampers, j, s, o, x, xd, v):
     first = kernel_of(dampers[0].instance_class).force
     if _homogeneous(dampers):  # one model: index the tuple directly
@@ -131,7 +132,7 @@ def _damper_force_impl(dampers, j, s, o, x, xd, v):
     return impl
 
 
-@inline_overload(damper_update)
+@overload(damper_update, inline="always")
 def _damper_update_impl(dampers, j, s, o, x, xd, v, h):
     first = kernel_of(dampers[0].instance_class).update
     if _homogeneous(dampers):

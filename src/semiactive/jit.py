@@ -71,7 +71,7 @@ from numba.core import cgutils
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, IndexDataCacheFile
 from numba.core.dispatcher import Dispatcher
 from numba.core.types import Type as NumbaType
-from numba.extending import intrinsic, overload
+from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
 from .errors import CacheWarning
@@ -87,9 +87,9 @@ __all__ = [
     "cacheable",
     "compile_cached",
     "fingerprint",
-    "inline_overload",
     "kernel_type",
     "njit_cached",
+    "overloads_of",
     "stack_like",
 ]
 
@@ -139,7 +139,6 @@ def stack_like(typingctx, shape):
 # -- kernel types -------------------------------------------------------------------------------
 _TYPES: dict[tuple, type] = {}
 _BOUND: dict[type, tuple] = {}
-_OVERLOADS: dict[object, list] = {}
 
 
 def kernel_type(name: str, fields: tuple[str, ...], module: str) -> type:
@@ -169,18 +168,6 @@ def bound_kernels(cls: type) -> tuple:
     return _BOUND.get(cls, ())
 
 
-def inline_overload(stub):
-    """``numba.extending.overload(stub, inline="always")`` that also records the overload, so
-    that the :func:`fingerprint` of a function calling ``stub`` includes the implementation."""
-
-    def decorate(impl):
-        _OVERLOADS.setdefault(stub, []).append(impl)
-        overload(stub, inline="always")(impl)
-        return impl
-
-    return decorate
-
-
 def cacheable(cls: type) -> bool:
     """Whether an engine specialised on the kernel type ``cls`` can be cached on disk: its
     module is a file another process can import (not ``__main__`` or a notebook)."""
@@ -207,7 +194,12 @@ def fingerprint(*objects) -> str:
     dispatchers, intrinsics, the implementations numba has for an overloaded stub).
     Memoised on the objects (and the functions bound to the types among them).
     """
-    return _fingerprint(*objects, *(fn for obj in objects for fn in _BOUND.get(obj, ())))
+    return _fingerprint(*_with_bound(objects))
+
+
+def _with_bound(objects: tuple) -> tuple:
+    """``objects`` and the functions bound to the kernel types among them (the memo's key)."""
+    return (*objects, *(fn for obj in objects for fn in _BOUND.get(obj, ())))
 
 
 @functools.lru_cache(maxsize=4096)
@@ -222,12 +214,12 @@ def _fingerprint(*objects) -> str:
 fingerprint.cache_clear = _fingerprint.cache_clear  # type: ignore[attr-defined]
 
 
-def _overloads_of(fn) -> list:
-    """The implementations numba has for the stub ``fn``: those of :func:`inline_overload` and
-    any registered by a plain ``numba.extending.overload`` (numba's typing registry)."""
-    impls = list(_OVERLOADS.get(fn, ()))
+def overloads_of(fn) -> list:
+    """The implementations ``numba.extending.overload`` registered for the stub ``fn`` (numba's
+    typing registry holds them)."""
     from numba.core.typing.templates import builtin_registry
 
+    impls: list = []
     for key, typ in builtin_registry.globals:
         if key is fn:
             for template in getattr(typ, "templates", ()):
@@ -255,7 +247,7 @@ def _feed_function(fn, h, seen: set) -> None:
         except ValueError:  # an empty cell
             continue
         _feed_value(name, value, h, seen, names)
-    for impl in _overloads_of(fn):
+    for impl in overloads_of(fn):
         _feed_function(impl, h, seen)
 
 
@@ -546,9 +538,8 @@ class _ContentCache(FunctionCache):
         self._enabled = True
 
     def _stamp(self, fresh: bool = False) -> tuple[str, str]:
-        objects = (*self._objects, *(f for o in self._objects for f in _BOUND.get(o, ())))
-        fp = _fingerprint.__wrapped__(*objects) if fresh else fingerprint(*self._objects)
-        return fp, numba_version
+        objects = _with_bound(self._objects)
+        return (_fingerprint.__wrapped__ if fresh else _fingerprint)(*objects), numba_version
 
     def _ready(self) -> bool:
         if self._enabled and self._impl is None:
