@@ -59,6 +59,7 @@ def _bad_road_files(tmp_path):
         "nan.csv": "t,d\n0,0\n0.5,nan\n1,0\n",
         "order.csv": "t,d\n0,0\n1,0\n1,0.1\n",
         "short.csv": "t,d\n0,0\n",
+        "negative.csv": "t,d\n-0.5,0\n-0.25,0.01\n0,0\n1,0\n",
     }
     for name, text in files.items():
         (tmp_path / name).write_text(text)
@@ -82,6 +83,16 @@ BAD = [
     (["--road", "{tmp}/short.csv"], "short.csv"),
     (["--road", "{tmp}/missing.csv"], "missing.csv"),
     (["--dt", "abc"], "dt"),
+    # nothing silently changed: each of these was once applied without a word
+    (["--controller", "constant", "--voltage", "100"], "exceeds the damper's v_max = 5 V"),
+    (["--controller", "constant", "--voltage", "6", "--param", "v_max=8"], None),  # allowed
+    (["--controller", "skyhook", "--voltage", "3"], "voltage of --controller constant"),
+    (["--record-dt", "0.5"], "longer than the run (0.2 s)"),
+    (["--dt", "3e-4"], "0.2 s is not a whole number of steps dt = 0.0003 s (666.7 steps)"),
+    (["--param", "m2=400", "--param", "m2=450"], "m2 is given twice (400 and 450)"),
+    (["--tracks", "identical"], "--tracks is for the full car"),
+    (["--vehicle", "half", "--tracks", "independent"], "the half car has one track"),
+    (["--road", "{tmp}/negative.csv"], "negative.csv line 2: 2 row(s) at negative times"),
 ]
 
 
@@ -95,6 +106,11 @@ def test_bad_input_exit_2_one_line_nothing_overwritten(tmp_path, capsys, args, n
             folder.write_text(n, text)
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     code, stdout, err = run(capsys, "simulate", "--duration", "0.2", *args, "--out", str(out))
+    if needle is None:  # the case next to a refused one that is fine
+        assert code == 0, err
+        cfg = json.loads((out / "config.json").read_text())
+        assert cfg["controller"]["voltage"] == 6.0 and cfg["dampers"][0]["v_max"] == 8.0
+        return
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0] and lines[0].startswith("semiactive: error:")
@@ -222,3 +238,61 @@ def test_progress_bar_on_a_terminal(capsys):
     bar = _Progress("passive", stream=quiet, min_seconds=0.0)
     bar(1000, 10_000)
     assert quiet.getvalue() == ""
+
+
+def test_a_road_file_not_of_whole_steps_runs_its_last_whole_step(tmp_path, capsys):
+    """The default duration of a road file is its span, down to a whole step: 0.20005 s at
+    dt = 1e-4 runs 2000 steps, 0.2 s, stated in a note and in config.json."""
+    (tmp_path / "r.csv").write_text("t,d\n0,0\n0.1,0.01\n0.20005,0\n")
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "simulate", "--road", str(tmp_path / "r.csv"), "--no-plot",
+                       "--out", str(out))  # fmt: skip
+    assert code == 0, err
+    assert "note: the run ends at 0.2 s, the last whole step of dt = 0.0001 s" in err
+    assert json.loads((out / "config.json").read_text())["duration"] == pytest.approx(0.2, 1e-12)
+
+
+def test_time_grid_notes_a_duration_that_is_not_whole_steps():
+    """The library runs to the nearest whole step and says so (3.33 steps -> 3: 0.0009 s)."""
+    from semiactive.timegrid import check_whole_steps, time_grid, whole_steps
+
+    n, stride, notes = time_grid(0.001, 3e-4)
+    assert (n, stride) == (3, 1) and notes == [
+        "the run is 3 whole steps of dt = 0.0003 s: 0.0009 s, not the 0.001 s asked for"
+    ]
+    assert time_grid(22.0, 1e-4)[2] == []  # 220000 steps within rounding: no note
+    assert whole_steps(0.001, 3e-4) == pytest.approx(9e-4, abs=1e-15)
+    assert whole_steps(22.0, 1e-4) == 22.0
+    check_whole_steps("--duration", 0.3, 1e-4)  # 0.3 / 1e-4 = 2999.9999999999995: whole
+    with pytest.raises(ValueError, match="choose 0.0009 s or 0.0012 s"):
+        check_whole_steps("--duration", 0.001, 3e-4)
+
+
+def test_semiactive_alone_prints_its_help(capsys):
+    code, out, err = run(capsys)
+    assert code == 0 and err == ""
+    code_h, help_text, _ = run(capsys, "--help")
+    assert out == help_text and out.startswith("Usage: semiactive") and "simulate" in out
+
+
+def test_a_result_is_never_written_inside_another(tmp_path, capsys):
+    """A result folder inside another is refused (the outer one would hold a file its manifest
+    does not list); an outer folder that holds one, written before this was refused, can still
+    be replaced."""
+    import shutil
+
+    outer = tmp_path / "outer"
+    args = ("simulate", "--road", "bump", "--duration", "0.1", "--no-plot")
+    assert run(capsys, *args, "--out", str(outer))[0] == 0
+    code, _, err = run(capsys, *args, "--out", str(outer / "inner" / "deeper"))
+    assert code == 2 and f"is inside the result folder {outer}" in err
+    assert len(err.strip().splitlines()) == 1 and verify_result_folder(outer) == []
+    assert not (outer / "inner").exists()
+    shutil.copytree(outer, tmp_path / "copy")
+    shutil.move(tmp_path / "copy", outer / "nested")  # as an earlier version allowed
+    assert verify_result_folder(outer) == [
+        f"{outer / 'nested'}: not in the manifest (a result folder nested in this one)"
+    ]
+    code, _, err = run(capsys, *args, "--out", str(outer))
+    assert code == 0, err
+    assert verify_result_folder(outer) == [] and not (outer / "nested").exists()

@@ -1,7 +1,13 @@
 """The bound optimal-preview (CasADi, IPOPT): its three checks on a road it was not developed on,
 the replay controller on a hand-checked sequence, and its bad input."""
 
+import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -115,3 +121,129 @@ def test_bad_input():
         optimal_preview(road, 1.0, substeps=0)
     with pytest.raises(InputError, match="offline bound"):
         make_controller("optimal-preview")
+
+
+def test_simulation_error_survives_a_worker_process():
+    """A worker's failure reaches its parent whole (outcome, message, time), not as a
+    TypeError of the unpickling."""
+    import pickle
+
+    from semiactive.errors import Outcome, SimulationError
+
+    err = SimulationError(Outcome.SOLVER_FAILED, "IPOPT stopped", t=2.0, result=object())
+    back = pickle.loads(pickle.dumps(err))
+    assert (back.outcome, str(back), back.t, back.result) == (
+        Outcome.SOLVER_FAILED,
+        "IPOPT stopped",
+        2.0,
+        None,
+    )
+
+
+def _cli(capsys, *args):
+    from semiactive.cli import main
+
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_a_solve_that_stops_short_is_exit_3_one_line(tmp_path, capsys, monkeypatch):
+    """Any IPOPT status other than a solution (here the iteration limit) is a SimulationError
+    with outcome SOLVER_FAILED: exit 3, one line naming IPOPT's status and the window."""
+    import semiactive.optimal as opt
+    from semiactive.errors import Outcome, SimulationError
+
+    monkeypatch.setattr(opt, "MAX_ITERATIONS", 3)
+    with pytest.raises(SimulationError) as info:
+        optimal_preview(make_road("bump"), 0.1)
+    assert info.value.outcome == Outcome.SOLVER_FAILED and info.value.t == 0.0
+    assert "Maximum_Iterations_Exceeded after 3 iterations" in str(info.value)
+    out = tmp_path / "out"
+    code, stdout, err = _cli(capsys, "simulate", "--controller", "optimal-preview", "--road",
+                             "bump", "--duration", "0.1", "--no-plot", "--out",
+                             str(out))  # fmt: skip
+    lines = [ln for ln in err.splitlines() if ln.startswith("semiactive:")]
+    assert code == 3 and len(lines) == 1 and "Traceback" not in err
+    assert "IPOPT stopped with Maximum_Iterations_Exceeded" in lines[0]
+    assert "window 0-0.6 s" in lines[0] and not out.exists()  # 0.1 s and the 0.5 s preview
+
+
+def test_the_bound_in_a_benchmark_worker_fails_with_its_reason(tmp_path, monkeypatch):
+    """The same failure in the benchmark's worker process is recorded with its reason (the
+    worker is forked: it inherits the lowered limit)."""
+    import multiprocessing
+
+    import semiactive.optimal as opt
+    from semiactive.benchmark import BenchmarkConfig, run_benchmark
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("the lowered limit reaches a worker only by fork")
+    monkeypatch.setattr(opt, "MAX_ITERATIONS", 3)
+    cfg = BenchmarkConfig(controllers=("passive", "optimal-preview"), roads=("bump",),
+                          bound_roads=("bump",), seeds=1, duration=0.1, n_freqs=0)  # fmt: skip
+    res = run_benchmark(cfg)
+    (why,) = res.failures["optimal-preview"]["bump"]
+    assert "Maximum_Iterations_Exceeded" in why and "passive" not in res.failures
+
+
+def test_progress_of_the_bound_says_the_time_left(monkeypatch):
+    """One line per window off a terminal, with the time left from the rate so far: 1 s of
+    road of 4 in 30 s leaves 3 x 30 s = 90 s (2 min); nothing left at the end."""
+    import io
+
+    from semiactive import cli
+
+    clock = iter([100.0, 130.0, 220.0])
+    monkeypatch.setattr("time.perf_counter", lambda: next(clock))
+    err = io.StringIO()
+    monkeypatch.setattr(cli.sys, "stderr", err)
+    bar = cli._BoundProgress()
+    bar(1.0, 4.0)
+    bar(4.0, 4.0)
+    lines = err.getvalue().splitlines()
+    assert lines == ["bound: 1 of 4 s of road solved in 30 s, about 2 min left",
+                     "bound: 4 of 4 s of road solved in 2 min"]  # fmt: skip
+
+
+def test_the_bound_from_simulate_states_its_duration_and_reports_progress(tmp_path, capsys):
+    """simulate computes the bound for the duration asked for, says so with an expected time,
+    reports each window, and replays it."""
+    out = tmp_path / "out"
+    code, stdout, err = _cli(capsys, "simulate", "--controller", "optimal-preview", "--road",
+                             "bump", "--duration", "0.2", "--no-plot", "--out",
+                             str(out))  # fmt: skip
+    assert code == 0, err
+    lines = err.splitlines()
+    assert lines[0].startswith("computing the bound optimal-preview on bump for 0.2 s")
+    assert "typically" in lines[0]
+    assert any(ln.startswith("bound: 0.2 of 0.2 s of road solved in") for ln in lines)
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["duration"] == pytest.approx(0.2) and cfg["controller"]["n_values"] == 100
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGINT"), reason="needs SIGINT")
+def test_ctrl_c_inside_ipopt_is_exit_130_one_line(tmp_path):
+    """CasADi catches a Ctrl-C inside IPOPT (and prints a warning); the command still ends with
+    exit 130 and one line, and the previous result folder is untouched."""
+    from semiactive.io import ResultFolder, verify_result_folder
+
+    out = tmp_path / "out"
+    with ResultFolder(out, "simulate") as folder:
+        folder.write_text("timeseries.csv", "t[s],d[m]\n0,0\n")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "semiactive.cli", "simulate", "--controller", "optimal-preview",
+         "--road", "paper", "--duration", "4", "--no-plot", "--out", str(out)],
+        stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    first = proc.stderr.readline()  # said before the solve starts
+    assert first.startswith("computing the bound"), first
+    time.sleep(2.0)  # inside IPOPT: 1 s of this road takes far longer
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
+    err = first + proc.stderr.read()
+    assert proc.wait(timeout=60) == 130, err
+    assert "Traceback" not in err and "CasADi" not in err
+    assert [ln for ln in err.splitlines() if ln.startswith("semiactive:")] == [
+        "semiactive: interrupted (no result folder was replaced)"
+    ]
+    assert verify_result_folder(out) == []

@@ -25,6 +25,8 @@ from .registry import BOUND, CONTROLLERS
 EXIT_BAD_INPUT = 2
 EXIT_SIMULATION_FAILED = 3
 EXIT_INTERRUPTED = 130
+NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
+"""What click raises for a group called without a command (click >= 8.2; 8.1 exits)."""
 FORMATS = ("csv", "npz", "parquet")
 """Time-series formats of ``simulate --format``."""
 LEGACY = {
@@ -86,6 +88,43 @@ class _Progress:
             self.bar.close()
 
 
+def _minutes(seconds: float) -> str:
+    """``"40 s"``, ``"3 min"`` or ``"2.5 h"``: a duration for a person."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class _BoundProgress:
+    """The bound's progress, ``__call__(seconds_done, duration)`` after each window: a tqdm bar
+    (in seconds of road) on a terminal, else one line per window; both with the time left."""
+
+    def __init__(self, stream=None) -> None:
+        import time
+
+        self.stream, self.t0, self.bar = stream or sys.stderr, time.perf_counter(), None
+
+    def __call__(self, done: float, total: float) -> None:
+        import time
+
+        elapsed = time.perf_counter() - self.t0
+        if getattr(self.stream, "isatty", lambda: False)():
+            if self.bar is None:
+                self.bar = _tqdm_bar(self.stream, total=round(total, 6), desc="bound",
+                                     unit="s of road", leave=False)  # fmt: skip
+            self.bar.update(round(done, 6) - self.bar.n)
+            return
+        left = elapsed / done * (total - done) if done > 0 else float("nan")
+        eta = f", about {_minutes(left)} left" if done < total else ""
+        _echo(f"bound: {done:g} of {total:g} s of road solved in {_minutes(elapsed)}{eta}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
 def _names(option: str, value: str | None) -> tuple[str, ...] | None:
     """A comma-separated option as a tuple (None if not given; at least one name)."""
     if value is None:
@@ -107,11 +146,16 @@ def _parse_params(items: tuple[str, ...], vehicle_name: str = "quarter"):
     damper = default_damper()
     damper_names = {f.name for f in fields(damper)}
     car_kw, damper_kw = {}, {}
+    given: dict[str, str] = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep:
             raise InputError(f"--param expects NAME=VALUE, got {item!r}")
+        if name in given:
+            raise InputError(f"--param {name} is given twice ({given[name].strip()} and "
+                             f"{value.strip()}); give it once")  # fmt: skip
+        given[name] = value
         try:
             x = float(value)
         except ValueError:
@@ -141,7 +185,21 @@ def _show_version(ctx, _param, value) -> None:
         ctx.exit()
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Interrupted(BaseException):
+    """Ctrl-C carried past click, which would print an empty line before its ``Abort``."""
+
+
+class _Group(click.Group):
+    """The command group; a Ctrl-C inside a command leaves it as :class:`_Interrupted`."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise _Interrupted from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--version", is_flag=True, expose_value=False, is_eager=True,
               callback=_show_version, help="Show the version and exit.")  # fmt: skip
 def cli() -> None:
@@ -174,15 +232,18 @@ def _timeseries_writer(res, fmt: str):
 @click.option("--controller", default="passive", show_default=True, metavar="NAME",
               help=f"{' | '.join(CONTROLLERS.names())}, or package.module:ClassName (a "
               "Controller subclass of yours).")  # fmt: skip
-@click.option("--voltage", type=float, default=2.5, show_default=True, help="[V] for constant.")
+@click.option("--voltage", type=float, default=None,
+              help="[V] of --controller constant, 0..v_max [default: 2.5].")  # fmt: skip
 @click.option("--vehicle", "vehicle_name", default="quarter", show_default=True,
               help="quarter | half | full.")  # fmt: skip
 @click.option("--road", "road_spec", default="paper", show_default=True, help=ROAD_HELP)
-@click.option("--tracks", default="independent", show_default=True,
-              type=click.Choice(["independent", "identical"]),
-              help="Full car: left and right tracks.")  # fmt: skip
+@click.option("--tracks", default=None, type=click.Choice(["independent", "identical"]),
+              help="Full car only: left and right tracks [default: independent].")  # fmt: skip
 @click.option(
-    "--duration", type=float, default=None, help="[s]; default 22 (paper), file span, else 10."
+    "--duration",
+    type=float,
+    default=None,
+    help="[s], a whole number of steps --dt; default 22 (paper), the file's span, else 10.",
 )
 @click.option("--dt", type=float, default=1e-4, show_default=True, help="Engine step [s].")
 @click.option("--record-dt", type=float, default=None,
@@ -208,24 +269,40 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     from .errors import check_nonnegative, check_positive
     from .io import check_output_dir
     from .roads import CsvRoad, PaperRoad, make_road
+    from .timegrid import check_whole_steps, whole_steps
 
     dt = check_positive("--dt", dt)
     if duration is not None:
         check_positive("--duration", duration)
+        check_whole_steps("--duration", duration, dt)
     if record_dt is not None:
         check_positive("--record-dt", record_dt)
-    check_nonnegative("--voltage", voltage)
+    if voltage is not None:
+        check_nonnegative("--voltage", voltage)
+        if controller in CONTROLLERS and controller != "constant":
+            raise InputError(f"--voltage is the voltage of --controller constant; {controller} "
+                             "sets its own")  # fmt: skip
+    if tracks is not None and vehicle_name != "full":
+        raise InputError(f"--tracks is for the full car (left and right tracks); the "
+                         f"{vehicle_name} car has one track")  # fmt: skip
+    voltage = 2.5 if voltage is None else voltage
+    tracks = "independent" if tracks is None else tracks
     _check_format(fmt)
     check_output_dir(out_dir, legacy=LEGACY["simulate"])
     CONTROLLERS.validate(controller)
     road = make_road(road_spec, seed=seed)
+    duration_from = "--duration"
     if duration is None:
         if isinstance(road, PaperRoad):
-            duration = PaperRoad.PAPER_DURATION
+            duration, duration_from = PaperRoad.PAPER_DURATION, "the paper road's length"
         elif isinstance(road, CsvRoad):
-            duration = road.t_end
+            duration, duration_from = whole_steps(road.t_end, dt), f"the span of {road.name}"
+            if duration != road.t_end:
+                _echo(f"note: the run ends at {duration:.10g} s, the last whole step of dt = "
+                      f"{dt:g} s within {road.name} (which ends at "
+                      f"{road.t_end:.10g} s)")  # fmt: skip
         else:
-            duration = 10.0
+            duration, duration_from = 10.0, "the default"
     if isinstance(road, CsvRoad) and duration > road.t_end + 1e-12:
         raise InputError(
             f"--duration {duration} s exceeds the road file {road.name}, "
@@ -235,15 +312,27 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
 
     time_grid(duration, dt, record_dt)  # a bad grid is found before anything is compiled
     car, damper = _parse_params(params, vehicle_name)
+    if voltage > damper.v_max:
+        raise InputError(f"--voltage {voltage:g} V exceeds the damper's v_max = "
+                         f"{damper.v_max:g} V")  # fmt: skip
     from .io import ResultFolder
     from .registry import ControllerSetup
 
+    options = {"voltage": voltage, "road": road, "duration": duration}
+    bound_bar = None
     if controller == BOUND:
-        _echo(f"computing the bound optimal-preview on {road.name} for {duration} s (IPOPT: "
-              "20-40 s per 2 s of road) ...")  # fmt: skip
-    ctrl = CONTROLLERS.build(ControllerSetup(controller, car, damper, dt,
-                                                {"voltage": voltage, "road": road,
-                                                 "duration": duration}))  # fmt: skip
+        from .optimal import SECONDS_PER_ROAD_SECOND
+
+        guess = SECONDS_PER_ROAD_SECOND * duration
+        _echo(f"computing the bound optimal-preview on {road.name} for {duration:g} s "
+              f"({duration_from}) by IPOPT: typically {_minutes(guess)}, up to several times "
+              "that on rough roads ...")  # fmt: skip
+        options["progress"] = bound_bar = _BoundProgress()
+    try:
+        ctrl = CONTROLLERS.build(ControllerSetup(controller, car, damper, dt, options))
+    finally:
+        if bound_bar is not None:
+            bound_bar.close()
     from .engine import simulate as run
 
     _echo(f"simulating {ctrl.name} on the {car.name} car, road {road.name}, for {duration} s "
@@ -851,11 +940,14 @@ def main(argv: list[str] | None = None) -> int:
         rv = cli.main(args=argv, prog_name="semiactive", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return exc.exit_code
+    except NO_ARGS_IS_HELP as exc:  # `semiactive` alone: its help, as --help prints it
+        click.echo(exc.ctx.get_help() if exc.ctx is not None else exc.format_message())
+        return 0
     except click.exceptions.Abort:
         _echo("semiactive: interrupted")
         return EXIT_INTERRUPTED
-    except KeyboardInterrupt:
-        _echo("semiactive: interrupted (nothing was replaced)")
+    except (KeyboardInterrupt, _Interrupted):
+        _echo("semiactive: interrupted (no result folder was replaced)")
         return EXIT_INTERRUPTED
     except click.ClickException as exc:
         _echo(f"semiactive: error: {exc.format_message()}".replace("\n", " "))

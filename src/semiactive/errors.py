@@ -48,6 +48,9 @@ class Outcome(IntEnum):
     """The controller returned a NaN or infinite voltage."""
     STEP_TOO_LARGE = 6
     """``dt`` is beyond the scheme's stable range for this vehicle and damper (checked first)."""
+    SOLVER_FAILED = 7
+    """The optimiser of the offline bound (IPOPT) stopped without a solution (its status is in
+    the message)."""
 
 
 class SimulationError(RuntimeError):
@@ -64,9 +67,13 @@ class SimulationError(RuntimeError):
 
     def __init__(self, outcome: Outcome, message: str, t: float | None = None, result=None):
         super().__init__(message)
-        self.outcome = outcome
+        self.outcome = Outcome(outcome)
         self.t = t
         self.result = result
+
+    def __reduce__(self):
+        """Pickled without ``result`` (a worker process's failure reaches its parent whole)."""
+        return type(self), (self.outcome, str(self), self.t)
 
 
 def check_finite(name: str, value: float) -> float:

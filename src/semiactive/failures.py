@@ -11,7 +11,10 @@ the state against the vehicle's bounds and, once it has left them, name the fail
 3. ``STROKE_BOUND``: a damper stroke beyond :data:`~semiactive.vehicles.STROKE_BOUND`;
 4. ``TYRE_BOUND``: a tyre deflection beyond :data:`~semiactive.vehicles.TYRE_DEFLECTION_BOUND`;
 
-each naming the first coordinate, damper or wheel of its kind that is out. A run's status is a
+each naming the first coordinate, damper or wheel of its kind that is out. The step has been
+checked against the scheme's stable range before the run (``STEP_TOO_LARGE``), so a stroke or
+tyre bound is the car running out of travel on its road, not a divergence, and the message says
+so. A run's status is a
 vector of layout :data:`STATUS`; :func:`describe_failure` turns it into the outcome, the time and
 the one-line message, the same text whichever engine ran.
 """
@@ -87,9 +90,11 @@ def describe_failure(vehicle: Vehicle, status, dt: float) -> tuple[Outcome, floa
                 f"{vehicle.damper_names[idx] or 0}")  # fmt: skip
     else:
         raise ValueError(f"describe_failure: {outcome.name} is not a failure of a run")
-    hint = (
-        "check the controller's kernel"
-        if outcome == Outcome.NONFINITE_COMMAND
-        else "the run diverged: try a smaller dt, or check the parameters and the road"
-    )
+    if outcome == Outcome.NONFINITE_COMMAND:
+        hint = "check the controller's kernel"
+    elif outcome in (Outcome.STROKE_BOUND, Outcome.TYRE_BOUND):  # dt is in the stable range
+        hint = ("the road exceeds what the car can travel (dt is within the stable range, so a "
+                "smaller one will not help): try a smoother road, or stiffer springs")  # fmt: skip
+    else:
+        hint = "the run diverged: try a smaller dt, or check the parameters and the road"
     return outcome, t, f"simulation failed at t = {t:.6g} s: {what} (value {value:.6g}); {hint}"

@@ -190,9 +190,10 @@ def check_output_dir(path: str | Path, option: str = "--out",
                      legacy: frozenset[str] = frozenset()) -> Path:  # fmt: skip
     """Check, before any work, that ``path`` can become a result folder: it does not exist, or
     it is a folder that is empty or holds a semiactive result (a :data:`MANIFEST` listing
-    every file in it; or, written before manifests, only files named in ``legacy``), so that
-    replacing it loses nothing else, and a folder can be created beside it.
-    :class:`InputError` otherwise.
+    every file in it, besides result folders nested in it; or, written before manifests, only
+    files named in ``legacy``), so that replacing it loses nothing else; it is not inside
+    another result folder (which would then hold a file its manifest does not list); and a
+    folder can be created beside it. :class:`InputError` otherwise.
     """
     path = Path(path)
     here = Path.cwd().resolve()
@@ -203,6 +204,10 @@ def check_output_dir(path: str | Path, option: str = "--out",
         raise InputError(f"{option} {path}: is a symbolic link; give the folder itself")
     if path.exists() and not path.is_dir():
         raise InputError(f"{option} {path}: is a file; a directory is expected")
+    for outer in path.resolve().parents:
+        if _read_manifest(outer) is not None:
+            raise InputError(f"{option} {path}: is inside the result folder {outer}, which is "
+                             "replaced whole; choose a folder outside it")  # fmt: skip
     if path.is_dir():
         entries = {p.name for p in path.iterdir()} - JUNK
         if entries:
@@ -212,7 +217,9 @@ def check_output_dir(path: str | Path, option: str = "--out",
                 listed = {*manifest["files"], MANIFEST}
             elif legacy and entries == legacy:  # a whole result of a version before manifests
                 listed = set(entries)
-            others = sorted(entries - listed)
+            nested = {n for n in entries - listed if _read_manifest(path / n) is not None}
+            others = sorted(entries - listed - nested)  # (nested: written before they were
+            # refused; a semiactive result, replaced with the folder)
             if not listed or others:
                 shown = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
                 raise InputError(f"{option} {path}: the folder holds files semiactive did not "
@@ -258,7 +265,9 @@ def verify_result_folder(path: str | Path) -> list[str]:
         if p.stat().st_size != meta.get("bytes") or _sha256(p) != meta.get("sha256"):
             problems.append(f"{p}: not the file the manifest lists")
     extra = sorted({q.name for q in path.iterdir()} - set(files) - {MANIFEST})
-    problems += [f"{path / n}: not in the manifest" for n in extra]
+    problems += [f"{path / n}: not in the manifest"
+                 + (" (a result folder nested in this one)" if _read_manifest(path / n) else "")
+                 for n in extra]  # fmt: skip
     return problems
 
 

@@ -47,14 +47,19 @@ changes the cost by less than 1 % (the tests).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
+import signal
+import sys
+import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from .controllers import Controller, controller_kernel, require_quarter_car
-from .errors import InputError, SimulationError, check_nonnegative, check_positive
+from .errors import InputError, Outcome, SimulationError, check_nonnegative, check_positive
 
 __all__ = [
     "ABS_SMOOTHING",
@@ -70,6 +75,19 @@ __all__ = [
 
 ABS_SMOOTHING = 1e-3
 """``eps`` [m/s] of the smoothed ``|x'| = sqrt(x'^2 + eps^2)`` in the optimiser's model of (3)."""
+MAX_ITERATIONS = 5000
+"""IPOPT's iteration limit per window (a window that reaches it is ``SOLVER_FAILED``)."""
+ACCEPTABLE = {"acceptable_tol": 1e-3, "acceptable_obj_change_tol": 1e-6, "acceptable_iter": 15}
+"""IPOPT's "acceptable" stop: 15 iterations in a row with the NLP error below 1e-3 and the
+cost changing by less than 1e-6 of itself. On rough roads many voltages sit at a bound and the
+limited-memory Hessian then creeps towards ``tol`` for thousands of iterations: on 1.5 s of the
+paper road it stops at 307 iterations (10 s) within 0.19 % of the cost after 5000 iterations
+(162 s, still not at ``tol``); see the module docstring for the other roads."""
+SECONDS_PER_ROAD_SECOND = 10.0
+"""Typical wall time [s] of the bound per second of road on one core (measured: see the module
+docstring); rough roads take up to several times longer."""
+SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+"""IPOPT's statuses that are a solution (any other ends the bound with ``SOLVER_FAILED``)."""
 DEFAULT_INTERVAL = 2e-3
 """[s] The control interval of the bound: the voltage is held over it (20 engine steps of
 1e-4 s)."""
@@ -129,6 +147,8 @@ class BoundResult:
         IPOPT iterations, summed over the windows.
     windows : int
         Number of receding windows.
+    statuses : tuple of str
+        IPOPT's status of each window (one of :data:`SOLVED`).
     """
 
     v: np.ndarray
@@ -139,6 +159,7 @@ class BoundResult:
     solve_seconds: float
     iterations: int
     windows: int
+    statuses: tuple[str, ...] = ()
 
     def controller(self) -> VoltageSchedule:
         """The controller that replays this voltage history in the engine."""
@@ -289,23 +310,65 @@ def _interval_function(ca, car, damper, h: float, substeps: int, wk: bool, rho: 
     return ca.Function("interval", [x, v, dh], [y, cost]), nx
 
 
-def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options):
+@contextlib.contextmanager
+def _interrupt_watch():
+    """Note a Ctrl-C that arrives inside a solve: CasADi catches the ``KeyboardInterrupt`` and
+    ends the solve with ``NonIpopt_Exception_Thrown``, so the caller re-raises it (yields the
+    list the handler appends to). Outside the main thread (where no signal arrives) a no-op."""
+    seen: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield seen
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        if previous == signal.SIG_IGN:
+            return
+        seen.append(signum)
+        if callable(previous):
+            previous(signum, frame)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield seen
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 0.0,
+                  interval: float = DEFAULT_INTERVAL):  # fmt: skip
     """One window by single shooting: the voltages of the intervals of ``d_half`` (shape (N,
     2 s + 1)) are the only variables, the cost is the model run forward from ``x0`` (its
     gradient by reverse-mode AD through the steps), the Hessian IPOPT's limited-memory
-    approximation. Returns the voltages and the iterations."""
+    approximation. Returns the voltages, the iterations and IPOPT's status; a solve that ends
+    without a solution is a :class:`SimulationError` (``SOLVER_FAILED``) naming the window
+    (from ``t0`` [s], intervals of ``interval`` [s]) and IPOPT's status, a Ctrl-C a
+    ``KeyboardInterrupt``."""
     N = d_half.shape[0]
     V = ca.MX.sym("V", 1, N)
     _, J = F.mapaccum(N)(ca.DM(x0), V, ca.DM(d_half.T))
     solver = ca.nlpsol("bound", "ipopt", {"x": V.T, "f": ca.sum2(J)},
                        {"print_time": False, "ipopt": ipopt_options})  # fmt: skip
-    sol = solver(x0=v_guess, lbx=0.0, ubx=v_max)
+    said = io.StringIO()  # CasADi's messages (through Python's streams)
+    with _interrupt_watch() as interrupted, contextlib.redirect_stdout(said), \
+            contextlib.redirect_stderr(said):  # fmt: skip
+        sol = solver(x0=v_guess, lbx=0.0, ubx=v_max)
+    if interrupted:  # (CasADi's "KeyboardInterruptException" warning is not repeated)
+        raise KeyboardInterrupt
+    sys.stderr.write(said.getvalue())
     stats = solver.stats()
-    if not stats["success"]:  # IPOPT did not converge: a status with its reason
-        raise SimulationError(f"optimal-preview: IPOPT stopped with {stats['return_status']} "
-                              f"after {stats['iter_count']} iterations")  # fmt: skip
+    status = str(stats["return_status"])
+    if not stats["success"] or status not in SOLVED:
+        t1 = t0 + N * interval
+        raise SimulationError(
+            Outcome.SOLVER_FAILED,
+            f"optimal-preview: IPOPT stopped with {status} after {stats['iter_count']} "
+            f"iterations on the window {t0:g}-{t1:g} s of the road; the bound has no result",
+            t=t0,
+        )
     v = np.clip(np.asarray(sol["x"], dtype=float).ravel(), 0.0, v_max)  # (bound_push slack)
-    return v, int(stats["iter_count"])
+    return v, int(stats["iter_count"]), status
 
 
 def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: bool = True,
@@ -374,10 +437,11 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     d_all = np.asarray(road.profile(t_half), dtype=float)
     if not np.all(np.isfinite(d_all)):
         raise InputError("the road has non-finite values")
-    opts = {"tol": tol, "print_level": 0, "sb": "yes", "max_iter": 5000,
-            "hessian_approximation": "limited-memory"}  # fmt: skip
+    opts = {"tol": tol, "print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS,
+            "hessian_approximation": "limited-memory", **ACCEPTABLE}  # fmt: skip
     x0 = np.zeros(nx)
     v_all = np.empty(n_total)
+    statuses: list[str] = []
     iters = 0
     n_windows = 0
     start = time.perf_counter()
@@ -390,7 +454,9 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         )
         d_half = d_all[idx]
         v_guess = np.full(n_here, 0.5 * damper.v_max)
-        v, it = _solve_window(ca, F, x0, d_half, damper.v_max, v_guess, opts)
+        v, it, status = _solve_window(ca, F, x0, d_half, damper.v_max, v_guess, opts,
+                                      k * interval, interval)  # fmt: skip
+        statuses.append(status)
         v_all[k : k + n_keep] = v[:n_keep]
         # the state at the end of the kept part, from the kept voltages (not the preview's)
         sim = F.mapaccum(n_keep)
@@ -407,7 +473,7 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     _, J = sim(ca.DM(np.zeros(nx)), ca.DM(v_all).T, ca.DM(d_all[idx].T))
     cost = math.sqrt(float(np.sum(np.asarray(J))) / (n_total * interval))
     return BoundResult(v_all, interval, cost, wk, rho, time.perf_counter() - start, iters,
-                       n_windows)  # fmt: skip
+                       n_windows, tuple(statuses))  # fmt: skip
 
 
 def check_replay_step(interval: float, dt: float) -> None:
@@ -424,13 +490,13 @@ def check_replay_step(interval: float, dt: float) -> None:
 def optimal_preview_controller(setup) -> Controller:
     """Registry builder of ``optimal-preview``: needs the options ``road`` and ``duration``
     [s] (it is offline: it knows the whole road), and takes ``wk``, ``rho``, ``interval``,
-    ``substeps``, ``window``, ``preview`` (see :func:`optimal_preview`)."""
+    ``substeps``, ``window``, ``preview``, ``progress`` (see :func:`optimal_preview`)."""
     opts = dict(setup.options)
     if opts.get("road") is None or opts.get("duration") is None:
         raise InputError("optimal-preview is an offline bound that knows the whole road: it is "
                          "built for a road and a duration (semiactive benchmark, or simulate "
                          "with --road and --duration)")  # fmt: skip
-    keys = ("wk", "rho", "interval", "substeps", "window", "preview")
+    keys = ("wk", "rho", "interval", "substeps", "window", "preview", "progress")
     check_replay_step(float(opts.get("interval", DEFAULT_INTERVAL)), setup.dt)
     bound = optimal_preview(
         opts["road"],

@@ -760,8 +760,8 @@ class CsvRoad(Road):
 
     The file has the columns ``t`` (time) and ``d`` (road displacement), with or without units
     (:meth:`from_file`), and at least two rows of finite numbers with strictly increasing
-    ``t``. :meth:`profile` interpolates linearly and holds the first/last value outside the
-    file's time span.
+    ``t``, none negative (a run starts at 0 s). :meth:`profile` interpolates linearly and holds
+    the first/last value outside the file's time span.
 
     Parameters
     ----------
@@ -804,6 +804,8 @@ class CsvRoad(Road):
         if steps.size:
             i = steps[0] + 1
             raise InputError(f"{src}: time does not increase ({t[i]!r} after {t[i - 1]!r})")
+        if t[0] < 0.0:
+            raise InputError(f"{src}: t[0] = {t[0]!r} s is negative; {NEGATIVE_TIMES}")
         t.setflags(write=False)
         d.setflags(write=False)
         object.__setattr__(self, "t", t)
@@ -827,8 +829,9 @@ class CsvRoad(Road):
         InputError
             Missing or unreadable file, no ``t`` or ``d`` column, a unit that is not a time
             or a length, a row with the wrong number of values, a value that is not a finite
-            number, time not strictly increasing, fewer than 2 data rows. The message is one
-            line and starts with the file name (and ``line N`` where it applies).
+            number, time not strictly increasing or negative, fewer than 2 data rows. The
+            message is one line and starts with the file name (and ``line N`` where it
+            applies).
         """
         from .csvtable import Column, read_csv_table
 
@@ -841,6 +844,10 @@ class CsvRoad(Road):
             i = steps[0] + 1
             raise InputError(f"{table.where(i)}: time does not increase ({t[i]:g} s after "
                              f"{t[i - 1]:g} s)")  # fmt: skip
+        if t[0] < 0.0:
+            n = int(np.count_nonzero(t < 0.0))
+            raise InputError(f"{table.where(0)}: {n} row(s) at negative times (from t = "
+                             f"{t[0]:g} s); {NEGATIVE_TIMES}")  # fmt: skip
         return cls(t, d, source=str(path))
 
     @property
@@ -861,6 +868,10 @@ class CsvRoad(Road):
     def to_config(self) -> dict[str, Any]:
         """``{"road": "file", "path": source}`` (rebuilt by reading the file again)."""
         return {"road": "file", "path": self.source}
+
+
+NEGATIVE_TIMES = "a run starts at t = 0 s: shift the times so that the file starts at 0 s or later"
+"""Why a road table with negative times is refused (they would never be driven)."""
 
 
 # -- factories ------------------------------------------------------------------------------------

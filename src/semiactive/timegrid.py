@@ -10,13 +10,38 @@ import math
 
 from .errors import InputError, check_positive
 
-__all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "time_grid"]
+__all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "check_whole_steps", "time_grid", "whole_steps"]
 
 MAX_STEPS = 50_000_000
 """Largest number of steps of one run (e.g. 5000 s at dt = 1e-4 s)."""
 MAX_RECORD_SAMPLES = 1_000_000
 """Default largest number of recorded samples (100 s at dt = 1e-4 s); longer runs are thinned
 to a whole multiple of ``dt`` with a note. About 10 to 35 signals, so at most about 300 MB."""
+
+
+def _steps(duration: float, dt: float) -> tuple[int, bool]:
+    """The nearest whole number of steps ``dt`` in ``duration``, and whether it is exact (to
+    1e-9 of a step)."""
+    x = duration / dt
+    n = int(round(x))
+    return n, abs(x - n) <= 1e-9 * max(1.0, x)
+
+
+def whole_steps(duration: float, dt: float) -> float:
+    """``duration`` [s] down to a whole number of steps ``dt`` [s] (unchanged if it is one)."""
+    n, exact = _steps(duration, dt)
+    return duration if exact else math.floor(duration / dt) * dt
+
+
+def check_whole_steps(name: str, duration: float, dt: float) -> None:
+    """Raise :class:`InputError` unless ``duration`` [s] is a whole number of steps ``dt``
+    [s], naming the two nearest durations that are."""
+    n, exact = _steps(duration, dt)
+    if not exact:
+        lo = math.floor(duration / dt)
+        raise InputError(f"{name} {duration:g} s is not a whole number of steps dt = {dt:g} s "
+                         f"({duration / dt:.4g} steps): choose {lo * dt:.10g} s or "
+                         f"{(lo + 1) * dt:.10g} s, or another dt")  # fmt: skip
 
 
 def time_grid(duration: float, dt: float, record_dt: float | None = None,
@@ -29,18 +54,22 @@ def time_grid(duration: float, dt: float, record_dt: float | None = None,
     ------
     InputError
         Non-positive or non-finite values, a run shorter than one step or longer than
-        :data:`MAX_STEPS`, ``record_dt`` not a whole multiple of ``dt``, or more than
-        ``max_samples`` recorded samples.
+        :data:`MAX_STEPS`, ``record_dt`` not a whole multiple of ``dt`` or longer than the run,
+        or more than ``max_samples`` recorded samples. A ``duration`` that is not a whole
+        number of steps is run to the nearest whole step, with a note.
     """
     duration = check_positive("duration", duration)
     dt = check_positive("dt", dt)
-    n = int(round(duration / dt))
+    n, exact = _steps(duration, dt)
     if n < 1:
         raise InputError(f"duration {duration} s is shorter than one step dt = {dt} s")
     if n > MAX_STEPS:
         raise InputError(f"duration/dt = {n} steps is too many (limit {MAX_STEPS:.0e}); "
                          "increase dt")  # fmt: skip
     notes: list[str] = []
+    if not exact:
+        notes.append(f"the run is {n} whole steps of dt = {dt:g} s: {n * dt:.10g} s, not the "
+                     f"{duration:g} s asked for")  # fmt: skip
     if record_dt is None:
         stride = max(1, math.ceil((n + 1) / max_samples))
         if stride > 1:
@@ -53,6 +82,9 @@ def time_grid(duration: float, dt: float, record_dt: float | None = None,
         if stride < 1 or not math.isclose(stride * dt, record_dt, rel_tol=1e-9):
             raise InputError(f"record_dt = {record_dt:g} s must be a whole multiple of "
                              f"dt = {dt:g} s")  # fmt: skip
+        if stride > n:
+            raise InputError(f"record_dt = {record_dt:g} s is longer than the run ({n * dt:g} "
+                             "s): it would record the initial state only")  # fmt: skip
     n_rec = n // stride + 1
     if n_rec > max_samples:
         raise InputError(f"record_dt = {stride * dt:g} s would record {n_rec} samples (limit "
