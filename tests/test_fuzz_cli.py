@@ -99,3 +99,114 @@ def test_random_command_lines(tmp_path_factory, case):
     if code != 0:
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before, argv
     assert not [p for p in work.iterdir() if ".partial-" in p.name or ".probe-" in p.name]
+
+
+# -- the other commands: sweep, benchmark, mismatch, identify ----------------------------------
+RIG_FILE = str(__import__("pathlib").Path(__file__).parent / "data" / "25mm0x25Hz1A.txt")
+STUDIES = {
+    "good": '[sweep]\ncontrollers = ["passive"]\nroad = "bump"\nduration = 0.05\nruns = 2\n'
+    "chunk = 2\n[vary]\nm2 = { uniform = [300.0, 400.0] }\n",
+    "empty": "",
+    "keyless": "[sweep]\n",
+    "unknown": "[sweep]\nrunz = 3\n",
+    "broken": "not = toml = at all\n",
+}
+OTHER = {  # per command: its fixed light arguments, and per flag (fine values, bad values)
+    "sweep": (["STUDY", "--scheduler", "inline"], {
+        "STUDY": (["good", "good", "good"], ["empty", "keyless", "unknown", "broken", "missing"]),
+        "--workers": (["1"], ["0", "abc"]),
+        "--resume": ([], [""]),
+    }),
+    "benchmark": (["--controllers", "passive", "--roads", "bump", "--freqs", "0", "--seeds", "1",
+                   "--duration", "0.05"], {  # (the bound left out: minutes per solve)
+        "--controllers": (["passive", "passive,skyhook"], ["nope", ",", "optimal-preview:"]),
+        "--roads": (["bump", "bump,iso-C"], ["gravel", ""]),
+        "--seeds": (["1"], ["0", "-1", "abc"]),
+        "--duration": (["0.05"], ["-1", "nan", "abc"]),
+        "--freqs": (["0", "2"], ["-1", "abc"]),
+        "--dt": (["1e-4"], ["0", "abc"]),
+    }),
+    "mismatch": (["--controllers", "passive", "--roads", "bump", "--duration", "0.05"], {
+        "--controllers": (["passive"], ["nope"]),
+        "--roads": (["bump"], ["gravel"]),
+        "--seed": (["0", "2"], ["-1", "abc"]),
+        "--duration": (["0.05"], ["0", "nan"]),
+        "--coil-lag": (["0.005", "0"], ["-1", "abc"]),
+        "--plant": ([], ["missing.toml", "STUDYFILE"]),
+    }),
+    "identify": (["RIGFILE", "--model", "tanh", "--out", "PARAMS"], {
+        "--model": (["tanh"], ["nope"]),
+        "--current": (["1.0"], ["abc"]),
+        "--resistance": (["5"], ["0", "-1", "abc"]),
+        "--offset": ([], [""]),
+        "--out": (["PARAMS"], ["DIR", "NODIR/params.toml"]),
+        "RIGFILE": (["RIGFILE"], ["missing.txt", "STUDYFILE"]),
+    }),
+}  # fmt: skip
+
+
+@st.composite
+def other_command_lines(draw):
+    command = draw(st.sampled_from(sorted(OTHER)))
+    fixed, flags = OTHER[command]
+    args = list(fixed)
+    for flag in draw(st.lists(st.sampled_from(sorted(flags)), max_size=3, unique=True)):
+        good, bad = flags[flag]
+        val = draw(st.sampled_from(bad)) if not good or draw(st.integers(0, 2)) == 0 else (
+            draw(st.sampled_from(good)))  # fmt: skip
+        if flag in ("STUDY", "RIGFILE"):
+            args[args.index(flag)] = val
+        elif val == "":
+            args.append(flag)  # a flag without a value
+        else:
+            if flag in args:
+                i = args.index(flag)
+                del args[i : i + 2]
+            args += [flag, val]
+    return [command, *args]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(argv=other_command_lines())
+@example(argv=["sweep", "empty", "--scheduler", "inline"])
+@example(argv=["benchmark", "--controllers", "passive", "--roads", "bump", "--freqs", "0",
+               "--seeds", "1", "--duration", "0.05"])  # fmt: skip
+@example(argv=["identify", "RIGFILE", "--model", "tanh", "--out", "NODIR/params.toml"])
+def test_random_command_lines_of_the_other_commands(tmp_path_factory, argv):
+    """sweep, benchmark (light), mismatch and identify: exit 0, 2 or 3, one error line at most,
+    never a traceback, and an earlier result folder untouched by a failed run."""
+    work = tmp_path_factory.mktemp(f"other{next(_counter)}")
+    command = argv[0]
+    for name, text in STUDIES.items():
+        (work / f"{name}.toml").write_text(text, encoding="utf-8")
+    (work / "DIR").mkdir()
+    out = work / "out"
+    if command in ("benchmark", "mismatch"):
+        with ResultFolder(out, command) as folder:  # an earlier result, to be kept on failure
+            folder.write_text("ranking.md", "previous\n")
+    before = {p.name: p.read_bytes() for p in out.iterdir()} if out.exists() else None
+    subst = {"RIGFILE": RIG_FILE, "PARAMS": str(work / "params.toml"), "DIR": str(work / "DIR"),
+             "NODIR/params.toml": str(work / "nodir" / "params.toml"),
+             "STUDYFILE": str(work / "broken.toml"), "missing.toml": str(work / "missing.toml"),
+             "missing.txt": str(work / "missing.txt"), "missing": str(work / "missing.toml"),
+             **{k: str(work / f"{k}.toml") for k in STUDIES}}  # fmt: skip
+    args = [subst.get(a, a) for a in argv]
+    if command != "identify":
+        args += ["--out", str(out)]
+    err, std = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
+        code = main(args)  # any exception escaping here is a traceback for the user
+    text = err.getvalue()
+    event(f"{command}: exit {code}")
+    lines = [ln for ln in text.splitlines() if ln.startswith("semiactive:")]
+    assert code in (0, 2, 3), (args, text)
+    assert "Traceback" not in text + std.getvalue(), (args, text)
+    if code == 2:
+        assert len(lines) == 1 and lines[0].startswith("semiactive: error: "), (args, text)
+    elif code == 0:
+        assert lines == [], (args, text)
+    if before is not None and code != 0:
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before, args
+    if before is not None:
+        assert verify_result_folder(out) == [], args
+    assert not [p for p in work.rglob("*") if ".partial-" in p.name or ".probe-" in p.name]

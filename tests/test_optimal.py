@@ -211,11 +211,11 @@ def test_the_bound_from_simulate_states_its_duration_and_reports_progress(tmp_pa
     reports each window, and replays it."""
     out = tmp_path / "out"
     code, stdout, err = _cli(capsys, "simulate", "--controller", "optimal-preview", "--road",
-                             "bump", "--duration", "0.2", "--no-plot", "--out",
-                             str(out))  # fmt: skip
+                             ROAD, "--seed", str(SEED), "--duration", "0.2", "--no-plot",
+                             "--out", str(out))  # fmt: skip
     assert code == 0, err
     lines = err.splitlines()
-    assert lines[0].startswith("computing the bound optimal-preview on bump for 0.2 s")
+    assert lines[0].startswith(f"computing the bound optimal-preview on {ROAD} for 0.2 s")
     assert "typically" in lines[0]
     assert any(ln.startswith("bound: 0.2 of 0.2 s of road solved in") for ln in lines)
     cfg = json.loads((out / "config.json").read_text())
@@ -238,7 +238,7 @@ def test_ctrl_c_inside_ipopt_is_exit_130_one_line(tmp_path):
     )  # fmt: skip
     first = proc.stderr.readline()  # said before the solve starts
     assert first.startswith("computing the bound"), first
-    time.sleep(2.0)  # inside IPOPT: 1 s of this road takes far longer
+    time.sleep(4.0)  # inside IPOPT: the first window of this road takes far longer
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
     err = first + proc.stderr.read()
     assert proc.wait(timeout=60) == 130, err

@@ -36,7 +36,12 @@ to 3e-5 of the cost, 30 times faster. ``|x'|`` in (3) is smoothed to ``sqrt(x'^2
 (exact ``|x'|``) measures what that costs. Long roads are solved in receding windows: each
 window of ``window`` seconds is optimised with ``preview`` seconds more road ahead, and only its
 first ``window`` seconds are kept (the iterations grow faster than the window: 1 s of ISO C
-took 170 iterations, 2 s 250, 4 s 740).
+took 170 iterations, 2 s 250, 4 s 740). IPOPT stops at ``tol`` or at its acceptable level
+(:data:`ACCEPTABLE`): on ISO C (seeds 0, 1; 2.5 s) the acceptable stop is within 2e-6 of the
+cost at ``tol`` (163 and 228 iterations against 238 and 352), on the bump within 1.3e-5 (394
+against 455); any other end (the iteration limit, a failed evaluation) is a
+:class:`~semiactive.errors.SimulationError` with outcome ``SOLVER_FAILED`` and IPOPT's status,
+and a Ctrl-C inside IPOPT (which CasADi catches) a ``KeyboardInterrupt``.
 
 Checks (in every :func:`semiactive.benchmark.run_benchmark` solve, where a failed check makes
 the bound a failure rather than a result, and in the tests): the bound's cost is below every
@@ -83,9 +88,10 @@ cost changing by less than 1e-6 of itself. On rough roads many voltages sit at a
 limited-memory Hessian then creeps towards ``tol`` for thousands of iterations: on 1.5 s of the
 paper road it stops at 307 iterations (10 s) within 0.19 % of the cost after 5000 iterations
 (162 s, still not at ``tol``); see the module docstring for the other roads."""
-SECONDS_PER_ROAD_SECOND = 10.0
-"""Typical wall time [s] of the bound per second of road on one core (measured: see the module
-docstring); rough roads take up to several times longer."""
+SECONDS_PER_ROAD_SECOND = 15.0
+"""Typical wall time [s] of the bound per second of road on one core: 8-13 s on ISO C (2.5 s
+windows, seeds 0 and 1), 17-22 s on ISO C and the paper road while other jobs shared the two
+cores of the machine it was measured on; a bump or a rough road can take several times more."""
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 """IPOPT's statuses that are a solution (any other ends the bound with ``SOLVER_FAILED``)."""
 DEFAULT_INTERVAL = 2e-3
