@@ -1,6 +1,7 @@
 """`semiactive paper`: outputs, determinism, configuration, and the claimed targets."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -59,6 +60,8 @@ def test_outputs_and_layout(paper_out, capsys):
     # a caption per figure (not its file name), no Python dicts, no document the reader lacks
     assert page.count("<figcaption>Fig ") == 7 and "fig4.png</figcaption>" not in page
     assert "{'" not in page and "system.md" not in page
+    levels = [int(n) for n in re.findall(r"<h([1-6])[ >]", page)]  # never a skipped level
+    assert levels[0] == 1 and all(y <= x + 1 for x, y in zip(levels, levels[1:], strict=False))
     assert "theta11 = sigma_a" in page and "+-5 %" in page
     table = (a / "table3.md").read_text()
     assert "in brackets: at dt/2" in table and "vs hinf-offset" in table

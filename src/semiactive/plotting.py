@@ -75,9 +75,36 @@ def signals_png(vehicle, t, signals: dict, title: str = "") -> bytes:
     return figure_png(plot_signals(SimpleNamespace(vehicle=vehicle, t=t, signals=signals), title))
 
 
+def _merge_identical(series: list[tuple[str, np.ndarray]]) -> list[tuple[list[str], np.ndarray]]:
+    """``(label, values)`` pairs with every series equal to an earlier one (to 1e-6 of the
+    largest magnitude of them all: far below a pixel) merged into it: ``(labels, values)``,
+    so a line drawn exactly behind another is still named in the legend."""
+    tol = 1e-6 * max((float(np.max(np.abs(y))) for _, y in series if y.size), default=0.0)
+    groups: list[tuple[list[str], np.ndarray]] = []
+    for label, y in series:
+        for labels, first in groups:
+            if first.shape == y.shape and np.allclose(first, y, rtol=0.0, atol=tol):
+                labels.append(label)
+                break
+        else:
+            groups.append(([label], y))
+    return groups
+
+
+def _light(color: str, amount: float = 0.5) -> tuple[float, float, float]:
+    """``color`` mixed with ``amount`` of white."""
+    from matplotlib.colors import to_rgb
+
+    return tuple(amount + (1.0 - amount) * c for c in to_rgb(color))
+
+
 def plot_signals(result, title: str = ""):
     """One simulation of any vehicle: road inputs, wheel and body heave, damper strokes, body
-    acceleration, damper forces and voltages (one line per damper). Returns the figure."""
+    acceleration, damper forces and voltages (one line per damper). Returns the figure.
+
+    Each wheel and its damper have one colour in every panel (with several wheels, the road
+    input under a wheel has its colour, lighter; with one, grey); series equal to another are
+    drawn once and named together (``fl = fr``)."""
     veh = result.vehicle
     t = result.t
     sig = result.signals
@@ -85,32 +112,42 @@ def plot_signals(result, title: str = ""):
     q = np.vstack([sig[c] for c in veh.coordinates])
     strokes = H.T @ q
     body = veh.coordinates[veh.body_coordinates[0]]
-    dampers = [(j, veh.damper_names[j] or "damper") for j in range(veh.n_dampers)]
+    names = [veh.damper_names[j] or "damper" for j in range(veh.n_dampers)]
     fig, ax = new_figure(5, 1, (9, 10), sharex=True)
 
-    def line(a, x, *args, **kw):
-        a.plot(*envelope(t, x), *args, **kw)
+    def lines(a, series, colors, prefix="", **kw):
+        """Draw ``series`` (label, values), identical ones once; ``colors`` by label."""
+        for labels, y in _merge_identical(series):
+            a.plot(*envelope(t, y), color=colors[labels[0]], label=prefix + " = ".join(labels),
+                   **kw)  # fmt: skip
 
-    for ri in veh.road_inputs():
-        line(ax[0], 1e3 * sig[ri.name], lw=0.8, color="0.6", label=f"road {ri.name}")
-    for i in veh.wheel_coordinates:
-        line(ax[0], 1e3 * sig[veh.coordinates[i]], lw=0.8, label=f"wheel {veh.coordinates[i]}")
-    line(ax[0], 1e3 * sig[body], lw=1.0, color="k", label=f"body {body}")
+    wheels = [veh.coordinates[i] for i in veh.wheel_coordinates]
+    wheel_color = {w: f"C{k % 10}" for k, w in enumerate(wheels)}
+    roads = veh.road_inputs()
+    road_color = {}
+    for k, ri in enumerate(roads):  # one wheel: grey; else its first wheel's colour, lighter
+        on = [w for w, i in zip(wheels, veh.wheel_inputs, strict=True) if i == k]
+        road_color[ri.name] = _light(wheel_color[on[0]]) if on and len(wheels) > 1 else "0.6"
+    lines(ax[0], [(ri.name, 1e3 * sig[ri.name]) for ri in roads], road_color, "road ", lw=0.8)
+    lines(ax[0], [(w, 1e3 * sig[w]) for w in wheels], wheel_color, "wheel ", lw=0.8)
+    lines(ax[0], [(body, 1e3 * sig[body])], {body: "k"}, "body ", lw=1.0)
     ax[0].set_ylabel("displacement [mm]")
     ax[0].legend(loc="upper right", fontsize=7, ncol=2)
-    for j, name in dampers:
-        line(ax[1], 1e3 * strokes[j], lw=0.8, label=name)
-        line(ax[3], sig[veh.damper_signal("f", j)], lw=0.6, label=name)
-        line(ax[4], sig[veh.damper_signal("v", j)], lw=0.8, label=name)
+    damper_color = {n: f"C{j % 10}" for j, n in enumerate(names)}
+    lines(ax[1], [(n, 1e3 * strokes[j]) for j, n in enumerate(names)], damper_color, lw=0.8)
+    lines(ax[3], [(n, sig[veh.damper_signal("f", j)]) for j, n in enumerate(names)],
+          damper_color, lw=0.6)  # fmt: skip
+    lines(ax[4], [(n, sig[veh.damper_signal("v", j)]) for j, n in enumerate(names)],
+          damper_color, lw=0.8)  # fmt: skip
     ax[1].set_ylabel("damper stroke [mm]")
-    line(ax[2], sig[f"{body}_ddot"], lw=0.6, color="k")
+    ax[2].plot(*envelope(t, sig[f"{body}_ddot"]), lw=0.6, color="k")
     ax[2].set_ylabel(f"body {body} accel. [m/s$^2$]")
     ax[3].set_ylabel("damper force [N]")
     ax[4].set_ylabel("voltage [V]")
     ax[4].set_xlabel("time [s]")
-    if len(dampers) > 1:
+    if len(names) > 1:
         for a in (ax[1], ax[3], ax[4]):
-            a.legend(loc="upper right", fontsize=7, ncol=len(dampers))
+            a.legend(loc="upper right", fontsize=7, ncol=len(names))
     for a in ax:
         a.grid(alpha=0.3)
     if title:
@@ -148,9 +185,11 @@ def plot_compare(results: dict, signal: str, ylabel: str, windows, scale: float 
 
 
 def plot_small_multiples(results: dict, signal: str, ylabel: str, windows, reference=None,
-                         scale: float = 1.0, title: str = ""):  # fmt: skip
-    """One signal of several controllers, one row per controller and one column per time
-    window (small multiples, shared axes), so no trace hides another.
+                         scale: float = 1.0, title: str = "",
+                         axis_label: str | None = None):  # fmt: skip
+    """One signal of several controllers, one row per controller (named at its right) and
+    one column per time window (small multiples, shared axes), so no trace hides another.
+    Every panel has its y axis labelled with the unit.
 
     Parameters
     ----------
@@ -158,15 +197,23 @@ def plot_small_multiples(results: dict, signal: str, ylabel: str, windows, refer
     signal : str
         Attribute name, e.g. ``"v"``.
     ylabel : str
-        With its unit, e.g. ``"voltage [V]"``.
+        With its unit, e.g. ``"voltage v [V]"`` (in the title).
     windows : list of (label, t0, t1)
     reference : str, optional
         A controller of ``results`` drawn in light grey behind every other row, for comparison.
+    axis_label : str, optional
+        The label of every panel's y axis, with its unit, e.g. ``"v [V]"`` (default
+        ``ylabel``).
     """
     names = list(results)
     nrow, ncol = len(names), len(windows)
-    fig, ax = new_figure(nrow, ncol, (4.6 * ncol + 1.2, 1.25 * nrow + 1.1), squeeze=False,
-                      sharex="col", sharey=True)  # fmt: skip
+    # inches: the panels; left of each, its y ticks and label; right of the last, the names
+    panel_w, gap, left = 4.4, 0.8, 0.8
+    right = 0.25 + 0.075 * max(len(n) for n in names)
+    width = left + ncol * panel_w + (ncol - 1) * gap + right
+    height = 1.25 * nrow + 1.1
+    fig, ax = new_figure(nrow, ncol, (width, height), squeeze=False, sharex="col",
+                         sharey=True)  # fmt: skip
     for row, name in enumerate(names):
         for col, (label, t0, t1) in enumerate(windows):
             a = ax[row, col]
@@ -180,19 +227,21 @@ def plot_small_multiples(results: dict, signal: str, ylabel: str, windows, refer
             a.plot(*envelope(res.t[m], scale * getattr(res, signal)[m]), lw=0.7,
                    color=f"C{row % 10}")  # fmt: skip
             a.grid(alpha=0.3)
-            a.tick_params(labelsize=7)
+            a.tick_params(labelsize=7, labelleft=True)  # sharey hides them right of column 1
+            a.set_ylabel(axis_label or ylabel, fontsize=7, labelpad=2)
             if row == 0:
                 a.set_title(label, fontsize=9, loc="left")
-        ax[row, 0].set_ylabel(name, fontsize=8, rotation=0, ha="right", va="center")
+        ax[row, -1].annotate(name, xy=(1.0, 0.5), xycoords="axes fraction", xytext=(6, 0),
+                             textcoords="offset points", ha="left", va="center",
+                             fontsize=8)  # fmt: skip
     for col in range(ncol):
         ax[-1, col].set_xlabel("time [s]", fontsize=8)
     head = f"{title}: {ylabel}" if title else ylabel
     if reference in results:
         head += f"  (grey: {reference})"
-    height = 1.25 * nrow + 1.1
     fig.suptitle(head, fontsize=10, y=1 - 0.12 / height)
-    fig.subplots_adjust(left=0.17, right=0.98, bottom=0.6 / height, top=1 - 0.75 / height,
-                        hspace=0.15, wspace=0.06)  # fmt: skip
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=0.6 / height,
+                        top=1 - 0.75 / height, hspace=0.15, wspace=gap / panel_w)  # fmt: skip
     return fig
 
 
@@ -217,7 +266,7 @@ def plot_identification(test, model_force, title: str = ""):
         ax.set_ylabel("force [N]")
     for ax in (a0, a1, a2):
         ax.grid(alpha=0.3)
-    fig.suptitle(title or test.name)
+    fig.suptitle(title or f"{test.name}: measured force (grey) and model (red)")
     fig.tight_layout()
     return fig
 
@@ -225,6 +274,8 @@ def plot_identification(test, model_force, title: str = ""):
 def plot_loops_by_current(tests, forces, title: str = ""):
     """Force-displacement and force-velocity loops, one row per coil current (or voltage);
     measured in grey, model in colour."""
+    from matplotlib.lines import Line2D
+
     groups: dict = {}
     for test, f in zip(tests, forces, strict=True):
         key = test.current if test.current is not None else float(test.voltage.mean())
@@ -238,7 +289,10 @@ def plot_loops_by_current(tests, forces, title: str = ""):
                 ax[row, col].plot(sig, f, lw=0.7, color=f"C{i}", label=test.name)
         unit = "A" if groups[key][0][0].current is not None else "V"
         ax[row, 0].set_ylabel(f"{key:g} {unit}\nforce [N]")
-        ax[row, 1].legend(fontsize=6, loc="lower right")
+        handles, labels = ax[row, 1].get_legend_handles_labels()
+        grey = Line2D([], [], lw=0.5, color="0.6")
+        ax[row, 1].legend([grey, *handles], ["measured", *labels], fontsize=6,
+                          loc="lower right")  # fmt: skip
     ax[-1, 0].set_xlabel("displacement [mm]")
     ax[-1, 1].set_xlabel("velocity [mm/s]")
     for a in ax.ravel():

@@ -26,6 +26,7 @@ __all__ = [
     "markdown_html",
     "paper_markdown",
     "paper_figures",
+    "paper_figure_objects",
     "report_html",
 ]
 
@@ -47,24 +48,28 @@ FIG_CAPTIONS = {
     "fig3.png": "Fig 3. The paper's rig experiment, simulated: (a) displacement input x [mm], "
     "random plus a bump; (b) voltage v [V] to the damper; (c) the force [N] measured on the "
     "simulated rig (2 % noise, grey) and the force of the damper model identified from it.",
-    "fig4.png": "Fig 4. Quarter-car parameter estimates divided by their true values during "
-    "adaptation (0-11 s), one column per adaptive controller: masses m1 (wheel) and m2 (body), "
-    "suspension damping c, tyre stiffness k1 and suspension stiffness k2. The estimates start "
-    "15 % high; the grey band is +-5 % of the true value.",
-    "fig5.png": "Fig 5. Damper parameter estimates divided by their true values during "
-    f"adaptation, one column per adaptive controller. In the force f = theta11 z + theta12 v z "
-    f"- theta13 |x'| z + theta21 x' + theta22 v x' of (2)-(3): {_THETA}. The estimates start "
-    "10 % high; the grey band is +-5 % of the true value.",
-    "fig6.png": "Fig 6. Body (sprung-mass) acceleration x2'' [m/s^2], one row per controller, "
-    "passive in grey behind each: (a) the end of the adaptation stage, (b) bump (11-11.25 s), "
-    "sine (14-16.5 s) and C-grade (19-22 s) tests.",
-    "fig7.png": "Fig 7. Body displacement x2 [mm], one row per controller, passive in grey "
-    "behind each: (a) the end of the adaptation stage, (b) the test stages.",
-    "fig8.png": "Fig 8. Voltage v [V] to the MR damper, one row per controller, H-infinity in "
-    "grey behind each: (a) the end of the adaptation stage, (b) the bump and the 2.75 s after "
-    "it.",
-    "fig9.png": "Fig 9. Damper force f [N], one row per controller, H-infinity in grey behind "
-    "each: (a) the end of the adaptation stage, (b) the bump and the 2.75 s after it.",
+    "fig4.png": "Fig 4. Quarter-car parameter estimates divided by their true values [-] "
+    "against time [s] during adaptation (0-11 s), one row per parameter and one column per "
+    "adaptive controller: masses m1 (wheel) and m2 (body), suspension damping c, tyre "
+    "stiffness k1 and suspension stiffness k2. The estimates start 15 % high; the black line "
+    "is the true value, the grey band +-5 % of it.",
+    "fig5.png": "Fig 5. Damper parameter estimates divided by their true values [-] against "
+    "time [s] during adaptation, one row per parameter and one column per adaptive controller. "
+    "In the force f = theta11 z + theta12 v z - theta13 |x'| z + theta21 x' + theta22 v x' of "
+    f"(2)-(3): {_THETA}. The estimates start 10 % high; the black line is the true value, the "
+    "grey band +-5 % of it.",
+    "fig6.png": "Fig 6. Body (sprung-mass) acceleration x2'' [m/s^2] against time [s], one row "
+    "per controller (named at its right), passive in grey behind each: (a) the end of the "
+    "adaptation stage, (b) bump (11-11.25 s), sine (14-16.5 s) and C-grade (19-22 s) tests.",
+    "fig7.png": "Fig 7. Body displacement x2 [mm] against time [s], one row per controller "
+    "(named at its right), passive in grey behind each: (a) the end of the adaptation stage, "
+    "(b) the test stages.",
+    "fig8.png": "Fig 8. Voltage v [V] to the MR damper against time [s], one row per "
+    "controller (named at its right), H-infinity in grey behind each: (a) the end of the "
+    "adaptation stage, (b) the bump and the 2.75 s after it.",
+    "fig9.png": "Fig 9. Damper force f [N] against time [s], one row per controller (named at "
+    "its right), H-infinity in grey behind each: (a) the end of the adaptation stage, (b) the "
+    "bump and the 2.75 s after it.",
 }
 """A caption per figure, every symbol defined (report.html prints them under the figures)."""
 
@@ -227,50 +232,61 @@ def _chattering_markdown(tv: dict) -> str:
     return "\n".join(lines)
 
 
-def _estimate_figure(results, adaptive, groups, title):
-    """Estimates / true value, rows = parameter groups, columns = adaptive controllers; the
-    line styles and the +-5 % band explained in a legend outside the panels."""
+def _estimate_figure(results, adaptive, names, title):
+    """Estimates / true value, one row per parameter of ``names`` (so no line hides another;
+    its meaning at the row's right), one column per adaptive controller; the true value and
+    the +-5 % band in a legend."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     from .plotting import new_figure
 
     adapt_end = results.config.adapt_until
-    ncol = len(adaptive)
-    fig, ax = new_figure(len(groups), ncol, (3.0 * ncol + 2.6, 7.5), squeeze=False, sharex=True,
-                      sharey="row")  # fmt: skip
-    styles = ("-", "--")
-    for row, (label, names) in enumerate(groups):
+    ncol, nrow = len(adaptive), len(names)
+    meanings = {n: ESTIMATE_MEANINGS[ESTIMATE_NAMES.index(n)] for n in names}
+    right = 0.3 + 0.07 * max(len(m) for m in meanings.values())  # [in] the rows' meanings
+    width, height = 3.0 * ncol + 0.9 + right, 1.3 * nrow + 1.2
+    fig, ax = new_figure(nrow, ncol, (width, height), squeeze=False, sharex=True,
+                         sharey="row")  # fmt: skip
+    for row, n in enumerate(names):
+        true = {cname: results.estimates[cname][n]["true"] for cname in adaptive}
         for col, (cname, res) in enumerate(adaptive.items()):
             a = ax[row, col]
             m = res.t <= adapt_end
             a.axhspan(0.95, 1.05, color="0.88", zorder=0)
             a.axhline(1.0, color="k", lw=0.6)
-            for ls, n in zip(styles, names, strict=False):
-                true = results.estimates[cname][n]["true"]
-                a.plot(res.t[m], res.record[n][m] / true, ls, color=f"C{row}", lw=1.0)
+            a.plot(res.t[m], res.record[n][m] / true[cname], color=f"C{row % 10}", lw=1.0,
+                   label=n)  # fmt: skip
             a.grid(alpha=0.3)
             a.tick_params(labelsize=7)
             if row == 0:
                 a.set_title(cname, fontsize=9)
-        ax[row, 0].set_ylabel(f"{label}\nestimate / true", fontsize=8)
-        handles = [Line2D([], [], ls=ls, color=f"C{row}",
-                          label=f"{n} ({ESTIMATE_MEANINGS[ESTIMATE_NAMES.index(n)]})")
-                   for ls, n in zip(styles, names, strict=False)]  # fmt: skip
-        handles.append(Patch(color="0.88", label="+-5 % of true"))
-        ax[row, -1].legend(handles=handles, fontsize=7, loc="center left",
-                           bbox_to_anchor=(1.03, 0.5), frameon=False)  # fmt: skip
+        ax[row, 0].set_ylabel(f"{n} / true [-]", fontsize=8)
+        ax[row, -1].annotate(meanings[n], xy=(1.0, 0.5), xycoords="axes fraction",
+                             xytext=(6, 0), textcoords="offset points", ha="left",
+                             va="center", fontsize=8)  # fmt: skip
     for col in range(ncol):
         ax[-1, col].set_xlabel("time [s]", fontsize=8)
+    handles = [Line2D([], [], color="k", lw=0.6, label="true value"),
+               Patch(color="0.88", label="+-5 % of true")]  # fmt: skip
+    fig.legend(handles=handles, loc="upper right", fontsize=7, ncol=2, frameon=False,
+               bbox_to_anchor=(1 - 0.1 / width, 1 - 0.05 / height))  # fmt: skip
     fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.08, right=1 - 2.4 / (3.0 * ncol + 2.6), top=0.92, bottom=0.08,
-                        hspace=0.15, wspace=0.08)  # fmt: skip
+    fig.subplots_adjust(left=0.9 / width, right=1 - right / width, top=1 - 0.7 / height,
+                        bottom=0.55 / height, hspace=0.15, wspace=0.08)  # fmt: skip
     return fig
 
 
 def paper_figures(results, rig=None) -> dict:
     """Figs 3-9 as PNG bytes, by file name. ``rig`` = (test, model force) for Fig 3."""
-    from .plotting import figure_png, new_figure, plot_small_multiples
+    from .plotting import figure_png
+
+    return {name: figure_png(fig) for name, fig in paper_figure_objects(results, rig).items()}
+
+
+def paper_figure_objects(results, rig=None) -> dict:
+    """Figs 3-9 as matplotlib figures, by file name (see :func:`paper_figures`)."""
+    from .plotting import new_figure, plot_small_multiples
 
     runs = results.runs
     adapt_end = results.config.adapt_until
@@ -295,46 +311,44 @@ def paper_figures(results, rig=None) -> dict:
             a.grid(alpha=0.3)
         fig.suptitle("Fig 3: MR damper parameter identification (the paper's rig experiment)")
         fig.tight_layout()
-        figs["fig3.png"] = figure_png(fig)
+        figs["fig3.png"] = fig
     adaptive = {n: r for n, r in runs.items() if n in results.estimates}
     if adaptive:
-        groups4 = (("masses", ("m1", "m2")), ("damping", ("c",)),
-                   ("stiffnesses", ("k1", "k2")))  # fmt: skip
-        groups5 = (("damping", ("theta21", "theta22")), ("stiffness of z", ("theta11", "theta12")),
-                   ("sigma_1 a0", ("theta13",)))  # fmt: skip
-        figs["fig4.png"] = figure_png(
-            _estimate_figure(
-                results, adaptive, groups4, "Fig 4: quarter-car parameter estimates / true value"
-            )
+        figs["fig4.png"] = _estimate_figure(
+            results, adaptive, ESTIMATE_NAMES[:5], "Fig 4: quarter-car parameter estimates / true"
         )
-        figs["fig5.png"] = figure_png(
-            _estimate_figure(
-                results, adaptive, groups5, "Fig 5: MR damper parameter estimates / true value"
-            )
+        damper = ("theta21", "theta22", "theta11", "theta12", "theta13")
+        figs["fig5.png"] = _estimate_figure(
+            results, adaptive, damper, "Fig 5: MR damper parameter estimates / true"
         )
     end_adapt = ("a  end of adaptation", max(0.0, adapt_end - 2.0), adapt_end)
     tests = ("b  test stages (bump, sine, C-grade)", adapt_end, PaperRoad.PAPER_DURATION)
     bump = ("b  bump and after", PaperRoad.T_ADAPT_END, PaperRoad.T_SINE)
-    for fname, sig, ylab, sc, title, win, ref in (
-        ("fig6.png", "x2_ddot", "body acceleration x2'' [m/s$^2$]", 1.0, "Fig 6",
+    for fname, sig, ylab, axis, sc, title, win, ref in (
+        ("fig6.png", "x2_ddot", "body acceleration x2'' [m/s$^2$]", "x2'' [m/s$^2$]", 1.0,
+         "Fig 6", [end_adapt, tests], "passive"),
+        ("fig7.png", "x2", "body displacement x2 [mm]", "x2 [mm]", 1e3, "Fig 7",
          [end_adapt, tests], "passive"),
-        ("fig7.png", "x2", "body displacement x2 [mm]", 1e3, "Fig 7", [end_adapt, tests],
-         "passive"),
-        ("fig8.png", "v", "voltage v [V]", 1.0, "Fig 8", [end_adapt, bump], "hinf"),
-        ("fig9.png", "f", "damper force f [N]", 1.0, "Fig 9", [end_adapt, bump], "hinf"),
+        ("fig8.png", "v", "voltage v [V]", "v [V]", 1.0, "Fig 8", [end_adapt, bump], "hinf"),
+        ("fig9.png", "f", "damper force f [N]", "f [N]", 1.0, "Fig 9", [end_adapt, bump],
+         "hinf"),
     ):  # fmt: skip
-        figs[fname] = figure_png(plot_small_multiples(runs, sig, ylab, win, reference=ref,
-                                                      scale=sc, title=title))  # fmt: skip
+        figs[fname] = plot_small_multiples(runs, sig, ylab, win, reference=ref, scale=sc,
+                                           title=title, axis_label=axis)  # fmt: skip
     return dict(sorted(figs.items()))
 
 
 def markdown_html(md: str) -> str:
-    """The ``###`` headings, ``|`` tables and other lines (as paragraphs) of a markdown text as
-    HTML (the subset the reports write)."""
+    """The ``#`` to ``######`` headings (``<h1>`` to ``<h6>``), ``|`` tables and other lines
+    (as paragraphs) of a markdown text as HTML (the subset the reports write)."""
     out, in_table = [], False
     for line in md.splitlines():
-        if line.startswith("### "):
-            out.append(f"<h3>{html.escape(line[4:])}</h3>")
+        hashes = len(line) - len(line.lstrip("#"))
+        if 1 <= hashes <= 6 and line[hashes : hashes + 1] == " ":
+            if in_table:
+                out.append("</table>")
+                in_table = False
+            out.append(f"<h{hashes}>{html.escape(line[hashes + 1 :])}</h{hashes}>")
         elif line.startswith("|---"):
             continue
         elif line.startswith("|"):
@@ -369,16 +383,18 @@ def paper_markdown(results, tv: dict | None = None) -> str:
     (``tv``: :func:`chattering` of the runs, computed here if not given)."""
     cfg = results.config
     held = results.heldout
-    parts = ["### Table 3: performance indices", "",
+    better = improvement_markdown(results.table)
+    parts = ["## Table 3: performance indices", "",
              table3_markdown(results.table, results.half_step, cfg.dt),
-             improvement_markdown(results.table), "### The paper's claims", "",
+             *(["## Improvements over the references", "", better] if better else []),
+             "## The paper's claims", "",
              "A claim holds when its direction is reproduced (a reduction is positive). ours = "
              "reduction against H-infinity designed on the true car; vs hinf-offset = against "
              "H-infinity designed on the same wrong models (car 15 %, damper 10 % off) the "
              "adaptive controllers start from.", "",
              claims_markdown(results.claims, held), ""]  # fmt: skip
     if results.targets:
-        parts += ["### Targets of a chattering-free variant", "",
+        parts += ["## Targets of a chattering-free variant", "",
                   targets_markdown(results.targets, held, cfg.seed), ""]  # fmt: skip
     if held and held["failures"]:
         parts += [
@@ -388,12 +404,12 @@ def paper_markdown(results, tv: dict | None = None) -> str:
         ]
     if results.settled:
         parts += [
-            "### The bump's left-over motion",
+            "## The bump's left-over motion",
             "",
             settling_markdown(results.table, results.settled),
             "",
         ]
-    parts += ["### Chattering: voltage total variation per second", "",
+    parts += ["## Chattering: voltage total variation per second", "",
               "sum |v[k+1] - v[k]| over the stage, divided by its length: about 4 A f for a "
               "smooth command of amplitude A at frequency f, thousands of V/s when it switches "
               "between 0 and v_max every few steps.", "",
@@ -449,7 +465,7 @@ also checked on the {heldout}.</p>
 <h3>MR damper</h3>
 {markdown_html(_parameter_markdown(cfg.damper.to_dict(), LUGRE_UNITS))}
 {markdown_html(md)}
-<h3>Estimates at the end of adaptation (% off the true value)</h3>
+<h2>Estimates at the end of adaptation (% off the true value)</h2>
 <table><tr><th>controller</th>{est_head}</tr>{est_rows}</table>
 <h2>Figures</h2>
 {images}
