@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,8 +18,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semiactive import InputError, simulate
+from semiactive.adaptive import ESTIMATE_NAMES
+from semiactive.benchmark import BOUND, BenchmarkConfig, BenchmarkResults
 from semiactive.cli import main
 from semiactive.csvtable import Column, read_csv_table
+from semiactive.frequency import FrequencyResponse
 from semiactive.io import (
     MANIFEST,
     ResultFolder,
@@ -508,3 +512,267 @@ def test_identify_refuses_clashing_outputs_and_duplicate_tests(tmp_path, capsys)
     code, _, err = run(capsys, "identify", str(rig), str(tmp_path / "copy" / rig.name), "--out",
                        str(tmp_path / "p.toml"))  # fmt: skip
     assert code == 2 and f"two tests are named {rig.name!r}" in err
+
+
+# -- figures and reports ---------------------------------------------------------------------
+# The figures are checked on the matplotlib objects the plotting functions return (their axes,
+# lines, labels and, after a layout, their places in display pixels), built from hand-made
+# results so that no simulation runs.
+LAWS = ("passive", "constant", "hinf", "hinf-offset", "adaptive", "adaptive-body",
+        "adaptive-composite", "adaptive-smooth", "skyhook-onoff", "skyhook", "groundhook",
+        "hybrid", "add", "sh-add", "lqr-clipped")  # fmt: skip
+UNIT = re.compile(r"\S.*\[[^\]]+\]")  # a name, then a unit in brackets
+
+
+def _bench_results(points: dict, freqs: bool = True) -> BenchmarkResults:
+    """Hand-made benchmark results: ``points[law] = (tyre load, a_w)`` on iso-C (one seed), the
+    constant-voltage curve of passive from 0 V at passive's point, and frequency responses."""
+    runs = {law: {"iso-C": [{"seed": 0, "a_w": aw, "vdv": 1.2 * aw, "J4": 1.1 * aw,
+                             "tyre_load": tl, "susp_rms": 0.006, "susp_peak": 0.02,
+                             "power": 0.1}]}
+            for law, (tl, aw) in points.items()}  # fmt: skip
+    tl0, aw0 = points["passive"]
+    curve = {"iso-C": {float(v): [(aw0 * (1 + 0.35 * v), tl0 * (1 + 0.08 * v))]
+                       for v in range(6)}}  # fmt: skip
+    f = np.geomspace(0.5, 25.0, 5)
+    freq = ({law: FrequencyResponse(f, 0.02 / (2 * np.pi * f), (1 + i / 20) * f**2, f + i)
+             for i, law in enumerate(points) if law != BOUND} if freqs else {})  # fmt: skip
+    cfg = BenchmarkConfig(controllers=tuple(points), roads=("iso-C",), seeds=1, duration=1.0,
+                          n_freqs=len(f) if freqs else 0)  # fmt: skip
+    return BenchmarkResults(cfg, runs=runs, curve=curve, frequency=freq, seconds=12.0)
+
+
+def _crowded_points() -> dict:
+    """The benchmark's iso-C plane of a real run: six laws within 1.5 % of passive (a blob at
+    0 V), two more pairs that touch, the rest spread out."""
+    return {"passive": (0.21694, 1.2443), "constant": (0.28215, 2.2247),
+            "hinf": (0.21494, 1.2578), "hinf-offset": (0.21473, 1.2604),
+            "adaptive": (0.25631, 1.9395), "adaptive-body": (0.21989, 1.3824),
+            "adaptive-composite": (0.21943, 1.3745), "adaptive-smooth": (0.21665, 1.3322),
+            "skyhook-onoff": (0.25352, 1.7205), "skyhook": (0.21709, 1.2437),
+            "groundhook": (0.23183, 1.653), "hybrid": (0.21724, 1.3347),
+            "add": (0.21525, 1.2414), "sh-add": (0.21857, 1.328),
+            "lqr-clipped": (0.21634, 1.2425)}  # fmt: skip
+
+
+def _in_view(ax, p) -> bool:
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    return x0 <= p[0] <= x1 and y0 <= p[1] <= y1
+
+
+def _markers(ax):
+    """``(label, x px, y px, radius px)`` of every marker drawn on ``ax`` inside its view."""
+    out = []
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    for line in ax.get_lines():
+        if line.get_marker() in (None, "None", "", " ") or not line.get_visible():
+            continue
+        xs, ys = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+        r = 0.5 * line.get_markersize() * ax.figure.dpi / 72.0
+        for x, y in zip(xs, ys, strict=True):
+            if x0 <= x <= x1 and y0 <= y <= y1:
+                px, py = ax.transData.transform((x, y))
+                out.append((line, px, py, r))
+    return out
+
+
+def test_every_column_of_the_frequency_figures_shows_its_frequency_axis():
+    """13 controllers on a 4 x 4 grid with shared x: the lowest used panel of every column
+    has visible x tick labels and the labelled frequency axis; the 3 unused panels are
+    hidden (the old figure hid the axis under columns 2 to 4)."""
+    from semiactive.benchmark_report import benchmark_figure_objects
+
+    laws = LAWS[:14]  # passive + 13
+    res = _bench_results({n: (0.2 + 0.001 * i, 1.2 + 0.05 * i) for i, n in enumerate(laws)})
+    figs = benchmark_figure_objects(res)
+    for name in ("frequency_acc.png", "frequency_tyre.png"):
+        fig = figs[name]
+        used = [a for a in fig.axes if a.get_visible()]
+        assert len(used) == 13 and len(fig.axes) == 16
+        lowest = {}
+        for a in used:
+            spec = a.get_subplotspec()
+            col, row = spec.colspan.start, spec.rowspan.start
+            if col not in lowest or row > lowest[col][0]:
+                lowest[col] = (row, a)
+        assert sorted(lowest) == [0, 1, 2, 3]
+        assert [r for r, _ in lowest.values()] == [3, 2, 2, 2]  # 13 = 4 + 4 + 4 + 1
+        for _, a in lowest.values():
+            assert a.get_xlabel() == "road frequency [Hz]"
+            shown = [t for t in a.get_xticklabels() if t.get_visible() and t.get_text()]
+            assert shown, f"{a.get_title()}: no frequency tick labels"
+        for a in used:
+            if a.get_subplotspec().colspan.start == 0:
+                assert UNIT.fullmatch(a.get_ylabel()), a.get_ylabel()
+
+
+def test_plane_unique_styles_an_inset_for_the_blob_and_labels_off_markers():
+    """The laws of a real iso-C plane: 15 laws with 15 colours and 15 colour-marker pairs
+    (the old figure repeated C0-C4); every pair of markers that overlap on the panel (centres
+    closer than one marker radius) is inside an inset that shows them apart (centres at
+    least one radius apart); no voltage label covers a marker."""
+    from matplotlib.colors import to_hex
+
+    from semiactive.benchmark_report import benchmark_figure_objects
+
+    res = _bench_results(_crowded_points(), freqs=False)
+    fig = benchmark_figure_objects(res)["plane.png"]
+    fig.draw_without_rendering()
+    (ax,) = [a for a in fig.axes if a.get_visible() and a.get_title() == "iso-C"]
+    legend = fig.legends[0]
+    styles = {t.get_text(): (to_hex(h.get_color()), h.get_marker())
+              for t, h in zip(legend.get_texts(), legend.legend_handles, strict=True)}  # fmt: skip
+    laws = {k: v for k, v in styles.items() if k in LAWS}
+    assert set(laws) == set(LAWS)
+    assert len(set(laws.values())) == len(LAWS)  # unique colour-marker pairs
+    assert len({c for c, _ in laws.values()}) == len(LAWS)  # and unique colours
+    drawn = {}  # each law's marker on the panel has its legend's style
+    for line in ax.get_lines():
+        key = (to_hex(line.get_color()), line.get_marker())
+        for law, style in laws.items():
+            if style == key:
+                drawn[law] = (line.get_xdata()[0], line.get_ydata()[0])
+    assert drawn == {law: pytest.approx(p) for law, p in _crowded_points().items()}
+
+    insets = ax.child_axes
+    assert insets, "no inset for the crowded corner"
+    marks = [m for m in _markers(ax) if to_hex(m[0].get_color()) in {c for c, _ in
+                                                                       laws.values()}]  # fmt: skip
+    overlapping = [(a, b) for i, a in enumerate(marks) for b in marks[i + 1 :]
+                   if math.hypot(a[1] - b[1], a[2] - b[2]) < a[3]]  # fmt: skip
+    assert len(overlapping) >= 5  # the blob is real: the test has something to check
+    for a, b in overlapping:
+        pa = (a[0].get_xdata()[0], a[0].get_ydata()[0])
+        pb = (b[0].get_xdata()[0], b[0].get_ydata()[0])
+        homes = [i for i in insets if _in_view(i, pa) and _in_view(i, pb)]
+        assert homes, f"{pa} and {pb} overlap and no inset shows them"  # fmt: skip
+        ma = [m for m in _markers(homes[0]) if to_hex(m[0].get_color()) == to_hex(
+            a[0].get_color()) and m[0].get_marker() == a[0].get_marker()]  # fmt: skip
+        mb = [m for m in _markers(homes[0]) if to_hex(m[0].get_color()) == to_hex(
+            b[0].get_color()) and m[0].get_marker() == b[0].get_marker()]  # fmt: skip
+        assert math.hypot(ma[0][1] - mb[0][1], ma[0][2] - mb[0][2]) >= ma[0][3]
+    renderer = fig.canvas.get_renderer()
+    for a in (ax, *insets):
+        ex = a.get_window_extent(renderer)
+        for text in a.texts:
+            if not text.get_visible() or not text.get_text().endswith(" V"):
+                continue
+            box = text.get_window_extent(renderer)
+            assert ex.x0 <= box.x0 and box.x1 <= ex.x1 and ex.y0 <= box.y0 and box.y1 <= ex.y1
+            for _, x, y, r in _markers(a):
+                covers = box.x0 < x + r and x - r < box.x1 and box.y0 < y + r and y - r < box.y1
+                assert not covers, f"label {text.get_text()!r} covers a marker"
+    assert any(t.get_text() == "0 V" for a in (ax, *insets) for t in a.texts)
+
+
+def _heading_levels(page: str) -> list[int]:
+    return [int(n) for n in re.findall(r"<h([1-6])[ >]", page)]
+
+
+def _never_skips(levels: list[int]) -> bool:
+    steps = zip(levels, levels[1:], strict=False)
+    return bool(levels) and levels[0] == 1 and all(b <= a + 1 for a, b in steps)
+
+
+def test_benchmark_report_configuration_table_captions_and_headings():
+    """The configuration is a table (setting, value, unit), never a Python dict; every
+    figure has a caption that says what is plotted with units (not its file name); the
+    headings go h1 > h2 > h3 without a skip (the old page went from h1 to h3)."""
+    from semiactive.benchmark_report import benchmark_html, ranking_markdown
+
+    assert _never_skips([1, 2, 3, 2, 3, 3, 2]) and not _never_skips([1, 3])
+    res = _bench_results({n: (0.2 + 0.001 * i, 1.2 + 0.05 * i) for i, n in enumerate(LAWS[:3])})
+    res.failures = {"add": {"iso-C": ["seed 0: diverged"]}}
+    figs = {"plane.png": b"png", "frequency_acc.png": b"png", "frequency_tyre.png": b"png"}
+    page = benchmark_html(res, ranking_markdown(res), figs)
+    body = page.split("<body>")[1]
+    assert "{'" not in body and "{&#x27;" not in body and "[&#x27;" not in body
+    assert "<tr><td>engine step dt</td><td>0.0001</td><td>s</td>" in body
+    assert "<tr><td>duration</td><td>1</td><td>s</td>" in body
+    assert "<td>controllers</td><td>passive, constant, hinf</td>" in body
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", body)
+    assert len(captions) == 3
+    for c in captions:
+        assert not c.endswith(".png") and len(c) > 80 and re.search(r"\[[^\]]+\]", c), c
+    assert "a_w [m/s^2]" in captions[0] and "[Hz]" in captions[1] and "[1/m]" in captions[2]
+    levels = _heading_levels(body)
+    assert _never_skips(levels), levels
+    assert levels.count(1) == 1 and 3 in levels
+
+
+def _paper_results(controllers=("passive", "hinf", "adaptive", "adaptive-body")):
+    """Hand-made results of `semiactive paper`: 22 s of signals per controller and, for the
+    adaptive ones, estimates that stay 15 % high (so m1 / true and m2 / true are the same
+    line: the case that hid one of them)."""
+    t = np.linspace(0.0, 22.0, 2201)
+    rng = np.random.default_rng(1)
+    runs, estimates = {}, {}
+    for name in controllers:
+        sig = {k: rng.normal(size=t.size) for k in ("x2_ddot", "x2", "v", "f")}
+        record = {}
+        if name.startswith("adaptive"):
+            estimates[name] = {n: {"true": 1.0 + i, "initial": 1.15 * (1.0 + i),
+                                   "final": 1.15 * (1.0 + i)}
+                               for i, n in enumerate(ESTIMATE_NAMES)}  # fmt: skip
+            record = {n: np.full(t.size, 1.15 * (1.0 + i)) for i, n in enumerate(ESTIMATE_NAMES)}
+        runs[name] = SimpleNamespace(t=t, record=record, **sig)
+    return SimpleNamespace(config=SimpleNamespace(adapt_until=11.0), runs=runs,
+                           estimates=estimates)  # fmt: skip
+
+
+def test_paper_figures_label_every_axis_and_keep_every_estimate_visible():
+    """Figs 6-9: every panel's y axis has a label with its unit in brackets and its own tick
+    labels, and each row names its controller; Figs 4-5: one estimate per panel, so two that
+    are equal (m1 and m2 here) cannot hide each other."""
+    from semiactive.report import paper_figure_objects
+
+    res = _paper_results()
+    figs = paper_figure_objects(res)
+    assert sorted(figs) == [f"fig{n}.png" for n in range(4, 10)]
+    for n in range(6, 10):
+        fig = figs[f"fig{n}.png"]
+        fig.draw_without_rendering()
+        assert len(fig.axes) == 2 * len(res.runs)
+        for a in fig.axes:
+            assert UNIT.fullmatch(a.get_ylabel()), (n, a.get_ylabel())
+            assert [t for t in a.get_yticklabels() if t.get_visible() and t.get_text()]
+        names = [t.get_text() for a in fig.axes for t in a.texts]
+        assert sorted(names) == sorted(res.runs), names
+    for n, params in ((4, ESTIMATE_NAMES[:5]), (5, ESTIMATE_NAMES[5:])):
+        fig = figs[f"fig{n}.png"]
+        where = {}
+        for a in fig.axes:
+            shown = [ln.get_label() for ln in a.get_lines() if ln.get_label() in ESTIMATE_NAMES]
+            assert len(shown) == 1, shown
+            where.setdefault(shown[0], set()).add(a)
+        assert set(where) == set(params)
+        assert not where["m1" if n == 4 else "theta21"] & where["m2" if n == 4 else "theta22"]
+        for a in fig.axes:
+            if a.get_subplotspec().colspan.start == 0:
+                (shown,) = [ln.get_label() for ln in a.get_lines() if ln.get_label() in params]
+                assert a.get_ylabel() == f"{shown} / true [-]"
+
+
+def test_signals_name_lines_that_lie_on_each_other():
+    """The full car at constant voltage: the four voltages are one line named 'fl = fr = rl
+    = rr' (the old plot drew four and showed the last); distinct forces stay four lines, in
+    the colours of their wheels."""
+    from semiactive.plotting import plot_signals
+    from semiactive.vehicles import FullCar
+
+    veh = FullCar()
+    t = np.linspace(0.0, 1.0, 501)
+    rng = np.random.default_rng(2)
+    sig = {c: 1e-3 * rng.normal(size=t.size) for c in veh.coordinates}
+    sig |= {ri.name: 1e-3 * rng.normal(size=t.size) for ri in veh.road_inputs()}
+    sig |= {f"{veh.coordinates[b]}_ddot": rng.normal(size=t.size) for b in veh.body_coordinates}
+    for j in range(veh.n_dampers):
+        sig[veh.damper_signal("f", j)] = 100.0 * rng.normal(size=t.size)
+        sig[veh.damper_signal("v", j)] = np.full(t.size, 2.5)
+    fig = plot_signals(SimpleNamespace(vehicle=veh, t=t, signals=sig))
+    volts, forces = fig.axes[4], fig.axes[3]
+    assert [ln.get_label() for ln in volts.get_lines()] == ["fl = fr = rl = rr"]
+    assert [ln.get_label() for ln in forces.get_lines()] == ["fl", "fr", "rl", "rr"]
+    wheels = {ln.get_label(): ln.get_color() for ln in fig.axes[0].get_lines()}
+    assert [wheels[f"wheel x_{n}"] for n in ("fl", "fr", "rl", "rr")] == [
+        ln.get_color() for ln in forces.get_lines()]  # fmt: skip
