@@ -183,6 +183,57 @@ def test_identify_and_evaluate_cli(tmp_path, capsys):
     assert report["mean"] < 0.08
 
 
+def _unwritable_outs(tmp_path, monkeypatch) -> list[tuple[Path, str]]:
+    """``--out`` paths that cannot be written, and what the refusal says. Root writes any
+    folder but those under /sys and any file, so for root the folder is /sys and the read-only
+    file is one that ``os.access`` reports so."""
+    import os
+
+    readonly = tmp_path / "readonly.toml"
+    readonly.write_text("keep")
+    if os.geteuid() == 0:
+        folder, real = Path("/sys"), os.access
+        monkeypatch.setattr(os, "access", lambda p, mode, **kw: (
+            False if Path(p) == readonly and mode == os.W_OK else real(p, mode, **kw)))  # fmt: skip
+    else:
+        folder = tmp_path / "ro"
+        folder.mkdir()
+        folder.chmod(0o555)
+        readonly.chmod(0o444)
+    (tmp_path / "adir").mkdir()
+    return [
+        (folder / "p.toml", f"cannot write in the folder {folder} ("),
+        (readonly, "the file is not writable"),
+        (tmp_path / "adir", "is a directory; a file is expected"),
+        (tmp_path / "nowhere" / "p.toml", f"the folder {tmp_path / 'nowhere'} does not exist"),
+    ]
+
+
+@pytest.mark.parametrize("model", ["lugre", "tanh"])
+def test_an_out_that_cannot_be_written_is_refused_before_the_fit(tmp_path, capsys, monkeypatch,
+                                                                 model):  # fmt: skip
+    """Exit 2 and one line at once (the fit, 13 s on the dataset, is never started: it is
+    replaced by one that fails the test); the read-only file is left as it was."""
+    import time
+
+    import semiactive.identification as identification
+
+    def fitted(*args, **kwargs):
+        raise AssertionError("fitted before --out was checked")
+
+    for cls in (identification.LuGreIdentifier, identification.DamperIdentifier):
+        monkeypatch.setattr(cls, "fit", fitted)
+    for out, needle in _unwritable_outs(tmp_path, monkeypatch):
+        t0 = time.perf_counter()
+        code = main(["identify", "--dataset", "utfsm", "--model", model, "--out", str(out)])
+        seconds = time.perf_counter() - t0
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1, err
+        assert err[0].startswith(f"semiactive: error: --out {out}: {needle}"), err
+        assert seconds < 5.0, seconds  # not after loading the data
+    assert (tmp_path / "readonly.toml").read_text() == "keep"
+
+
 def test_default_damper_is_the_identified_one():
     d = default_damper()
     assert d != PLACEHOLDER_LUGRE

@@ -553,12 +553,26 @@ def _load_tests(files, dataset, current, resistance):
 
 
 def _check_out_file(path: str, option: str) -> None:
+    """Before any work: ``path`` can be written (not a folder, not a read-only file, in an
+    existing folder where a file can be created: a probe file is made and removed)."""
+    import os
+    import tempfile
+
     p = Path(path)
     if p.is_dir():
         raise InputError(f"{option} {p}: is a directory; a file is expected")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(f"{option} {p}: the folder {parent} does not exist")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError(f"{option} {p}: the file is not writable")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.probe-", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{option} {p}: cannot write in the folder {parent} "
+                         f"({exc.strerror or exc})") from None  # fmt: skip
 
 
 @cli.command()
