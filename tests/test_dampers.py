@@ -1,10 +1,29 @@
+import json
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semiactive import InputError, LinearDamper, ModifiedLuGre
-from semiactive.dampers import PLACEHOLDER_LUGRE, damper_from_dict
+from semiactive.dampers import (
+    PLACEHOLDER_LUGRE,
+    BoucWen,
+    Dahl,
+    LuGreStiffness,
+    TanhDamper,
+    check_damper_for,
+    damper_for,
+    damper_from_dict,
+    damper_from_record,
+    damper_record,
+    damper_toml,
+    default_damper,
+    with_parameters,
+)
 
 from naive import lugre_force as naive_force
 from naive import lugre_response as naive_response
@@ -143,3 +162,151 @@ def test_linear_damper_kernel_and_model():
     assert kernel.n_state == 0 and lin.v_max == 0.0 and lin.linearization() == (0.0, 0.0, 1500.0)
     with pytest.raises(InputError, match="c_damper"):
         LinearDamper(-1.0)
+
+
+# -- the damper of a command: damper_for, with_parameters, check_damper_for, damper_record --------
+MODELS = {
+    "lugre": ModifiedLuGre(3.9e5, 5.5e5, 7000.0, 1370.0, 2070.0, 4000.0),
+    "lugre-stiffness": LuGreStiffness(4.2e5, 6.0e5, 7700.0, 1400.0, 2070.0, 4400.0,
+                                      k_acc=800.0, f_offset=5.0),
+    "dahl": Dahl(400.0, 150.0, 1460.0, 2070.0, 95.0, 136.0, 5800.0, f_offset=-4.0),
+    "tanh": TanhDamper(850.0, 1250.0, 830.0, 290.0, 123.0, 174.0, 134.0, 0.14, f_offset=2.0),
+    "bouc-wen": BoucWen(1720.0, 2490.0, 1100.0, 1500.0, 1.57e4, 2.25e4, 2000.0, 810.0,
+                        5.9e4, 2.0e4, f_offset=3.0),
+}  # fmt: skip
+"""One damper of every model, of the order the UTFSM data give (inputs, not outputs)."""
+NEED_LUGRE = {"hinf", "hinf-offset", "adaptive", "adaptive-body", "adaptive-composite",
+              "adaptive-smooth", "skyhook", "groundhook", "hybrid", "lqr-clipped",
+              "optimal-preview"}  # fmt: skip
+"""Read from the builders: hinf's observer and inverse (34), the hook laws and clipped LQR pack
+``damper.as_array()`` (the six LuGre parameters, so a lugre-stiffness damper's ``k_acc`` would
+be silently left out); hinf-offset and the adaptive ones rebuild a ``ModifiedLuGre`` from the
+damper's parameters; the bound's model is (2)-(3). Every other controller reads ``v_max`` at
+most."""
+
+
+def _file(tmp_path, name: str, damper=None) -> Path:
+    p = tmp_path / f"{name}.toml"
+    p.write_text(damper_toml(MODELS[name] if damper is None else damper,
+                             provenance={"data_source": "a test"}))  # fmt: skip
+    return p
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_damper_for_reads_every_model_and_its_record_rebuilds_it(tmp_path, name):
+    p = _file(tmp_path, name)
+    d = damper_for(p)
+    assert type(d) is type(MODELS[name]) and d == MODELS[name]
+    rec = damper_record(d, p)
+    assert rec["file"] == str(p.resolve()) and rec["model"] == name
+    written = tomllib.loads(p.read_text())[name]  # the file's own values, read independently
+    assert {k: rec[k] for k in written} == written
+    back = damper_from_record(json.loads(json.dumps(rec)))  # through a JSON result
+    assert type(back) is type(d) and back == d
+
+
+def test_damper_for_defaults_to_the_package_damper_and_overrides_go_on_top(tmp_path):
+    assert damper_for() == default_damper() and damper_record(default_damper())["file"] is None
+    p = _file(tmp_path, "tanh")
+    d = damper_for(p, {"c_a": 100.0, "coil_tau": 0.004})
+    assert d.c_a == 100.0 and d.coil_tau == 0.004
+    assert replace(d, c_a=850.0, coil_tau=0.0) == MODELS["tanh"]  # every other value the file's
+    assert with_parameters(MODELS["lugre"], {"sigma_b": 10}).sigma_b == 10.0
+
+
+def _bad_damper_files(tmp_path) -> dict[str, tuple[Path, str]]:
+    lugre = "[lugre]\n" + "".join(
+        f"{k} = {-1.0 if k == 'sigma_a' else 1.0}\n"
+        for k in ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
+    )
+    texts = {
+        "syntax.toml": ("[lugre\n", "not valid TOML"),
+        "empty.toml": ("[other]\nx = 1\n", "no model table"),
+        "two.toml": ("[lugre]\n[tanh]\n", "several model tables"),
+        "short.toml": ("[lugre]\nsigma_a = 1.0\n", "missing key(s) sigma_0"),
+        "negative.toml": (lugre, "sigma_a must be >= 0"),
+        "unknown.toml": (damper_toml(MODELS["tanh"]).replace("[tanh]\n", "[tanh]\nspeed = 3\n"),
+                         "unknown key(s) ['speed']"),
+        "missing-value.toml": ("[tanh]\nc_a = 1.0\n", "missing 7 required"),
+    }  # fmt: skip
+    out = {}
+    for name, (text, needle) in texts.items():
+        (tmp_path / name).write_text(text)
+        out[name] = (tmp_path / name, needle)
+    out["missing.toml"] = (tmp_path / "missing.toml", "no such file")
+    (tmp_path / "folder.toml").mkdir()
+    out["folder.toml"] = (tmp_path / "folder.toml", "is a directory")
+    return out
+
+
+def test_a_bad_damper_file_is_one_line_naming_it_and_the_reason(tmp_path):
+    for name, (p, needle) in _bad_damper_files(tmp_path).items():
+        with pytest.raises(InputError) as exc:
+            damper_for(p, prefix="--damper")
+        msg = str(exc.value)
+        assert msg.startswith(f"--damper {p}") and needle in msg and "\n" not in msg, (name, msg)
+
+
+def test_a_bad_override_names_the_file_and_the_parameter(tmp_path):
+    p = _file(tmp_path, "tanh")
+    with pytest.raises(InputError, match=r"tanh\.toml: the tanh damper has no parameter sigma_a "
+                       r"\(its parameters: coil_tau, c_a,"):  # fmt: skip
+        damper_for(p, {"sigma_a": 1.0})
+    with pytest.raises(InputError, match=r"tanh\.toml: c_a must be >= 0"):
+        damper_for(p, {"c_a": -1.0})
+    with pytest.raises(InputError, match="a0 must be > 0"):
+        with_parameters(MODELS["lugre"], {"a0": 0.0})
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_the_controllers_built_on_the_lugre_model_refuse_the_others(tmp_path, name):
+    from semiactive.registry import CONTROLLERS
+
+    p = _file(tmp_path, name)
+    for entry in CONTROLLERS:
+        if name == "lugre" or entry.name not in NEED_LUGRE:
+            damper_for(p, controllers=[entry.name])
+            continue
+        with pytest.raises(InputError) as exc:
+            damper_for(p, controllers=[entry.name], prefix="--damper")
+        msg = str(exc.value)
+        assert msg.startswith(f"--damper {p}: controller {entry.name!r} is built on the modified "
+                              f"LuGre damper model (lugre), not {name}")  # fmt: skip
+        assert "use passive, constant, skyhook-onoff, add, sh-add" in msg
+    check_damper_for(MODELS[name], ["mypkg.mine:Controller"])  # a user's: left to its builder
+
+
+def test_the_bound_needs_no_coil_lag_and_other_uses_can_ask_for_lugre():
+    lagged = replace(MODELS["lugre"], coil_tau=0.01)
+    with pytest.raises(InputError, match="optimal-preview needs a damper without coil lag"):
+        check_damper_for(lagged, ["passive", "optimal-preview"], "d.toml")
+    check_damper_for(lagged, ["hinf", "adaptive"])  # they take a lagged coil
+    with pytest.raises(InputError, match="d.toml: the experiment needs the modified LuGre damper "
+                       "model \\(lugre\\), not dahl"):  # fmt: skip
+        check_damper_for(MODELS["dahl"], (), "d.toml", needs_lugre="the experiment")
+    check_damper_for(MODELS["lugre"], (), needs_lugre="the experiment")
+
+
+@pytest.mark.slow
+def test_the_refused_controllers_are_those_whose_builders_cannot_use_the_model():
+    """A twin of NEED_LUGRE from the builders themselves: every registered controller (but the
+    bound: an IPOPT solve) built for a tanh damper, and its parameters packed; those that fail
+    are exactly the ones :func:`check_damper_for` refuses."""
+    from semiactive.registry import BOUND, CONTROLLERS, ControllerSetup
+    from semiactive.vehicles import QuarterCar
+
+    for entry in CONTROLLERS:
+        if entry.name == BOUND:
+            continue
+        try:
+            CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), MODELS["tanh"],
+                                              1e-4)).params()  # fmt: skip
+            builds = True
+        except (AttributeError, TypeError):
+            builds = False
+        try:
+            check_damper_for(MODELS["tanh"], [entry.name])
+            accepted = True
+        except InputError:
+            accepted = False
+        assert builds == accepted, entry.name

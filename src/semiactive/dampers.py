@@ -45,7 +45,9 @@ from __future__ import annotations
 
 import functools
 import importlib
-from dataclasses import asdict, dataclass, field, fields
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -73,6 +75,11 @@ __all__ = [
     "default_damper",
     "load_damper",
     "lugre_toml",
+    "damper_for",
+    "with_parameters",
+    "check_damper_for",
+    "damper_record",
+    "damper_from_record",
 ]
 
 MAX_DAMPER_STATE = 4
@@ -736,9 +743,9 @@ holds one of them as the table of that name."""
 
 def model_name(damper: DamperModel) -> str:
     """The :data:`DAMPER_MODELS` name of a damper."""
-    for name, cls in DAMPER_MODELS.items():
-        if type(damper) is cls:
-            return name
+    name = _label(damper)
+    if name in DAMPER_MODELS:
+        return name
     raise InputError(f"{type(damper).__name__} is not one of the damper models "
                      f"{', '.join(DAMPER_MODELS)}")  # fmt: skip
 
@@ -788,3 +795,100 @@ def lugre_toml(damper: ModifiedLuGre, **tables) -> str:
 
     head = "# Modified LuGre MR damper, equations (2)-(3); SI units, sigma_0 and sigma_b per volt\n"
     return head + dumps_toml({"lugre": damper.to_dict(), **tables}, comments=LUGRE_UNITS)
+
+
+# -- the damper of a command --------------------------------------------------------------------
+def damper_for(file=None, overrides: Mapping[str, float] | None = None, *,
+               controllers: Iterable[str] = (), needs_lugre: str | None = None,
+               prefix: str = "") -> DamperModel:  # fmt: skip
+    """The damper a command runs: the parameter file ``file`` (any model of
+    :data:`DAMPER_MODELS`, as ``semiactive identify --out`` writes it) or, without one,
+    :func:`default_damper`; then ``overrides`` (parameter name -> value, SI units) on top of it
+    (:func:`with_parameters`); checked against the ``controllers`` that will be built for it
+    and against ``needs_lugre`` (:func:`check_damper_for`).
+
+    Every problem (a missing, unreadable or invalid file, an unknown parameter, a bad value, a
+    model a controller cannot use) is one :class:`InputError` naming the file and the reason,
+    after ``prefix`` (e.g. ``"--damper"``).
+    """
+    source = "the default damper" if file is None else str(file)
+    try:
+        damper = default_damper() if file is None else load_damper(file)
+        if overrides:
+            damper = with_parameters(damper, overrides, source)
+        check_damper_for(damper, controllers, source, needs_lugre=needs_lugre)
+    except InputError as exc:
+        raise InputError(f"{prefix} {exc}" if prefix else str(exc)) from None
+    return damper
+
+
+def with_parameters(damper: DamperModel, values: Mapping[str, float],
+                    source: str = "the damper") -> DamperModel:  # fmt: skip
+    """``damper`` with some of its parameters replaced (name -> value, SI units; checked as
+    the model checks them); an unknown name is an :class:`InputError` listing the model's."""
+    names = [f.name for f in fields(damper)]
+    bad = sorted(set(values) - set(names))
+    if bad:
+        raise InputError(f"{source}: the {_label(damper)} damper has no parameter "
+                         f"{', '.join(bad)} (its parameters: {', '.join(names)})")  # fmt: skip
+    try:
+        return replace(damper, **{k: float(v) for k, v in values.items()})
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{source}: {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
+def check_damper_for(damper: DamperModel, controllers: Iterable[str] = (),
+                     source: str = "the damper", *,
+                     needs_lugre: str | None = None) -> None:  # fmt: skip
+    """:class:`InputError` unless every controller named can be built for ``damper``: those of
+    the registry tagged :data:`~semiactive.registry.LUGRE` (the H-infinity, adaptive, hook and
+    LQR laws, the bound) are built on the modified LuGre model (2)-(3) and need a damper of
+    exactly that model (the bound also without coil lag); the others take any model (a
+    user's ``package.module:Class`` is left to its builder). ``needs_lugre`` names another use
+    that needs that model (e.g. the paper's experiment)."""
+    from .registry import BOUND, CONTROLLERS, LUGRE
+
+    lugre = type(damper) is ModifiedLuGre
+    if needs_lugre and not lugre:
+        raise InputError(f"{source}: {needs_lugre} needs the modified LuGre damper model (lugre), "
+                         f"not {_label(damper)}")  # fmt: skip
+    for name in controllers:
+        if ":" in name or LUGRE not in CONTROLLERS.get(name).tags:
+            continue
+        if not lugre:
+            others = [e.name for e in CONTROLLERS if LUGRE not in e.tags]
+            raise InputError(f"{source}: controller {name!r} is built on the modified LuGre "
+                             f"damper model (lugre), not {_label(damper)}; with this damper use "
+                             f"{', '.join(others)} (mismatch --plant drives any model with the "
+                             "LuGre-built ones)")  # fmt: skip
+        if name == BOUND and damper.coil_tau > 0:
+            raise InputError(f"{source}: {BOUND} needs a damper without coil lag, got coil_tau "
+                             f"= {damper.coil_tau:g} s")  # fmt: skip
+
+
+def damper_record(damper: DamperModel, file=None) -> dict:
+    """What a result records of the damper it ran: ``{"file": the parameter file's absolute
+    path (None: the package's default damper), "model": its :data:`DAMPER_MODELS` name, and
+    every parameter}`` (SI units); :func:`damper_from_record` rebuilds the damper."""
+    return {"file": None if file is None else str(Path(file).resolve()), "model": _label(damper),
+            **damper.to_dict()}  # fmt: skip
+
+
+def damper_from_record(record: Mapping, source: str = "damper record") -> DamperModel:
+    """The damper of a :func:`damper_record`."""
+    params = {k: v for k, v in record.items() if k not in ("file", "model")}
+    cls = DAMPER_MODELS.get(record.get("model"))
+    if cls is None:
+        raise InputError(f"{source}: unknown damper model {record.get('model')!r} (one of "
+                         f"{', '.join(DAMPER_MODELS)})")  # fmt: skip
+    try:
+        return cls(**params)
+    except TypeError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
+def _label(damper: DamperModel) -> str:
+    """The :data:`DAMPER_MODELS` name of a damper, else its class's name."""
+    return next((n for n, c in DAMPER_MODELS.items() if type(damper) is c), type(damper).__name__)

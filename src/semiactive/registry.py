@@ -31,6 +31,7 @@ __all__ = [
     "CONTROLLERS",
     "BOUND",
     "CONTROLLER_INTERFACE",
+    "LUGRE",
     "ControllerEntry",
     "ControllerSetup",
     "Registry",
@@ -39,6 +40,10 @@ __all__ = [
 
 BOUND = "optimal-preview"
 """The registry name of the offline bound (:mod:`semiactive.optimal`)."""
+LUGRE = "lugre"
+"""The tag of the controllers built on the modified LuGre damper model (2)-(3) (its inverse
+(34), its theta-form, the bound's model): they need a damper of that model
+(:func:`semiactive.dampers.check_damper_for`)."""
 CONTROLLER_INTERFACE = ("name", "kernel", "params", "initial_state", "record_names",
                         "check_vehicle", "to_config")  # fmt: skip
 """What a controller object must have (the interface of :mod:`semiactive.controllers`)."""
@@ -92,7 +97,7 @@ class ControllerEntry:
         Groups it belongs to: ``"paper"`` = run by the paper's experiment by default,
         ``"benchmark"`` = a standard semi-active law (:mod:`semiactive.laws`), ``"bound"`` =
         the offline optimal bound (:mod:`semiactive.optimal`; needs the options ``road`` and
-        ``duration``).
+        ``duration``), :data:`LUGRE` = built on the modified LuGre damper model.
     """
 
     name: str
@@ -231,40 +236,41 @@ class Registry:
 CONTROLLERS = Registry("controller")
 """Every controller the command line, ``paper`` and the experiments know, by name."""
 _Q, _P, _B = ("quarter",), ("paper",), ("benchmark",)
+_PL, _BL = (*_P, LUGRE), (*_B, LUGRE)
 for _name, _target, _summary, _cars, _tags in (
     ("passive", "semiactive.controllers:Passive", "MR damper attached, not energised: v = 0",
      None, _P),
     ("constant", "semiactive.controllers:ConstantVoltage",
      "constant voltage on every damper (option voltage [V])", None, ()),
     ("hinf", "semiactive.hinf:hinf_controller",
-     "clipped H-infinity: linear force law, inverse model (34)", _Q, _P),
+     "clipped H-infinity: linear force law, inverse model (34)", _Q, _PL),
     ("hinf-offset", "semiactive.hinf:hinf_offset_controller",
      "hinf designed on the car 15 % and the damper 10 % off, as the adaptive ones start", _Q,
-     _P),
+     _PL),
     ("adaptive", "semiactive.adaptive:AdaptiveController",
-     "the paper's adaptive controller (4)-(26), literal", _Q, _P),
+     "the paper's adaptive controller (4)-(26), literal", _Q, _PL),
     ("adaptive-body", "semiactive.adaptive:AdaptiveController",
-     "adaptive, objective on the body (the actuated direction)", _Q, _P),
+     "adaptive, objective on the body (the actuated direction)", _Q, _PL),
     ("adaptive-composite", "semiactive.adaptive:AdaptiveController",
-     "adaptive-body plus composite adaptation with a force sensor", _Q, _P),
+     "adaptive-body plus composite adaptation with a force sensor", _Q, _PL),
     ("adaptive-smooth", "semiactive.adaptive:AdaptiveController",
-     "adaptive-composite with a voltage penalty in (13): no chattering", _Q, _P),
+     "adaptive-composite with a voltage penalty in (13): no chattering", _Q, _PL),
     ("skyhook-onoff", "semiactive.laws:SkyhookOnOff",
      "two-state skyhook: v_max when x2' x' > 0 (Karnopp et al., 1974)", _Q, _B),
     ("skyhook", "semiactive.laws:HookController",
-     "continuous skyhook force c_sky x2', inverse model (34)", _Q, _B),
+     "continuous skyhook force c_sky x2', inverse model (34)", _Q, _BL),
     ("groundhook", "semiactive.laws:HookController",
-     "continuous groundhook force -c_gnd x1', inverse model (34)", _Q, _B),
+     "continuous groundhook force -c_gnd x1', inverse model (34)", _Q, _BL),
     ("hybrid", "semiactive.laws:HookController",
-     "blend alpha of skyhook and groundhook (Ahmadian et al., 2004)", _Q, _B),
+     "blend alpha of skyhook and groundhook (Ahmadian et al., 2004)", _Q, _BL),
     ("add", "semiactive.laws:ADD",
      "acceleration-driven damping: v_max when x2'' x' > 0 (Savaresi et al., 2005)", _Q, _B),
     ("sh-add", "semiactive.laws:SHADD",
      "mixed skyhook / ADD switched at alpha (Savaresi and Spelta, 2007)", _Q, _B),
     ("lqr-clipped", "semiactive.laws:LQRClipped",
-     "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", _Q, _B),
+     "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", _Q, _BL),
     (BOUND, "semiactive.optimal:optimal_preview_controller",
      "the bound: offline optimal control knowing the whole road (CasADi, IPOPT)", _Q,
-     ("bound",)),
+     ("bound", LUGRE)),
 ):  # fmt: skip
     CONTROLLERS.register(_name, _target, _summary, _cars, _tags)
