@@ -134,6 +134,32 @@ def test_without_casadi_the_bound_says_how_to_install_it(tmp_path, capsys, monke
     assert not out.exists()
 
 
+def test_the_damper_file_is_the_damper_of_every_run(tmp_path, capsys):
+    """--damper with the shipped Bouc-Wen file: benchmark.json records it, and the constant
+    controller's row is a run made here with that damper (not with the default one)."""
+    from importlib.resources import files
+    from pathlib import Path
+
+    from semiactive.dampers import default_damper, load_damper
+
+    best = Path(str(files("semiactive") / "data" / "utfsm_best.toml"))
+    out = tmp_path / "out"
+    assert main(["benchmark", "--controllers", "constant", "--roads", "bump", "--duration", "1.5",
+                 "--freqs", "0", "--damper", str(best), "--out", str(out)]) == 0  # fmt: skip
+    capsys.readouterr()
+    doc = json.loads((out / "benchmark.json").read_text(), parse_constant=_no_nan)
+    record = doc["config"]["damper"]
+    assert record["file"] == str(best.resolve()) and record["model"] == "bouc-wen"
+    a_w = {}
+    for label, damper in (("file", load_damper(best)), ("default", default_damper())):
+        res = simulate(make_road("bump", seed=0), make_controller("constant"), duration=1.5,
+                       damper=damper)  # fmt: skip
+        a_w[label] = standard_indices(res)["a_w"]
+    got = doc["results"]["constant"]["bump"]["a_w"]["mean"]
+    assert got == pytest.approx(a_w["file"], rel=1e-12)
+    assert a_w["file"] != pytest.approx(a_w["default"], rel=0.01)
+
+
 # -- the statistics of BenchmarkResults by hand, on runs written here --------------------------
 def _results(runs):
     from semiactive.benchmark import BenchmarkConfig, BenchmarkResults

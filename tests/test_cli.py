@@ -1,8 +1,11 @@
 """The command line: outputs, and every bad input -> exit 2, one line, nothing overwritten."""
 
 import json
+import math
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -222,3 +225,152 @@ def test_progress_bar_on_a_terminal(capsys):
     bar = _Progress("passive", stream=quiet, min_seconds=0.0)
     bar(1000, 10_000)
     assert quiet.getvalue() == ""
+
+
+# -- your damper everywhere: --damper FILE.toml -------------------------------------------------
+SHIPPED_TESTS = ("25mm0x25Hz0A.txt", "25mm0x25Hz0x5A.txt", "25mm0x25Hz1A.txt")
+"""Three of the shipped UTFSM tests (0, 0.5 and 1 A): a LuGre fit in about 2 s."""
+SHORT = ["--road", "bump", "--duration", "2", "--dt", "2e-4", "--no-plot"]
+
+
+def _package_file(name: str) -> Path:
+    from importlib.resources import files
+
+    return Path(str(files("semiactive") / "data" / name))
+
+
+def _lugre_force(p: dict, ts: dict) -> np.ndarray:
+    """Equation (2) with z' from (3), by hand, from a run's recorded signals."""
+    xd, z, v = ts["x2_dot[m/s]"] - ts["x1_dot[m/s]"], ts["z[m]"], ts["v[V]"]
+    return (p["sigma_a"] * z + p["sigma_0"] * z * v + p["sigma_1"] * (xd - p["a0"] * abs(xd) * z)
+            + p["sigma_2"] * xd + p["sigma_b"] * xd * v)  # fmt: skip
+
+
+def _series(folder: Path) -> dict:
+    lines = (folder / "timeseries.csv").read_text().splitlines()
+    data = np.loadtxt(lines[1:], delimiter=",")
+    return dict(zip(lines[0].split(","), data.T, strict=True))
+
+
+def test_identify_then_simulate_with_the_identified_damper(tmp_path, capsys):
+    """`identify` on three of the shipped tests, then `simulate --damper` with its file:
+    config.json records the file and its parameters, the recorded force is equation (2) with
+    the file's parameters (and not the default's), the run differs from the default damper's,
+    and a passive run with it is finite."""
+    from semiactive.datasets import utfsm_files
+
+    shipped = utfsm_files()
+    for name in SHIPPED_TESTS:
+        (tmp_path / name).write_text(shipped[name])
+    params = tmp_path / "params.toml"
+    params.write_text("an older file, replaced")
+    code, _, err = run(capsys, "identify", *(str(tmp_path / n) for n in SHIPPED_TESTS), "--out",
+                       str(params))  # fmt: skip
+    assert code == 0, err
+    assert not list(tmp_path.glob(".params.toml*"))  # no probe or partial file left
+    mine = tomllib.loads(params.read_text())["lugre"]
+    default = tomllib.loads(_package_file("utfsm_lugre.toml").read_text())["lugre"]
+    assert mine["sigma_b"] != pytest.approx(default["sigma_b"], rel=0.05)  # 3 tests, not 20
+
+    runs = {}
+    for label, extra in (("mine", ["--damper", str(params)]), ("default", [])):
+        code, _, err = run(capsys, "simulate", "--controller", "constant", "--voltage", "2",
+                           *SHORT, *extra, "--out", str(tmp_path / label))  # fmt: skip
+        assert code == 0, err
+        runs[label] = json.loads((tmp_path / label / "metrics.json").read_text())
+    config = json.loads((tmp_path / "mine" / "config.json").read_text())
+    assert config["damper"] == {"file": str(params.resolve()), "model": "lugre", **mine}
+    assert all(config["dampers"][0][k] == v for k, v in mine.items())
+    assert json.loads((tmp_path / "default" / "config.json").read_text())["damper"]["file"] is None
+    ts = _series(tmp_path / "mine")
+    f, scale = ts["f[N]"], np.max(np.abs(ts["f[N]"]))
+    assert scale > 500.0  # the bump drives the damper
+    assert np.max(np.abs(f - _lugre_force(mine, ts))) < 1e-6 * scale
+    assert np.max(np.abs(f - _lugre_force(default, ts))) > 0.1 * scale
+    for j in ("J4", "J5"):  # body acceleration and peak force: another damper, another ride
+        assert runs["mine"][j] != pytest.approx(runs["default"][j], rel=0.05), j
+
+    code, _, err = run(capsys, "simulate", "--controller", "passive", *SHORT, "--damper",
+                       str(params), "--out", str(tmp_path / "passive"))  # fmt: skip
+    metrics = json.loads((tmp_path / "passive" / "metrics.json").read_text())
+    assert code == 0 and all(math.isfinite(metrics[f"J{i}"]) for i in (1, 2, 3, 4, 5)), metrics
+
+
+def test_simulate_with_another_model_and_params_on_top(tmp_path, capsys):
+    """The shipped Bouc-Wen file (identify --model all's pick) drives simulate; --param values
+    of its model apply on top of the file, and both are recorded."""
+    best = _package_file("utfsm_best.toml")
+    values = tomllib.loads(best.read_text())["bouc-wen"]
+    code, _, err = run(capsys, "simulate", "--controller", "constant", "--voltage", "2", *SHORT,
+                       "--damper", str(best), "--param", "c1_a=20000", "--out",
+                       str(tmp_path / "o"))  # fmt: skip
+    assert code == 0, err
+    config = json.loads((tmp_path / "o" / "config.json").read_text())
+    assert config["damper"] == {"file": str(best.resolve()), "model": "bouc-wen",
+                                **{**values, "c1_a": 20000.0}}  # fmt: skip
+    assert config["dampers"][0]["model"] == "bouc-wen"
+    metrics = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert all(math.isfinite(metrics[f"J{i}"]) for i in range(1, 7))
+
+
+def _damper_refusals(tmp_path) -> list[tuple[str, str, str]]:
+    """(file, what the error says, extra option) for every refusal of a damper file."""
+    bw = str(_package_file("utfsm_best.toml"))
+    for name, text in (("syntax.toml", "[lugre\n"), ("empty.toml", "[other]\nx = 1\n"),
+                       ("negative.toml", "[lugre]\nsigma_a = -1.0\nsigma_0 = 1.0\nsigma_1 = 1.0\n"
+                        "sigma_2 = 1.0\nsigma_b = 1.0\na0 = 1.0\n")):  # fmt: skip
+        (tmp_path / name).write_text(text)
+    return [
+        (str(tmp_path / "missing.toml"), "missing.toml: no such file", ""),
+        (str(tmp_path / "syntax.toml"), "syntax.toml: not valid TOML", ""),
+        (str(tmp_path / "empty.toml"), "empty.toml: no model table", ""),
+        (str(tmp_path / "negative.toml"), "sigma_a must be >= 0", ""),
+        (bw, "the modified LuGre damper model (lugre), not bouc-wen", "hinf"),
+    ]
+
+
+@pytest.mark.parametrize("command", ["simulate", "paper", "benchmark", "mismatch"])
+def test_a_bad_damper_file_is_refused_before_any_run(tmp_path, capsys, monkeypatch, command):
+    """Every refusal is exit 2 and one line naming the file and the reason, found before the
+    command runs anything (its run is replaced by one that fails the test) and writes
+    nothing. paper takes only lugre (the experiment is built on it)."""
+    import semiactive.benchmark
+    import semiactive.engine
+    import semiactive.mismatch
+    import semiactive.paper
+
+    def ran(*args, **kwargs):
+        raise AssertionError(f"{command} ran before refusing the damper file")
+
+    for module, name in ((semiactive.engine, "simulate"), (semiactive.paper, "run_paper"),
+                         (semiactive.benchmark, "run_benchmark"),
+                         (semiactive.mismatch, "run_mismatch")):  # fmt: skip
+        monkeypatch.setattr(module, name, ran)
+    out = tmp_path / "out"
+    for file, needle, controller in _damper_refusals(tmp_path):
+        args = [command, "--damper", file, "--out", str(out)]
+        if controller and command == "simulate":
+            args += ["--controller", controller]
+        if controller:  # the default controllers of paper, benchmark and mismatch need lugre
+            needle = ("the paper's experiment" if command == "paper" else "controller '", needle)
+        code, _, err = run(capsys, *args)
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1, (file, err)
+        assert lines[0].startswith("semiactive: error: ")
+        assert all(n in lines[0] for n in np.atleast_1d(needle)), (file, err)
+        assert Path(file).name in lines[0] and "Traceback" not in err
+        assert not out.exists()
+
+
+def test_the_damper_of_param_must_be_the_files_model(tmp_path, capsys):
+    best = str(_package_file("utfsm_best.toml"))
+    code, _, err = run(capsys, "simulate", "--damper", best, "--param", "sigma_a=1",
+                       "--out", str(tmp_path / "o"))  # fmt: skip
+    assert code == 2 and "unknown parameter 'sigma_a'" in err and "c0_a" in err
+    code, _, err = run(capsys, "simulate", "--damper", best, "--param", "c0_a=-1",
+                       "--out", str(tmp_path / "o"))  # fmt: skip
+    assert code == 2 and err.count("\n") == 1 and "c0_a must be" in err
+    code, _, err = run(capsys, "simulate", "--param", "coil_tau=0.01", "--controller",
+                       "optimal-preview", "--out", str(tmp_path / "o"))  # fmt: skip
+    assert code == 2 and "optimal-preview needs a damper without coil lag" in err
+    assert not (tmp_path / "o").exists()

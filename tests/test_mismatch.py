@@ -97,3 +97,37 @@ def test_mismatch_table_is_the_two_runs_it_describes():
         assert cell["mismatched"] == pytest.approx(b[k], rel=1e-12)
         assert cell["change"] == pytest.approx(100.0 * (b[k] / a[k] - 1.0), rel=1e-12)
         assert abs(cell["change"]) > 0.1
+
+
+def test_the_controllers_model_is_the_damper_file(tmp_path, capsys):
+    """mismatch --damper: the controllers' model and the matched plant is the file's damper
+    (here the shipped Bouc-Wen one; the plant the default LuGre one): the matched run is a run
+    made here with it, and mismatch.json records it; a controller built on the LuGre model
+    refuses it."""
+    import json
+    from importlib.resources import files
+    from pathlib import Path
+
+    from semiactive.cli import main
+    from semiactive.dampers import load_damper
+    from semiactive.metrics import standard_indices_by_window
+    from semiactive.roads import make_road
+
+    best = Path(str(files("semiactive") / "data" / "utfsm_best.toml"))
+    out = tmp_path / "out"
+    assert main(["mismatch", "--controllers", "constant", "--roads", "bump", "--duration", "1.5",
+                 "--damper", str(best), "--plant", str(best).replace("utfsm_best", "utfsm_lugre"),
+                 "--no-noise", "--coil-lag", "0", "--out", str(out)]) == 0  # fmt: skip
+    capsys.readouterr()
+    doc = json.loads((out / "mismatch.json").read_text())
+    assert doc["damper"]["file"] == str(best.resolve()) and doc["damper"]["model"] == "bouc-wen"
+    assert doc["plant"]["model"] == "lugre"
+    cells = doc["table"]["constant"]["bump"]
+    for label, damper in (("matched", load_damper(best)), ("mismatched", default_damper())):
+        res = simulate(make_road("bump", seed=0), make_controller("constant"), duration=1.5,
+                       damper=damper)  # fmt: skip
+        want = standard_indices_by_window(res, {"run": (0.0, float(res.t[-1]))})["run"]
+        assert cells["a_w"][label] == pytest.approx(want["a_w"], rel=1e-12), label
+    assert cells["a_w"]["change"] != pytest.approx(0.0, abs=1.0)  # another damper, another ride
+    with pytest.raises(InputError, match="controller 'hinf' is built on the modified LuGre"):
+        MismatchConfig(controllers=("passive", "hinf"), damper=load_damper(best))

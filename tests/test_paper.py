@@ -1,6 +1,7 @@
 """`semiactive paper`: outputs, determinism, configuration, and the claimed targets."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -194,6 +195,38 @@ def test_bad_config_exit_2(tmp_path, capsys, text, needle):
     code = main(["paper", "--config", str(cfg), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and needle in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def test_damper_file_of_the_config_and_of_the_command_line(tmp_path, capsys):
+    """[damper] file = ... (its keys on top of the file) and --damper give the true damper;
+    results.json's config records the file's path, model and parameters; the two together, or
+    a file of another model, are refused (exit 2, one line, nothing written)."""
+    from semiactive.dampers import damper_toml, default_damper
+
+    lugre = tmp_path / "mine.toml"
+    lugre.write_text(damper_toml(replace(default_damper(), sigma_a=2.0e5)))
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f'[damper]\nfile = "{lugre}"\nsigma_b = 10.0\n')
+    got, want = PaperConfig.from_toml(cfg), replace(default_damper(), sigma_a=2.0e5, sigma_b=10.0)
+    assert got.damper == want
+    record = got.to_dict()["damper"]
+    assert record == {"file": str(lugre.resolve()), "model": "lugre", **want.to_dict()}
+    assert PaperConfig().to_dict()["damper"]["file"] is None
+    assert "damper_file" not in PaperConfig().to_dict()
+    tanh = tmp_path / "tanh.toml"
+    tanh.write_text("[tanh]\nc_a = 850.0\nc_b = 1250.0\nk_a = 830.0\nk_b = 290.0\n"
+                    "alpha_a = 123.0\nalpha_b = 174.0\nbeta = 134.0\ndelta = 0.14\n")  # fmt: skip
+    bad = tmp_path / "bad.toml"
+    bad.write_text('damper_file = "x.toml"\n')
+    for args, needle in (
+        (["--damper", str(lugre), "--config", str(cfg)], "[damper] and --damper both give"),
+        (["--damper", str(tanh)], "needs the modified LuGre damper model (lugre), not tanh"),
+        (["--config", str(bad)], "unknown key 'damper_file'"),
+    ):
+        code = main(["paper", *args, "--out", str(tmp_path / "o")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and needle in err[0], err
     assert not (tmp_path / "o").exists()
 
 

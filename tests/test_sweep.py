@@ -212,6 +212,93 @@ def test_failed_runs_are_rows_with_their_reason(tmp_path):
     assert "| J1 |" in md and "P(skyhook < passive)" in md and "Failed runs: passive" in md
 
 
+def _shipped(name: str) -> str:
+    from importlib.resources import files
+
+    return (files("semiactive") / "data" / name).read_text(encoding="utf-8")
+
+
+DAMPER_STUDY = """
+[sweep]
+controllers = ["constant"]
+road = "iso-C"
+duration = 0.5
+runs = 2
+chunk = 2
+damper = "bw.toml"
+[vary]
+c0_a = { uniform = [1000.0, 3000.0] }
+"""
+
+
+def test_the_study_damper_file_is_beside_the_study_and_drives_every_run(tmp_path, monkeypatch):
+    """``damper = "bw.toml"`` is found in the study file's folder (not the current one), its
+    model's parameters are what [vary] draws, study.json records it, and each run is the
+    engine's with the file's damper and the drawn value."""
+    from semiactive.controllers import ConstantVoltage
+    from semiactive.dampers import load_damper
+    from semiactive.sweep import run_chunk
+
+    (tmp_path / "study").mkdir()
+    (tmp_path / "here").mkdir()
+    (tmp_path / "study" / "bw.toml").write_text(_shipped("utfsm_best.toml"))
+    _study(tmp_path / "study", DAMPER_STUDY)
+    monkeypatch.chdir(tmp_path / "here")
+    study = Study.from_toml(Path("..") / "study" / "study.toml")
+    bw = load_damper(tmp_path / "study" / "bw.toml")
+    assert study.damper == {"file": str((tmp_path / "study" / "bw.toml").resolve()),
+                            "model": "bouc-wen", **bw.to_dict()}  # fmt: skip
+    assert study.nominal_damper() == bw and "damper" not in Study().to_dict()
+    cols = run_chunk(study.to_dict(), "constant", 0, 2)
+    assert cols["status"] == ["ok", "ok"] and cols["c0_a"][0] != cols["c0_a"][1]
+    for row in range(2):
+        drawn = replace(bw, c0_a=cols["c0_a"][row])
+        ref = simulate(study.make_road(0), ConstantVoltage(2.5), duration=0.5, damper=drawn)
+        for j in INDEX_NAMES:
+            assert cols[f"all.{j}"][row] == pytest.approx(ref.indices["all"][j], rel=1e-12), j
+
+
+def test_a_bad_study_damper_is_one_line_naming_the_key_and_the_file(tmp_path, capsys):
+    (tmp_path / "bw.toml").write_text(_shipped("utfsm_best.toml"))
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    for text, needles in (
+        ('[sweep]\ndamper = "bw.toml"\n', ["[sweep] damper:", "sub/bw.toml: no such file"]),
+        ("[sweep]\ndamper = 3\n", ["[sweep] damper: a parameter file's path, got 3"]),
+        ('[sweep]\ndamper = "../bw.toml"\ncontrollers = ["passive", "hinf"]\n',
+         ["[sweep] damper:", "bw.toml: controller 'hinf' is built on the modified LuGre"]),
+        ('[sweep]\ndamper = "../bw.toml"\n[vary]\nsigma_0 = { uniform = [1.0, 2.0] }\n',
+         ["[vary] sigma_0: unknown parameter", "c0_a"]),
+    ):  # fmt: skip
+        p = _study(sub, text)
+        code = main(["sweep", str(p), "--out", str(tmp_path / "out"), "--scheduler", "inline"])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+        assert all(n in err for n in needles), (needles, err)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_a_lugre_stiffness_study_is_not_given_to_the_batch_engine(tmp_path):
+    """The batch engine knows the six LuGre parameters only: passive on a lugre-stiffness
+    damper runs in the engine, so its accumulator stiffness k_acc is in every row."""
+    from semiactive.controllers import Passive
+    from semiactive.dampers import LuGreStiffness, damper_toml, load_damper
+    from semiactive.sweep import run_chunk
+
+    stiff = LuGreStiffness(**default_damper().to_dict(), k_acc=2.0e4)
+    (tmp_path / "ls.toml").write_text(damper_toml(stiff))
+    p = _study(tmp_path, '[sweep]\ncontrollers = ["passive"]\nroad = "bump"\nduration = 1.5\n'
+                         'runs = 1\nchunk = 1\ndamper = "ls.toml"\n')  # fmt: skip
+    study = Study.from_toml(p)
+    assert load_damper(tmp_path / "ls.toml") == stiff
+    cols = run_chunk(study.to_dict(), "passive", 0, 1)
+    ref = simulate(study.make_road(0), Passive(), duration=1.5, damper=stiff)
+    lugre = simulate(study.make_road(0), Passive(), duration=1.5, damper=default_damper())
+    assert cols["all.J1"][0] == pytest.approx(ref.indices["all"]["J1"], rel=1e-12)
+    assert ref.indices["all"]["J1"] != pytest.approx(lugre.indices["all"]["J1"], rel=1e-3)
+
+
 @pytest.mark.parametrize(
     "extra",
     [

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .dampers import DamperModel
 from .errors import InputError, SimulationError, check_positive
 from .frequency import ROAD_VELOCITY
 from .registry import BOUND, CONTROLLERS, ControllerSetup
@@ -104,6 +105,11 @@ class BenchmarkConfig:
         Frequencies of the frequency responses over 0.5-25 Hz (0: none).
     workers : int
         Processes for the bound's solves (default: the cores, at most 2).
+    damper : DamperModel, optional
+        The damper of every run, any model the controllers can be built for
+        (:func:`~semiactive.dampers.check_damper_for`) [default: the package's identified one].
+    damper_file : str, optional
+        The parameter file ``damper`` was read from (recorded in :meth:`to_dict`).
     """
 
     controllers: tuple[str, ...] = field(default_factory=default_controllers)
@@ -114,6 +120,8 @@ class BenchmarkConfig:
     bound_roads: tuple[str, ...] | None = None
     n_freqs: int = 16
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
+    damper: DamperModel | None = None
+    damper_file: str | None = None
 
     def __post_init__(self) -> None:
         if not self.controllers:
@@ -149,6 +157,12 @@ class BenchmarkConfig:
             raise InputError(f"n_freqs must be 0 or a whole number >= 2, got {self.n_freqs}")
         if int(self.workers) != self.workers or self.workers < 1:
             raise InputError(f"workers must be a whole number >= 1, got {self.workers}")
+        from .dampers import check_damper_for, default_damper
+
+        if self.damper is None:
+            object.__setattr__(self, "damper", default_damper())
+        bound = (BOUND,) if BOUND in self.controllers and bound_roads else ()
+        check_damper_for(self.damper, (*self.causal, *bound), self.damper_file or "damper")
         if BOUND in self.controllers and bound_roads:  # last: it loads the bound's module
             from .optimal import DEFAULT_INTERVAL, check_replay_step
 
@@ -163,9 +177,12 @@ class BenchmarkConfig:
         return (0,) if road == "bump" else tuple(range(self.seeds))
 
     def to_dict(self) -> dict:
+        from .dampers import damper_record
+
         return {"controllers": list(self.controllers), "roads": list(self.roads),
                 "seeds": self.seeds, "duration": self.duration, "dt": self.dt,
-                "bound_roads": list(self.bound_roads), "n_freqs": self.n_freqs}  # fmt: skip
+                "bound_roads": list(self.bound_roads), "n_freqs": self.n_freqs,
+                "damper": damper_record(self.damper, self.damper_file)}  # fmt: skip
 
 
 @dataclass
@@ -306,11 +323,11 @@ def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[st
     return out
 
 
-def _bound_task(spec: str, seed: int, duration: float) -> dict:
+def _bound_task(spec: str, seed: int, duration: float, damper) -> dict:
     """One bound solve (run in a worker process): the voltages and what they cost."""
     from .optimal import optimal_preview
 
-    b = optimal_preview(_make_road(spec, seed), duration)
+    b = optimal_preview(_make_road(spec, seed), duration, damper=damper)
     return {"v": b.v, "interval": b.interval, "cost": b.cost, "seconds": b.solve_seconds,
             "iterations": b.iterations, "windows": b.windows}  # fmt: skip
 
@@ -323,14 +340,13 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
     that road's statistics; a failed bound solve likewise (``failures["optimal-preview"]``).
     """
     from .controllers import ConstantVoltage
-    from .dampers import default_damper
     from .engine import simulate
     from .vehicles import QuarterCar
 
     cfg = BenchmarkConfig() if cfg is None else cfg
     say = progress or (lambda _msg: None)
     start = time.perf_counter()
-    car, damper = QuarterCar(), default_damper()
+    car, damper = QuarterCar(), cfg.damper
     res = BenchmarkResults(cfg)
     # the bound's solves go to worker processes first, while the rest runs here
     pool, futures = None, {}
@@ -344,7 +360,7 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
         pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx)
         for spec in cfg.bound_roads:
             for seed in cfg.seeds_of(spec):
-                futures[pool.submit(_bound_task, spec, seed, cfg.duration)] = (spec, seed)
+                futures[pool.submit(_bound_task, spec, seed, cfg.duration, damper)] = (spec, seed)
         say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads)} in "
             f"{cfg.workers} worker process(es)")  # fmt: skip
     try:

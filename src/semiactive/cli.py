@@ -37,6 +37,10 @@ LEGACY = {
 """What each command wrote before result folders had a manifest (such a folder is replaced)."""
 ROAD_HELP = ("paper, paper-random, bump, sine, iso-A..iso-H, or FILE.csv (columns t and d, "
              "units optional: t[s],d[mm]).")  # fmt: skip
+DAMPER_HELP = ("damper parameter file, any model (semiactive identify --out) [default: the "
+               "package's LuGre damper, identified from the UTFSM tests]; the controllers "
+               "built on the LuGre model (inverse (34), adaptive, the bound) need a lugre "
+               "one.")  # fmt: skip
 
 
 def _echo(msg: str) -> None:
@@ -96,15 +100,17 @@ def _names(option: str, value: str | None) -> tuple[str, ...] | None:
     return names
 
 
-def _parse_params(items: tuple[str, ...], vehicle_name: str = "quarter"):
-    """``NAME=VALUE`` overrides of vehicle and damper parameters -> (vehicle, damper)."""
-    from .dampers import default_damper
+def _parse_params(items: tuple[str, ...], vehicle_name: str = "quarter",
+                  damper_file: str | None = None):  # fmt: skip
+    """``NAME=VALUE`` overrides of vehicle and damper parameters -> (vehicle, damper); the damper
+    is ``damper_file``'s (else the default) with its overrides on top."""
+    from .dampers import damper_for, with_parameters
     from .vehicles import VEHICLES, make_vehicle
 
     if vehicle_name not in VEHICLES:
         raise InputError(f"unknown vehicle {vehicle_name!r} (choose {', '.join(VEHICLES)})")
     car_names = {f.name for f in fields(VEHICLES[vehicle_name])}
-    damper = default_damper()
+    damper = damper_for(damper_file, prefix="--damper")
     damper_names = {f.name for f in fields(damper)}
     car_kw, damper_kw = {}, {}
     for item in items:
@@ -125,7 +131,7 @@ def _parse_params(items: tuple[str, ...], vehicle_name: str = "quarter"):
             raise InputError(f"--param: unknown parameter {name!r} (known: {known})")
     car = make_vehicle(vehicle_name, **car_kw)
     if damper_kw:
-        damper = type(damper)(**{**damper.to_dict(), **damper_kw})
+        damper = with_parameters(damper, damper_kw, "--param")
     return car, damper
 
 
@@ -194,15 +200,19 @@ def _timeseries_writer(res, fmt: str):
     "params",
     multiple=True,
     metavar="NAME=VALUE",
-    help="Override a vehicle (e.g. m1, m2, c, k1, k2) or damper parameter (SI); repeatable.",
+    help="Override a vehicle (e.g. m1, m2, c, k1, k2) or damper parameter (SI; on top of "
+    "--damper's file); repeatable.",
 )
+@click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
+              help="The " + DAMPER_HELP + " --param's damper values apply on top of "
+              "it.")  # fmt: skip
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True,
               help="Time-series format (parquet needs pyarrow).")  # fmt: skip
 @click.option("--plot/--no-plot", default=True, show_default=True, help="Write signals.png.")
 @click.option("--out", "out_dir", default="semiactive-out", show_default=True, type=click.Path(),
               help="Result folder (replaced whole).")  # fmt: skip
 def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt, record_dt, seed,
-             params, fmt, plot, out_dir) -> None:  # fmt: skip
+             params, damper_file, fmt, plot, out_dir) -> None:  # fmt: skip
     """Simulate one controller on one road; write the time series, J1-J6, the configuration,
     a plot and a manifest into one folder."""
     from .errors import check_nonnegative, check_positive
@@ -234,7 +244,10 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     from .timegrid import time_grid
 
     time_grid(duration, dt, record_dt)  # a bad grid is found before anything is compiled
-    car, damper = _parse_params(params, vehicle_name)
+    car, damper = _parse_params(params, vehicle_name, damper_file)
+    from .dampers import check_damper_for, damper_record
+
+    check_damper_for(damper, (controller,), f"--damper {damper_file}" if damper_file else "damper")
     from .io import ResultFolder
     from .registry import ControllerSetup
 
@@ -263,6 +276,7 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     config = res.config()
     config["seed"] = seed
     config["tracks"] = tracks
+    config["damper"] = damper_record(damper, damper_file)
     png = None
     if plot:  # everything is computed before anything is written
         from .plotting import signals_png
@@ -293,7 +307,11 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
 @click.option("--controllers", "names", default=None, metavar="A,B,...",
               help="Comma-separated controllers to run (registry names or "
               "package.module:ClassName) [default: passive, hinf, the adaptive ones].")  # fmt: skip
-def paper(out_dir, config_file, seed, dt, names) -> None:
+@click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
+              help="The true damper's parameter file, of the lugre model (the experiment is "
+              "built on it) [default: the package's identified damper]; not with a --config "
+              "that has a [damper] table.")  # fmt: skip
+def paper(out_dir, config_file, seed, dt, names, damper_file) -> None:
     """Run the paper's experiment: adaptation on a random road (0-11 s), then bump, sine and
     C-grade tests, for passive, H-infinity and the adaptive controllers; Table 3, claims,
     Figs 3-9 and report.html."""
@@ -313,6 +331,11 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
         over["controllers"] = _names("--controllers", names)
         for name in over["controllers"]:
             CONTROLLERS.validate(name)
+    if damper_file is not None:
+        from .dampers import damper_for
+
+        over["damper"] = damper_for(damper_file, prefix="--damper")
+        over["damper_file"] = damper_file
     if config_file:  # readable and valid TOML, found before the experiment's modules load
         from .io import read_toml
 
@@ -394,9 +417,12 @@ def paper(out_dir, config_file, seed, dt, names) -> None:
 @click.option("--freqs", "n_freqs", type=int, default=16, show_default=True,
               help="Frequencies of the frequency responses over 0.5-25 Hz (0: none).")  # fmt: skip
 @click.option("--dt", type=float, default=1e-4, show_default=True, help="Engine step [s].")
+@click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
+              help="The " + DAMPER_HELP)  # fmt: skip
 @click.option("--out", "out_dir", default="semiactive-benchmark", show_default=True,
               type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
-def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, out_dir) -> None:
+def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_file,
+              out_dir) -> None:  # fmt: skip
     """Every controller on every road against the bound no semi-active damper can beat:
     ISO 2631-1 a_w and VDV, tyre load, suspension deflection, coil power (mean and std over
     seeds); the comfort / road-holding plane; frequency responses; benchmark.json, ranking.md,
@@ -413,6 +439,11 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, out_dir) 
         if got is not None:
             over[key] = got
     check_output_dir(out_dir, legacy=LEGACY["benchmark"])
+    if damper_file is not None:
+        from .dampers import damper_for
+
+        over["damper"] = damper_for(damper_file, prefix="--damper")
+        over["damper_file"] = damper_file
     from .benchmark import BenchmarkConfig, run_benchmark, undefined_reason
 
     cfg = BenchmarkConfig(seeds=seeds, duration=duration, dt=dt, n_freqs=n_freqs, **over)
@@ -467,13 +498,17 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, out_dir) 
     type=click.Path(),
     help="Damper file of the plant [default: the shipped best model, Bouc-Wen].",
 )
+@click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
+              help="The controllers' model (they are built for it; the matched plant), a "
+              + DAMPER_HELP)  # fmt: skip
 @click.option("--coil-lag", type=float, default=0.005, show_default=True,
               help="Coil time constant of the plant [s].")  # fmt: skip
 @click.option("--noise/--no-noise", default=True, show_default=True,
               help="Noisy sensors (the documented SENSOR_NOISE) or exact ones.")  # fmt: skip
 @click.option("--out", "out_dir", default="semiactive-mismatch", show_default=True,
               type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
-def mismatch(names, roads, seed, duration, plant_file, coil_lag, noise, out_dir) -> None:
+def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, noise,
+             out_dir) -> None:  # fmt: skip
     """Every controller, designed on the identified LuGre model, on a plant that is not its
     model (the best identified damper model, a coil lag, noisy sensors), against the matched
     case: mismatch.json and mismatch.md."""
@@ -494,6 +529,11 @@ def mismatch(names, roads, seed, duration, plant_file, coil_lag, noise, out_dir)
             over[key] = got
     for name in over.get("controllers", ()):  # before the engine loads
         CONTROLLERS.validate(name)
+    if damper_file is not None:
+        from .dampers import damper_for
+
+        over["damper"] = damper_for(damper_file, prefix="--damper")
+        over["damper_file"] = damper_file
     from .dampers import load_damper
     from .mismatch import (
         SENSOR_NOISE,

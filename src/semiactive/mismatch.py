@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
-from .dampers import DamperModel, default_damper, load_damper
+from .dampers import DamperModel, check_damper_for, damper_record, default_damper, load_damper
 from .engine import SimulationError, simulate
 from .errors import check_nonnegative, check_seed
 from .metrics import standard_indices_by_window
@@ -85,6 +85,12 @@ class MismatchConfig:
         Default :func:`identified_plant`.
     sensor_noise : dict
         Default :data:`SENSOR_NOISE`; ``{}`` for exact sensors.
+    damper : DamperModel, optional
+        The controllers' model: what they are built for, and the matched plant (default
+        :func:`~semiactive.dampers.default_damper`; a model they can be built for,
+        :func:`~semiactive.dampers.check_damper_for`).
+    damper_file : str, optional
+        The parameter file ``damper`` was read from (recorded in the results).
     """
 
     controllers: tuple[str, ...] = CONTROLLERS.names(tag="paper") + CONTROLLERS.names(
@@ -96,11 +102,14 @@ class MismatchConfig:
     dt: float = 1e-4
     plant: DamperModel | None = None
     sensor_noise: dict = field(default_factory=lambda: dict(SENSOR_NOISE))
+    damper: DamperModel = field(default_factory=default_damper)
+    damper_file: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seed", check_seed("seed", self.seed))
         for name in self.controllers:
             CONTROLLERS.validate(name)
+        check_damper_for(self.damper, self.controllers, self.damper_file or "damper")
         for spec in self.roads:
             if spec != "paper":
                 make_road(spec)
@@ -124,6 +133,7 @@ class MismatchResults:
             "table": self.table,
             "failures": self.failures,
             "plant": {"model": model_name(self.plant), **self.plant.to_dict()},
+            "damper": damper_record(self.config.damper, self.config.damper_file),
             "sensor_noise": self.config.sensor_noise,
             "config": {"controllers": list(self.config.controllers),
                        "roads": list(self.config.roads), "seed": self.config.seed,
@@ -146,7 +156,7 @@ def run_mismatch(cfg: MismatchConfig | None = None,
     cfg = cfg or MismatchConfig()
     say = progress or (lambda _msg: None)
     start = time.perf_counter()
-    car, model = QuarterCar(), default_damper()
+    car, model = QuarterCar(), cfg.damper
     plant = cfg.plant if cfg.plant is not None else identified_plant()
     out = MismatchResults(cfg, plant)
     for name in cfg.controllers:

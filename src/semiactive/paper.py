@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from .adaptive import ESTIMATE_NAMES, AdaptiveController, AdaptiveGains, true_estimates
-from .dampers import ModifiedLuGre, default_damper, load_damper
+from .dampers import ModifiedLuGre, check_damper_for, damper_for, damper_record, default_damper
 from .engine import SimulationError, SimulationResult, check_step, simulate
 from .errors import InputError, check_nonnegative, check_positive, check_seed
 from .hinf import HinfWeights
@@ -71,7 +71,8 @@ class PaperConfig:
     car : QuarterCar
         The true car.
     damper : ModifiedLuGre
-        The true damper (default: identified from the measured UTFSM data).
+        The true damper (default: identified from the measured UTFSM data), of the modified
+        LuGre model: the experiment is built on it.
     controllers : tuple of str
         Which controllers to run: names of :data:`semiactive.registry.CONTROLLERS` or
         ``"package.module:ClassName"`` (default :data:`DEFAULT_CONTROLLERS`).
@@ -89,6 +90,8 @@ class PaperConfig:
     settle : float
         Settling gap [s] of a second run of every controller (``PaperRoad(settle=...)``): the
         bump from rest instead of with the random road's left-over motion (0: not run).
+    damper_file : str, optional
+        The parameter file ``damper`` was read from (recorded in :meth:`to_dict`).
     """
 
     seed: int = 0
@@ -104,6 +107,7 @@ class PaperConfig:
     heldout_seeds: tuple[int, ...] = HELDOUT_SEEDS
     step_check: bool = True
     settle: float = 2.0
+    damper_file: str | None = None
 
     def __post_init__(self) -> None:
         check_positive("dt", self.dt)
@@ -125,6 +129,9 @@ class PaperConfig:
             CONTROLLERS.validate(name)
         if len(set(self.controllers)) != len(self.controllers):
             raise InputError(f"controllers: a name is repeated in {list(self.controllers)}")
+        check_damper_for(self.damper, self.controllers, self.damper_file or "damper",
+                         needs_lugre="the paper's experiment (its estimates' true values, Fig 3's "
+                         "rig identification)")  # fmt: skip
 
     @classmethod
     def from_toml(cls, path, **overrides) -> PaperConfig:
@@ -137,13 +144,15 @@ class PaperConfig:
         damper_offset = 0.10
         adapt_until = 11.0
         [car]            # any of m1, m2, c, k1, k2
-        [damper]         # sigma_a ... a0, v_max, or file = "params.toml"
+        [damper]         # sigma_a ... a0, v_max; or file = "params.toml" (and these on top)
         [gains]          # fields of AdaptiveGains
         [weights]        # fields of HinfWeights
         """
         from .io import read_toml
 
         data = read_toml(path)
+        if "damper" in data and "damper" in overrides:
+            raise InputError(f"{path}: [damper] and --damper both give the damper; give one")
         base = cls()
         kw = {}
         tables = {"car": QuarterCar, "gains": AdaptiveGains, "weights": HinfWeights}
@@ -160,14 +169,19 @@ class PaperConfig:
                 if not isinstance(value, dict):
                     raise InputError(f"{path}: [damper] must be a table")
                 if "file" in value:
-                    kw[key] = load_damper(value["file"])
+                    file = value["file"]
+                    if not isinstance(file, str):
+                        raise InputError(f"{path}: [damper] file must be a path, got {file!r}")
+                    more = {k: v for k, v in value.items() if k != "file"}
+                    kw[key] = damper_for(file, more, prefix=f"{path}: [damper] file:")
+                    kw["damper_file"] = file
                 else:
                     names = {f.name for f in fields(ModifiedLuGre)}
                     bad = set(value) - names
                     if bad:
                         raise InputError(f"{path}: [damper] has unknown key(s) {sorted(bad)}")
                     kw[key] = replace(base.damper, **value)
-            elif key in {f.name for f in fields(cls)}:
+            elif key in {f.name for f in fields(cls)} - {"damper_file"}:
                 listed = key in ("controllers", "heldout_seeds") and isinstance(value, list)
                 kw[key] = tuple(value) if listed else value
             else:
@@ -184,7 +198,7 @@ class PaperConfig:
             "seed": self.seed,
             "dt": self.dt,
             "car": self.car.to_dict(),
-            "damper": self.damper.to_dict(),
+            "damper": damper_record(self.damper, self.damper_file),
             "controllers": list(self.controllers),
             "car_offset": self.car_offset,
             "damper_offset": self.damper_offset,

@@ -13,6 +13,8 @@ draw and from which distributions (any car or damper parameter ``simulate --para
     road_seeds = 1          # road realisations: vehicle i drives seed + i % road_seeds
     chunk = 64              # runs per task (and per file written)
     voltage = 2.5           # [V], for "constant"
+    damper = "params.toml"  # a damper parameter file, any model (semiactive identify --out),
+                            # relative to this file [default: the package's identified damper]
 
     [vary]
     m2 = { uniform = [250.0, 450.0] }         # low, high
@@ -22,7 +24,8 @@ Vehicle ``i`` is the same for every controller, on the same road (paired compari
 probability of beating passive" compares each controller with passive on the same vehicles).
 Each parameter has its own random stream (from ``seed`` and its name), so adding a parameter
 leaves the others' draws unchanged. Every controller is *designed* for the nominal car and
-damper (the defaults) and drives the drawn one: a robustness study, not a redesign per vehicle.
+damper (the defaults; ``damper``'s file, whose model's parameters ``[vary]`` then draws) and
+drives the drawn one: a robustness study, not a redesign per vehicle.
 
 Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A chunk of
 ``passive``, ``constant`` or ``skyhook-onoff`` on the quarter car with a lag-free LuGre damper
@@ -73,7 +76,7 @@ DISTRIBUTIONS = {"uniform": "low, high", "normal": "mean, standard deviation"}
 BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
 """Controllers the batch engine runs (on the quarter car, without a coil lag)."""
 _SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "road_seeds", "chunk",
-               "voltage")  # fmt: skip
+               "voltage", "damper")  # fmt: skip
 _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 STUDY_FILE = "study.json"
 """The normalised study, written first: it marks the folder as this study's."""
@@ -81,11 +84,10 @@ CHUNK_DIR = "chunks"
 STATUS_OK = "ok"
 
 
-def _parameter_names() -> tuple[list[str], list[str]]:
-    from .dampers import default_damper
+def _parameter_names(damper) -> tuple[list[str], list[str]]:
     from .vehicles import QuarterCar
 
-    return [f.name for f in fields(QuarterCar)], [f.name for f in fields(default_damper())]
+    return [f.name for f in fields(QuarterCar)], [f.name for f in fields(damper)]
 
 
 @dataclass(frozen=True)
@@ -113,6 +115,9 @@ class Study:
         [V] of the ``constant`` controller.
     vary : dict of name -> (distribution, a, b)
         ``("uniform", low, high)`` or ``("normal", mean, std)``, in SI units.
+    damper : dict, optional
+        The nominal damper, as :func:`~semiactive.dampers.damper_record` records it (its file,
+        model and parameters); default: the package's damper.
     """
 
     controllers: tuple[str, ...] = ("passive", "skyhook-onoff")
@@ -125,6 +130,7 @@ class Study:
     chunk: int = 64
     voltage: float = 2.5
     vary: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+    damper: dict | None = None
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Study:
@@ -132,11 +138,12 @@ class Study:
         key."""
         from .io import read_toml
 
-        return cls.from_dict(read_toml(path), where=str(path))
+        return cls.from_dict(read_toml(path), where=str(path), folder=Path(path).parent)
 
     @classmethod
-    def from_dict(cls, data: dict, where: str = "study") -> Study:
-        """Check ``{"sweep": {...}, "vary": {...}}`` key by key (see :meth:`from_toml`)."""
+    def from_dict(cls, data: dict, where: str = "study", folder: Path | None = None) -> Study:
+        """Check ``{"sweep": {...}, "vary": {...}}`` key by key (see :meth:`from_toml`); a
+        relative ``damper`` file is in ``folder`` (default: the current one)."""
         unknown = sorted(set(data) - {"sweep", "vary"})
         if unknown:
             raise InputError(f"{where}: unknown table [{unknown[0]}] (expected [sweep], [vary])")
@@ -190,7 +197,18 @@ class Study:
                     raise InputError(f"{key(k)}: an integer >= 1, got {sweep[k]!r}")
         if kw.get("voltage", 0.0) < 0.0:
             raise InputError(f"{key('voltage')}: must be >= 0 V, got {kw['voltage']}")
-        car_names, damper_names = _parameter_names()
+        from .dampers import damper_for, damper_record, default_damper
+
+        nominal = default_damper()
+        if "damper" in sweep:
+            file = sweep["damper"]
+            if not isinstance(file, str) or not file:
+                raise InputError(f"{key('damper')}: a parameter file's path, got {file!r}")
+            file = Path(file) if folder is None else Path(folder) / file
+            nominal = damper_for(file, controllers=kw.get("controllers", cls.controllers),
+                                 prefix=f"{key('damper')}:")  # fmt: skip
+            kw["damper"] = damper_record(nominal, file)
+        car_names, damper_names = _parameter_names(nominal)
         parsed = {}
         for name, spec in vary.items():
             k = f"{where}: [vary] {name}"
@@ -239,10 +257,20 @@ class Study:
         except InputError as exc:
             raise InputError(f"[sweep] road: {exc}") from None
 
+    def nominal_damper(self):
+        """The damper the controllers are built for and the draws start from."""
+        from .dampers import damper_from_record, default_damper
+
+        if self.damper is None:
+            return default_damper()
+        return damper_from_record(self.damper, "[sweep] damper")
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["controllers"] = list(self.controllers)
         d["vary"] = {k: list(v) for k, v in self.vary.items()}
+        if self.damper is None:  # the package's damper (and the study's fingerprint as before)
+            del d["damper"]
         return d
 
     @classmethod
@@ -301,13 +329,12 @@ def _road_samples(study: Study, realisation: int) -> np.ndarray:
     return _ROAD_CACHE[key]
 
 
-def _plants(draws: dict[str, np.ndarray], lo: int, hi: int):
-    """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1`` of the study's ``draws``."""
-    from .dampers import default_damper
+def _plants(draws: dict[str, np.ndarray], lo: int, hi: int, base):
+    """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1`` of the study's ``draws``
+    (the damper parameters drawn in place of the nominal damper ``base``'s)."""
     from .vehicles import QuarterCar
 
-    car_names, _ = _parameter_names()
-    base = default_damper()
+    car_names, _ = _parameter_names(base)
     out = []
     for i in range(lo, hi):
         car_kw = {k: float(v[i]) for k, v in draws.items() if k in car_names}
@@ -329,7 +356,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     ``status`` is ``"ok"`` or the failure (``invalid`` parameters, an :class:`Outcome` name
     in lower case) and ``reason`` says why in one line; a failed run's indices are NaN."""
     from .batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
-    from .dampers import default_damper
+    from .dampers import ModifiedLuGre
     from .engine import simulate, step_is_stable
     from .registry import CONTROLLERS, ControllerSetup
     from .vehicles import QuarterCar
@@ -341,7 +368,8 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     reason = [""] * (hi - lo)
     indices = np.full((hi - lo, nw, len(INDEX_NAMES)), np.nan)
     draws = study.draws()
-    plants = _plants(draws, lo, hi)
+    nominal_car, nominal_damper = QuarterCar(), study.nominal_damper()
+    plants = _plants(draws, lo, hi, nominal_damper)
     for r, p in enumerate(plants):
         if isinstance(p, InputError):
             status[r], reason[r] = "invalid", str(p)
@@ -351,7 +379,6 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
                          "vehicle and damper")  # fmt: skip
     todo = [r for r in range(hi - lo) if status[r] == STATUS_OK]
     realisation = np.arange(lo, hi) % study.road_seeds
-    nominal_car, nominal_damper = QuarterCar(), default_damper()
     built: dict = {}
 
     def controller_for(k: int):  # a preview controller is built for its road
@@ -363,8 +390,8 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         return built[k]
 
     controller_for(int(realisation[0]))  # a controller that cannot be built fails the chunk
-    batchable = controller in BATCH_CONTROLLERS and all(
-        getattr(plants[r][1], "coil_tau", 0.0) == 0.0 for r in todo
+    batchable = controller in BATCH_CONTROLLERS and all(  # the batch engine's damper model
+        type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo
     )
     if batchable and todo:
         code = SKYHOOK_ONOFF if controller == "skyhook-onoff" else CONSTANT
