@@ -1,4 +1,5 @@
-"""One scripted test controller for the tests that need a controller doing something particular.
+"""One scripted test controller for the tests that need a controller doing something particular,
+and one damper of every model for the tests of the models.
 
 Every controller kernel is a new compilation of the engine (about 6 s on the quarter car), so the
 tests share this one instead of writing their own: it records one element of the measurement
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from semiactive.controllers import Controller, controller_kernel
+from semiactive.dampers import BoucWen, Dahl, LuGreStiffness, TanhDamper
 
 SINE, SQUARE, NAN_AFTER = 0.0, 1.0, 2.0
 """Voltage programs: ``a + b sin(c t)``; ``a`` on odd blocks of ``c`` steps, ``b`` on even ones
@@ -59,3 +61,15 @@ class Probe(Controller):
 
     def initial_state(self):
         return np.zeros(1)
+
+
+DAMPERS_OF_EVERY_MODEL = {
+    "lugre-stiffness": LuGreStiffness(4.2e5, 6.0e5, 7700.0, 1400.0, 2070.0, 4400.0,
+                                      k_acc=800.0, f_offset=5.0),
+    "dahl": Dahl(400.0, 150.0, 1460.0, 2070.0, 95.0, 136.0, 5800.0, f_offset=-4.0),
+    "tanh": TanhDamper(850.0, 1250.0, 830.0, 290.0, 123.0, 174.0, 134.0, 0.14, f_offset=2.0),
+    "bouc-wen": BoucWen(1720.0, 2490.0, 1100.0, 1500.0, 1.57e4, 2.25e4, 2000.0, 810.0,
+                        5.9e4, 2.0e4, f_offset=3.0),
+}  # fmt: skip
+"""One damper of every model besides the modified LuGre, with parameters of the order the UTFSM
+data give (inputs of the checks, not outputs)."""

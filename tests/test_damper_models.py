@@ -27,16 +27,9 @@ from semiactive.rigdata import RigTest
 from semiactive.roads import PaperRoad
 
 import naive
+from probes import DAMPERS_OF_EVERY_MODEL
 
-# Parameter sets of the order the UTFSM data give (inputs of the checks, not outputs)
-TRUE = {
-    "lugre-stiffness": LuGreStiffness(4.2e5, 6.0e5, 7700.0, 1400.0, 2070.0, 4400.0,
-                                      k_acc=800.0, f_offset=5.0),
-    "dahl": Dahl(400.0, 150.0, 1460.0, 2070.0, 95.0, 136.0, 5800.0, f_offset=-4.0),
-    "tanh": TanhDamper(850.0, 1250.0, 830.0, 290.0, 123.0, 174.0, 134.0, 0.14, f_offset=2.0),
-    "bouc-wen": BoucWen(1720.0, 2490.0, 1100.0, 1500.0, 1.57e4, 2.25e4, 2000.0, 810.0,
-                        5.9e4, 2.0e4, f_offset=3.0),
-}  # fmt: skip
+TRUE = DAMPERS_OF_EVERY_MODEL
 
 
 def rig_tests(d, noise=0.0, seed=0, cycles=2.0):

@@ -11,10 +11,6 @@ from hypothesis import strategies as st
 from semiactive import InputError, LinearDamper, ModifiedLuGre
 from semiactive.dampers import (
     PLACEHOLDER_LUGRE,
-    BoucWen,
-    Dahl,
-    LuGreStiffness,
-    TanhDamper,
     check_damper_for,
     damper_for,
     damper_from_dict,
@@ -27,6 +23,7 @@ from semiactive.dampers import (
 
 from naive import lugre_force as naive_force
 from naive import lugre_response as naive_response
+from probes import DAMPERS_OF_EVERY_MODEL
 
 D = PLACEHOLDER_LUGRE
 
@@ -167,13 +164,8 @@ def test_linear_damper_kernel_and_model():
 # -- the damper of a command: damper_for, with_parameters, check_damper_for, damper_record --------
 MODELS = {
     "lugre": ModifiedLuGre(3.9e5, 5.5e5, 7000.0, 1370.0, 2070.0, 4000.0),
-    "lugre-stiffness": LuGreStiffness(4.2e5, 6.0e5, 7700.0, 1400.0, 2070.0, 4400.0,
-                                      k_acc=800.0, f_offset=5.0),
-    "dahl": Dahl(400.0, 150.0, 1460.0, 2070.0, 95.0, 136.0, 5800.0, f_offset=-4.0),
-    "tanh": TanhDamper(850.0, 1250.0, 830.0, 290.0, 123.0, 174.0, 134.0, 0.14, f_offset=2.0),
-    "bouc-wen": BoucWen(1720.0, 2490.0, 1100.0, 1500.0, 1.57e4, 2.25e4, 2000.0, 810.0,
-                        5.9e4, 2.0e4, f_offset=3.0),
-}  # fmt: skip
+    **DAMPERS_OF_EVERY_MODEL,
+}
 """One damper of every model, of the order the UTFSM data give (inputs, not outputs)."""
 NEED_LUGRE = {"hinf", "hinf-offset", "adaptive", "adaptive-body", "adaptive-composite",
               "adaptive-smooth", "skyhook", "groundhook", "hybrid", "lqr-clipped",

@@ -70,6 +70,19 @@ def command_lines(draw):
 _counter = itertools.count()
 
 
+def _run(argv, command):
+    """Exit status, stderr and its ``semiactive:`` lines of ``main(argv)``, which must be 0, 2
+    or 3 and print no traceback (an exception escaping ``main`` is one for the user)."""
+    err, std = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
+        code = main(argv)
+    text = err.getvalue()
+    event(f"{command}: exit {code}")
+    assert code in (0, 2, 3), (argv, text)
+    assert "Traceback" not in text + std.getvalue(), (argv, text)
+    return code, text, [ln for ln in text.splitlines() if ln.startswith("semiactive:")]
+
+
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=command_lines())
 @example(case=(["simulate", "--duration", "0.1", "--dt", "0.05", "--no-plot"], "t,d\n"))  # exit 3
@@ -84,14 +97,7 @@ def test_random_command_lines(tmp_path_factory, case):
         folder.write_text("timeseries.csv", "t[s],d[m]\n0,0\n")
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     argv = [a.replace("ROADFILE", str(work / "road.csv")) for a in args] + ["--out", str(out)]
-    err, std = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
-        code = main(argv)  # any exception escaping here is a traceback for the user
-    text = err.getvalue()
-    event(f"exit {code}")
-    lines = [ln for ln in text.splitlines() if ln.startswith("semiactive:")]
-    assert code in (0, 2, 3), (argv, text)
-    assert "Traceback" not in text
+    code, text, lines = _run(argv, "simulate")
     assert len(lines) == (0 if code == 0 else 1), (argv, text)
     others = [ln for ln in text.splitlines() if not ln.startswith("semiactive:")]
     assert all(ln.startswith(("simulating ", "note: ")) for ln in others), (argv, text)
@@ -193,14 +199,7 @@ def test_random_command_lines_of_the_other_commands(tmp_path_factory, argv):
     args = [subst.get(a, a) for a in argv]
     if command != "identify":
         args += ["--out", str(out)]
-    err, std = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
-        code = main(args)  # any exception escaping here is a traceback for the user
-    text = err.getvalue()
-    event(f"{command}: exit {code}")
-    lines = [ln for ln in text.splitlines() if ln.startswith("semiactive:")]
-    assert code in (0, 2, 3), (args, text)
-    assert "Traceback" not in text + std.getvalue(), (args, text)
+    code, text, lines = _run(args, command)
     if code == 2:
         assert len(lines) == 1 and lines[0].startswith("semiactive: error: "), (args, text)
     elif code == 0:

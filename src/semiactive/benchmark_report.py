@@ -423,8 +423,8 @@ def _plane(results: BenchmarkResults) -> Figure:
         xs = [m["x"] for m in marks] + ([curve[0][0]] if curve else [])
         ys = [m["y"] for m in marks] + ([curve[1][0]] if curve else [])
         if xs:  # zoom on the laws (the constant-voltage curve runs off to the top right)
-            dx = max(xs) - min(xs) or 0.05 * max(xs)
-            dy = max(ys) - min(ys) or 0.05 * max(ys)
+            dx = max(xs) - min(xs) or 0.05 * abs(max(xs)) or 1e-3  # (one point; at 0: a
+            dy = max(ys) - min(ys) or 0.05 * abs(max(ys)) or 1e-3  # road not yet reached)
             ax.set_xlim(min(xs) - 0.12 * dx, max(xs) + 0.12 * dx)
             ax.set_ylim(min(ys) - 0.12 * dy, max(ys) + 0.12 * dy)
         if curve:
