@@ -60,22 +60,39 @@ def inline_small(tmp_path_factory):
     return study, d / "out"
 
 
+NEEDED = {"controllers": "['passive']", "road": "'bump'", "duration": "0.5", "runs": "3"}
+
+
+def _sweep_table(**keys):
+    """A [sweep] table with every key a study needs, ``keys`` (TOML literals) changed or added
+    (None: left out)."""
+    table = {**NEEDED, **keys}
+    return "[sweep]\n" + "".join(f"{k} = {v}\n" for k, v in table.items() if v is not None)
+
+
 @pytest.mark.parametrize(
     ("text", "key"),
     [
-        ("[sweep]\nrunz = 5\n", "runz"),
-        ("[sweep]\nruns = 0\n", "runs"),
-        ("[sweep]\ndt = -1.0\n", "dt"),
-        ("[sweep]\ncontrollers = ['passive', 'nope']\n", "controllers"),
-        ("[sweep]\nroad = 'moon'\n", "road"),
-        ("[vary]\nmass = { uniform = [1.0, 2.0] }\n", "mass"),
-        ("[vary]\nm2 = { gamma = [1.0, 2.0] }\n", "gamma"),
-        ("[vary]\nm2 = { uniform = [450.0, 250.0] }\n", "m2"),
-        ("[vary]\nm2 = { normal = [300.0, -1.0] }\n", "m2"),
-        ("[vary]\nm2 = { uniform = [1.0] }\n", "m2"),
-        ("[vary]\nm2 = 300.0\n", "m2"),
-        ("[study]\nx = 1\n", "study"),
+        (_sweep_table(runz="5"), "runz"),
+        (_sweep_table(runs="0"), "runs"),
+        (_sweep_table(dt="-1.0"), "dt"),
+        (_sweep_table(controllers="['passive', 'nope']"), "controllers"),
+        (_sweep_table(road="'moon'"), "road"),
+        (_sweep_table() + "[vary]\nmass = { uniform = [1.0, 2.0] }\n", "mass"),
+        (_sweep_table() + "[vary]\nm2 = { gamma = [1.0, 2.0] }\n", "gamma"),
+        (_sweep_table() + "[vary]\nm2 = { uniform = [450.0, 250.0] }\n", "m2"),
+        (_sweep_table() + "[vary]\nm2 = { normal = [300.0, -1.0] }\n", "m2"),
+        (_sweep_table() + "[vary]\nm2 = { uniform = [1.0] }\n", "m2"),
+        (_sweep_table() + "[vary]\nm2 = 300.0\n", "m2"),
+        (_sweep_table() + "[study]\nx = 1\n", "study"),
         ("not = toml = at all\n", "study.toml"),
+        # a study names what it runs: nothing is taken from defaults
+        ("", "no [sweep] table"),
+        ("[vary]\nm2 = { uniform = [250.0, 450.0] }\n", "no [sweep] table"),
+        ("[sweep]\n", "[sweep] is missing controllers, road, duration, runs"),
+        (_sweep_table(runs=None), "[sweep] is missing runs (a study needs"),
+        (_sweep_table(controllers=None, duration=None), "is missing controllers, duration ("),
+        ("sweep = 3\n", "[sweep] must be a table"),
     ],
 )
 def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, key):
@@ -83,8 +100,19 @@ def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, key):
     assert main(["sweep", str(p), "--out", str(tmp_path / "out"), "--scheduler", "inline"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert key in err
+    assert err.startswith("semiactive: error: ") and key in err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_needed_keys_make_a_study():
+    """The four needed keys alone: a study, the other keys at their documented defaults."""
+    import tomllib
+
+    study = Study.from_dict(tomllib.loads(_sweep_table()))
+    assert (study.controllers, study.road, study.duration, study.runs) == (("passive",), "bump",
+                                                                           0.5, 3)  # fmt: skip
+    rest = (study.dt, study.seed, study.road_seeds, study.chunk, study.voltage, study.vary)
+    assert rest == (1e-4, 0, 1, 64, 2.5, {})
 
 
 @pytest.mark.slow

@@ -1,7 +1,9 @@
 """Monte Carlo studies: thousands of vehicles, every controller, on Dask, resumable.
 
 A study file (TOML) names the controllers, the road and the timeline, how many vehicles to
-draw and from which distributions (any car or damper parameter ``simulate --param`` takes)::
+draw and from which distributions (any car or damper parameter ``simulate --param`` takes).
+``controllers``, ``road``, ``duration`` and ``runs`` must be given (:data:`REQUIRED_KEYS`); the
+other keys have the defaults shown::
 
     [sweep]
     controllers = ["passive", "skyhook-onoff", "hinf"]
@@ -74,6 +76,8 @@ BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
 """Controllers the batch engine runs (on the quarter car, without a coil lag)."""
 _SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "road_seeds", "chunk",
                "voltage")  # fmt: skip
+REQUIRED_KEYS = ("controllers", "road", "duration", "runs")
+"""The keys of ``[sweep]`` a study file must give (the others have defaults)."""
 _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 STUDY_FILE = "study.json"
 """The normalised study, written first: it marks the folder as this study's."""
@@ -140,7 +144,10 @@ class Study:
         unknown = sorted(set(data) - {"sweep", "vary"})
         if unknown:
             raise InputError(f"{where}: unknown table [{unknown[0]}] (expected [sweep], [vary])")
-        sweep, vary = data.get("sweep", {}), data.get("vary", {})
+        needs = ", ".join(REQUIRED_KEYS)
+        if "sweep" not in data:
+            raise InputError(f"{where}: no [sweep] table (a study needs one with {needs})")
+        sweep, vary = data["sweep"], data.get("vary", {})
         for name, table in (("sweep", sweep), ("vary", vary)):
             if not isinstance(table, dict):
                 raise InputError(f"{where}: [{name}] must be a table")
@@ -148,6 +155,10 @@ class Study:
         if bad:
             raise InputError(f"{where}: [sweep] unknown key {bad[0]!r} (known: "
                              f"{', '.join(_SWEEP_KEYS)})")  # fmt: skip
+        missing = [k for k in REQUIRED_KEYS if k not in sweep]
+        if missing:
+            raise InputError(f"{where}: [sweep] is missing {', '.join(missing)} (a study "
+                             f"needs {needs})")  # fmt: skip
         kw: dict = {}
 
         def key(k: str) -> str:
