@@ -451,3 +451,101 @@ def test_summary_against_a_plain_twin(status, values):
         else:
             want = sum(mine[k] < j1["passive"][k] for k in both) / len(both)
             assert r["p_beats_passive"] == pytest.approx(want, rel=1e-12)
+
+
+# -- failed runs in the terminal and in the figures ---------------------------------------------
+def _stable(m1, m2, dt):
+    """Whether ``dt`` is inside the engine's stable range for this car (the engine's own
+    largest stable step, found by bisection; the sweep checks each vehicle another way)."""
+    from semiactive.engine import largest_stable_step
+
+    return largest_stable_step(QuarterCar(m1=m1, m2=m2), (default_damper(),))[0] >= dt
+
+
+def test_a_sweep_in_which_every_run_fails_exits_3_and_writes_its_folder(tmp_path, capsys):
+    """Wheels of 2-5 kg need a step below 0.7 ms: at dt = 1 ms no run can start. Exit 3, one
+    line that says so with the count per controller and reason, nothing on stdout; the folder
+    holds the table, the summary, the figure and the report all the same."""
+    vary = "[vary]\nm1 = { uniform = [2.0, 5.0] }\n"
+    text = _sweep_table(controllers="['passive', 'skyhook-onoff']", duration="0.2", runs="5",
+                        dt="1e-3", chunk="3") + vary  # fmt: skip
+    study = Study.from_toml(_study(tmp_path, text))
+    assert not any(_stable(m1, 300.0, 1e-3) for m1 in study.draws()["m1"])
+    out = tmp_path / "out"
+    assert main(["sweep", str(tmp_path / "study.toml"), "--out", str(out), "--scheduler",
+                 "inline"]) == 3  # fmt: skip
+    got = capsys.readouterr()
+    lines = [x for x in got.err.splitlines() if not x.startswith("sweep: ")]
+    assert lines == [f"semiactive: simulation failed: no run succeeded (10 of 10 runs failed: "
+                     f"passive 5 (step too large), skyhook-onoff 5 (step too large)); the table "
+                     f"and the reasons are in {out}/"]  # fmt: skip
+    assert got.out == ""
+    assert {"results.parquet", "summary.md", "box_all.png", "report.html"} <= {
+        p.name for p in out.iterdir()}  # fmt: skip
+    assert set(_table(out).column("status").to_pylist()) == {"step_too_large"}
+
+
+def test_failed_runs_are_counted_per_controller_and_reason(tmp_path, capsys):
+    """Seed 3 draws 3 negative body masses (invalid) and, among the others, 2 wheels too light
+    for dt = 1 ms (step too large), for each controller: one line with those counts, most
+    frequent first, then the usual result (exit 0)."""
+    text = _sweep_table(controllers="['passive', 'skyhook-onoff']", duration="0.2", runs="12",
+                        dt="1e-3", chunk="5", seed="3") + (
+        "[vary]\nm2 = { normal = [300.0, 200.0] }\nm1 = { uniform = [3.0, 40.0] }\n")  # fmt: skip
+    study = Study.from_toml(_study(tmp_path, text))
+    d = study.draws()
+    invalid = d["m2"] < 0.1  # QuarterCar's range of a mass starts at 0.1 kg
+    unstable = ~invalid & ~np.array([_stable(a, max(b, 0.1), 1e-3)
+                                     for a, b in zip(d["m1"], d["m2"], strict=True)])  # fmt: skip
+    assert (invalid.sum(), unstable.sum()) == (3, 2)
+    out = tmp_path / "out"
+    assert main(["sweep", str(tmp_path / "study.toml"), "--out", str(out), "--scheduler",
+                 "inline"]) == 0  # fmt: skip
+    got = capsys.readouterr()
+    lines = [x for x in got.err.splitlines() if not x.startswith("sweep: ")]
+    each = "5 (3 invalid parameters, 2 step too large)"
+    assert lines == [f"semiactive: 10 of 24 runs failed: passive {each}, skyhook-onoff {each}"]
+    assert f"wrote {out}/" in got.out
+    cols = _table(out).to_pydict()
+    want = ["invalid" if i else "step_too_large" if u else "ok"
+            for i, u in zip(invalid, unstable, strict=True)]  # fmt: skip
+    assert cols["status"] == want * 2
+
+
+def _panels(fig):
+    """Per panel (J1 .. J6): its texts as (text, x, rotation), its tick labels, and whether
+    it drew a box."""
+    out = []
+    for ax in fig.axes:
+        texts = [(t.get_text(), t.get_position()[0], t.get_rotation()) for t in ax.texts]
+        ticks = [t.get_text() for t in ax.get_xticklabels()]
+        out.append((texts, ticks, len(ax.lines) > 0))
+    return out
+
+
+def test_box_plots_say_where_there_are_no_successful_runs():
+    """passive: every run a value; skyhook: every run failed; add: succeeded, but J6 is NaN
+    (undefined) on every run. Each panel: skyhook's place (x = 2) says "no successful runs"
+    (J6 also add's, x = 3), the others are boxes; a table in which every run failed: one
+    message in the middle of each panel, no box."""
+    from semiactive.sweep_report import NO_DATA, boxplot_figures
+
+    study = _small_study()
+    rows = []
+    for ctrl in study.controllers:
+        for run in range(21):
+            vals = {f"all.J{j}": run + 1.0 for j in range(1, 7)}
+            if ctrl == "add":
+                vals["all.J6"] = np.nan
+            rows.append((ctrl, run, "diverged" if ctrl == "skyhook" else "ok", vals))
+    (fig,) = boxplot_figures(_hand_table(study, rows), study).values()
+    for j, (texts, ticks, boxes) in enumerate(_panels(fig), start=1):
+        empty = [2, 3] if j == 6 else [2]
+        assert texts == [(NO_DATA, x, 90.0) for x in empty], j
+        assert ticks == ["passive", "skyhook (0 of 21)",
+                         "add (0 of 21)" if j == 6 else "add"]  # fmt: skip
+        assert boxes
+    failed = [(c, r, "invalid", {}) for c, r, _, _ in rows]
+    (fig,) = boxplot_figures(_hand_table(study, failed), study).values()
+    for texts, _, boxes in _panels(fig):
+        assert texts == [(NO_DATA, 0.5, 0.0)] and not boxes

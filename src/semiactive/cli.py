@@ -839,6 +839,12 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
         _echo(f"semiactive: {len(rep.failed)} of {rep.chunks} chunks failed; the others are in "
               f"{out_dir}/chunks; run again with --resume to retry them")  # fmt: skip
         return EXIT_SIMULATION_FAILED
+    if rep.runs_ok == 0:
+        _echo(f"semiactive: simulation failed: no run succeeded ({rep.failures_line()}); the "
+              f"table and the reasons are in {out_dir}/")  # fmt: skip
+        return EXIT_SIMULATION_FAILED
+    if rep.failed_runs:
+        _echo(f"semiactive: {rep.failures_line()}")
     click.echo(f"{rep.chunks - rep.resumed} chunks in {rep.seconds:.1f} s"
                + (f" ({rep.resumed} from before)" if rep.resumed else "")
                + f"; wrote {out_dir}/: {', '.join(rep.files)}")  # fmt: skip

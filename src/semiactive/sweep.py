@@ -39,7 +39,9 @@ it completes; a killed sweep loses only the chunks in flight, and ``resume=True`
 rest. A run that fails (invalid parameters, a step beyond the scheme's stable range, a
 diverged run) is a row with its status and reason. When every chunk is in, the sweep writes
 ``results.parquet`` (one row per run), ``summary.csv`` / ``summary.md`` (mean, p5, p50, p95
-per controller and index; the probability of beating passive), box plots and ``report.html``.
+per controller and index; the probability of beating passive), box plots and ``report.html``
+(even when every run failed: the failures are the result); :class:`SweepReport` counts the
+failed runs per controller and status.
 """
 
 from __future__ import annotations
@@ -63,8 +65,11 @@ __all__ = [
     "DISTRIBUTIONS",
     "check_scheduler",
     "BATCH_CONTROLLERS",
+    "REQUIRED_KEYS",
+    "STATUS_WORDS",
     "Study",
     "SweepReport",
+    "count_failures",
     "run_chunk",
     "run_sweep",
     "load_table",
@@ -498,13 +503,64 @@ def _prepare(study: Study, out: Path, resume: bool, create: bool) -> None:
 
 @dataclass
 class SweepReport:
-    """How a sweep went: chunks done now and before, chunks that failed (and why), times."""
+    """How a sweep went.
+
+    Attributes
+    ----------
+    chunks, resumed : int
+        Chunks of the study; those found done on disk (``resume``).
+    failed : dict of int -> str
+        Chunks that failed (a task, not a run) and why; the final files wait for them.
+    seconds : float
+        Wall time [s].
+    files : list of str
+        The final files written (none while a chunk is missing).
+    runs, runs_ok : int
+        Runs in the table (vehicles x controllers) and those that succeeded (0 and 0 while
+        a chunk is missing).
+    failed_runs : dict of (controller, status) -> int
+        Failed runs per controller (study order) and status (most frequent first).
+    """
 
     chunks: int
     resumed: int
     failed: dict[int, str]
     seconds: float
     files: list[str]
+    runs: int = 0
+    runs_ok: int = 0
+    failed_runs: dict[tuple[str, str], int] = field(default_factory=dict)
+
+    def failures_line(self) -> str:
+        """``"37 of 1000 runs failed: skyhook 30 (stroke bound), add 7 (5 nonfinite state, 2
+        invalid parameters)"`` (``""`` when none failed)."""
+        if not self.failed_runs:
+            return ""
+        by: dict[str, list[tuple[str, int]]] = {}
+        for (c, s), k in self.failed_runs.items():
+            by.setdefault(c, []).append((STATUS_WORDS.get(s, s.replace("_", " ")), k))
+        parts = [f"{c} {sum(k for _, k in why)} (" + (
+            why[0][0] if len(why) == 1 else ", ".join(f"{k} {w}" for w, k in why)) + ")"
+            for c, why in by.items()]  # fmt: skip
+        return f"{sum(self.failed_runs.values())} of {self.runs} runs failed: " + ", ".join(parts)
+
+
+STATUS_WORDS = {"invalid": "invalid parameters"}
+"""How a status reads in a sentence (the others: their words, ``stroke_bound`` -> ``stroke
+bound``)."""
+
+
+def count_failures(table, study: Study) -> tuple[int, dict[tuple[str, str], int]]:
+    """The successful runs of a results table and the failed ones per ``(controller,
+    status)``: controllers in study order, statuses most frequent first (then by name)."""
+    status = table.column("status").to_pylist()
+    counts: dict[tuple[str, str], int] = {}
+    for c, s in zip(table.column("controller").to_pylist(), status, strict=True):
+        if s != STATUS_OK:
+            counts[(c, s)] = counts.get((c, s), 0) + 1
+    order = {c: i for i, c in enumerate(study.controllers)}
+    keys = sorted(counts, key=lambda k: (order.get(k[0], len(order)), -counts[k], k[1]))
+    return status.count(STATUS_OK), {k: counts[k] for k in keys}
 
 
 def _worker_plugin():
@@ -568,7 +624,8 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
     -------
     SweepReport
         ``failed`` maps chunk numbers to reasons; the final files are written only when no
-        chunk failed (``--resume`` runs the failed ones again).
+        chunk failed (``--resume`` runs the failed ones again), also when every run failed
+        (``runs_ok`` 0; ``failed_runs`` counts them).
     """
     _need("pyarrow")
     if scheduler != "inline":
@@ -624,10 +681,12 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
                 cluster.close()
     else:
         _prepare(study, out, resume, create=True)
-    files: list[str] = []
+    rep = SweepReport(len(tasks), len(done_before), failed, 0.0, [])
     if not failed:
-        files = _finish(study, out)
-    return SweepReport(len(tasks), len(done_before), failed, time.perf_counter() - t0, files)
+        rep.files, rep.runs_ok, rep.failed_runs = _finish(study, out)
+        rep.runs = total
+    rep.seconds = time.perf_counter() - t0
+    return rep
 
 
 # -- the table and the final files ---------------------------------------------------------
@@ -641,8 +700,9 @@ def load_table(study: Study, out: Path):
     return pa.concat_tables(tables)
 
 
-def _finish(study: Study, out: Path) -> list[str]:
-    """results.parquet, summary.csv / .md / .json, box plots, report.html (each atomic)."""
+def _finish(study: Study, out: Path) -> tuple[list[str], int, dict[tuple[str, str], int]]:
+    """results.parquet, summary.csv / .md / .json, box plots, report.html (each atomic): the
+    files, the successful runs and the failed ones (:func:`count_failures`)."""
     import csv
     import io as _io
 
@@ -671,4 +731,5 @@ def _finish(study: Study, out: Path) -> list[str]:
         cols["controller"], cols["run"], cols["status"], cols["reason"], strict=True)
         if s != STATUS_OK]  # fmt: skip
     write_text_atomic(out / "report.html", report_html(study, md, pngs, failures[:200]))
-    return ["results.parquet", "summary.csv", "summary.json", "summary.md", *pngs, "report.html"]
+    files = ["results.parquet", "summary.csv", "summary.json", "summary.md", *pngs, "report.html"]
+    return (files, *count_failures(table, study))

@@ -9,7 +9,7 @@ import numpy as np
 from .metrics import INDEX_NAMES
 from .sweep import STATUS_OK, Study
 
-__all__ = ["summarize", "summary_markdown", "boxplots", "report_html"]
+__all__ = ["NO_DATA", "summarize", "summary_markdown", "boxplot_figures", "boxplots", "report_html"]
 
 
 def summarize(table, study: Study) -> list[dict]:
@@ -107,38 +107,66 @@ def _md_tables_html(md: str) -> str:
     return "".join(out)
 
 
+NO_DATA = "no successful runs"
+"""What a box plot shows for a controller (or a whole panel) without a value to plot."""
+
+
 def boxplots(table, study: Study) -> dict[str, bytes]:
-    """One PNG per window: box plots of J1-J6 per controller."""
-    import io
+    """``box_WINDOW.png``: the PNG of each figure of :func:`boxplot_figures`."""
+    from .plotting import figure_png
+
+    return {f"box_{w}.png": figure_png(fig) for w, fig in boxplot_figures(table, study).items()}
+
+
+def boxplot_figures(table, study: Study) -> dict:
+    """One figure per window: box plots of J1-J6, a box per controller over its successful
+    runs with a finite index; a controller without one says :data:`NO_DATA` in its place (a
+    panel without any, in the middle), and a label ``(n of N)`` counts the runs in a box when
+    some failed."""
+    from matplotlib.transforms import blended_transform_factory
 
     from .plotting import new_figure
 
     cols = table.to_pydict()
     ctrl = np.array(cols["controller"])
     ok = np.array(cols["status"]) == STATUS_OK
+    names = list(study.controllers)
+    where = range(1, len(names) + 1)
     out = {}
     for w in study.windows():
         fig, axes = new_figure(2, 3, figsize=(11, 6.5))
+        counted = False
         for ax, j in zip(axes.ravel(), INDEX_NAMES, strict=True):
-            data, labels = [], []
-            for c in study.controllers:
-                x = np.array(cols[f"{w}.{j}"], dtype=float)[(ctrl == c) & ok]
-                x = x[np.isfinite(x)]
-                if x.size:
-                    data.append(x)
-                    labels.append(c)
-            if data:
-                ax.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
-                ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30, ha="right",
-                              fontsize=8)  # fmt: skip
+            col = np.array(cols[f"{w}.{j}"], dtype=float)
+            data = {}
+            for c in names:
+                x = col[(ctrl == c) & ok]
+                data[c] = x[np.isfinite(x)]
+            labels = [c if data[c].size == study.runs else f"{c} ({data[c].size} of "
+                      f"{study.runs})" for c in names]  # fmt: skip
+            counted |= any(data[c].size != study.runs for c in names)
+            have = [(p, data[c]) for p, c in zip(where, names, strict=True) if data[c].size]
+            if have:
+                ax.boxplot([x for _, x in have], positions=[p for p, _ in have], whis=(5, 95),
+                           showfliers=True, flierprops={"markersize": 2})  # fmt: skip
+                ax.grid(True, axis="y", alpha=0.3)
+                mixed = blended_transform_factory(ax.transData, ax.transAxes)
+                for p, c in zip(where, names, strict=True):
+                    if not data[c].size:
+                        ax.text(p, 0.5, NO_DATA, transform=mixed, rotation=90, ha="center",
+                                va="center", color="0.35", fontsize=8)  # fmt: skip
+            else:
+                ax.text(0.5, 0.5, NO_DATA, transform=ax.transAxes, ha="center", va="center",
+                        color="0.35", fontsize=10)  # fmt: skip
+                ax.set_yticks([])
+            ax.set_xlim(0.5, len(names) + 0.5)
+            ax.set_xticks(list(where), labels, rotation=30, ha="right", fontsize=8)
             ax.set_title(f"{j} ({_INDEX_MEANING[j]})", fontsize=9)
-            ax.grid(True, axis="y", alpha=0.3)
+        note = "; (n of N): the runs in the box" if counted else ""
         fig.suptitle(f"window {w!r}: {study.runs} vehicles per controller (boxes: quartiles, "
-                     "whiskers: 5th-95th percentile)", fontsize=10)  # fmt: skip
+                     f"whiskers: 5th-95th percentile{note})", fontsize=10)  # fmt: skip
         fig.tight_layout()
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
-        out[f"box_{w}.png"] = buf.getvalue()
+        out[w] = fig
     return out
 
 
