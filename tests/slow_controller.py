@@ -24,3 +24,17 @@ class BrokenPassive(Passive):
     @classmethod
     def from_setup(cls, setup):
         raise RuntimeError("a bug in the user's controller")
+
+
+class BusyPassive(Passive):
+    """Takes 3 s to build, holding the GIL (as a long compiled run does): a worker busy with
+    it answers nothing meanwhile (for the Ctrl-C test of the sweep)."""
+
+    name = "busy-passive"
+
+    @classmethod
+    def from_setup(cls, setup):
+        import ctypes
+
+        ctypes.PyDLL(None).usleep(3_000_000)  # PyDLL: the call keeps the GIL
+        return cls()

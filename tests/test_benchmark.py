@@ -183,3 +183,43 @@ def test_above_bound_and_ranking_by_hand():
     assert [r[0] for r in ranking] == [BOUND, "passive", "skyhook", "add"]
     assert ranking[1][1:] == pytest.approx((2.2, math.sqrt(0.08)), rel=1e-12)
     assert ranking[2][1] == pytest.approx(13.2 / 3, rel=1e-12)
+
+
+PROGRESS = ("the bound", "road ", "frequency response of ", "rendering figures")
+"""How the benchmark's progress lines on stderr begin."""
+
+
+def test_ctrl_c_is_one_line_ends_the_workers_and_keeps_the_previous_result(tmp_path, capsys):
+    """SIGINT to the whole process group (a terminal's Ctrl-C: the bound's worker processes get
+    it too) while the bound is being solved: exit 130, the progress lines and one line
+    ``semiactive: interrupted`` (no traceback, no blank line), no worker left and none waited
+    for (they ignore SIGINT: the command ends them at once, where the solve of 2 s of road
+    takes 20-40 s), and the folder of the previous run unchanged."""
+    import os
+    from pathlib import Path
+
+    from ctrl_c import Command, group_ends
+
+    out = tmp_path / "out"
+    assert main(["benchmark", "--controllers", "passive,skyhook", "--roads", "bump", "--seeds", "1",
+                 "--duration", "0.2", "--freqs", "0", "--out", str(out)]) == 0  # fmt: skip
+    capsys.readouterr()
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    here = str(Path(__file__).parent)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([here, os.environ.get("PYTHONPATH", "")])}
+    cmd = Command(["benchmark", "--controllers", "passive,optimal-preview", "--roads", "bump",
+                   "--bound-roads", "bump", "--seeds", "1", "--duration", "2", "--freqs", "0",
+                   "--out", out], env=env)  # fmt: skip
+    try:
+        # the solve (seconds) has started once the causal runs begin beside it
+        assert cmd.wait_until(lambda: any(x.startswith("road ") for x in cmd.lines)), cmd.lines
+        code, lines = cmd.ctrl_c()
+    finally:
+        cmd.kill()
+    assert code == 130, lines
+    assert all(x.startswith(PROGRESS) for x in lines[:-1]), lines
+    assert lines[-1] == "semiactive: interrupted"
+    assert group_ends(cmd.proc.pid), "a worker process outlived the command"
+    assert cmd.seconds < 10.0, "the command waited for its workers"
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert verify_result_folder(out) == []

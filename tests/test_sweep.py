@@ -549,3 +549,60 @@ def test_box_plots_say_where_there_are_no_successful_runs():
     (fig,) = boxplot_figures(_hand_table(study, failed), study).values()
     for texts, _, boxes in _panels(fig):
         assert texts == [(NO_DATA, 0.5, 0.0)] and not boxes
+
+
+# -- Ctrl-C ----------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "where",
+    [
+        # 6 s once the workers' numba cache is warm, 50 s on a machine where it is not
+        pytest.param(["--workers", "2"], marks=pytest.mark.slow, id="local-cluster"),
+        pytest.param(["--scheduler", "inline"], id="inline"),
+    ],
+)
+def test_ctrl_c_is_one_line_and_keeps_the_chunks(tmp_path, where):
+    """SIGINT to the whole process group (a terminal's Ctrl-C: the embedded cluster's workers
+    get it too) once the 4 chunks of 0.3 s are written and those of 3 s, holding the GIL, are
+    running (a worker busy when the cluster closes is where distributed logs errors): exit
+    130, the progress lines and one line saying what was kept (no traceback, no blank line),
+    every process of the group gone, and the chunks written before the signal intact."""
+    from ctrl_c import Command, group_ends
+
+    text = KILL.replace("runs = 12", "runs = 4").replace(
+        '["slow_controller:SlowPassive"]',
+        '["slow_controller:SlowPassive", "slow_controller:BusyPassive"]')  # fmt: skip
+    p = _study(tmp_path, text)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get(
+        "PYTHONPATH", "")])}  # fmt: skip
+    # the 4 chunks of 3 s take 6 s or more after the short ones while the poll looks every
+    # 20 ms; a sweep that still outpaced it (a busy machine) is tried again in a new folder
+    for attempt in range(3):
+        out = tmp_path / f"out-{attempt}"
+        chunks = out / "chunks"
+        cmd = Command(["sweep", p, "--out", out, *where], env=env)
+        try:
+            four = cmd.wait_until(lambda c=chunks: len(list(c.glob("chunk-*.parquet"))) >= 4)
+            before = {q.name: q.read_bytes() for q in chunks.glob("chunk-*.parquet")}
+            if four and len(before) < 8:
+                marker = (out / "study.json").read_bytes()
+                code, lines = cmd.ctrl_c()
+                break
+        finally:
+            cmd.kill()
+        assert cmd.proc.returncode in (0, -signal.SIGKILL), cmd.lines
+    else:
+        pytest.fail("three sweeps wrote every chunk before the poll saw four")
+    kept = sorted(chunks.iterdir())
+    assert code == 130, lines
+    assert all(x.startswith("sweep: ") for x in lines[:-1]), lines
+    assert lines[-1] == (f"semiactive: interrupted; {len(kept)} of 8 chunks are kept in "
+                         f"{chunks}; run again with --resume to finish the sweep")  # fmt: skip
+    assert group_ends(cmd.proc.pid), "a worker process outlived the command"
+    assert 4 <= len(before) <= len(kept), (sorted(before), kept, lines)
+    assert all(q.name.startswith("chunk-") and q.suffix == ".parquet" for q in kept)  # no partial
+    assert all(before[n] == (chunks / n).read_bytes() for n in before)
+    assert all(pq.read_table(q).column("status").to_pylist() == ["ok"] for q in kept)
+    assert (out / "study.json").read_bytes() == marker
+    if len(kept) < 8:  # (the last ones may have come in between the look and the signal)
+        assert sorted(q.name for q in out.iterdir()) == ["chunks", "study.json"]
+    assert sorted(q.name for q in out.iterdir()) == ["chunks", "study.json"]

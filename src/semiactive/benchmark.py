@@ -333,21 +333,26 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
     car, damper = QuarterCar(), default_damper()
     res = BenchmarkResults(cfg)
     # the bound's solves go to worker processes first, while the rest runs here
-    pool, futures = None, {}
-    if BOUND in cfg.controllers and cfg.bound_roads:
-        from .optimal import require_casadi
+    pool, futures, finished = None, {}, False
+    try:  # the pool is made inside: a Ctrl-C as its workers start ends them too
+        if BOUND in cfg.controllers and cfg.bound_roads:
+            from .interrupts import ignore_sigint, sigint_blocked
+            from .optimal import require_casadi
 
-        require_casadi()
-        # fork where there is one (a script without a __main__ guard works), spawn elsewhere
-        methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-        pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx)
-        for spec in cfg.bound_roads:
-            for seed in cfg.seeds_of(spec):
-                futures[pool.submit(_bound_task, spec, seed, cfg.duration)] = (spec, seed)
-        say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads)} in "
-            f"{cfg.workers} worker process(es)")  # fmt: skip
-    try:
+            require_casadi()
+            # fork where there is one (a script without a __main__ guard works), spawn elsewhere
+            methods = multiprocessing.get_all_start_methods()
+            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            # the workers leave Ctrl-C to this process, which ends them (below); they start at
+            # the first submit
+            with sigint_blocked(spawn=ctx.get_start_method() != "fork"):
+                pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx,
+                                              initializer=ignore_sigint)  # fmt: skip
+                for spec in cfg.bound_roads:
+                    for seed in cfg.seeds_of(spec):
+                        futures[pool.submit(_bound_task, spec, seed, cfg.duration)] = (spec, seed)
+            say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads)} in "
+                f"{cfg.workers} worker process(es)")  # fmt: skip
         built: dict[str, object] = {}
 
         for name in cfg.causal:  # bad names and vehicles are found before any run
@@ -463,11 +468,26 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
                 res.runs[BOUND][spec].append(row)
             say(f"the bound on {spec}, seed {seed}: {sol['cost']:.4g} m/s^2 in "
                 f"{sol['seconds']:.0f} s")  # fmt: skip
+        finished = True
     finally:
         if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
+            if not finished:  # interrupted or failed: solves may still be running
+                _end_workers(pool)
+            pool.shutdown(wait=not finished, cancel_futures=True)
     res.seconds = time.perf_counter() - start
     return res
+
+
+def _end_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes (SIGTERM) in the middle of their solves: they
+    ignore SIGINT, and a solve may last a minute. (``terminate_workers`` from Python 3.14 on;
+    before, the pool's own table of its processes.)"""
+    stop = getattr(pool, "terminate_workers", None)
+    if stop is not None:
+        stop()
+        return
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
 
 
 def undefined_reason(place: str) -> str | None:

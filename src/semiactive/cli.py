@@ -141,7 +141,18 @@ def _show_version(ctx, _param, value) -> None:
         ctx.exit()
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Commands(click.Group):
+    """The commands: Ctrl-C in one becomes click's ``Abort`` here, so that click's main
+    passes it on to :func:`main` (one line) without its blank line first."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise click.exceptions.Abort() from None
+
+
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--version", is_flag=True, expose_value=False, is_eager=True,
               callback=_show_version, help="Show the version and exit.")  # fmt: skip
 def cli() -> None:
@@ -814,7 +825,7 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
     vehicles; one row per run in results.parquet, the summary, box plots and report.html."""
     import os
 
-    from .sweep import Study, check_scheduler, run_sweep
+    from .sweep import Study, check_scheduler, interrupted_sweep, run_sweep
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
@@ -831,6 +842,8 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
     try:
         rep = run_sweep(study, out_dir, scheduler=scheduler, workers=workers, resume=resume,
                         progress=bar)  # fmt: skip
+    except KeyboardInterrupt:
+        raise click.exceptions.Abort(interrupted_sweep(study, out_dir)) from None
     finally:
         bar.close()
     if rep.failed:
@@ -857,8 +870,9 @@ def main(argv: list[str] | None = None) -> int:
         rv = cli.main(args=argv, prog_name="semiactive", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except click.exceptions.Abort:
-        _echo("semiactive: interrupted")
+    except click.exceptions.Abort as exc:  # a new line first ends a terminal's "^C"
+        lead = "\n" if getattr(sys.stderr, "isatty", lambda: False)() else ""
+        _echo(f"{lead}semiactive: interrupted" + (f"; {exc}" if str(exc) else ""))
         return EXIT_INTERRUPTED
     except KeyboardInterrupt:
         _echo("semiactive: interrupted (nothing was replaced)")

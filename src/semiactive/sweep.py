@@ -42,11 +42,16 @@ diverged run) is a row with its status and reason. When every chunk is in, the s
 per controller and index; the probability of beating passive), box plots and ``report.html``
 (even when every run failed: the failures are the result); :class:`SweepReport` counts the
 failed runs per controller and status.
+
+The embedded cluster's worker processes do not take a terminal's Ctrl-C (SIGINT stays blocked
+in them): this process gets it and shuts the cluster down, quietly; the chunks written stay.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import math
 import os
 import tempfile
@@ -70,6 +75,7 @@ __all__ = [
     "Study",
     "SweepReport",
     "count_failures",
+    "interrupted_sweep",
     "run_chunk",
     "run_sweep",
     "load_table",
@@ -586,19 +592,47 @@ def _worker_plugin():
     return SemiactiveWorker()
 
 
-def _client(scheduler: str | None, workers: int):
-    """A Dask client: an embedded LocalCluster (``scheduler=None``) or an existing one."""
+@contextlib.contextmanager
+def _dask(scheduler: str | None, workers: int):
+    """A Dask client: on an embedded LocalCluster (``scheduler=None``) or an existing cluster;
+    closed on the way out, whatever the way (an interrupt included), without the log lines
+    distributed writes about the tasks and workers it drops. The LocalCluster's event loop,
+    nannies and worker processes are started with SIGINT blocked
+    (:func:`~semiactive.interrupts.sigint_blocked`): a terminal's Ctrl-C reaches only this
+    process, which closes them (a worker in the middle of a chunk is given 4 s, then killed:
+    killing it at once makes the scheduler's broadcasts fail with log lines and tracebacks
+    that no logger setting here catches)."""
     _need("distributed")
     from distributed import Client, LocalCluster
 
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=40)  # fmt: skip
-        return Client(cluster), cluster
+    from .interrupts import sigint_blocked
+
+    client = cluster = None
     try:
-        return Client(scheduler, timeout=10), None
-    except OSError as exc:
-        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        if scheduler is None:
+            with sigint_blocked():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0",
+                                       silence_logs=logging.CRITICAL)  # fmt: skip
+                client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=10)
+            except OSError as exc:
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        yield client
+    finally:
+        log = logging.getLogger("distributed")
+        level = log.level
+        log.setLevel(logging.CRITICAL + 1)
+        try:
+            with sigint_blocked():  # a second Ctrl-C does not cut the shutdown short
+                if client is not None:
+                    client.close()
+                if cluster is not None:
+                    cluster.close()
+        finally:
+            log.setLevel(level)
 
 
 def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
@@ -654,8 +688,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
             if progress:
                 progress(done, total, resumed)
     elif pending:
-        client, cluster = _client(scheduler, workers or os.cpu_count() or 1)
-        try:
+        with _dask(scheduler, workers or os.cpu_count() or 1) as client:
             from distributed import as_completed
 
             _prepare(study, out, resume, create=True)  # the folder once the cluster answers
@@ -675,10 +708,6 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
                     failed[i] = f"the task was {fut.status}"
                 if progress:
                     progress(done, total, resumed)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     else:
         _prepare(study, out, resume, create=True)
     rep = SweepReport(len(tasks), len(done_before), failed, 0.0, [])
@@ -687,6 +716,17 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         rep.runs = total
     rep.seconds = time.perf_counter() - t0
     return rep
+
+
+def interrupted_sweep(study: Study, out: str | Path) -> str:
+    """What an interrupted sweep left in ``out``, in one line: the chunks kept and how to go
+    on, or that nothing was written."""
+    out = Path(out)
+    if not (out / STUDY_FILE).is_file():
+        return "nothing was written"
+    n = sum(1 for i in range(len(study.chunks())) if _chunk_path(out, i).is_file())
+    return (f"{n} of {len(study.chunks())} chunks are kept in {out / CHUNK_DIR}; run again "
+            "with --resume to finish the sweep")  # fmt: skip
 
 
 # -- the table and the final files ---------------------------------------------------------
