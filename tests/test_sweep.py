@@ -60,22 +60,39 @@ def inline_small(tmp_path_factory):
     return study, d / "out"
 
 
+NEEDED = {"controllers": "['passive']", "road": "'bump'", "duration": "0.5", "runs": "3"}
+
+
+def _sweep_table(**keys):
+    """A [sweep] table with every key a study needs, ``keys`` (TOML literals) changed or added
+    (None: left out)."""
+    table = {**NEEDED, **keys}
+    return "[sweep]\n" + "".join(f"{k} = {v}\n" for k, v in table.items() if v is not None)
+
+
 @pytest.mark.parametrize(
     ("text", "key"),
     [
-        ("[sweep]\nrunz = 5\n", "runz"),
-        ("[sweep]\nruns = 0\n", "runs"),
-        ("[sweep]\ndt = -1.0\n", "dt"),
-        ("[sweep]\ncontrollers = ['passive', 'nope']\n", "controllers"),
-        ("[sweep]\nroad = 'moon'\n", "road"),
-        ("[vary]\nmass = { uniform = [1.0, 2.0] }\n", "mass"),
-        ("[vary]\nm2 = { gamma = [1.0, 2.0] }\n", "gamma"),
-        ("[vary]\nm2 = { uniform = [450.0, 250.0] }\n", "m2"),
-        ("[vary]\nm2 = { normal = [300.0, -1.0] }\n", "m2"),
-        ("[vary]\nm2 = { uniform = [1.0] }\n", "m2"),
-        ("[vary]\nm2 = 300.0\n", "m2"),
-        ("[study]\nx = 1\n", "study"),
+        (_sweep_table(runz="5"), "runz"),
+        (_sweep_table(runs="0"), "runs"),
+        (_sweep_table(dt="-1.0"), "dt"),
+        (_sweep_table(controllers="['passive', 'nope']"), "controllers"),
+        (_sweep_table(road="'moon'"), "road"),
+        (_sweep_table() + "[vary]\nmass = { uniform = [1.0, 2.0] }\n", "mass"),
+        (_sweep_table() + "[vary]\nm2 = { gamma = [1.0, 2.0] }\n", "gamma"),
+        (_sweep_table() + "[vary]\nm2 = { uniform = [450.0, 250.0] }\n", "m2"),
+        (_sweep_table() + "[vary]\nm2 = { normal = [300.0, -1.0] }\n", "m2"),
+        (_sweep_table() + "[vary]\nm2 = { uniform = [1.0] }\n", "m2"),
+        (_sweep_table() + "[vary]\nm2 = 300.0\n", "m2"),
+        (_sweep_table() + "[study]\nx = 1\n", "study"),
         ("not = toml = at all\n", "study.toml"),
+        # a study names what it runs: nothing is taken from defaults
+        ("", "no [sweep] table"),
+        ("[vary]\nm2 = { uniform = [250.0, 450.0] }\n", "no [sweep] table"),
+        ("[sweep]\n", "[sweep] is missing controllers, road, duration, runs"),
+        (_sweep_table(runs=None), "[sweep] is missing runs (a study needs"),
+        (_sweep_table(controllers=None, duration=None), "is missing controllers, duration ("),
+        ("sweep = 3\n", "[sweep] must be a table"),
     ],
 )
 def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, key):
@@ -83,8 +100,19 @@ def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, key):
     assert main(["sweep", str(p), "--out", str(tmp_path / "out"), "--scheduler", "inline"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert key in err
+    assert err.startswith("semiactive: error: ") and key in err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_needed_keys_make_a_study():
+    """The four needed keys alone: a study, the other keys at their documented defaults."""
+    import tomllib
+
+    study = Study.from_dict(tomllib.loads(_sweep_table()))
+    assert (study.controllers, study.road, study.duration, study.runs) == (("passive",), "bump",
+                                                                           0.5, 3)  # fmt: skip
+    rest = (study.dt, study.seed, study.road_seeds, study.chunk, study.voltage, study.vary)
+    assert rest == (1e-4, 0, 1, 64, 2.5, {})
 
 
 @pytest.mark.slow
@@ -510,3 +538,158 @@ def test_summary_against_a_plain_twin(status, values):
         else:
             want = sum(mine[k] < j1["passive"][k] for k in both) / len(both)
             assert r["p_beats_passive"] == pytest.approx(want, rel=1e-12)
+
+
+# -- failed runs in the terminal and in the figures ---------------------------------------------
+def _stable(m1, m2, dt):
+    """Whether ``dt`` is inside the engine's stable range for this car (the engine's own
+    largest stable step, found by bisection; the sweep checks each vehicle another way)."""
+    from semiactive.engine import largest_stable_step
+
+    return largest_stable_step(QuarterCar(m1=m1, m2=m2), (default_damper(),))[0] >= dt
+
+
+def test_a_sweep_in_which_every_run_fails_exits_3_and_writes_its_folder(tmp_path, capsys):
+    """Wheels of 2-5 kg need a step below 0.7 ms: at dt = 1 ms no run can start. Exit 3, one
+    line that says so with the count per controller and reason, nothing on stdout; the folder
+    holds the table, the summary, the figure and the report all the same."""
+    vary = "[vary]\nm1 = { uniform = [2.0, 5.0] }\n"
+    text = _sweep_table(controllers="['passive', 'skyhook-onoff']", duration="0.2", runs="5",
+                        dt="1e-3", chunk="3") + vary  # fmt: skip
+    study = Study.from_toml(_study(tmp_path, text))
+    assert not any(_stable(m1, 300.0, 1e-3) for m1 in study.draws()["m1"])
+    out = tmp_path / "out"
+    assert main(["sweep", str(tmp_path / "study.toml"), "--out", str(out), "--scheduler",
+                 "inline"]) == 3  # fmt: skip
+    got = capsys.readouterr()
+    lines = [x for x in got.err.splitlines() if not x.startswith("sweep: ")]
+    assert lines == [f"semiactive: simulation failed: no run succeeded (10 of 10 runs failed: "
+                     f"passive 5 (step too large), skyhook-onoff 5 (step too large)); the table "
+                     f"and the reasons are in {out}/"]  # fmt: skip
+    assert got.out == ""
+    assert {"results.parquet", "summary.md", "box_all.png", "report.html"} <= {
+        p.name for p in out.iterdir()}  # fmt: skip
+    assert set(_table(out).column("status").to_pylist()) == {"step_too_large"}
+
+
+def test_failed_runs_are_counted_per_controller_and_reason(tmp_path, capsys):
+    """Seed 3 draws 3 negative body masses (invalid) and, among the others, 2 wheels too light
+    for dt = 1 ms (step too large), for each controller: one line with those counts, most
+    frequent first, then the usual result (exit 0)."""
+    text = _sweep_table(controllers="['passive', 'skyhook-onoff']", duration="0.2", runs="12",
+                        dt="1e-3", chunk="5", seed="3") + (
+        "[vary]\nm2 = { normal = [300.0, 200.0] }\nm1 = { uniform = [3.0, 40.0] }\n")  # fmt: skip
+    study = Study.from_toml(_study(tmp_path, text))
+    d = study.draws()
+    invalid = d["m2"] < 0.1  # QuarterCar's range of a mass starts at 0.1 kg
+    unstable = ~invalid & ~np.array([_stable(a, max(b, 0.1), 1e-3)
+                                     for a, b in zip(d["m1"], d["m2"], strict=True)])  # fmt: skip
+    assert (invalid.sum(), unstable.sum()) == (3, 2)
+    out = tmp_path / "out"
+    assert main(["sweep", str(tmp_path / "study.toml"), "--out", str(out), "--scheduler",
+                 "inline"]) == 0  # fmt: skip
+    got = capsys.readouterr()
+    lines = [x for x in got.err.splitlines() if not x.startswith("sweep: ")]
+    each = "5 (3 invalid parameters, 2 step too large)"
+    assert lines == [f"semiactive: 10 of 24 runs failed: passive {each}, skyhook-onoff {each}"]
+    assert f"wrote {out}/" in got.out
+    cols = _table(out).to_pydict()
+    want = ["invalid" if i else "step_too_large" if u else "ok"
+            for i, u in zip(invalid, unstable, strict=True)]  # fmt: skip
+    assert cols["status"] == want * 2
+
+
+def _panels(fig):
+    """Per panel (J1 .. J6): its texts as (text, x, rotation), its tick labels, and whether
+    it drew a box."""
+    out = []
+    for ax in fig.axes:
+        texts = [(t.get_text(), t.get_position()[0], t.get_rotation()) for t in ax.texts]
+        ticks = [t.get_text() for t in ax.get_xticklabels()]
+        out.append((texts, ticks, len(ax.lines) > 0))
+    return out
+
+
+def test_box_plots_say_where_there_are_no_successful_runs():
+    """passive: every run a value; skyhook: every run failed; add: succeeded, but J6 is NaN
+    (undefined) on every run. Each panel: skyhook's place (x = 2) says "no successful runs"
+    (J6 also add's, x = 3), the others are boxes; a table in which every run failed: one
+    message in the middle of each panel, no box."""
+    from semiactive.sweep_report import NO_DATA, boxplot_figures
+
+    study = _small_study()
+    rows = []
+    for ctrl in study.controllers:
+        for run in range(21):
+            vals = {f"all.J{j}": run + 1.0 for j in range(1, 7)}
+            if ctrl == "add":
+                vals["all.J6"] = np.nan
+            rows.append((ctrl, run, "diverged" if ctrl == "skyhook" else "ok", vals))
+    (fig,) = boxplot_figures(_hand_table(study, rows), study).values()
+    for j, (texts, ticks, boxes) in enumerate(_panels(fig), start=1):
+        empty = [2, 3] if j == 6 else [2]
+        assert texts == [(NO_DATA, x, 90.0) for x in empty], j
+        assert ticks == ["passive", "skyhook (0 of 21)",
+                         "add (0 of 21)" if j == 6 else "add"]  # fmt: skip
+        assert boxes
+    failed = [(c, r, "invalid", {}) for c, r, _, _ in rows]
+    (fig,) = boxplot_figures(_hand_table(study, failed), study).values()
+    for texts, _, boxes in _panels(fig):
+        assert texts == [(NO_DATA, 0.5, 0.0)] and not boxes
+
+
+# -- Ctrl-C ----------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "where",
+    [
+        # 6 s once the workers' numba cache is warm, 50 s on a machine where it is not
+        pytest.param(["--workers", "2"], marks=pytest.mark.slow, id="local-cluster"),
+        pytest.param(["--scheduler", "inline"], id="inline"),
+    ],
+)
+def test_ctrl_c_is_one_line_and_keeps_the_chunks(tmp_path, where):
+    """SIGINT to the whole process group (a terminal's Ctrl-C: the embedded cluster's workers
+    get it too) once the 4 chunks of 0.3 s are written and those of 3 s, holding the GIL, are
+    running (a worker busy when the cluster closes is where distributed logs errors): exit
+    130, the progress lines and one line saying what was kept (no traceback, no blank line),
+    every process of the group gone, and the chunks written before the signal intact."""
+    from ctrl_c import Command, group_ends
+
+    text = KILL.replace("runs = 12", "runs = 4").replace(
+        '["slow_controller:SlowPassive"]',
+        '["slow_controller:SlowPassive", "slow_controller:BusyPassive"]')  # fmt: skip
+    p = _study(tmp_path, text)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get(
+        "PYTHONPATH", "")])}  # fmt: skip
+    # the 4 chunks of 3 s take 6 s or more after the short ones while the poll looks every
+    # 20 ms; a sweep that still outpaced it (a busy machine) is tried again in a new folder
+    for attempt in range(3):
+        out = tmp_path / f"out-{attempt}"
+        chunks = out / "chunks"
+        cmd = Command(["sweep", p, "--out", out, *where], env=env)
+        try:
+            four = cmd.wait_until(lambda c=chunks: len(list(c.glob("chunk-*.parquet"))) >= 4)
+            before = {q.name: q.read_bytes() for q in chunks.glob("chunk-*.parquet")}
+            if four and len(before) < 8:
+                marker = (out / "study.json").read_bytes()
+                code, lines = cmd.ctrl_c()
+                break
+        finally:
+            cmd.kill()
+        assert cmd.proc.returncode in (0, -signal.SIGKILL), cmd.lines
+    else:
+        pytest.fail("three sweeps wrote every chunk before the poll saw four")
+    kept = sorted(chunks.iterdir())
+    assert code == 130, lines
+    assert all(x.startswith("sweep: ") for x in lines[:-1]), lines
+    assert lines[-1] == (f"semiactive: interrupted; {len(kept)} of 8 chunks are kept in "
+                         f"{chunks}; run again with --resume to finish the sweep")  # fmt: skip
+    assert group_ends(cmd.proc.pid), "a worker process outlived the command"
+    assert 4 <= len(before) <= len(kept), (sorted(before), kept, lines)
+    assert all(q.name.startswith("chunk-") and q.suffix == ".parquet" for q in kept)  # no partial
+    assert all(before[n] == (chunks / n).read_bytes() for n in before)
+    assert all(pq.read_table(q).column("status").to_pylist() == ["ok"] for q in kept)
+    assert (out / "study.json").read_bytes() == marker
+    if len(kept) < 8:  # (the last ones may have come in between the look and the signal)
+        assert sorted(q.name for q in out.iterdir()) == ["chunks", "study.json"]
+    assert sorted(q.name for q in out.iterdir()) == ["chunks", "study.json"]

@@ -191,21 +191,18 @@ def _show_version(ctx, _param, value) -> None:
         ctx.exit()
 
 
-class _Interrupted(BaseException):
-    """Ctrl-C carried past click, which would print an empty line before its ``Abort``."""
+class _Commands(click.Group):
+    """The commands: Ctrl-C in one becomes click's ``Abort`` here, so that click's main
+    passes it on to :func:`main` (one line) without its blank line first."""
 
-
-class _Group(click.Group):
-    """The command group; a Ctrl-C inside a command leaves it as :class:`_Interrupted`."""
-
-    def invoke(self, ctx):
+    def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:
-            raise _Interrupted from None
+            raise click.exceptions.Abort() from None
 
 
-@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--version", is_flag=True, expose_value=False, is_eager=True,
               callback=_show_version, help="Show the version and exit.")  # fmt: skip
 def cli() -> None:
@@ -957,7 +954,7 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
     vehicles; one row per run in results.parquet, the summary, box plots and report.html."""
     import os
 
-    from .sweep import Study, check_scheduler, run_sweep
+    from .sweep import Study, check_scheduler, interrupted_sweep, run_sweep
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
@@ -974,6 +971,8 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
     try:
         rep = run_sweep(study, out_dir, scheduler=scheduler, workers=workers, resume=resume,
                         progress=bar)  # fmt: skip
+    except KeyboardInterrupt:
+        raise click.exceptions.Abort(interrupted_sweep(study, out_dir)) from None
     finally:
         bar.close()
     if rep.failed:
@@ -982,6 +981,12 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
         _echo(f"semiactive: {len(rep.failed)} of {rep.chunks} chunks failed; the others are in "
               f"{out_dir}/chunks; run again with --resume to retry them")  # fmt: skip
         return EXIT_SIMULATION_FAILED
+    if rep.runs_ok == 0:
+        _echo(f"semiactive: simulation failed: no run succeeded ({rep.failures_line()}); the "
+              f"table and the reasons are in {out_dir}/")  # fmt: skip
+        return EXIT_SIMULATION_FAILED
+    if rep.failed_runs:
+        _echo(f"semiactive: {rep.failures_line()}")
     click.echo(f"{rep.chunks - rep.resumed} chunks in {rep.seconds:.1f} s"
                + (f" ({rep.resumed} from before)" if rep.resumed else "")
                + f"; wrote {out_dir}/: {', '.join(rep.files)}")  # fmt: skip
@@ -997,10 +1002,12 @@ def main(argv: list[str] | None = None) -> int:
     except NO_ARGS_IS_HELP as exc:  # `semiactive` alone: its help, as --help prints it
         click.echo(exc.ctx.get_help() if exc.ctx is not None else exc.format_message())
         return 0
-    except click.exceptions.Abort:
-        _echo("semiactive: interrupted")
+    except click.exceptions.Abort as exc:  # a new line first ends a terminal's "^C"
+        lead = "\n" if getattr(sys.stderr, "isatty", lambda: False)() else ""
+        _echo(f"{lead}semiactive: interrupted" + (f"; {exc}" if str(exc) else
+                                                   " (no result folder was replaced)"))  # fmt: skip
         return EXIT_INTERRUPTED
-    except (KeyboardInterrupt, _Interrupted):
+    except KeyboardInterrupt:
         _echo("semiactive: interrupted (no result folder was replaced)")
         return EXIT_INTERRUPTED
     except click.ClickException as exc:

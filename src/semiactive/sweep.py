@@ -1,7 +1,9 @@
 """Monte Carlo studies: thousands of vehicles, every controller, on Dask, resumable.
 
 A study file (TOML) names the controllers, the road and the timeline, how many vehicles to
-draw and from which distributions (any car or damper parameter ``simulate --param`` takes)::
+draw and from which distributions (any car or damper parameter ``simulate --param`` takes).
+``controllers``, ``road``, ``duration`` and ``runs`` must be given (:data:`REQUIRED_KEYS`); the
+other keys have the defaults shown::
 
     [sweep]
     controllers = ["passive", "skyhook-onoff", "hinf"]
@@ -40,12 +42,19 @@ it completes; a killed sweep loses only the chunks in flight, and ``resume=True`
 rest. A run that fails (invalid parameters, a step beyond the scheme's stable range, a
 diverged run) is a row with its status and reason. When every chunk is in, the sweep writes
 ``results.parquet`` (one row per run), ``summary.csv`` / ``summary.md`` (mean, p5, p50, p95
-per controller and index; the probability of beating passive), box plots and ``report.html``.
+per controller and index; the probability of beating passive), box plots and ``report.html``
+(even when every run failed: the failures are the result); :class:`SweepReport` counts the
+failed runs per controller and status.
+
+The embedded cluster's worker processes do not take a terminal's Ctrl-C (SIGINT stays blocked
+in them): this process gets it and shuts the cluster down, quietly; the chunks written stay.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import math
 import os
 import tempfile
@@ -64,8 +73,12 @@ __all__ = [
     "DISTRIBUTIONS",
     "check_scheduler",
     "BATCH_CONTROLLERS",
+    "REQUIRED_KEYS",
+    "STATUS_WORDS",
     "Study",
     "SweepReport",
+    "count_failures",
+    "interrupted_sweep",
     "run_chunk",
     "run_sweep",
     "load_table",
@@ -77,6 +90,8 @@ BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
 """Controllers the batch engine runs (on the quarter car, without a coil lag)."""
 _SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "road_seeds", "chunk",
                "voltage", "damper")  # fmt: skip
+REQUIRED_KEYS = ("controllers", "road", "duration", "runs")
+"""The keys of ``[sweep]`` a study file must give (the others have defaults)."""
 _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 STUDY_FILE = "study.json"
 """The normalised study, written first: it marks the folder as this study's."""
@@ -147,7 +162,10 @@ class Study:
         unknown = sorted(set(data) - {"sweep", "vary"})
         if unknown:
             raise InputError(f"{where}: unknown table [{unknown[0]}] (expected [sweep], [vary])")
-        sweep, vary = data.get("sweep", {}), data.get("vary", {})
+        needs = ", ".join(REQUIRED_KEYS)
+        if "sweep" not in data:
+            raise InputError(f"{where}: no [sweep] table (a study needs one with {needs})")
+        sweep, vary = data["sweep"], data.get("vary", {})
         for name, table in (("sweep", sweep), ("vary", vary)):
             if not isinstance(table, dict):
                 raise InputError(f"{where}: [{name}] must be a table")
@@ -155,6 +173,10 @@ class Study:
         if bad:
             raise InputError(f"{where}: [sweep] unknown key {bad[0]!r} (known: "
                              f"{', '.join(_SWEEP_KEYS)})")  # fmt: skip
+        missing = [k for k in REQUIRED_KEYS if k not in sweep]
+        if missing:
+            raise InputError(f"{where}: [sweep] is missing {', '.join(missing)} (a study "
+                             f"needs {needs})")  # fmt: skip
         kw: dict = {}
 
         def key(k: str) -> str:
@@ -514,13 +536,64 @@ def _prepare(study: Study, out: Path, resume: bool, create: bool) -> None:
 
 @dataclass
 class SweepReport:
-    """How a sweep went: chunks done now and before, chunks that failed (and why), times."""
+    """How a sweep went.
+
+    Attributes
+    ----------
+    chunks, resumed : int
+        Chunks of the study; those found done on disk (``resume``).
+    failed : dict of int -> str
+        Chunks that failed (a task, not a run) and why; the final files wait for them.
+    seconds : float
+        Wall time [s].
+    files : list of str
+        The final files written (none while a chunk is missing).
+    runs, runs_ok : int
+        Runs in the table (vehicles x controllers) and those that succeeded (0 and 0 while
+        a chunk is missing).
+    failed_runs : dict of (controller, status) -> int
+        Failed runs per controller (study order) and status (most frequent first).
+    """
 
     chunks: int
     resumed: int
     failed: dict[int, str]
     seconds: float
     files: list[str]
+    runs: int = 0
+    runs_ok: int = 0
+    failed_runs: dict[tuple[str, str], int] = field(default_factory=dict)
+
+    def failures_line(self) -> str:
+        """``"37 of 1000 runs failed: skyhook 30 (stroke bound), add 7 (5 nonfinite state, 2
+        invalid parameters)"`` (``""`` when none failed)."""
+        if not self.failed_runs:
+            return ""
+        by: dict[str, list[tuple[str, int]]] = {}
+        for (c, s), k in self.failed_runs.items():
+            by.setdefault(c, []).append((STATUS_WORDS.get(s, s.replace("_", " ")), k))
+        parts = [f"{c} {sum(k for _, k in why)} (" + (
+            why[0][0] if len(why) == 1 else ", ".join(f"{k} {w}" for w, k in why)) + ")"
+            for c, why in by.items()]  # fmt: skip
+        return f"{sum(self.failed_runs.values())} of {self.runs} runs failed: " + ", ".join(parts)
+
+
+STATUS_WORDS = {"invalid": "invalid parameters"}
+"""How a status reads in a sentence (the others: their words, ``stroke_bound`` -> ``stroke
+bound``)."""
+
+
+def count_failures(table, study: Study) -> tuple[int, dict[tuple[str, str], int]]:
+    """The successful runs of a results table and the failed ones per ``(controller,
+    status)``: controllers in study order, statuses most frequent first (then by name)."""
+    status = table.column("status").to_pylist()
+    counts: dict[tuple[str, str], int] = {}
+    for c, s in zip(table.column("controller").to_pylist(), status, strict=True):
+        if s != STATUS_OK:
+            counts[(c, s)] = counts.get((c, s), 0) + 1
+    order = {c: i for i, c in enumerate(study.controllers)}
+    keys = sorted(counts, key=lambda k: (order.get(k[0], len(order)), -counts[k], k[1]))
+    return status.count(STATUS_OK), {k: counts[k] for k in keys}
 
 
 def _worker_plugin():
@@ -546,19 +619,47 @@ def _worker_plugin():
     return SemiactiveWorker()
 
 
-def _client(scheduler: str | None, workers: int):
-    """A Dask client: an embedded LocalCluster (``scheduler=None``) or an existing one."""
+@contextlib.contextmanager
+def _dask(scheduler: str | None, workers: int):
+    """A Dask client: on an embedded LocalCluster (``scheduler=None``) or an existing cluster;
+    closed on the way out, whatever the way (an interrupt included), without the log lines
+    distributed writes about the tasks and workers it drops. The LocalCluster's event loop,
+    nannies and worker processes are started with SIGINT blocked
+    (:func:`~semiactive.interrupts.sigint_blocked`): a terminal's Ctrl-C reaches only this
+    process, which closes them (a worker in the middle of a chunk is given 4 s, then killed:
+    killing it at once makes the scheduler's broadcasts fail with log lines and tracebacks
+    that no logger setting here catches)."""
     _need("distributed")
     from distributed import Client, LocalCluster
 
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=40)  # fmt: skip
-        return Client(cluster), cluster
+    from .interrupts import sigint_blocked
+
+    client = cluster = None
     try:
-        return Client(scheduler, timeout=10), None
-    except OSError as exc:
-        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        if scheduler is None:
+            with sigint_blocked():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0",
+                                       silence_logs=logging.CRITICAL)  # fmt: skip
+                client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=10)
+            except OSError as exc:
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        yield client
+    finally:
+        log = logging.getLogger("distributed")
+        level = log.level
+        log.setLevel(logging.CRITICAL + 1)
+        try:
+            with sigint_blocked():  # a second Ctrl-C does not cut the shutdown short
+                if client is not None:
+                    client.close()
+                if cluster is not None:
+                    cluster.close()
+        finally:
+            log.setLevel(level)
 
 
 def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
@@ -584,7 +685,8 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
     -------
     SweepReport
         ``failed`` maps chunk numbers to reasons; the final files are written only when no
-        chunk failed (``--resume`` runs the failed ones again).
+        chunk failed (``--resume`` runs the failed ones again), also when every run failed
+        (``runs_ok`` 0; ``failed_runs`` counts them).
     """
     _need("pyarrow")
     if scheduler != "inline":
@@ -613,8 +715,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
             if progress:
                 progress(done, total, resumed)
     elif pending:
-        client, cluster = _client(scheduler, workers or os.cpu_count() or 1)
-        try:
+        with _dask(scheduler, workers or os.cpu_count() or 1) as client:
             from distributed import as_completed
 
             _prepare(study, out, resume, create=True)  # the folder once the cluster answers
@@ -634,16 +735,25 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
                     failed[i] = f"the task was {fut.status}"
                 if progress:
                     progress(done, total, resumed)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     else:
         _prepare(study, out, resume, create=True)
-    files: list[str] = []
+    rep = SweepReport(len(tasks), len(done_before), failed, 0.0, [])
     if not failed:
-        files = _finish(study, out)
-    return SweepReport(len(tasks), len(done_before), failed, time.perf_counter() - t0, files)
+        rep.files, rep.runs_ok, rep.failed_runs = _finish(study, out)
+        rep.runs = total
+    rep.seconds = time.perf_counter() - t0
+    return rep
+
+
+def interrupted_sweep(study: Study, out: str | Path) -> str:
+    """What an interrupted sweep left in ``out``, in one line: the chunks kept and how to go
+    on, or that nothing was written."""
+    out = Path(out)
+    if not (out / STUDY_FILE).is_file():
+        return "nothing was written"
+    n = sum(1 for i in range(len(study.chunks())) if _chunk_path(out, i).is_file())
+    return (f"{n} of {len(study.chunks())} chunks are kept in {out / CHUNK_DIR}; run again "
+            "with --resume to finish the sweep")  # fmt: skip
 
 
 # -- the table and the final files ---------------------------------------------------------
@@ -657,8 +767,9 @@ def load_table(study: Study, out: Path):
     return pa.concat_tables(tables)
 
 
-def _finish(study: Study, out: Path) -> list[str]:
-    """results.parquet, summary.csv / .md / .json, box plots, report.html (each atomic)."""
+def _finish(study: Study, out: Path) -> tuple[list[str], int, dict[tuple[str, str], int]]:
+    """results.parquet, summary.csv / .md / .json, box plots, report.html (each atomic): the
+    files, the successful runs and the failed ones (:func:`count_failures`)."""
     import csv
     import io as _io
 
@@ -687,4 +798,5 @@ def _finish(study: Study, out: Path) -> list[str]:
         cols["controller"], cols["run"], cols["status"], cols["reason"], strict=True)
         if s != STATUS_OK]  # fmt: skip
     write_text_atomic(out / "report.html", report_html(study, md, pngs, failures[:200]))
-    return ["results.parquet", "summary.csv", "summary.json", "summary.md", *pngs, "report.html"]
+    files = ["results.parquet", "summary.csv", "summary.json", "summary.md", *pngs, "report.html"]
+    return (files, *count_failures(table, study))
