@@ -298,7 +298,10 @@ def test_a_bad_study_damper_is_one_line_naming_the_key_and_the_file(tmp_path, ca
         ('[sweep]\ndamper = "../bw.toml"\n[vary]\nsigma_0 = { uniform = [1.0, 2.0] }\n',
          ["[vary] sigma_0: unknown parameter", "c0_a"]),
     ):  # fmt: skip
-        p = _study(sub, text)
+        keys = 'road = "bump"\nduration = 0.1\nruns = 2\n'  # the keys a study needs
+        if "controllers" not in text:
+            keys += 'controllers = ["passive"]\n'
+        p = _study(sub, text.replace("[sweep]\n", "[sweep]\n" + keys))
         code = main(["sweep", str(p), "--out", str(tmp_path / "out"), "--scheduler", "inline"])
         err = capsys.readouterr().err.strip()
         assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
