@@ -91,7 +91,7 @@ BAD = [
     (["--controller", "constant", "--voltage", "6", "--param", "v_max=8"], None),  # allowed
     (["--controller", "skyhook", "--voltage", "3"], "voltage of --controller constant"),
     (["--record-dt", "0.5"], "longer than the run (0.2 s)"),
-    (["--dt", "3e-4"], "0.2 s is not a whole number of steps dt = 0.0003 s (666.7 steps)"),
+    (["--dt", "3e-4"], "0.2 s is not a whole number of steps dt = 0.0003 s (666.6666667 steps)"),
     (["--param", "m2=400", "--param", "m2=450"], "m2 is given twice (400 and 450)"),
     (["--tracks", "identical"], "--tracks is for the full car"),
     (["--vehicle", "half", "--tracks", "independent"], "the half car has one track"),
@@ -271,6 +271,34 @@ def test_time_grid_notes_a_duration_that_is_not_whole_steps():
         check_whole_steps("--duration", 0.001, 3e-4)
 
 
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["paper", "--dt", "3e-4"], "the paper's 22 s timeline is not a whole number of steps"),
+        (["benchmark", "--controllers", "passive", "--roads", "bump", "--duration", "0.12345"],
+         "(1234.5 steps): choose 0.1234 s or 0.1235 s"),
+        (["benchmark", "--controllers", "passive", "--dt", "3e-4", "--duration", "0.3"],
+         "the paper road's 22 s"),
+        (["mismatch", "--controllers", "passive", "--roads", "bump", "--duration", "0.12345"],
+         "0.12345 s is not a whole number of steps"),
+        (["mismatch", "--controllers", "passive", "--roads", "{tmp}/r.csv", "--duration", "0.5"],
+         "exceeds the road file r.csv, which ends at 0.2 s"),
+        (["simulate", "--duration", "0.1", "--dt", "0.2"], "(0.5 steps): choose 0.2 s, or"),
+        (["simulate", "--controller", "constant", "--param", "v_max=2"],
+         "the default --voltage 2.5 V exceeds the damper's v_max = 2 V"),
+    ],
+)  # fmt: skip
+def test_other_commands_refuse_what_they_would_change(tmp_path, capsys, args, needle):
+    """A duration that is not whole steps, a road file too short: refused by every command (a
+    22 s timeline at dt = 3e-4 once ended in a KeyError traceback)."""
+    (tmp_path / "r.csv").write_text("t,d\n0,0\n0.2,0.01\n")
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    code, _, err = run(capsys, *args, "--out", str(tmp_path / "o"))
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and needle in lines[0], err
+    assert not (tmp_path / "o").exists()
+
+
 def test_semiactive_alone_prints_its_help(capsys):
     code, out, err = run(capsys)
     assert code == 0 and err == ""
@@ -291,6 +319,20 @@ def test_a_result_is_never_written_inside_another(tmp_path, capsys):
     assert code == 2 and f"is inside the result folder {outer}" in err
     assert len(err.strip().splitlines()) == 1 and verify_result_folder(outer) == []
     assert not (outer / "inner").exists()
+    rig = Path(__file__).parent / "data" / "25mm0x25Hz1A.txt"
+    code, _, err = run(capsys, "identify", str(rig), "--out",
+                       str(outer / "p.toml"))  # fmt: skip
+    assert code == 2 and "is inside the result folder" in err and not (outer / "p.toml").exists()
+    study = tmp_path / "s.toml"
+    study.write_text('[sweep]\ncontrollers = ["passive"]\nroad = "bump"\nduration = 0.1\n'
+                     "runs = 1\n")  # fmt: skip
+    code, _, err = run(capsys, "sweep", str(study), "--out", str(outer / "sw"), "--scheduler",
+                       "inline")  # fmt: skip
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "inside the result" in err
+    assert run(capsys, "sweep", str(study), "--out", str(tmp_path / "sw"), "--scheduler",
+               "inline")[0] == 0  # fmt: skip
+    code, _, err = run(capsys, *args, "--out", str(tmp_path / "sw" / "inner"))
+    assert code == 2 and f"inside the result folder {tmp_path / 'sw'}" in err
     shutil.copytree(outer, tmp_path / "copy")
     shutil.move(tmp_path / "copy", outer / "nested")  # as an earlier version allowed
     assert verify_result_folder(outer) == [

@@ -18,8 +18,8 @@ from semiactive.optimal import VoltageSchedule, bound_cost, optimal_preview, wk_
 from semiactive.registry import CONTROLLERS
 from semiactive.roads import make_road
 
-# the module fixture runs once: every test of this module on one xdist worker
-pytestmark = pytest.mark.xdist_group("optimal")
+# the module fixture runs once: the tests that use it on one xdist worker
+ONE_WORKER = pytest.mark.xdist_group("optimal")
 
 pytest.importorskip("casadi")
 
@@ -53,6 +53,7 @@ def test_wk_state_space_is_the_analog_weighting():
 
 
 @pytest.mark.slow
+@ONE_WORKER
 def test_bound_below_every_causal_controller(bound):
     road = make_road(ROAD, seed=SEED)
     names = ["passive", *CONTROLLERS.names(tag="benchmark"), "hinf"]
@@ -66,6 +67,7 @@ def test_bound_below_every_causal_controller(bound):
 
 
 @pytest.mark.slow
+@ONE_WORKER
 def test_bound_replayed_in_the_engine_reproduces_its_cost(bound):
     res = simulate(make_road(ROAD, seed=SEED), bound.controller(), duration=T)
     assert bound_cost(res) == pytest.approx(bound.cost, rel=0.02)
@@ -77,6 +79,7 @@ def test_bound_replayed_in_the_engine_reproduces_its_cost(bound):
 
 
 @pytest.mark.slow
+@ONE_WORKER
 def test_refining_the_discretization_changes_the_cost_by_under_1_percent(bound):
     fine = optimal_preview(make_road(ROAD, seed=SEED), T, interval=1e-3, substeps=2)
     assert fine.cost == pytest.approx(bound.cost, rel=0.01)
@@ -84,6 +87,7 @@ def test_refining_the_discretization_changes_the_cost_by_under_1_percent(bound):
 
 
 @pytest.mark.slow
+@ONE_WORKER
 def test_weighted_variant_trades_comfort_for_road_holding(bound):
     """The comfort / road-holding weighted variant (rho > 0): its own cost is reproduced by the
     replay, its tyre load is lower than the comfort bound's and its a_w not lower."""

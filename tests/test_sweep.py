@@ -93,6 +93,9 @@ def _sweep_table(**keys):
         (_sweep_table(runs=None), "[sweep] is missing runs (a study needs"),
         (_sweep_table(controllers=None, duration=None), "is missing controllers, duration ("),
         ("sweep = 3\n", "[sweep] must be a table"),
+        # nothing silently changed
+        (_sweep_table(duration="0.12345"), "0.12345 s is not a whole number of steps"),
+        (_sweep_table(controllers="['constant']", voltage="100.0"), "outside 0..v_max = 5 V"),
     ],
 )
 def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, key):

@@ -167,6 +167,12 @@ class BenchmarkConfig:
             from .optimal import DEFAULT_INTERVAL, check_replay_step
 
             check_replay_step(DEFAULT_INTERVAL, self.dt)
+        from .roads import PAPER_DURATION
+        from .timegrid import check_whole_steps
+
+        check_whole_steps("--duration", self.duration, self.dt)
+        if "paper" in self.roads:
+            check_whole_steps("the paper road's", PAPER_DURATION, self.dt)
 
     @property
     def causal(self) -> tuple[str, ...]:

@@ -292,6 +292,7 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     if tracks is not None and vehicle_name != "full":
         raise InputError(f"--tracks is for the full car (left and right tracks); the "
                          f"{vehicle_name} car has one track")  # fmt: skip
+    voltage_given = voltage is not None
     voltage = 2.5 if voltage is None else voltage
     tracks = "independent" if tracks is None else tracks
     _check_format(fmt)
@@ -323,17 +324,19 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
 
     check_damper_for(damper, (controller,), f"--damper {damper_file}" if damper_file else "damper")
     if voltage > damper.v_max:
-        raise InputError(f"--voltage {voltage:g} V exceeds the damper's v_max = "
+        given = "--voltage" if voltage_given else "the default --voltage"
+        raise InputError(f"{given} {voltage:g} V exceeds the damper's v_max = "
                          f"{damper.v_max:g} V")  # fmt: skip
+    CONTROLLERS.check_vehicle(controller, car)  # (before the bound says how long it takes)
     from .io import ResultFolder
     from .registry import ControllerSetup
 
     options = {"voltage": voltage, "road": road, "duration": duration}
     bound_bar = None
     if controller == BOUND:
-        from .optimal import SECONDS_PER_ROAD_SECOND
+        from .optimal import SECONDS_PER_ROAD_SECOND, bound_horizon
 
-        guess = SECONDS_PER_ROAD_SECOND * duration
+        guess = SECONDS_PER_ROAD_SECOND * bound_horizon(duration)
         _echo(f"computing the bound optimal-preview on {road.name} for {duration:g} s "
               f"({duration_from}) by IPOPT: typically {_minutes(guess)}, up to several times "
               "that on rough roads ...")  # fmt: skip
@@ -361,7 +364,10 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
         metrics["stages"] = stages
     config = res.config()
     config["seed"] = seed
-    config["tracks"] = tracks
+    if vehicle_name == "full":
+        config["tracks"] = tracks
+    if voltage_given and ":" in controller:  # a class of the user's: what it was given
+        config["options"] = {"voltage": voltage}
     config["damper"] = damper_record(damper, damper_file)
     png = None
     if plot:  # everything is computed before anything is written
@@ -554,7 +560,8 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_fi
     took = time.perf_counter() - t_start
     click.echo(f"wrote {folder.path}/: benchmark.json, ranking.md, report.html, "
                + ", ".join(figs) + f", manifest.json in {took:.0f} s")  # fmt: skip
-    failed = [f"{c} on {r}" for c, by in results.failures.items() for r in by]
+    failed = [f"{c} on {r} ({len(why)}x, e.g. {why[0]})" for c, by in results.failures.items()
+              for r, why in by.items() if why]  # fmt: skip
     if failed:
         _echo("semiactive: simulation failed: " + "; ".join(failed) + " (see benchmark.json)")
         return EXIT_SIMULATION_FAILED
@@ -684,9 +691,12 @@ def _check_out_file(path: str, option: str) -> None:
     import os
     import tempfile
 
+    from .io import check_not_inside_result
+
     p = Path(path)
     if p.is_dir():
         raise InputError(f"{option} {p}: is a directory; a file is expected")
+    check_not_inside_result(p, option)
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(f"{option} {p}: the folder {parent} does not exist")
@@ -954,7 +964,7 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
     vehicles; one row per run in results.parquet, the summary, box plots and report.html."""
     import os
 
-    from .sweep import Study, check_scheduler, interrupted_sweep, run_sweep
+    from .sweep import Study, check_scheduler, check_sweep_folder, interrupted_sweep, run_sweep
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
@@ -962,6 +972,7 @@ def sweep(study_file, out_dir, scheduler, workers, resume) -> int:
         scheduler = None
     check_scheduler(scheduler)
     study = Study.from_toml(study_file)
+    check_sweep_folder(study, out_dir, resume)  # before the plan is printed
     where = "in this process" if scheduler == "inline" else (
         f"on {scheduler}" if scheduler else
         f"on a local Dask cluster of {workers or os.cpu_count()} workers")  # fmt: skip

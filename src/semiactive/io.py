@@ -31,7 +31,9 @@ __all__ = [
     "MANIFEST",
     "ResultFolder",
     "atomic_path",
+    "check_not_inside_result",
     "check_output_dir",
+    "result_folder_holding",
     "verify_result_folder",
     "dumps_toml",
     "read_text",
@@ -44,6 +46,9 @@ __all__ = [
 
 MANIFEST = "manifest.json"
 """The file that marks a folder as a semiactive result and lists what it holds."""
+STUDY = "study.json"
+"""The file that marks a folder as a semiactive sweep (:mod:`semiactive.sweep`): a result
+folder too, written chunk by chunk, so nothing is written inside it either."""
 JUNK = frozenset({".DS_Store", "Thumbs.db", "desktop.ini"})
 """Files a file browser may add to any folder: replaced with a result folder, never a reason
 to refuse one."""
@@ -186,6 +191,24 @@ def _read_manifest(path: Path) -> dict | None:
     return None
 
 
+def result_folder_holding(path: str | Path) -> Path | None:
+    """The semiactive result folder (with a :data:`MANIFEST`) or sweep folder (with a
+    :data:`STUDY`) that ``path`` lies inside, or None."""
+    for outer in Path(path).resolve().parents:
+        if _read_manifest(outer) is not None or (outer / STUDY).is_file():
+            return outer
+    return None
+
+
+def check_not_inside_result(path: str | Path, option: str = "--out") -> None:
+    """:class:`InputError` if ``path`` lies inside a result or sweep folder (it would hold a file
+    its manifest does not list, and could no longer be replaced whole)."""
+    outer = result_folder_holding(path)
+    if outer is not None:
+        raise InputError(f"{option} {path}: is inside the result folder {outer}, which is "
+                         "replaced whole; choose a place outside it")  # fmt: skip
+
+
 def check_output_dir(path: str | Path, option: str = "--out",
                      legacy: frozenset[str] = frozenset()) -> Path:  # fmt: skip
     """Check, before any work, that ``path`` can become a result folder: it does not exist, or
@@ -204,10 +227,7 @@ def check_output_dir(path: str | Path, option: str = "--out",
         raise InputError(f"{option} {path}: is a symbolic link; give the folder itself")
     if path.exists() and not path.is_dir():
         raise InputError(f"{option} {path}: is a file; a directory is expected")
-    for outer in path.resolve().parents:
-        if _read_manifest(outer) is not None:
-            raise InputError(f"{option} {path}: is inside the result folder {outer}, which is "
-                             "replaced whole; choose a folder outside it")  # fmt: skip
+    check_not_inside_result(path, option)
     if path.is_dir():
         entries = {p.name for p in path.iterdir()} - JUNK
         if entries:
@@ -220,6 +240,10 @@ def check_output_dir(path: str | Path, option: str = "--out",
             nested = {n for n in entries - listed if _read_manifest(path / n) is not None}
             others = sorted(entries - listed - nested)  # (nested: written before they were
             # refused; a semiactive result, replaced with the folder)
+            if not listed and not others:
+                raise InputError(f"{option} {path}: holds result folders ("
+                                 f"{', '.join(sorted(nested)[:3])}) but is not one itself; "
+                                 "choose a new folder")  # fmt: skip
             if not listed or others:
                 shown = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
                 raise InputError(f"{option} {path}: the folder holds files semiactive did not "

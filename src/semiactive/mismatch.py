@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 
 from .dampers import DamperModel, check_damper_for, damper_record, default_damper, load_damper
 from .engine import SimulationError, simulate
-from .errors import check_nonnegative, check_seed
+from .errors import InputError, check_nonnegative, check_seed
 from .metrics import standard_indices_by_window
 from .registry import CONTROLLERS, ControllerSetup
 from .roads import PaperRoad, make_road
@@ -110,9 +110,18 @@ class MismatchConfig:
         for name in self.controllers:
             CONTROLLERS.validate(name)
         check_damper_for(self.damper, self.controllers, self.damper_file or "damper")
+        from .roads import PAPER_DURATION
+        from .timegrid import check_whole_steps
+
+        check_whole_steps("--duration", self.duration, self.dt)
         for spec in self.roads:
-            if spec != "paper":
-                make_road(spec)
+            if spec == "paper":
+                check_whole_steps("the paper road's", PAPER_DURATION, self.dt)
+                continue
+            road = make_road(spec)
+            if self.duration > getattr(road, "t_end", math.inf) + 1e-12:
+                raise InputError(f"--duration {self.duration:g} s exceeds the road file "
+                                 f"{road.name}, which ends at {road.t_end:g} s")  # fmt: skip
 
 
 @dataclass

@@ -71,6 +71,7 @@ __all__ = [
     "BoundResult",
     "VoltageSchedule",
     "bound_cost",
+    "bound_horizon",
     "check_replay_step",
     "optimal_preview",
     "optimal_preview_controller",
@@ -480,6 +481,14 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     cost = math.sqrt(float(np.sum(np.asarray(J))) / (n_total * interval))
     return BoundResult(v_all, interval, cost, wk, rho, time.perf_counter() - start, iters,
                        n_windows, tuple(statuses))  # fmt: skip
+
+
+def bound_horizon(duration: float, window: float = 2.0, preview: float = 0.5) -> float:
+    """Seconds of road the windows of :func:`optimal_preview` solve over for ``duration`` [s]
+    (each window ``window`` seconds kept plus ``preview`` seconds ahead): what its time grows
+    with (2.5 s for 2 s; 0.7 s for 0.2 s)."""
+    windows = max(1, math.ceil(duration / window - 1e-9))
+    return duration + windows * preview
 
 
 def check_replay_step(interval: float, dt: float) -> None:

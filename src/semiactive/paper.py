@@ -120,6 +120,15 @@ class PaperConfig:
         object.__setattr__(self, "heldout_seeds", seeds)
         if not isinstance(self.step_check, bool):
             raise InputError(f"step_check must be true or false, got {self.step_check!r}")
+        from .roads import PAPER_DURATION
+        from .timegrid import is_whole_steps
+
+        for step in (self.dt, self.dt / 2) if self.step_check else (self.dt,):
+            if not is_whole_steps(PAPER_DURATION, step):  # else its last stage is cut short
+                half = " (dt / 2, the step check)" if step != self.dt else ""
+                raise InputError(f"dt = {self.dt:g} s: the paper's {PAPER_DURATION:g} s timeline "
+                                 f"is not a whole number of steps of {step:g} s{half}; choose "
+                                 "a dt that divides it, e.g. 1e-4 s")  # fmt: skip
         PaperRoad(settle=self.settle)  # checks the gap
         if not self.controllers:
             raise InputError("controllers: give at least one")

@@ -202,17 +202,25 @@ class Registry:
             raise InputError(f"{self.kind}: expected 'package.module:ClassName', got {name!r}")
         self.get(name)
 
+    def check_vehicle(self, name: str, vehicle) -> None:
+        """:class:`InputError` if the registered ``name`` is designed for other vehicles than
+        ``vehicle`` (known without importing anything; a ``"module:Class"`` is not checked
+        here)."""
+        if ":" in name:
+            return
+        vehicles = self.get(name).vehicles
+        vehicle_name = getattr(vehicle, "name", "?")
+        if vehicles is not None and vehicle_name not in vehicles:
+            cars = " or ".join(vehicles)
+            raise InputError(f"{self.kind} {name!r} is designed for the {cars} car, not the "
+                             f"{vehicle_name} car (use passive or constant)")  # fmt: skip
+
     def build(self, setup: ControllerSetup):
         """Build the controller ``setup.name`` (a registered name or ``"module:Class"``) for
         ``setup.vehicle``; every problem is an :class:`InputError` naming it."""
         name = what = setup.name
         entry = None if ":" in name else self.get(name)
-        vehicles = None if entry is None else entry.vehicles
-        vehicle_name = getattr(setup.vehicle, "name", "?")
-        if vehicles is not None and vehicle_name not in vehicles:  # known without importing
-            cars = " or ".join(vehicles)
-            raise InputError(f"{self.kind} {what!r} is designed for the {cars} car, not the "
-                             f"{vehicle_name} car (use passive or constant)")  # fmt: skip
+        self.check_vehicle(name, setup.vehicle)
         if entry is None:
             builder = _import_target(name, f"{self.kind} {name!r}")
         else:

@@ -67,11 +67,13 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, Outcome, SimulationError, check_positive, check_seed
+from .io import STUDY
 from .metrics import INDEX_NAMES
 
 __all__ = [
     "DISTRIBUTIONS",
     "check_scheduler",
+    "check_sweep_folder",
     "BATCH_CONTROLLERS",
     "REQUIRED_KEYS",
     "STATUS_WORDS",
@@ -93,7 +95,7 @@ _SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "road_se
 REQUIRED_KEYS = ("controllers", "road", "duration", "runs")
 """The keys of ``[sweep]`` a study file must give (the others have defaults)."""
 _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
-STUDY_FILE = "study.json"
+STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
 STATUS_OK = "ok"
@@ -262,13 +264,19 @@ class Study:
 
     def check(self) -> None:
         """Check the road and the timeline (before any work)."""
-        from .timegrid import time_grid
+        from .timegrid import check_whole_steps, time_grid
 
         road = self.make_road()
         if self.duration > getattr(road, "t_end", math.inf) + 1e-12:
             raise InputError(f"[sweep] duration: {self.duration} s exceeds the road file, "
                              f"which ends at {road.t_end} s")  # fmt: skip
         time_grid(self.duration, self.dt, None)
+        check_whole_steps("[sweep] duration", self.duration, self.dt)
+        v_max = self.nominal_damper().v_max
+        if "constant" in self.controllers and not 0.0 <= self.voltage <= v_max:
+            raise InputError(f"[sweep] voltage: {self.voltage:g} V of the constant controller is "
+                             f"outside 0..v_max = {v_max:g} V of the damper (a [vary] v_max "
+                             "below it is clipped in that run)")  # fmt: skip
 
     def make_road(self, realisation: int = 0):
         """The study's road (a random one: realisation ``r`` drawn from ``seed + r``)."""
@@ -493,13 +501,20 @@ def check_scheduler(scheduler: str | None) -> None:
         raise InputError(f"--scheduler {scheduler}: give tcp://HOST:PORT, 'local' or 'inline'")
 
 
+def check_sweep_folder(study: Study, out: str | Path, resume: bool = False) -> None:
+    """:class:`InputError` unless ``out`` can hold ``study`` (a new or empty folder outside any
+    result folder; or this study's when resuming): checked before any work."""
+    _prepare(study, Path(out), resume, create=False)
+
+
 def _prepare(study: Study, out: Path, resume: bool, create: bool) -> None:
     """Check that ``out`` can hold ``study`` (a new or empty folder; or this study's when
     resuming), and with ``create`` make it; never overwrite another study or files semiactive
     did not write."""
-    from .io import write_json_atomic
+    from .io import check_not_inside_result, write_json_atomic
 
     marker = out / STUDY_FILE
+    check_not_inside_result(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; a directory is expected")
     if marker.exists():

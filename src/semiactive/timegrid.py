@@ -10,7 +10,8 @@ import math
 
 from .errors import InputError, check_positive
 
-__all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "check_whole_steps", "time_grid", "whole_steps"]
+__all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "check_whole_steps", "is_whole_steps", "time_grid",
+           "whole_steps"]  # fmt: skip
 
 MAX_STEPS = 50_000_000
 """Largest number of steps of one run (e.g. 5000 s at dt = 1e-4 s)."""
@@ -27,10 +28,16 @@ def _steps(duration: float, dt: float) -> tuple[int, bool]:
     return n, abs(x - n) <= 1e-9 * max(1.0, x)
 
 
+def is_whole_steps(duration: float, dt: float) -> bool:
+    """Whether ``duration`` [s] is a whole number of steps ``dt`` [s] (to 1e-9 of a step)."""
+    return _steps(duration, dt)[1]
+
+
 def whole_steps(duration: float, dt: float) -> float:
-    """``duration`` [s] down to a whole number of steps ``dt`` [s] (unchanged if it is one)."""
+    """``duration`` [s] down to a whole number of steps ``dt`` [s] (unchanged if it is one;
+    rounded to 12 significant digits, so that 1234 steps of 1e-4 s are 0.1234 s)."""
     n, exact = _steps(duration, dt)
-    return duration if exact else math.floor(duration / dt) * dt
+    return duration if exact else float(f"{math.floor(duration / dt) * dt:.12g}")
 
 
 def check_whole_steps(name: str, duration: float, dt: float) -> None:
@@ -39,9 +46,10 @@ def check_whole_steps(name: str, duration: float, dt: float) -> None:
     n, exact = _steps(duration, dt)
     if not exact:
         lo = math.floor(duration / dt)
+        near = " or ".join(f"{k * dt:.10g} s" for k in (lo, lo + 1) if k > 0)
         raise InputError(f"{name} {duration:g} s is not a whole number of steps dt = {dt:g} s "
-                         f"({duration / dt:.4g} steps): choose {lo * dt:.10g} s or "
-                         f"{(lo + 1) * dt:.10g} s, or another dt")  # fmt: skip
+                         f"({duration / dt:.10g} steps): choose {near}, or another "
+                         "dt")  # fmt: skip
 
 
 def time_grid(duration: float, dt: float, record_dt: float | None = None,
