@@ -6,6 +6,7 @@ import contextlib
 import io
 import itertools
 
+import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
@@ -172,6 +173,7 @@ def other_command_lines(draw):
     return [command, *args]
 
 
+@pytest.mark.slow  # 20-35 s: four commands' engines compiled, 30 examples
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(argv=other_command_lines())
 @example(argv=["sweep", "empty", "--scheduler", "inline"])

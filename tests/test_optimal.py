@@ -173,6 +173,7 @@ def test_a_solve_that_stops_short_is_exit_3_one_line(tmp_path, capsys, monkeypat
     assert "window 0-0.6 s" in lines[0] and not out.exists()  # 0.1 s and the 0.5 s preview
 
 
+@pytest.mark.slow  # a benchmark's runs and a worker process
 def test_the_bound_in_a_benchmark_worker_fails_with_its_reason(tmp_path, monkeypatch):
     """The same failure in the benchmark's worker process is recorded with its reason (the
     worker is forked: it inherits the lowered limit)."""
@@ -210,6 +211,7 @@ def test_progress_of_the_bound_says_the_time_left(monkeypatch):
                      "bound: 4 of 4 s of road solved in 2 min"]  # fmt: skip
 
 
+@pytest.mark.slow  # an IPOPT solve and the replay's engine compiled
 def test_the_bound_from_simulate_states_its_duration_and_reports_progress(tmp_path, capsys):
     """simulate computes the bound for the duration asked for, says so with an expected time,
     reports each window, and replays it."""
