@@ -134,6 +134,7 @@ def test_without_casadi_the_bound_says_how_to_install_it(tmp_path, capsys, monke
     assert not out.exists()
 
 
+@pytest.mark.slow  # a whole benchmark run (14 s cold)
 def test_the_damper_file_is_the_damper_of_every_run(tmp_path, capsys):
     """--damper with the shipped Bouc-Wen file: benchmark.json records it, and the constant
     controller's row is a run made here with that damper (not with the default one)."""
