@@ -1,4 +1,4 @@
-"""The damper model zoo (issue 11): kernels against their NumPy twins, dissipation,
+"""The damper model zoo: kernels against their NumPy twins, dissipation,
 recovery of known parameters, model files, model selection by cross-validation."""
 
 import math

@@ -1,4 +1,4 @@
-"""Long runs stay in bounded memory (issue 7): the longest run the step limit allows."""
+"""Long runs stay in bounded memory: the longest run the step limit allows."""
 
 import subprocess
 import sys

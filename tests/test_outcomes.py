@@ -1,4 +1,4 @@
-"""Every way a run can fail ends with its outcome, time and a one-line message (issue 7)."""
+"""Every way a run can fail ends with its outcome, time and a one-line message."""
 
 import re
 from dataclasses import dataclass

@@ -24,7 +24,7 @@ def test_nan_parameter_rejected():
 
 
 def test_matrices_reproduce_equation_1():
-    """M x'' = -C x' - K x - H f - L d, checked against the scalar equations of system.md."""
+    """M x'' = -C x' - K x - H f - L d, checked against the paper's scalar equations (1)."""
     car = QuarterCar(m1=35.0, m2=280.0, c=250.0, k1=180e3, k2=15e3)
     M, C, K, H, L = car.matrices()
     rng = np.random.default_rng(1)

@@ -1,8 +1,8 @@
 """The paper's Lyapunov-based adaptive controller (4)-(26), and its named variants.
 
-Notation of ``shared/docs/system.md`` section 3. Desired position 0 for both masses, so the
-tracking error is ``e = xs`` (4) and the filtered error ``r = e' + alpha e`` (5). The plant
-obeys ``M r' = Y phi - H f`` (6)-(8) with the regressor
+Notation of the paper's section 3 ("Adaptive control design"). Desired position 0 for both
+masses, so the tracking error is ``e = xs`` (4) and the filtered error ``r = e' + alpha e``
+(5). The plant obeys ``M r' = Y phi - H f`` (6)-(8) with the regressor
 
     Y = [[a1 x1',  0,      x2'-x1',  d-x1,  x2-x1],
          [0,       a2 x2', x1'-x2',  0,     x1-x2]],   phi = [m1, m2, c, k1, k2]
@@ -243,8 +243,8 @@ class AdaptiveController(Controller):
     car_estimate : QuarterCar
         Initial estimate ``phi^(0)``.
     damper_estimate : ModifiedLuGre
-        Initial estimate of the damper; its ``a0`` is taken as known (system.md section 3) and
-        ``v_max`` is the clip.
+        Initial estimate of the damper; its ``a0`` is taken as known (as in the paper's section
+        3) and ``v_max`` is the clip.
     gains : AdaptiveGains
     objective : {"both", "body"}
         ``"both"``: the paper's ``r = [r1, r2]`` and least-squares (13); ``"body"``: the

@@ -374,7 +374,7 @@ class LinearDamper(DamperModel):
         return {"c_damper": self.c_damper}
 
 
-# -- the model zoo (issue 11): LuGre with an accumulator, Dahl, hyperbolic tangent ------------
+# -- the model zoo: LuGre with an accumulator, Dahl, hyperbolic tangent ------------
 def lugre_state(x_dot, dt, a0) -> np.ndarray:
     """The internal state ``z' = x' - a0 |x'| z`` (3) from ``z = 0`` for a sampled velocity
     (the exact update of :meth:`ModifiedLuGre.response`)."""

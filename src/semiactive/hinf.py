@@ -1,6 +1,6 @@
 """The paper's H-infinity baseline: the quarter-car generalized plant and its verified design.
 
-The paper's H-infinity baseline (section 4 of ``shared/docs/system.md``) needs a linear
+The paper's H-infinity baseline (its section 4, "Numerical simulations") needs a linear
 controller designed on the linear quarter car (1) with the damper force as the control input;
 the inverse damper model (34) then turns its wanted force ``f_c`` into a voltage. The paper gives
 no weights, so this module documents its own generalized plant (:func:`quarter_car_hinf_plant`)

@@ -298,7 +298,7 @@ def provenance_tables(ident: LuGreIdentifier, *, files, resistance: float) -> di
     }
 
 
-# -- every damper model (issue 11): variable projection over the nonlinear parameters ---------
+# -- every damper model: variable projection over the nonlinear parameters ---------
 def gauss_newton_errors(J: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, float, float, float]:
     """Standard errors of a least-squares fit from its Jacobian ``J`` (n x p) and residuals
     ``r``: ``s^2 (J^T J)^-1`` with ``s^2`` over the effective sample count ``n (1 - rho) / (1 +

@@ -1,6 +1,6 @@
 """The standard semi-active control laws, each a controller kernel in the one registry.
 
-Sign conventions (``shared/docs/semiactive-laws.md``): ``x1`` wheel, ``x2`` body, rod velocity
+Sign conventions (those of the quarter car (1)): ``x1`` wheel, ``x2`` body, rod velocity
 ``x' = x2' - x1'``; the damper force ``f`` acts on the body as ``-f`` and on the wheel as
 ``+f``; a semi-active damper only produces forces with ``f x' >= 0`` and its size is set by the
 voltage ``v`` in ``[0, v_max]``. Every law reads the measurements at ``t_k``

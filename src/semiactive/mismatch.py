@@ -1,4 +1,4 @@
-"""Controllers on a plant that is not their model (issue 11).
+"""Controllers on a plant that is not their model.
 
 Every controller is designed (or, for the adaptive ones, starts) on the modified LuGre model
 identified from the rig data (:func:`~semiactive.dampers.default_damper`). Here the plant is

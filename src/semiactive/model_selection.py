@@ -1,4 +1,4 @@
-"""Choosing a damper model on held-out rig data (issue 11).
+"""Choosing a damper model on held-out rig data.
 
 Every model of :data:`semiactive.dampers.DAMPER_MODELS` is fitted
 (:class:`~semiactive.identification.DamperIdentifier`) on all tests (train NRMSE, AIC, BIC) and

@@ -4,7 +4,7 @@ A thin composition: car, damper, road, controllers, engine, metrics. Every contr
 whole 22 s timeline of :class:`~semiactive.roads.PaperRoad` (random road 0-11 s, then the test
 profile (27)); the adaptive controllers adapt during 0-11 s and are then tested "using reached
 parameters". The results are J1-J6 (30)-(33) per stage (Table 3), the estimates (Figs 4-5),
-and the verdict on every claim of ``shared/docs/system.md`` section 7.
+and the verdict on every claim of the paper's sections 4 and 5 (:data:`CLAIMS`).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ HELDOUT_SEEDS = tuple(range(8, 16))
 """Road seeds never used for tuning: the targets and claims are reported on them as pass
 fractions (``results.json["heldout"]``)."""
 
-# The paper's claims (system.md section 7): (id, text, index, stage, claimed reduction % vs H-inf)
+# The paper's claims (its sections 4-5): (id, text, index, stage, claimed reduction % vs H-inf)
 CLAIMS = (
     ("J1-bump", "reduces body displacement J1 vs H-inf on the bump", "J1", "bump", 35.3),
     ("J1-sine", "reduces body displacement J1 vs H-inf on the sine", "J1", "sine", 7.1),
@@ -313,7 +313,7 @@ def claim_value_text(c: dict) -> str:
 
 
 def evaluate_claims(table, runs, estimates) -> list[dict]:
-    """Every claim of system.md section 7, for every adaptive controller: our number and
+    """Every claim of :data:`CLAIMS`, for every adaptive controller: our number and
     whether it holds (direction of the claim reproduced). Reductions are in % against
     H-infinity (:func:`~semiactive.metrics.improvement`; negative = worse)."""
     out = []
@@ -351,7 +351,7 @@ def evaluate_claims(table, runs, estimates) -> list[dict]:
     return out
 
 
-# The targets a chattering-free variant is held to (issue 10): (id, text, index, stage,
+# The targets a chattering-free variant is held to: (id, text, index, stage,
 # reference controller, factor on its value). Met when ours <= factor x reference (J4) or
 # ours < factor x reference (J1, J6); "estimates": every estimate within 5 % at 11 s.
 TARGETS = (

@@ -169,7 +169,7 @@ def claims_text(claims: list[dict]) -> str:
 
 
 def targets_markdown(targets: dict, heldout: dict | None, seed: int) -> str:
-    """The chattering-free targets (issue 10) per adaptive controller: on ``seed``, our value
+    """The chattering-free targets per adaptive controller: on ``seed``, our value
     against its limit, and the pass fraction over the held-out seeds."""
     if not targets:
         return ""

@@ -280,8 +280,8 @@ class QuarterCar(Vehicle):
         K = \\begin{bmatrix}k_1+k_2&-k_2\\\\-k_2&k_2\\end{bmatrix},\\;
         H = \\begin{bmatrix}-1\\\\1\\end{bmatrix},\\; L = \\begin{bmatrix}-k_1\\\\0\\end{bmatrix}
 
-    The paper's Table 2 is missing from our copy; the defaults are the documented realistic
-    passenger-car set of ``shared/docs/system.md`` section 1: a 300 kg quarter body on a
+    The paper's Table 2 is missing from our copy; the defaults are a realistic passenger-car
+    set (stated here, where they are chosen): a 300 kg quarter body on a
     16 kN/m spring (body mode 1.1 Hz) and a 40 kg wheel on a 190 kN/m tyre (wheel hop 11 Hz).
 
     Parameters
@@ -351,7 +351,7 @@ FULL_CAR_SOURCE = (
 )
 """Source of the half- and full-car defaults (masses, inertias, springs, tyres, geometry).
 Its passive damping (1290 / 1690 N s/m) is replaced by the MR dampers; ``c`` is the parasitic
-damping of system.md section 1 (300 N s/m per corner), its 14.6 N s/m tyre damping is
+damping of the quarter car's default (300 N s/m per corner), its 14.6 N s/m tyre damping is
 neglected as in the quarter car."""
 
 PASSENGER_CAR = {
@@ -362,7 +362,7 @@ PASSENGER_CAR = {
     "m_rear": 35.5,  # each rear wheel [kg]
     "k_front": 19960.0,  # each front spring [N/m]
     "k_rear": 17500.0,  # each rear spring [N/m]
-    "c_parasitic": 300.0,  # parasitic damping per corner [N s/m] (system.md section 1)
+    "c_parasitic": 300.0,  # parasitic damping per corner [N s/m] (as the quarter car's c)
     "k_tyre": 175500.0,  # each tyre [N/m]
     "a": 1.011,  # centre of gravity to front axle [m]
     "b": 1.803,  # centre of gravity to rear axle [m]
