@@ -167,12 +167,9 @@ class BenchmarkConfig:
             from .optimal import DEFAULT_INTERVAL, check_replay_step
 
             check_replay_step(DEFAULT_INTERVAL, self.dt)
-        from .roads import PAPER_DURATION
-        from .timegrid import check_whole_steps
+        from .timegrid import check_road_durations
 
-        check_whole_steps("--duration", self.duration, self.dt)
-        if "paper" in self.roads:
-            check_whole_steps("the paper road's", PAPER_DURATION, self.dt)
+        check_road_durations(self.roads, self.duration, self.dt)
 
     @property
     def causal(self) -> tuple[str, ...]:

@@ -179,6 +179,16 @@ def _parse_params(items: tuple[str, ...], vehicle_name: str = "quarter",
     return car, damper
 
 
+def _damper_option(damper_file: str | None) -> dict:
+    """A study configuration's ``damper`` and ``damper_file`` from ``--damper FILE`` (nothing
+    if not given: the configuration's default)."""
+    if damper_file is None:
+        return {}
+    from .dampers import damper_for
+
+    return {"damper": damper_for(damper_file, prefix="--damper"), "damper_file": damper_file}
+
+
 def _version() -> str:
     from . import __version__
 
@@ -275,7 +285,7 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     a plot and a manifest into one folder."""
     from .errors import check_nonnegative, check_positive
     from .io import check_output_dir
-    from .roads import CsvRoad, PaperRoad, make_road
+    from .roads import CsvRoad, PaperRoad, check_road_covers, make_road
     from .timegrid import check_whole_steps, whole_steps
 
     dt = check_positive("--dt", dt)
@@ -311,11 +321,7 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
                       f"{road.t_end:.10g} s)")  # fmt: skip
         else:
             duration, duration_from = 10.0, "the default"
-    if isinstance(road, CsvRoad) and duration > road.t_end + 1e-12:
-        raise InputError(
-            f"--duration {duration} s exceeds the road file {road.name}, "
-            f"which ends at {road.t_end} s"
-        )
+    check_road_covers(road, duration)
     from .timegrid import time_grid
 
     time_grid(duration, dt, record_dt)  # a bad grid is found before anything is compiled
@@ -423,11 +429,7 @@ def paper(out_dir, config_file, seed, dt, names, damper_file) -> None:
         over["controllers"] = _names("--controllers", names)
         for name in over["controllers"]:
             CONTROLLERS.validate(name)
-    if damper_file is not None:
-        from .dampers import damper_for
-
-        over["damper"] = damper_for(damper_file, prefix="--damper")
-        over["damper_file"] = damper_file
+    over.update(_damper_option(damper_file))
     if config_file:  # readable and valid TOML, found before the experiment's modules load
         from .io import read_toml
 
@@ -531,11 +533,7 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_fi
         if got is not None:
             over[key] = got
     check_output_dir(out_dir, legacy=LEGACY["benchmark"])
-    if damper_file is not None:
-        from .dampers import damper_for
-
-        over["damper"] = damper_for(damper_file, prefix="--damper")
-        over["damper_file"] = damper_file
+    over.update(_damper_option(damper_file))
     from .benchmark import BenchmarkConfig, run_benchmark, undefined_reason
 
     cfg = BenchmarkConfig(seeds=seeds, duration=duration, dt=dt, n_freqs=n_freqs, **over)
@@ -622,11 +620,7 @@ def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, no
             over[key] = got
     for name in over.get("controllers", ()):  # before the engine loads
         CONTROLLERS.validate(name)
-    if damper_file is not None:
-        from .dampers import damper_for
-
-        over["damper"] = damper_for(damper_file, prefix="--damper")
-        over["damper_file"] = damper_file
+    over.update(_damper_option(damper_file))
     from .dampers import load_damper
     from .mismatch import (
         SENSOR_NOISE,

@@ -18,10 +18,10 @@ from dataclasses import dataclass, field, replace
 
 from .dampers import DamperModel, check_damper_for, damper_record, default_damper, load_damper
 from .engine import SimulationError, simulate
-from .errors import InputError, check_nonnegative, check_seed
+from .errors import check_nonnegative, check_seed
 from .metrics import standard_indices_by_window
 from .registry import CONTROLLERS, ControllerSetup
-from .roads import PaperRoad, make_road
+from .roads import PaperRoad, check_road_covers, make_road
 from .vehicles import QuarterCar
 
 __all__ = [
@@ -110,18 +110,12 @@ class MismatchConfig:
         for name in self.controllers:
             CONTROLLERS.validate(name)
         check_damper_for(self.damper, self.controllers, self.damper_file or "damper")
-        from .roads import PAPER_DURATION
-        from .timegrid import check_whole_steps
+        from .timegrid import check_road_durations
 
-        check_whole_steps("--duration", self.duration, self.dt)
+        check_road_durations(self.roads, self.duration, self.dt)
         for spec in self.roads:
-            if spec == "paper":
-                check_whole_steps("the paper road's", PAPER_DURATION, self.dt)
-                continue
-            road = make_road(spec)
-            if self.duration > getattr(road, "t_end", math.inf) + 1e-12:
-                raise InputError(f"--duration {self.duration:g} s exceeds the road file "
-                                 f"{road.name}, which ends at {road.t_end:g} s")  # fmt: skip
+            if spec != "paper":
+                check_road_covers(make_road(spec), self.duration)
 
 
 @dataclass

@@ -93,6 +93,9 @@ SECONDS_PER_ROAD_SECOND = 15.0
 """Typical wall time [s] of the bound per second of road on one core: 8-13 s on ISO C (2.5 s
 windows, seeds 0 and 1), 17-22 s on ISO C and the paper road while other jobs shared the two
 cores of the machine it was measured on; a bump or a rough road can take several times more."""
+DEFAULT_WINDOW, DEFAULT_PREVIEW = 2.0, 0.5
+"""[s] Each receding window of the bound keeps ``DEFAULT_WINDOW`` seconds of road and looks
+``DEFAULT_PREVIEW`` seconds further ahead."""
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 """IPOPT's statuses that are a solution (any other ends the bound with ``SOLVER_FAILED``)."""
 DEFAULT_INTERVAL = 2e-3
@@ -380,7 +383,8 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
 
 def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: bool = True,
                     rho: float = 0.0, interval: float = DEFAULT_INTERVAL, substeps: int = 2,
-                    window: float = 2.0, preview: float = 0.5, tol: float = 1e-6,
+                    window: float = DEFAULT_WINDOW, preview: float = DEFAULT_PREVIEW,
+                    tol: float = 1e-6,
                     progress=None) -> BoundResult:  # fmt: skip
     """The optimal voltage history on ``road`` over ``[0, duration]`` (see the module
     docstring), from rest.
@@ -483,7 +487,8 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
                        n_windows, tuple(statuses))  # fmt: skip
 
 
-def bound_horizon(duration: float, window: float = 2.0, preview: float = 0.5) -> float:
+def bound_horizon(duration: float, window: float = DEFAULT_WINDOW,
+                  preview: float = DEFAULT_PREVIEW) -> float:  # fmt: skip
     """Seconds of road the windows of :func:`optimal_preview` solve over for ``duration`` [s]
     (each window ``window`` seconds kept plus ``preview`` seconds ahead): what its time grows
     with (2.5 s for 2 s; 0.7 s for 0.2 s)."""

@@ -870,6 +870,14 @@ class CsvRoad(Road):
         return {"road": "file", "path": self.source}
 
 
+def check_road_covers(road: Road, duration: float, name: str = "--duration") -> None:
+    """:class:`InputError` if a run of ``duration`` [s] would go past the end of a road file
+    (:class:`CsvRoad`), whose last value would then be held without a word."""
+    if isinstance(road, CsvRoad) and duration > road.t_end + 1e-12:
+        raise InputError(f"{name} {duration:g} s exceeds the road file {road.name}, which ends "
+                         f"at {road.t_end} s")  # fmt: skip
+
+
 NEGATIVE_TIMES = "a run starts at t = 0 s: shift the times so that the file starts at 0 s or later"
 """Why a road table with negative times is refused (they would never be driven)."""
 

@@ -264,12 +264,10 @@ class Study:
 
     def check(self) -> None:
         """Check the road and the timeline (before any work)."""
+        from .roads import check_road_covers
         from .timegrid import check_whole_steps, time_grid
 
-        road = self.make_road()
-        if self.duration > getattr(road, "t_end", math.inf) + 1e-12:
-            raise InputError(f"[sweep] duration: {self.duration} s exceeds the road file, "
-                             f"which ends at {road.t_end} s")  # fmt: skip
+        check_road_covers(self.make_road(), self.duration, "[sweep] duration")
         time_grid(self.duration, self.dt, None)
         check_whole_steps("[sweep] duration", self.duration, self.dt)
         v_max = self.nominal_damper().v_max

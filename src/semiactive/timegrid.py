@@ -10,8 +10,8 @@ import math
 
 from .errors import InputError, check_positive
 
-__all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "check_whole_steps", "is_whole_steps", "time_grid",
-           "whole_steps"]  # fmt: skip
+__all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "check_road_durations", "check_whole_steps",
+           "is_whole_steps", "time_grid", "whole_steps"]  # fmt: skip
 
 MAX_STEPS = 50_000_000
 """Largest number of steps of one run (e.g. 5000 s at dt = 1e-4 s)."""
@@ -50,6 +50,16 @@ def check_whole_steps(name: str, duration: float, dt: float) -> None:
         raise InputError(f"{name} {duration:g} s is not a whole number of steps dt = {dt:g} s "
                          f"({duration / dt:.10g} steps): choose {near}, or another "
                          "dt")  # fmt: skip
+
+
+def check_road_durations(roads, duration: float, dt: float) -> None:
+    """:class:`InputError` unless every road of a study runs a whole number of steps ``dt``
+    [s]: ``"paper"`` its 22 s timeline, the others ``duration`` [s] (``--duration``)."""
+    from .roads import PAPER_DURATION
+
+    check_whole_steps("--duration", duration, dt)
+    if "paper" in roads:
+        check_whole_steps("the paper road's", PAPER_DURATION, dt)
 
 
 def time_grid(duration: float, dt: float, record_dt: float | None = None,
