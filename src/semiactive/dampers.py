@@ -833,9 +833,7 @@ def with_parameters(damper: DamperModel, values: Mapping[str, float],
                          f"{', '.join(bad)} (its parameters: {', '.join(names)})")  # fmt: skip
     try:
         return replace(damper, **{k: float(v) for k, v in values.items()})
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{source}: {exc}") from None
-    except InputError as exc:
+    except (TypeError, ValueError) as exc:  # (InputError, a model's own check, included)
         raise InputError(f"{source}: {exc}") from None
 
 
