@@ -1,4 +1,4 @@
-"""Runs per second of the batch engine (``semiactive.batch``) on 1 and 2 cores, against the
+"""Runs per second of the batch engine (``semiactive.sim.batch``) on 1 and 2 cores, against the
 engine run by run (``semiactive.simulate``) and a straightforward SciPy integration.
 
 The issue-12 workload: the paper's 22 s timeline at dt = 1e-4 s, half the runs passive and half
@@ -7,7 +7,8 @@ windows.
 
     python benchmarks/bench_batch.py [--runs 10000] [--dask]
 
-``--dask`` also runs the same workload as a study (``semiactive.sweep``: chunks of 64 runs on an
+``--dask`` also runs the same workload as a study (``semiactive.studies.sweep``: chunks of 64 runs
+on an
 embedded LocalCluster of 2 single-threaded workers, each chunk written to Parquet) and prints
 its overhead against the bare batch.
 """
@@ -22,9 +23,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from semiactive import QuarterCar, default_damper, simulate
-from semiactive.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
-from semiactive.laws import SkyhookOnOff
-from semiactive.roads import PaperRoad
+from semiactive.control.laws import SkyhookOnOff
+from semiactive.models.roads import PaperRoad
+from semiactive.sim.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
 
 DT, DURATION = 1e-4, 22.0
 KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
@@ -96,7 +97,7 @@ def main() -> None:
     if args.dask:
         import tempfile
 
-        from semiactive.sweep import Study, run_sweep
+        from semiactive.studies.sweep import Study, run_sweep
 
         study = Study(controllers=("passive", "skyhook-onoff"), runs=args.runs // 2,
                       vary={"m2": ("uniform", 250.0, 450.0)})  # fmt: skip

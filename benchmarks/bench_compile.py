@@ -28,10 +28,10 @@ CASES = ("quarter/passive", "quarter/skyhook", "quarter/adaptive-composite", "ha
 WORKER = """
 import json, sys, time
 from semiactive import simulate
-from semiactive.controllers import make_controller
-from semiactive.dampers import LinearDamper
-from semiactive.roads import BumpRoad
-from semiactive.vehicles import make_vehicle
+from semiactive.control.controllers import make_controller
+from semiactive.models.dampers import LinearDamper
+from semiactive.models.roads import BumpRoad
+from semiactive.models.vehicles import make_vehicle
 simulate(BumpRoad(), duration=0.01, damper=LinearDamper(1500.0))  # numba's own warm-up
 out = {}
 for case in sys.argv[1:]:

@@ -98,8 +98,8 @@ def side_by_side(before, roads_before, duration, dt, pairs, name="passive"):
     """Median ratio (current / before) of alternating timed runs of the controller ``name``
     (built by each revision's ``make_controller``), and both best times."""
     from semiactive import simulate
-    from semiactive.controllers import make_controller
-    from semiactive.roads import PaperRoad
+    from semiactive.control.controllers import make_controller
+    from semiactive.models.roads import PaperRoad
 
     now = PaperRoad(seed=0)
     then = roads_before.PaperRoad(seed=0)
@@ -134,7 +134,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     from semiactive import Passive, QuarterCar, default_damper, simulate
-    from semiactive.roads import PaperRoad
+    from semiactive.models.roads import PaperRoad
 
     t_import = time.perf_counter() - t0
     road, car, damper = PaperRoad(seed=0), QuarterCar(), default_damper()

@@ -1,7 +1,7 @@
 """Startup and writing times of the command line, now and (``--before REV``) at a git revision
 of this repository, run alternately so that both see the same machine load.
 
-Times are wall-clock seconds of a whole ``python -m semiactive.cli ...`` process (interpreter
+Times are wall-clock seconds of a whole ``python -m semiactive.cli.main ...`` process (interpreter
 start to exit), the median of ``--repeat`` alternating runs, after one warm-up run of each
 (numba's cache filled). A revision is unpacked with ``git archive`` into a temporary folder
 and run with that folder first on ``PYTHONPATH``.
@@ -70,7 +70,7 @@ def unpack(rev: str, into: Path) -> Path:
 def wall(src: Path, args: list[str], work: Path) -> float:
     env = {**os.environ, "PYTHONPATH": str(src)}
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "semiactive.cli", *args], cwd=work, env=env,
+    proc = subprocess.run([sys.executable, "-m", "semiactive.cli.main", *args], cwd=work, env=env,
                           capture_output=True, text=True)  # fmt: skip
     dt = time.perf_counter() - t0
     if proc.returncode not in (0, 2):
@@ -104,8 +104,8 @@ def command_times(trees: dict[str, Path], repeat: int) -> dict[str, dict[str, fl
 
 def write_times() -> None:
     from semiactive import simulate
-    from semiactive.plotting import signals_png
-    from semiactive.roads import ISO8608Road
+    from semiactive.io.plotting import signals_png
+    from semiactive.models.roads import ISO8608Road
 
     res = simulate(ISO8608Road("C", seed=0), duration=61.0)
     n = res.t.size

@@ -1,8 +1,9 @@
 """How ``adaptive-smooth``'s voltage penalty ``delta`` (``AdaptiveGains.beta_layer``) was chosen.
 
 Runs passive, hinf and ``adaptive-smooth`` for each ``delta`` of a grid on the *tuning* seeds
-only (:data:`semiactive.paper.TUNING_SEEDS`) and prints, per ``delta``, the mean J4 / J1 / J6
-and how many seeds meet each target of :data:`semiactive.paper.TARGETS`, plus the chattering
+only (:data:`semiactive.studies.paper.TUNING_SEEDS`) and prints, per ``delta``, the mean J4 / J1 /
+J6
+and how many seeds meet each target of :data:`semiactive.studies.paper.TARGETS`, plus the chattering
 measure (voltage total variation per second on the bump). The held-out seeds are not touched
 here; ``semiactive paper`` reports them.
 
@@ -20,7 +21,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from semiactive.paper import TARGETS, TUNING_SEEDS, PaperConfig, evaluate_targets, run_paper
+from semiactive.studies.paper import TARGETS, TUNING_SEEDS, PaperConfig, evaluate_targets, run_paper
 
 
 def main() -> None:

@@ -12,7 +12,7 @@ from pathlib import Path
 # SIGINT back to Python's handler first: a process started by a shell without job control (or
 # by a test runner's worker) may inherit it ignored, and Python would leave it ignored
 _MAIN = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-         "from semiactive.cli import main; sys.exit(main(sys.argv[1:]))")  # fmt: skip
+         "from semiactive.cli.main import main; sys.exit(main(sys.argv[1:]))")  # fmt: skip
 
 
 class Command:

@@ -107,7 +107,7 @@ def ou_grid(seed, rate, variance, dt, n):
 
 def adaptive_law(meas, est, z_hat, zeta, gains, objective, a0, v_max=None, layer=False):
     """The adaptive law (10)-(13), (22), (24) written plainly in matrix form from the paper's
-    section 3 (the compiled ``semiactive.adaptive.adaptive_law``'s
+    section 3 (the compiled ``semiactive.control.adaptive.adaptive_law``'s
     twin): ``r = e' + alpha e``, ``H v beta = K r + H chi + Y phi^ + H (-th11 zeta1 + th13 |x'|
     zeta3)`` solved in the least-squares sense (objective "both") or on the body row
     (objective "body"), then the adaptation laws with the applied ``v``. ``layer``: the
@@ -162,7 +162,8 @@ def adaptive_law(meas, est, z_hat, zeta, gains, objective, a0, v_max=None, layer
 
 # -- the damper model zoo: plain NumPy rig simulations --------------------------------
 def zoo_rig_force(d, x, xd, v, dt, substeps=64):
-    """The rig force of any model of ``semiactive.dampers.DAMPER_MODELS`` (not LuGre), written
+    """The rig force of any model of ``semiactive.models.dampers.DAMPER_MODELS`` (not LuGre),
+    written
     plainly from its equations: per sample interval the velocity is held at its mid value and
     the stroke moves with it. LuGre-type states by ``z' = x' - a0 |x'| z`` integrated with many
     plain RK4 substeps (not the exact exponential of the kernels); Bouc-Wen the same with

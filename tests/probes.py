@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from semiactive.controllers import Controller, controller_kernel
-from semiactive.dampers import BoucWen, Dahl, LuGreStiffness, TanhDamper
+from semiactive.control.controllers import Controller, controller_kernel
+from semiactive.models.dampers import BoucWen, Dahl, LuGreStiffness, TanhDamper
 
 SINE, SQUARE, NAN_AFTER = 0.0, 1.0, 2.0
 """Voltage programs: ``a + b sin(c t)``; ``a`` on odd blocks of ``c`` steps, ``b`` on even ones

@@ -3,7 +3,7 @@ each chunk then lasts long enough to be interrupted)."""
 
 import time
 
-from semiactive.controllers import Passive
+from semiactive.control.controllers import Passive
 
 
 class SlowPassive(Passive):

@@ -6,7 +6,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from semiactive import ConstantVoltage, ModifiedLuGre, QuarterCar, default_damper, simulate
-from semiactive.adaptive import (
+from semiactive.control.adaptive import (
     ESTIMATE_NAMES,
     STATE,
     AdaptiveController,
@@ -14,8 +14,8 @@ from semiactive.adaptive import (
     adaptive_law,
     true_estimates,
 )
-from semiactive.controllers import QUARTER_MEAS
-from semiactive.roads import PaperRoad
+from semiactive.control.controllers import QUARTER_MEAS
+from semiactive.models.roads import PaperRoad
 
 DAMPER = default_damper()
 CAR = QuarterCar()

@@ -9,14 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semiactive import QuarterCar, default_damper
-from semiactive.adaptive import (
+from semiactive.control.adaptive import (
     STATE,
     AdaptiveController,
     AdaptiveGains,
     adaptive_law,
     true_estimates,
 )
-from semiactive.controllers import QUARTER_MEAS
+from semiactive.control.controllers import QUARTER_MEAS
 
 import naive
 

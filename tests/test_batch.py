@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from semiactive import QuarterCar, default_damper, simulate
-from semiactive.batch import CONSTANT, LANES, RUN, SKYHOOK_ONOFF, run_batch
-from semiactive.controllers import ConstantVoltage
-from semiactive.errors import Outcome
-from semiactive.laws import SkyhookOnOff
-from semiactive.metrics import INDEX_NAMES
-from semiactive.roads import PaperRoad
+from semiactive.analysis.metrics import INDEX_NAMES
+from semiactive.control.controllers import ConstantVoltage
+from semiactive.control.laws import SkyhookOnOff
+from semiactive.core.errors import Outcome
+from semiactive.models.roads import PaperRoad
+from semiactive.sim.batch import CONSTANT, LANES, RUN, SKYHOOK_ONOFF, run_batch
 
 _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 

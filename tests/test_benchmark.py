@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from semiactive import simulate
-from semiactive.cli import main
-from semiactive.controllers import make_controller
-from semiactive.io import verify_result_folder
-from semiactive.metrics import standard_indices
-from semiactive.roads import make_road
+from semiactive.analysis.metrics import standard_indices
+from semiactive.cli.main import main
+from semiactive.control.controllers import make_controller
+from semiactive.io.files import verify_result_folder
+from semiactive.models.roads import make_road
 
 # the module fixture runs once: every test of this module on one xdist worker
 pytestmark = pytest.mark.xdist_group("benchmark")
@@ -141,7 +141,7 @@ def test_the_damper_file_is_the_damper_of_every_run(tmp_path, capsys):
     from importlib.resources import files
     from pathlib import Path
 
-    from semiactive.dampers import default_damper, load_damper
+    from semiactive.models.dampers import default_damper, load_damper
 
     best = Path(str(files("semiactive") / "data" / "utfsm_best.toml"))
     out = tmp_path / "out"
@@ -163,7 +163,7 @@ def test_the_damper_file_is_the_damper_of_every_run(tmp_path, capsys):
 
 # -- the statistics of BenchmarkResults by hand, on runs written here --------------------------
 def _results(runs):
-    from semiactive.benchmark import BenchmarkConfig, BenchmarkResults
+    from semiactive.studies.benchmark import BenchmarkConfig, BenchmarkResults
 
     cfg = BenchmarkConfig(controllers=("passive", "skyhook", "add"), roads=("iso-C", "bump"),
                           seeds=3, n_freqs=0)  # fmt: skip
@@ -196,7 +196,7 @@ def test_above_bound_and_ranking_by_hand():
     """above_bound: the mean over the seeds both ran of a_w / bound - 1: seeds 0 and 1 common
     (skyhook's seed 2 has no bound), (1.2 / 1.0 - 1 + 3.0 / 2.0 - 1) / 2 = 0.35. The ranking
     sorts by the mean, ascending, with a controller whose every run failed last."""
-    from semiactive.benchmark import BOUND
+    from semiactive.studies.benchmark import BOUND
 
     res = _results({
         "add": {"iso-C": []},  # first: a NaN key would not sort last by itself

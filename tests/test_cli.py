@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from semiactive.cli import main
-from semiactive.io import ResultFolder, verify_result_folder
+from semiactive.cli.main import main
+from semiactive.io.files import ResultFolder, verify_result_folder
 
 
 def run(capsys, *args):
@@ -136,7 +136,7 @@ def test_duration_beyond_road_file_rejected(tmp_path, capsys):
 
 def test_console_script_bad_input_has_no_traceback():
     """Through a real process: exit status 2 and a single stderr line."""
-    proc = subprocess.run([sys.executable, "-m", "semiactive.cli", "simulate", "--dt", "-1"],
+    proc = subprocess.run([sys.executable, "-m", "semiactive.cli.main", "simulate", "--dt", "-1"],
                           capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "dt must be > 0" in proc.stderr
@@ -190,7 +190,7 @@ def test_quarter_car_controllers_refuse_other_vehicles(tmp_path, capsys):
     assert code == 2 and "designed for the quarter car" in err
 
 
-LONG_RUN = ["-m", "semiactive.cli", "simulate", "--road", "iso-B", "--duration", "4000",
+LONG_RUN = ["-m", "semiactive.cli.main", "simulate", "--road", "iso-B", "--duration", "4000",
             "--record-dt", "0.1"]  # fmt: skip
 """4e7 steps: about 4 s, long enough for a progress bar."""
 
@@ -225,7 +225,7 @@ def test_progress_bar_only_when_stderr_is_a_terminal(tmp_path):
 def test_progress_bar_on_a_terminal(capsys):
     import io
 
-    from semiactive.cli import _Progress
+    from semiactive.cli.main import _Progress
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -257,7 +257,7 @@ def test_a_road_file_not_of_whole_steps_runs_its_last_whole_step(tmp_path, capsy
 
 def test_time_grid_notes_a_duration_that_is_not_whole_steps():
     """The library runs to the nearest whole step and says so (3.33 steps -> 3: 0.0009 s)."""
-    from semiactive.timegrid import check_whole_steps, time_grid, whole_steps
+    from semiactive.sim.timegrid import check_whole_steps, time_grid, whole_steps
 
     n, stride, notes = time_grid(0.001, 3e-4)
     assert (n, stride) == (3, 1) and notes == [
@@ -373,7 +373,7 @@ def test_identify_then_simulate_with_the_identified_damper(tmp_path, capsys):
     config.json records the file and its parameters, the recorded force is equation (2) with
     the file's parameters (and not the default's), the run differs from the default damper's,
     and a passive run with it is finite."""
-    from semiactive.datasets import utfsm_files
+    from semiactive.ident.datasets import utfsm_files
 
     shipped = utfsm_files()
     for name in SHIPPED_TESTS:
@@ -450,17 +450,18 @@ def test_a_bad_damper_file_is_refused_before_any_run(tmp_path, capsys, monkeypat
     """Every refusal is exit 2 and one line naming the file and the reason, found before the
     command runs anything (its run is replaced by one that fails the test) and writes
     nothing. paper takes only lugre (the experiment is built on it)."""
-    import semiactive.benchmark
-    import semiactive.engine
-    import semiactive.mismatch
-    import semiactive.paper
+    import semiactive.sim.engine
+    import semiactive.studies.benchmark
+    import semiactive.studies.mismatch
+    import semiactive.studies.paper
 
     def ran(*args, **kwargs):
         raise AssertionError(f"{command} ran before refusing the damper file")
 
-    for module, name in ((semiactive.engine, "simulate"), (semiactive.paper, "run_paper"),
-                         (semiactive.benchmark, "run_benchmark"),
-                         (semiactive.mismatch, "run_mismatch")):  # fmt: skip
+    for module, name in ((semiactive.sim.engine, "simulate"),
+                         (semiactive.studies.paper, "run_paper"),
+                         (semiactive.studies.benchmark, "run_benchmark"),
+                         (semiactive.studies.mismatch, "run_mismatch")):  # fmt: skip
         monkeypatch.setattr(module, name, ran)
     out = tmp_path / "out"
     for file, needle, controller in _damper_refusals(tmp_path):

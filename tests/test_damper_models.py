@@ -9,8 +9,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semiactive import simulate
-from semiactive.controllers import ConstantVoltage
-from semiactive.dampers import (
+from semiactive.control.controllers import ConstantVoltage
+from semiactive.core.errors import InputError
+from semiactive.ident.identification import DamperIdentifier, IdentificationError
+from semiactive.ident.model_selection import folds, rig_groups, select_model
+from semiactive.ident.rigdata import RigTest
+from semiactive.models.dampers import (
     DAMPER_MODELS,
     BoucWen,
     Dahl,
@@ -20,11 +24,7 @@ from semiactive.dampers import (
     load_damper,
     model_name,
 )
-from semiactive.errors import InputError
-from semiactive.identification import DamperIdentifier, IdentificationError
-from semiactive.model_selection import folds, rig_groups, select_model
-from semiactive.rigdata import RigTest
-from semiactive.roads import PaperRoad
+from semiactive.models.roads import PaperRoad
 
 import naive
 from probes import DAMPERS_OF_EVERY_MODEL
@@ -192,8 +192,8 @@ def test_selection_picks_the_model_that_made_the_data():
 def test_the_lugre_entry_is_table_1s_identifier_with_every_attribute():
     """``DamperIdentifier("lugre")`` is :class:`LuGreIdentifier` (the same parameters) and has
     what the command line and the selection read of any model."""
-    from semiactive.datasets import utfsm
-    from semiactive.identification import LuGreIdentifier
+    from semiactive.ident.datasets import utfsm
+    from semiactive.ident.identification import LuGreIdentifier
 
     tests = [t for t in utfsm() if t.name.startswith("10mm")]
     a, b = DamperIdentifier("lugre").fit(tests), LuGreIdentifier().fit(tests)
@@ -216,8 +216,8 @@ def test_identify_cli_models(tmp_path, capsys):
     """`identify --model tanh` prints intervals and writes a damper file that `evaluate` and
     `load_damper` read; `--model all` prints the selection table and keeps the best; a bad
     model name or --offset with another model is exit 2 and nothing written."""
-    from semiactive.cli import main
-    from semiactive.datasets import utfsm
+    from semiactive.cli.main import main
+    from semiactive.ident.datasets import utfsm
 
     keep = ("10mm1Hz0A.txt", "10mm1Hz1A.txt", "25mm0x25Hz0A.txt", "25mm0x25Hz1A.txt")
     tests = [t for t in utfsm() if t.name in keep]

@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semiactive import InputError, LinearDamper, ModifiedLuGre
-from semiactive.dampers import (
+from semiactive.control.registry import check_damper_for
+from semiactive.models.dampers import (
     PLACEHOLDER_LUGRE,
-    check_damper_for,
     damper_for,
     damper_from_dict,
     damper_from_record,
@@ -252,15 +252,15 @@ def test_a_bad_override_names_the_file_and_the_parameter(tmp_path):
 
 @pytest.mark.parametrize("name", list(MODELS))
 def test_the_controllers_built_on_the_lugre_model_refuse_the_others(tmp_path, name):
-    from semiactive.registry import CONTROLLERS
+    from semiactive.control.registry import CONTROLLERS
 
     p = _file(tmp_path, name)
     for entry in CONTROLLERS:
         if name == "lugre" or entry.name not in NEED_LUGRE:
-            damper_for(p, controllers=[entry.name])
+            check_damper_for(damper_for(p), [entry.name], str(p))
             continue
         with pytest.raises(InputError) as exc:
-            damper_for(p, controllers=[entry.name], prefix="--damper")
+            check_damper_for(damper_for(p), [entry.name], f"--damper {p}")
         msg = str(exc.value)
         assert msg.startswith(f"--damper {p}: controller {entry.name!r} is built on the modified "
                               f"LuGre damper model (lugre), not {name}")  # fmt: skip
@@ -284,15 +284,18 @@ def test_the_refused_controllers_are_those_whose_builders_cannot_use_the_model()
     """A twin of NEED_LUGRE from the builders themselves: every registered controller (but the
     bound: an IPOPT solve) built for a tanh damper, and its parameters packed; those that fail
     are exactly the ones :func:`check_damper_for` refuses."""
-    from semiactive.registry import BOUND, CONTROLLERS, ControllerSetup
-    from semiactive.vehicles import QuarterCar
+    from semiactive.control.registry import BOUND, CONTROLLERS, ControllerSetup
+    from semiactive.models.vehicles import QuarterCar
 
     for entry in CONTROLLERS:
         if entry.name == BOUND:
             continue
         try:
-            CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), MODELS["tanh"],
-                                              1e-4)).params()  # fmt: skip
+            # sh-add's alpha: its crossing frequency [rad/s], which a study measures for a
+            # new damper (studies.frequency.build_controller)
+            opts = {"alpha": 15.0} if entry.name == "sh-add" else {}
+            CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), MODELS["tanh"], 1e-4,
+                                              opts)).params()  # fmt: skip
             builds = True
         except (AttributeError, TypeError):
             builds = False

@@ -9,18 +9,18 @@ import pytest
 import semiactive
 
 MODULES = [
-    "controllers",
-    "dampers",
-    "datasets",
-    "engine",
-    "hinf",
-    "identification",
-    "jit",
-    "layout",
-    "metrics",
-    "roads",
-    "robust",
-    "vehicles",
+    "control.controllers",
+    "models.dampers",
+    "ident.datasets",
+    "sim.engine",
+    "control.hinf",
+    "ident.identification",
+    "core.jit",
+    "core.layout",
+    "analysis.metrics",
+    "models.roads",
+    "control.robust",
+    "models.vehicles",
 ]
 """The modules whose docstrings hold examples (each is required to keep at least one)."""
 
@@ -40,8 +40,10 @@ def test_every_module_with_examples_is_run():
     where its run would pass vacuously)."""
     finder = doctest.DocTestFinder()
     with_examples = set()
-    for info in pkgutil.iter_modules(semiactive.__path__):
-        module = importlib.import_module(f"semiactive.{info.name}")
+    for info in pkgutil.walk_packages(semiactive.__path__, "semiactive."):
+        if info.name.endswith("__main__"):
+            continue
+        module = importlib.import_module(info.name)
         if any(t.examples for t in finder.find(module)):
-            with_examples.add(info.name)
+            with_examples.add(info.name.removeprefix("semiactive."))
     assert with_examples == set(MODULES)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from semiactive import ConstantVoltage, InputError, LinearDamper, QuarterCar, simulate
-from semiactive.dampers import PLACEHOLDER_LUGRE
+from semiactive.models.dampers import PLACEHOLDER_LUGRE
 
 from naive import quarter_car_lugre
 from probes import SINE, Probe
@@ -103,7 +103,7 @@ def test_z_stays_bounded_in_closed_loop():
 
 def Wild():
     """Records x2 as it reads it; a voltage that swings far outside [0, v_max]."""
-    from semiactive.controllers import M_X2
+    from semiactive.control.controllers import M_X2
 
     return Probe(read=M_X2, program=SINE, b=100.0, c=50.0, record_name="x2_seen",
                  record_unit="m")  # fmt: skip
@@ -137,8 +137,8 @@ def test_result_saves_csv_and_npz(tmp_path):
 @pytest.mark.parametrize("controller", [None, ConstantVoltage(2.5)], ids=["passive", "constant"])
 def test_indices_converge_on_paper_road(controller):
     """J1-J5 at dt and dt/4 differ by < 0.2 % in every stage of the paper road."""
-    from semiactive.metrics import stage_indices
-    from semiactive.roads import PaperRoad
+    from semiactive.analysis.metrics import stage_indices
+    from semiactive.models.roads import PaperRoad
 
     road = PaperRoad(seed=1)
     runs = [simulate(road, controller, duration=22.0, dt=dt) for dt in (1e-4, 2.5e-5)]
@@ -165,11 +165,11 @@ def test_numba_cache_works_across_processes():
     import subprocess
     import sys
 
-    from semiactive.roads import BumpRoad
+    from semiactive.models.roads import BumpRoad
 
     simulate(BumpRoad(), duration=0.01, dt=1e-4)
     code = (
-        "from semiactive import simulate, roads, jit\n"
+        "from semiactive import simulate, roads\nfrom semiactive.core import jit\n"
         "simulate(roads.BumpRoad(), duration=0.1, dt=1e-4)\n"
         "(name,) = [k for k in jit.cache_stats() if '_run_chunk_' in k]\n"
         "print(*jit.cache_stats()[name])\n"
@@ -181,10 +181,10 @@ def test_numba_cache_works_across_processes():
 
 # -- v2: the engine's NumPy twin, indices from every step, several dampers, coil lag ---------
 from semiactive import FullCar, HalfCar  # noqa: E402
-from semiactive.damper_kernels import LuGreParams  # noqa: E402
-from semiactive.dampers import MAX_DAMPER_STATE  # noqa: E402
-from semiactive.metrics import indices as numpy_indices  # noqa: E402
-from semiactive.roads import ISO8608Road, PaperRoad  # noqa: E402
+from semiactive.analysis.metrics import indices as numpy_indices  # noqa: E402
+from semiactive.models.damper_kernels import LuGreParams  # noqa: E402
+from semiactive.models.dampers import MAX_DAMPER_STATE  # noqa: E402
+from semiactive.models.roads import ISO8608Road, PaperRoad  # noqa: E402
 
 from naive import lugre_force, split_scheme  # noqa: E402
 from naive import lugre_update as naive_lugre_update  # noqa: E402

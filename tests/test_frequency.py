@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from semiactive import InputError, LinearDamper, QuarterCar
-from semiactive.controllers import make_controller
-from semiactive.frequency import frequency_response
+from semiactive.control.controllers import make_controller
+from semiactive.studies.frequency import frequency_response
 
 
 def test_linear_car_gains_are_its_transfer_functions():
@@ -36,7 +36,7 @@ def test_bad_frequencies():
 
 
 def _resp(f, acc, tyre=None):
-    from semiactive.frequency import FrequencyResponse
+    from semiactive.studies.frequency import FrequencyResponse
 
     f = np.asarray(f, dtype=float)
     acc = np.asarray(acc, dtype=float)
@@ -46,7 +46,7 @@ def _resp(f, acc, tyre=None):
 
 
 def test_crossing_frequency_by_hand():
-    from semiactive.frequency import crossing_frequency
+    from semiactive.studies.frequency import crossing_frequency
 
     f = [1.0, 2.0, 4.0, 8.0]
     low = _resp(f, [1.0, 1.0, 1.0, 1.0])
@@ -60,7 +60,7 @@ def test_crossing_frequency_by_hand():
 
 
 def test_crossing_frequency_picks_the_crossing_that_pays():
-    from semiactive.frequency import crossing_frequency
+    from semiactive.studies.frequency import crossing_frequency
 
     f = np.geomspace(0.5, 20.0, 9)
     low = _resp(f, np.ones(9))
@@ -72,7 +72,7 @@ def test_crossing_frequency_picks_the_crossing_that_pays():
 
 
 def test_band_indices_are_one_for_passive_and_scale():
-    from semiactive.frequency import band_indices
+    from semiactive.studies.frequency import band_indices
 
     f = np.geomspace(0.5, 25.0, 12)
     p = _resp(f, np.linspace(1.0, 3.0, 12), np.linspace(2.0, 1.0, 12))
@@ -84,8 +84,8 @@ def test_band_indices_are_one_for_passive_and_scale():
 @pytest.mark.slow
 def test_shadd_default_is_the_measured_crossing():
     """The constant behind sh-add's default alpha is what the measurement gives today."""
-    from semiactive.frequency import shadd_crossing
-    from semiactive.laws import SHADD_CROSSING_HZ
+    from semiactive.control.laws import SHADD_CROSSING_HZ
+    from semiactive.studies.frequency import shadd_crossing
 
     assert shadd_crossing() == pytest.approx(SHADD_CROSSING_HZ, abs=5e-3)
 
@@ -97,7 +97,7 @@ def test_band_indices_weight_comfort_by_wk_from_the_standards_table():
     (0.232324 + 1.079521) = 0.177097, comfort = 0.42083 (0.70711 without the weighting). Road
     holding is not weighted: the same pattern gives sqrt(1/2). The table's three digits bound
     the error at about 0.2 %."""
-    from semiactive.frequency import band_indices
+    from semiactive.studies.frequency import band_indices
 
     f = [1.0, 5.0]
     passive = _resp(f, [1.0, 1.0], [1.0, 1.0])
@@ -114,7 +114,7 @@ def test_band_indices_weight_comfort_by_wk_from_the_standards_table():
 def test_band_indices_keep_only_the_band():
     """Frequencies outside the band do not count: with band (1, 5) Hz a response that differs
     from passive only at 0.5 and 20 Hz scores exactly 1."""
-    from semiactive.frequency import band_indices
+    from semiactive.studies.frequency import band_indices
 
     f = [0.5, 1.0, 2.0, 5.0, 20.0]
     passive = _resp(f, [1.0, 2.0, 3.0, 1.0, 4.0])

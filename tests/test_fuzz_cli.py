@@ -10,14 +10,15 @@ import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
-from semiactive.cli import main
-from semiactive.io import ResultFolder, verify_result_folder
+from semiactive.cli.main import main
+from semiactive.io.files import ResultFolder, verify_result_folder
 
 # per flag: (values that are fine, values that are not); a bad one is drawn one time in six
 VALUES = {
     "--controller": (["passive", "constant", "hinf", "adaptive-composite",
-                      "semiactive.controllers:Passive"],
-                     ["nope", "x:", "semiactive.controllers:Controller", "no_such_module:C"]),
+                      "semiactive.control.controllers:Passive"],
+                     ["nope", "x:", "semiactive.control.controllers:Controller",
+                      "no_such_module:C"]),
     "--voltage": (["0", "2.5", "9"], ["-1", "nan", "abc"]),
     "--vehicle": (["quarter", "quarter", "half"], ["truck"]),
     "--road": (["bump", "sine", "paper", "iso-C", "ROADFILE", "ROADFILE"],

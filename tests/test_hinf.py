@@ -1,4 +1,5 @@
-"""Tests of :mod:`semiactive.robust` and :mod:`semiactive.hinf`: our H-infinity norm, the verified
+"""Tests of :mod:`semiactive.control.robust` and :mod:`semiactive.control.hinf`: our H-infinity
+norm, the verified
 synthesis, the quarter car.
 
 Every check compares with an answer obtained independently of the code under test: closed
@@ -18,14 +19,13 @@ import pytest
 from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import brentq
 
-from semiactive.errors import InputError
-from semiactive.hinf import (
+from semiactive.control.hinf import (
     DEFAULT_WEIGHTS,
     HinfWeights,
     design_quarter_car_hinf,
     quarter_car_hinf_plant,
 )
-from semiactive.robust import (
+from semiactive.control.robust import (
     HinfResult,
     HinfSynthesisError,
     SlycotMissingError,
@@ -36,7 +36,8 @@ from semiactive.robust import (
     lft_lower,
     verify_gamma,
 )
-from semiactive.vehicles import QuarterCar
+from semiactive.core.errors import InputError
+from semiactive.models.vehicles import QuarterCar
 
 # the module fixture runs once: every test of this module on one xdist worker
 pytestmark = pytest.mark.xdist_group("hinf")
@@ -423,9 +424,9 @@ def test_design_backoff_one_returns_the_optimum_and_rejects_bad_backoff():
 def test_docstring_examples():
     import doctest
 
-    import semiactive.hinf
+    import semiactive.control.hinf
 
-    result = doctest.testmod(semiactive.hinf, optionflags=doctest.NORMALIZE_WHITESPACE)
+    result = doctest.testmod(semiactive.control.hinf, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 2 and result.failed == 0
 
 
@@ -435,8 +436,8 @@ def test_clipped_controller_kernel_steps_its_state_space_and_observer_by_hand():
     voltage of (34) written out from the damper's fields at the observer's z^ = 1e-4 m, and the
     observer (17) in closed form with the damper's a0: f_c = 100 + 150 = 250 N with x' = 0.02 m/s
     (dissipative, 0 < v < v_max)."""
-    from semiactive.controllers import QUARTER_MEAS, ForceTrackingController
-    from semiactive.dampers import default_damper
+    from semiactive.control.controllers import QUARTER_MEAS, ForceTrackingController
+    from semiactive.models.dampers import default_damper
 
     d = default_damper()
     Ad = np.array([[0.9, 0.1], [-0.2, 0.8]])

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from semiactive import InputError, ModifiedLuGre
-from semiactive.cli import main
-from semiactive.dampers import PLACEHOLDER_LUGRE, default_damper, load_damper
-from semiactive.identification import IdentificationError, LuGreIdentifier, evaluate, nrmse
-from semiactive.rigdata import (
+from semiactive.cli.main import main
+from semiactive.ident.identification import IdentificationError, LuGreIdentifier, evaluate, nrmse
+from semiactive.ident.rigdata import (
     RigTest,
     current_from_name,
     differentiate,
@@ -19,6 +18,7 @@ from semiactive.rigdata import (
     load_test,
     rig_experiment,
 )
+from semiactive.models.dampers import PLACEHOLDER_LUGRE, default_damper, load_damper
 
 DATA = Path(__file__).parent / "data"
 KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
@@ -216,7 +216,7 @@ def test_an_out_that_cannot_be_written_is_refused_before_the_fit(tmp_path, capsy
     replaced by one that fails the test); the read-only file is left as it was."""
     import time
 
-    import semiactive.identification as identification
+    import semiactive.ident.identification as identification
 
     def fitted(*args, **kwargs):
         raise AssertionError("fitted before --out was checked")
@@ -247,7 +247,7 @@ def test_shipped_dataset_reproduces_table_1(tmp_path, capsys):
     """`identify --dataset utfsm` on a fresh install: the 20 measured tests ship with the
     package, and re-identifying from them gives the package's damper file (Table 1) and the
     target mean NRMSE <= 0.075."""
-    from semiactive.datasets import utfsm, utfsm_licence
+    from semiactive.ident.datasets import utfsm, utfsm_licence
 
     tests = utfsm()
     assert len(tests) == 20 and {t.current for t in tests} == {0.0, 0.25, 0.5, 0.75, 1.0}
@@ -291,7 +291,7 @@ commit 08753ffd7abd5b19053f7e79149c3a68f49bf73c), computed from the files themse
 def test_shipped_dataset_is_the_measured_files_byte_for_byte():
     import hashlib
 
-    from semiactive.datasets import utfsm_files
+    from semiactive.ident.datasets import utfsm_files
 
     shipped = utfsm_files()
     assert sorted(shipped) == sorted(MEASURED_SHA256)

@@ -1,5 +1,5 @@
 """Compiled code you can trust: the on-disk cache is keyed on the content of what each kernel
-compiles with (:mod:`semiactive.jit`).
+compiles with (:mod:`semiactive.core.jit`).
 
 A changed constant is seen wherever it is defined, an edit recompiles only what reaches it, the
 same sources recompile nothing wherever and whenever they were written, a cache that cannot be
@@ -22,7 +22,8 @@ import numpy as np
 import pytest
 
 import semiactive
-from semiactive import adaptive, jit
+from semiactive.control import adaptive
+from semiactive.core import jit
 
 TIMEOUT = 600
 
@@ -39,7 +40,7 @@ def _module(tmp_path, name, source):
 
 
 SOURCE = """
-    from semiactive.jit import njit_cached
+    from semiactive.core.jit import njit_cached
     SCALE = {scale}
 
     @njit_cached(inline="always")
@@ -76,7 +77,7 @@ def test_fingerprint_sees_the_values_read_from_other_modules(monkeypatch):
     """``adaptive_law`` reads the measurement offsets of ``controllers.py`` (imported by
     value): a changed offset is a new key; so is a changed bound read by the batch engine
     through the one failure classification."""
-    from semiactive import batch, failures
+    from semiactive.sim import batch, failures
 
     before = jit.fingerprint(adaptive.adaptive_law)
     monkeypatch.setattr(adaptive, "M_X2D", adaptive.M_X2D + 1)
@@ -93,12 +94,12 @@ def test_fingerprint_sees_the_values_read_from_other_modules(monkeypatch):
 def test_a_kernel_type_stands_for_its_bound_functions(tmp_path):
     """An engine specialised on a damper's parameters type is keyed on the damper's kernel:
     the type's fingerprint follows the functions bound to it."""
-    from semiactive.damper_kernels import LUGRE_KERNEL, LuGreParams
+    from semiactive.models.damper_kernels import LUGRE_KERNEL, LuGreParams
 
     assert jit.bound_kernels(LuGreParams) == (LUGRE_KERNEL.force, LUGRE_KERNEL.update)
     # the engine's dispatch stubs: their overloads are found in numba's typing registry
-    from semiactive.controllers import controller_step
-    from semiactive.damper_kernels import damper_force, damper_update
+    from semiactive.control.controllers import controller_step
+    from semiactive.models.damper_kernels import damper_force, damper_update
 
     for stub in (damper_force, damper_update, controller_step):
         assert [f.__name__ for f in jit.overloads_of(stub)] == [f"_{stub.__name__}_impl"]
@@ -125,7 +126,7 @@ import collections
 from enum import Enum
 from numba import types
 from numba.extending import overload
-from semiactive.jit import njit_cached
+from semiactive.core.jit import njit_cached
 import {name}_b as other
 
 class Mode(Enum):
@@ -179,13 +180,14 @@ def test_fingerprint_sees_options_enums_tuples_numba_types_overloads_cycles(tmp_
 # -- a copy of the package: moved, rewritten, edited ----------------------------------------------
 PROBE = """
 import json, sys, warnings
-from semiactive.errors import CacheWarning
+from semiactive.core.errors import CacheWarning
 warnings.simplefilter("error", category=CacheWarning)
 import numpy as np
-from semiactive import QuarterCar, SimulationError, jit, simulate
-from semiactive.batch import CONSTANT, RUN, run_batch
-from semiactive.dampers import default_damper
-from semiactive.roads import PaperRoad
+from semiactive import QuarterCar, SimulationError, simulate
+from semiactive.core import jit
+from semiactive.sim.batch import CONSTANT, RUN, run_batch
+from semiactive.models.dampers import default_damper
+from semiactive.models.roads import PaperRoad
 assert __import__("semiactive").__file__.startswith(sys.argv[1]), "not the copy"
 road, dt, n = PaperRoad(seed=0), 1e-4, 500
 x2_end = v_max = None
@@ -214,7 +216,8 @@ def _probe(root: Path) -> dict:
 
 
 def _cache_files(folder: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in folder.glob("*.nb[ic]")}
+    """Every cache file under ``folder`` (each subpackage caches in its own ``__pycache__``)."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*.nb[ic]")}
 
 
 @pytest.mark.slow
@@ -229,8 +232,8 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     the bound back and a literal of the passive controller's kernel edited (the engine inlines
     it through its token's type): the passive run commands 1 V; then the damper dispatch's
     overload edited (half the step for the damper state): the run moves differently."""
-    from semiactive.batch import CONSTANT, RUN, run_batch, run_batch_kernel
-    from semiactive.roads import PaperRoad
+    from semiactive.models.roads import PaperRoad
+    from semiactive.sim.batch import CONSTANT, RUN, run_batch, run_batch_kernel
 
     # warm this process's cache with the probe's kernels, then copy sources and cache
     car, d = semiactive.QuarterCar(), semiactive.default_damper()
@@ -240,15 +243,17 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
                    sigma_b=d.sigma_b, a0=d.a0, v_max=d.v_max, controller=CONSTANT,
                    voltage=0.0)  # fmt: skip
     run_batch(row[None], np.zeros(11), 1e-4, {"all": (0, 5)})
-    cache = Path(run_batch_kernel.stats.cache_path)  # the package's: the engine's too
     src = Path(semiactive.__file__).parent
+    # each subpackage caches beside its sources (the batch engine's in sim/__pycache__)
+    assert Path(run_batch_kernel.stats.cache_path) == src / "sim" / "__pycache__"
     root = tmp_path / "site"
     dst = root / "semiactive"
     shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__"))
-    (dst / "__pycache__").mkdir()
-    for f in cache.glob("*-sa.py*"):
-        if ".tmp." not in f.name:
-            shutil.copy(f, dst / "__pycache__" / f.name)
+    for cache in src.rglob("__pycache__"):
+        (dst / cache.relative_to(src)).mkdir(exist_ok=True)
+        for f in cache.glob("*-sa.py*"):
+            if ".tmp." not in f.name:
+                shutil.copy(f, dst / cache.relative_to(src) / f.name)
     later = time.time() + 3600
     for f in dst.rglob("*.py"):
         f.write_bytes(f.read_bytes())
@@ -258,33 +263,33 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     assert first["engine"] == "SUCCESS" and first["batch"] == 0
     compiled = {k: m for k, (h, m) in first["stats"].items() if m}
     assert not compiled, f"the same sources compiled again: {compiled}"
-    before = _cache_files(dst / "__pycache__")
+    before = _cache_files(dst)
 
-    legacy = dst / "__pycache__" / "engine._run_chunk-123.py311.nbi"
+    legacy = dst / "sim" / "__pycache__" / "engine._run_chunk-123.py311.nbi"
     legacy.write_bytes(b"numba's own naming")
-    vehicles = dst / "vehicles.py"
+    vehicles = dst / "models" / "vehicles.py"
     text = vehicles.read_text()
     assert "\nSTROKE_BOUND = 1.0\n" in text
     vehicles.write_text(text.replace("\nSTROKE_BOUND = 1.0\n", "\nSTROKE_BOUND = 1e-9\n"))
-    with open(dst / "cli.py", "a") as f:
+    with open(dst / "cli" / "main.py", "a") as f:
         f.write("# an edit that reaches no kernel\n")
 
     second = _probe(root)
     assert second["engine"] == "STROKE_BOUND" and second["batch"] == 1  # Outcome.STROKE_BOUND
     stats = second["stats"]
     recompiled = {k for k, (h, m) in stats.items() if m}
-    assert any(k.startswith("semiactive.engine._run_chunk_") for k in recompiled)
-    assert {"semiactive.batch.run_batch_kernel", "semiactive.batch._block",
-            "semiactive.batch._check"} <= recompiled  # fmt: skip
-    for name in ("semiactive.batch._load", "semiactive.roads._ou_filter"):
+    assert any(k.startswith("semiactive.sim.engine._run_chunk_") for k in recompiled)
+    assert {"semiactive.sim.batch.run_batch_kernel", "semiactive.sim.batch._block",
+            "semiactive.sim.batch._check"} <= recompiled  # fmt: skip
+    for name in ("semiactive.sim.batch._load", "semiactive.models.roads._ou_filter"):
         assert stats[name][1] == 0 and stats[name][0] > 0, (name, stats[name])
-    after = _cache_files(dst / "__pycache__")
+    after = _cache_files(dst)
     assert not legacy.exists()
     assert sorted(after) == sorted(before)  # replaced in place: no file piled up
     assert any(after[k] != before[k] for k in after)
 
     vehicles.write_text(text)  # the bound back, and the passive kernel commands 1 V
-    controllers = dst / "controllers.py"
+    controllers = dst / "control" / "controllers.py"
     src_ctrl = controllers.read_text()
     edit = "def _passive_kernel(k, t, dt, meas, p, s, v, rec):\n    for j in range(v.shape[0]):\n"
     zero, one = edit + "        v[j] = 0.0\n", edit + "        v[j] = 1.0\n"
@@ -292,7 +297,7 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     controllers.write_text(src_ctrl.replace(zero, one))
     third = _probe(root)
     assert third["engine"] == "SUCCESS" and third["v_max"] == 1.0 and first["v_max"] == 0.0
-    kernels = dst / "damper_kernels.py"
+    kernels = dst / "models" / "damper_kernels.py"
     src_k = kernels.read_text()
     call = "            first(dampers[j], s, o, x, xd, v, h)\n"
     assert src_k.count(call) == 1
@@ -321,7 +326,7 @@ print(out, [str(w.message) for w in caught], racer.stats())
 
 RACER = (
     """
-from semiactive.jit import njit_cached, cache_stats
+from semiactive.core.jit import njit_cached, cache_stats
 N = {n}
 """
     + "".join(
@@ -414,7 +419,7 @@ def test_damaged_or_unwritable_cache_files_are_a_warning_and_the_code_still_runs
     assert out.startswith(want) and "cannot be read" in err and "cannot be cached" in err
 
 
-SWAP = """from semiactive.jit import njit_cached, cache_stats
+SWAP = """from semiactive.core.jit import njit_cached, cache_stats
 K = {k}
 
 

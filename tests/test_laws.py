@@ -10,11 +10,11 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from semiactive import QuarterCar, simulate
-from semiactive.controllers import QUARTER_MEAS, make_controller
-from semiactive.dampers import default_damper
-from semiactive.laws import ADD, HOOK_PARAMS, SHADD, HookController, SkyhookOnOff, lqr_gain
-from semiactive.registry import CONTROLLERS
-from semiactive.roads import BumpRoad, ISO8608Road
+from semiactive.control.controllers import QUARTER_MEAS, make_controller
+from semiactive.control.laws import ADD, HOOK_PARAMS, SHADD, HookController, SkyhookOnOff, lqr_gain
+from semiactive.control.registry import CONTROLLERS
+from semiactive.models.dampers import default_damper
+from semiactive.models.roads import BumpRoad, ISO8608Road
 
 from probes import SQUARE, Probe
 
@@ -34,7 +34,7 @@ def step(ctrl, m, s=None, dt=1e-4):
 
 
 def test_every_law_is_in_the_registry_with_its_sensors_documented():
-    import semiactive.laws as laws
+    import semiactive.control.laws as laws
 
     assert set(LAWS) <= set(CONTROLLERS.names(tag="benchmark"))
     for name in LAWS:
@@ -77,7 +77,7 @@ def test_sh_add_switches_at_alpha():
 
 
 def _setup(name):
-    from semiactive.registry import ControllerSetup
+    from semiactive.control.registry import ControllerSetup
 
     return ControllerSetup(name, QuarterCar(), default_damper(), 1e-4)
 
@@ -127,7 +127,7 @@ def test_lqr_gain_solves_its_riccati_equation():
     closed loop with the ideal LQR force is stable and better than passive in its own cost."""
     from scipy.linalg import solve_continuous_are
 
-    from semiactive.hinf import HinfWeights
+    from semiactive.control.hinf import HinfWeights
 
     car, w = QuarterCar(), HinfWeights()
     K = lqr_gain(car, w)
@@ -166,7 +166,7 @@ def test_the_accelerometer_reads_the_acceleration_at_t_k_with_the_previous_volta
     """The measured x2'' equals the engine's body acceleration of the state at t_k with the
     voltage of the step before (recorded x2_ddot uses the new voltage: they agree where the
     voltage did not change)."""
-    from semiactive.controllers import M_A2
+    from semiactive.control.controllers import M_A2
 
     spy = Probe(
         read=M_A2, program=SQUARE, a=2.5, b=0.0, c=50, record_name="a_meas", record_unit="m/s^2"
@@ -195,7 +195,7 @@ def _observer_17(d, z, xd, dt):
 
 
 def _lqr_and_hook():
-    from semiactive.laws import LQRClipped
+    from semiactive.control.laws import LQRClipped
 
     d = default_damper()
     # K on xi = [x1 - d, x2 - d, x1', x2']; with xi = [1, 2, -10, 10] mm(/s):

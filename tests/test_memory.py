@@ -8,8 +8,8 @@ import pytest
 
 CODE = """
 from semiactive import simulate
-from semiactive.timegrid import MAX_STEPS
-from semiactive.roads import make_road
+from semiactive.sim.timegrid import MAX_STEPS
+from semiactive.models.roads import make_road
 res = simulate(make_road({road!r}, seed=0), duration=MAX_STEPS * {dt}, dt={dt})
 assert res.t.size <= 1_000_000 and res.notes, res.notes
 # the peak of this process's own memory: VmHWM starts anew with the program, while ru_maxrss

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from semiactive import InputError
-from semiactive.metrics import improvement, improvement_table, indices
+from semiactive.analysis.metrics import improvement, improvement_table, indices
 
 
 def _signals(t, **kw):

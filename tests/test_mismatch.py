@@ -4,18 +4,18 @@ import numpy as np
 import pytest
 
 from semiactive import simulate
-from semiactive.controllers import make_controller
-from semiactive.dampers import default_damper, model_name
-from semiactive.errors import InputError
-from semiactive.mismatch import SENSOR_NOISE, MismatchConfig, identified_plant, run_mismatch
-from semiactive.roads import PaperRoad
+from semiactive.control.controllers import make_controller
+from semiactive.core.errors import InputError
+from semiactive.models.dampers import default_damper, model_name
+from semiactive.models.roads import PaperRoad
+from semiactive.studies.mismatch import SENSOR_NOISE, MismatchConfig, identified_plant, run_mismatch
 
 from probes import Probe
 
 
 def EchoX2Dot():
     """Passive, recording the body velocity it is given."""
-    from semiactive.controllers import M_X2D
+    from semiactive.control.controllers import M_X2D
 
     return Probe(read=M_X2D, record_name="x2_dot_read", record_unit="m/s", name="echo")
 
@@ -80,8 +80,8 @@ def test_mismatch_table_is_the_two_runs_it_describes():
     on the identified plant with the noise, each recomputed here by simulate on the bump
     (skyhook, 1 s: a_w and tyre load over the run), and change = 100 (mismatched / matched - 1)
     from those two numbers."""
-    from semiactive.metrics import standard_indices
-    from semiactive.roads import make_road
+    from semiactive.analysis.metrics import standard_indices
+    from semiactive.models.roads import make_road
 
     cfg = MismatchConfig(controllers=("skyhook",), roads=("bump",), duration=1.0)
     res = run_mismatch(cfg)
@@ -108,10 +108,10 @@ def test_the_controllers_model_is_the_damper_file(tmp_path, capsys):
     from importlib.resources import files
     from pathlib import Path
 
-    from semiactive.cli import main
-    from semiactive.dampers import load_damper
-    from semiactive.metrics import standard_indices_by_window
-    from semiactive.roads import make_road
+    from semiactive.analysis.metrics import standard_indices_by_window
+    from semiactive.cli.main import main
+    from semiactive.models.dampers import load_damper
+    from semiactive.models.roads import make_road
 
     best = Path(str(files("semiactive") / "data" / "utfsm_best.toml"))
     out = tmp_path / "out"

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from semiactive import InputError, simulate
-from semiactive.controllers import make_controller
-from semiactive.optimal import VoltageSchedule, bound_cost, optimal_preview, wk_state_space
-from semiactive.registry import CONTROLLERS
-from semiactive.roads import make_road
+from semiactive.control.controllers import make_controller
+from semiactive.control.optimal import VoltageSchedule, bound_cost, optimal_preview, wk_state_space
+from semiactive.control.registry import CONTROLLERS
+from semiactive.models.roads import make_road
 
 # the module fixture runs once: the tests that use it on one xdist worker
 ONE_WORKER = pytest.mark.xdist_group("optimal")
@@ -44,7 +44,7 @@ def test_schedule_replays_by_hand():
 
 
 def test_wk_state_space_is_the_analog_weighting():
-    from semiactive.metrics import iso2631_wk
+    from semiactive.analysis.metrics import iso2631_wk
 
     A, B, C, D = wk_state_space()
     f = np.array([0.5, 1.0, 5.0, 12.5, 40.0])
@@ -132,7 +132,7 @@ def test_simulation_error_survives_a_worker_process():
     TypeError of the unpickling."""
     import pickle
 
-    from semiactive.errors import Outcome, SimulationError
+    from semiactive.core.errors import Outcome, SimulationError
 
     err = SimulationError(Outcome.SOLVER_FAILED, "IPOPT stopped", t=2.0, result=object())
     back = pickle.loads(pickle.dumps(err))
@@ -145,7 +145,7 @@ def test_simulation_error_survives_a_worker_process():
 
 
 def _cli(capsys, *args):
-    from semiactive.cli import main
+    from semiactive.cli.main import main
 
     code = main(list(args))
     out, err = capsys.readouterr()
@@ -155,8 +155,8 @@ def _cli(capsys, *args):
 def test_a_solve_that_stops_short_is_exit_3_one_line(tmp_path, capsys, monkeypatch):
     """Any IPOPT status other than a solution (here the iteration limit) is a SimulationError
     with outcome SOLVER_FAILED: exit 3, one line naming IPOPT's status and the window."""
-    import semiactive.optimal as opt
-    from semiactive.errors import Outcome, SimulationError
+    import semiactive.control.optimal as opt
+    from semiactive.core.errors import Outcome, SimulationError
 
     monkeypatch.setattr(opt, "MAX_ITERATIONS", 3)
     with pytest.raises(SimulationError) as info:
@@ -179,8 +179,8 @@ def test_the_bound_in_a_benchmark_worker_fails_with_its_reason(tmp_path, monkeyp
     worker is forked: it inherits the lowered limit)."""
     import multiprocessing
 
-    import semiactive.optimal as opt
-    from semiactive.benchmark import BenchmarkConfig, run_benchmark
+    import semiactive.control.optimal as opt
+    from semiactive.studies.benchmark import BenchmarkConfig, run_benchmark
 
     if "fork" not in multiprocessing.get_all_start_methods():
         pytest.skip("the lowered limit reaches a worker only by fork")
@@ -197,7 +197,7 @@ def test_progress_of_the_bound_says_the_time_left(monkeypatch):
     road of 4 in 30 s leaves 3 x 30 s = 90 s (2 min); nothing left at the end."""
     import io
 
-    from semiactive import cli
+    from semiactive.cli import main as cli
 
     clock = iter([100.0, 130.0, 220.0])
     monkeypatch.setattr("time.perf_counter", lambda: next(clock))
@@ -232,13 +232,13 @@ def test_the_bound_from_simulate_states_its_duration_and_reports_progress(tmp_pa
 def test_ctrl_c_inside_ipopt_is_exit_130_one_line(tmp_path):
     """CasADi catches a Ctrl-C inside IPOPT (and prints a warning); the command still ends with
     exit 130 and one line, and the previous result folder is untouched."""
-    from semiactive.io import ResultFolder, verify_result_folder
+    from semiactive.io.files import ResultFolder, verify_result_folder
 
     out = tmp_path / "out"
     with ResultFolder(out, "simulate") as folder:
         folder.write_text("timeseries.csv", "t[s],d[m]\n0,0\n")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "semiactive.cli", "simulate", "--controller", "optimal-preview",
+        [sys.executable, "-m", "semiactive.cli.main", "simulate", "--controller", "optimal-preview",
          "--road", "paper", "--duration", "4", "--no-plot", "--out", str(out)],
         stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip

@@ -16,11 +16,11 @@ from semiactive import (
     SimulationError,
     simulate,
 )
-from semiactive.damper_kernels import DamperKernel, register_damper_kernel
-from semiactive.dampers import PLACEHOLDER_LUGRE, DamperModel
-from semiactive.engine import largest_stable_step
-from semiactive.jit import kernel_type
-from semiactive.roads import BumpRoad, PaperRoad
+from semiactive.core.jit import kernel_type
+from semiactive.models.damper_kernels import DamperKernel, register_damper_kernel
+from semiactive.models.dampers import PLACEHOLDER_LUGRE, DamperModel
+from semiactive.models.roads import BumpRoad, PaperRoad
+from semiactive.sim.engine import largest_stable_step
 
 from probes import NAN_AFTER, Probe
 
@@ -144,7 +144,7 @@ def test_the_step_limit_comes_from_the_stiffest_mode():
 def test_beyond_the_limit_the_scheme_really_is_unstable(monkeypatch):
     """With the check switched off, 1.5 times the limit at full voltage blows the bump run up
     (J1 about 60 times too large), while just inside it the indices are right to 0.5 %."""
-    import semiactive.engine as engine
+    import semiactive.sim.engine as engine
     from semiactive import default_damper
 
     dt_max, _ = largest_stable_step(QuarterCar(), (default_damper(),))

@@ -18,12 +18,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semiactive import InputError, simulate
-from semiactive.adaptive import ESTIMATE_NAMES
-from semiactive.benchmark import BOUND, BenchmarkConfig, BenchmarkResults
-from semiactive.cli import main
-from semiactive.csvtable import Column, read_csv_table
-from semiactive.frequency import FrequencyResponse
-from semiactive.io import (
+from semiactive.cli.main import main
+from semiactive.control.adaptive import ESTIMATE_NAMES
+from semiactive.io.csvtable import Column, read_csv_table
+from semiactive.io.files import (
     MANIFEST,
     ResultFolder,
     check_output_dir,
@@ -31,7 +29,9 @@ from semiactive.io import (
     verify_result_folder,
     write_json_atomic,
 )
-from semiactive.roads import BumpRoad, CsvRoad
+from semiactive.models.roads import BumpRoad, CsvRoad
+from semiactive.studies.benchmark import BOUND, BenchmarkConfig, BenchmarkResults
+from semiactive.studies.frequency import FrequencyResponse
 
 
 def strict_load(text: str):
@@ -156,7 +156,7 @@ def test_write_json_atomic_names_the_path(tmp_path):
 
 def _start_long_simulate(out: Path, duration: float = 40.0) -> subprocess.Popen:
     """A run whose CSV takes seconds to write (40 s at dt = 1e-4: 400 001 rows)."""
-    cmd = [sys.executable, "-m", "semiactive.cli", "simulate", "--road", "bump", "--duration",
+    cmd = [sys.executable, "-m", "semiactive.cli.main", "simulate", "--road", "bump", "--duration",
            str(duration), "--no-plot", "--out", str(out)]  # fmt: skip
     # Ctrl-C as on a terminal: a process started in the background by a shell without job
     # control inherits SIGINT ignored, and Python then leaves it ignored
@@ -248,7 +248,7 @@ def test_the_tools_own_timeseries_is_a_road_file(tmp_path, capsys):
 
 def test_rig_and_road_files_share_the_reader(tmp_path):
     """The same header conventions in both: units converted, none = SI, BOM, comments."""
-    from semiactive.rigdata import load_csv
+    from semiactive.ident.rigdata import load_csv
 
     n = 50
     t = np.arange(n) * 0.01
@@ -319,7 +319,7 @@ def test_time_series_formats_hold_the_same_numbers_and_units(tmp_path, capsys, f
 
 
 def _hinf():
-    from semiactive.controllers import make_controller
+    from semiactive.control.controllers import make_controller
 
     return make_controller("hinf")
 
@@ -381,7 +381,7 @@ def test_identify_checks_every_output_before_it_computes(tmp_path, capsys):
 
 
 def test_envelope_keeps_every_peak():
-    from semiactive.plotting import MAX_LINE_POINTS, envelope
+    from semiactive.io.plotting import MAX_LINE_POINTS, envelope
 
     t = np.linspace(0.0, 10.0, 1_000_001)
     y = np.sin(t)
@@ -425,7 +425,7 @@ def test_only_a_real_semiactive_result_is_replaced(tmp_path, capsys):
 def test_without_an_atomic_exchange_the_old_result_survives_an_interrupt(tmp_path, monkeypatch):
     """Where renameat2 exchange is missing the old folder is set aside, then the new one is
     renamed in; Ctrl-C between the two renames puts the old one back."""
-    import semiactive.io as sio
+    import semiactive.io.files as sio
 
     out = tmp_path / "r"
     _result(out, "old")
@@ -467,7 +467,7 @@ def test_a_result_set_aside_by_a_killed_run_is_put_back(tmp_path):
 
 
 def test_write_errors_hide_temporary_names():
-    from semiactive.io import _write_error  # noqa: PLC2701 - the message helper itself
+    from semiactive.io.files import _write_error  # noqa: PLC2701 - the message helper itself
 
     stage = Path("/x/.o.partial-1-2")
     err = _write_error(Path("/x/o/ts.parquet"), OSError(f"Failed to open {stage}/ts.parquet"),
@@ -494,7 +494,7 @@ def test_reader_units_are_exact_quotes_and_brackets(tmp_path):
 
 
 def test_a_misspelt_rig_column_is_an_error_not_dropped(tmp_path):
-    from semiactive.rigdata import load_csv
+    from semiactive.ident.rigdata import load_csv
 
     (tmp_path / "rig.csv").write_text("t[s],x[mm],F[N],curent[A]\n0,0,0,1\n1,0,0,1\n2,0,0,1\n")
     with pytest.raises(InputError, match=r"line 1: unknown column 'curent\[A\]'"):
@@ -580,7 +580,7 @@ def test_every_column_of_the_frequency_figures_shows_its_frequency_axis():
     """13 controllers on a 4 x 4 grid with shared x: the lowest used panel of every column
     has visible x tick labels and the labelled frequency axis; the 3 unused panels are
     hidden (the old figure hid the axis under columns 2 to 4)."""
-    from semiactive.benchmark_report import benchmark_figure_objects
+    from semiactive.studies.benchmark_report import benchmark_figure_objects
 
     laws = LAWS[:14]  # passive + 13
     res = _bench_results({n: (0.2 + 0.001 * i, 1.2 + 0.05 * i) for i, n in enumerate(laws)})
@@ -613,7 +613,7 @@ def test_plane_unique_styles_an_inset_for_the_blob_and_labels_off_markers():
     least one radius apart); no voltage label covers a marker."""
     from matplotlib.colors import to_hex
 
-    from semiactive.benchmark_report import benchmark_figure_objects
+    from semiactive.studies.benchmark_report import benchmark_figure_objects
 
     res = _bench_results(_crowded_points(), freqs=False)
     fig = benchmark_figure_objects(res)["plane.png"]
@@ -678,7 +678,7 @@ def test_benchmark_report_configuration_table_captions_and_headings():
     """The configuration is a table (setting, value, unit), never a Python dict; every
     figure has a caption that says what is plotted with units (not its file name); the
     headings go h1 > h2 > h3 without a skip (the old page went from h1 to h3)."""
-    from semiactive.benchmark_report import benchmark_html, ranking_markdown
+    from semiactive.studies.benchmark_report import benchmark_html, ranking_markdown
 
     assert _never_skips([1, 2, 3, 2, 3, 3, 2]) and not _never_skips([1, 3])
     res = _bench_results({n: (0.2 + 0.001 * i, 1.2 + 0.05 * i) for i, n in enumerate(LAWS[:3])})
@@ -724,7 +724,7 @@ def test_paper_figures_label_every_axis_and_keep_every_estimate_visible():
     """Figs 6-9: every panel's y axis has a label with its unit in brackets and its own tick
     labels, and each row names its controller; Figs 4-5: one estimate per panel, so two that
     are equal (m1 and m2 here) cannot hide each other."""
-    from semiactive.report import paper_figure_objects
+    from semiactive.studies.paper_report import paper_figure_objects
 
     res = _paper_results()
     figs = paper_figure_objects(res)
@@ -757,8 +757,8 @@ def test_signals_name_lines_that_lie_on_each_other():
     """The full car at constant voltage: the four voltages are one line named 'fl = fr = rl
     = rr' (the old plot drew four and showed the last); distinct forces stay four lines, in
     the colours of their wheels."""
-    from semiactive.plotting import plot_signals
-    from semiactive.vehicles import FullCar
+    from semiactive.io.plotting import plot_signals
+    from semiactive.models.vehicles import FullCar
 
     veh = FullCar()
     t = np.linspace(0.0, 1.0, 501)

@@ -7,9 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from semiactive.cli import main
-from semiactive.errors import InputError
-from semiactive.paper import (
+from semiactive.cli.main import main
+from semiactive.core.errors import InputError
+from semiactive.models.roads import PaperRoad
+from semiactive.studies.paper import (
     DEFAULT_CONTROLLERS,
     HELDOUT_SEEDS,
     TARGETS,
@@ -17,7 +18,6 @@ from semiactive.paper import (
     PaperConfig,
     run_paper,
 )
-from semiactive.roads import PaperRoad
 
 # the module fixture runs once: every test of this module on one xdist worker
 pytestmark = pytest.mark.xdist_group("paper")
@@ -205,7 +205,7 @@ def test_damper_file_of_the_config_and_of_the_command_line(tmp_path, capsys):
     """[damper] file = ... (its keys on top of the file) and --damper give the true damper;
     results.json's config records the file's path, model and parameters; the two together, or
     a file of another model, are refused (exit 2, one line, nothing written)."""
-    from semiactive.dampers import damper_toml, default_damper
+    from semiactive.models.dampers import damper_toml, default_damper
 
     lugre = tmp_path / "mine.toml"
     lugre.write_text(damper_toml(replace(default_damper(), sigma_a=2.0e5)))
@@ -244,8 +244,8 @@ def test_bad_paper_options_exit_2(tmp_path, capsys):
 def test_a_failed_run_gives_no_claim(monkeypatch, tmp_path, capsys):
     """A controller whose run fails is reported as failed; no claim is evaluated from it, the
     others still are, and the command exits with status 3 after writing the report."""
-    import semiactive.paper as paper
-    from semiactive.engine import Outcome, SimulationError
+    import semiactive.studies.paper as paper
+    from semiactive.sim.engine import Outcome, SimulationError
 
     real = paper.simulate
 
@@ -271,8 +271,8 @@ def test_a_failed_run_gives_no_claim(monkeypatch, tmp_path, capsys):
 def test_a_failed_held_out_run_counts_as_not_met(monkeypatch):
     """A held-out seed on which a reference run fails is a failure with its reason, and every
     target and claim counts it as not met (the fractions keep their denominator)."""
-    import semiactive.paper as paper
-    from semiactive.engine import Outcome, SimulationError
+    import semiactive.studies.paper as paper
+    from semiactive.sim.engine import Outcome, SimulationError
 
     real = paper.simulate
 
@@ -305,7 +305,7 @@ def _table(over):
 
 
 def _estimates(worst, damper_worst=0.0):
-    from semiactive.adaptive import ESTIMATE_NAMES
+    from semiactive.control.adaptive import ESTIMATE_NAMES
 
     est = {n: {"initial": 1.1, "final": 1.0, "true": 1.0} for n in ESTIMATE_NAMES}
     est["k2"]["final"] = 1.0 + worst
@@ -317,7 +317,7 @@ def test_targets_by_hand_at_their_limits():
     """Each target against its documented limit: J4 at or below passive (J4 equal to passive's
     holds), J1 strictly below 0.9 x H-inf (exactly 0.9 x 0.5 = 0.45 does not hold, 0.449 does),
     J6 strictly below H-inf, every estimate within 5 % (4 % holds, 5.1 % does not)."""
-    from semiactive.paper import evaluate_targets
+    from semiactive.studies.paper import evaluate_targets
 
     table = _table({("ada", "bump", "J4"): 1.0, ("ada", "sine", "J4"): 1.01,
                       ("ada", "bump", "J1"): 0.45, ("ada", "cgrade", "J1"): 0.449,
@@ -341,7 +341,7 @@ def test_claims_by_hand():
     worst car estimate 4 % off: converged; the worst damper estimate 6 % off: not."""
     from types import SimpleNamespace
 
-    from semiactive.paper import evaluate_claims
+    from semiactive.studies.paper import evaluate_claims
 
     t = np.linspace(10.0, 15.0, 5001)
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from semiactive import InputError, QuarterCar, simulate
-from semiactive.cli import main
-from semiactive.controllers import make_controller
-from semiactive.registry import CONTROLLERS, ControllerSetup, Registry
-from semiactive.roads import BumpRoad
+from semiactive.cli.main import main
+from semiactive.control.controllers import make_controller
+from semiactive.control.registry import CONTROLLERS, ControllerSetup, Registry
+from semiactive.models.roads import BumpRoad
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -96,8 +96,8 @@ def test_paper_runs_a_users_controller(user_module, tmp_path, capsys):
 
 
 def test_every_part_reads_the_one_registry():
-    from semiactive.adaptive import VARIANTS
-    from semiactive.paper import DEFAULT_CONTROLLERS, PaperConfig
+    from semiactive.control.adaptive import VARIANTS
+    from semiactive.studies.paper import DEFAULT_CONTROLLERS, PaperConfig
 
     adaptive = [e.name for e in CONTROLLERS if e.target.endswith(":AdaptiveController")]
     assert adaptive == list(VARIANTS)
@@ -105,7 +105,7 @@ def test_every_part_reads_the_one_registry():
     assert PaperConfig().controllers == DEFAULT_CONTROLLERS
     with pytest.raises(InputError, match="unknown controller 'nope' .choose passive, constant"):
         PaperConfig(controllers=("passive", "nope"))
-    from semiactive.roads import make_road
+    from semiactive.models.roads import make_road
 
     # every registered controller builds for the quarter car (the bound needs its road ahead;
     # the others ignore those options)
@@ -121,13 +121,13 @@ def test_every_part_reads_the_one_registry():
 
 
 def _damper():
-    from semiactive.dampers import default_damper
+    from semiactive.models.dampers import default_damper
 
     return default_damper()
 
 
 def test_quarter_car_designs_refuse_other_vehicles():
-    from semiactive.vehicles import HalfCar
+    from semiactive.models.vehicles import HalfCar
 
     for name in ("hinf", "adaptive"):
         with pytest.raises(InputError, match=f"'{name}' is designed for the quarter car, not "
@@ -139,32 +139,32 @@ def test_quarter_car_designs_refuse_other_vehicles():
 BROKEN = {
     "NotAController": ("class NotAController:\n    pass\n", "is not a subclass of"),
     "NoKernel": (
-        "from semiactive.controllers import Controller\n"
+        "from semiactive.control.controllers import Controller\n"
         "class NoKernel(Controller):\n    name = 'nk'\n",
         "lacks kernel",
     ),
     "PlainKernel": (
-        "from numba import njit\nfrom semiactive.controllers import Controller\n"
+        "from numba import njit\nfrom semiactive.control.controllers import Controller\n"
         "class PlainKernel(Controller):\n"
         "    kernel = staticmethod(njit(lambda k, t, dt, meas, p, s, v, rec: None))\n",
-        "its kernel is not decorated with @semiactive.controllers.controller_kernel",
+        "its kernel is not decorated with @semiactive.control.controllers.controller_kernel",
     ),
     "Clash": (
-        "from semiactive.controllers import Controller, controller_kernel\n"
+        "from semiactive.control.controllers import Controller, controller_kernel\n"
         "@controller_kernel\ndef kern(k, t, dt, meas, p, s, v, rec):\n    v[0] = 0.0\n"
         "class Clash(Controller):\n    kernel = staticmethod(kern)\n"
         "    record_names = ('t',)\n    record_units = ('s',)\n",
         "record_names ['t'] are names of the run's own signals",
     ),
     "Twice": (
-        "from semiactive.controllers import Controller, controller_kernel\n"
+        "from semiactive.control.controllers import Controller, controller_kernel\n"
         "@controller_kernel\ndef kern(k, t, dt, meas, p, s, v, rec):\n    v[0] = 0.0\n"
         "class Twice(Controller):\n    kernel = staticmethod(kern)\n"
         "    record_names = ('a', 'a')\n    record_units = ('', '')\n",
         "record_names must be distinct",
     ),
     "NoUnits": (
-        "from semiactive.controllers import Controller, controller_kernel\n"
+        "from semiactive.control.controllers import Controller, controller_kernel\n"
         "@controller_kernel\ndef kern(k, t, dt, meas, p, s, v, rec):\n    v[0] = 0.0\n"
         "class NoUnits(Controller):\n    kernel = staticmethod(kern)\n"
         "    record_names = ('a', 'b')\n",
@@ -207,7 +207,7 @@ def test_registry_rejects_bad_names():
     reg = Registry("controller")
     with pytest.raises(InputError, match="without ':'"):
         reg.register("a:b", "x:y", "")
-    reg.register("ok", "semiactive.controllers:Passive", "passive again")
+    reg.register("ok", "semiactive.control.controllers:Passive", "passive again")
     assert (
         reg.names() == ("ok",)
         and reg.build(ControllerSetup("ok", QuarterCar(), _damper(), 1e-4)).name == "passive"
@@ -216,7 +216,7 @@ def test_registry_rejects_bad_names():
 
 def test_readme_table_lists_every_member_the_check_asks_for():
     """The how-to documents the interface the check enforces (a renamed member fails here)."""
-    from semiactive.registry import CONTROLLER_INTERFACE
+    from semiactive.control.registry import CONTROLLER_INTERFACE
 
     text = README.read_text()
     for member in CONTROLLER_INTERFACE:
@@ -226,7 +226,7 @@ def test_readme_table_lists_every_member_the_check_asks_for():
 
 def test_a_builder_function_returning_a_bare_object_is_refused(tmp_path, capsys, monkeypatch):
     (tmp_path / "bare.py").write_text(
-        "from semiactive.controllers import Passive\n"
+        "from semiactive.control.controllers import Passive\n"
         "class Bare:\n    name = 'bare'\n    kernel = Passive.kernel\n"
         "    record_names = ()\n    def params(self): return []\n"
         "    def initial_state(self): return []\n    def to_config(self): return {}\n"

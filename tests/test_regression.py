@@ -18,12 +18,17 @@ import numpy as np
 import pytest
 
 from semiactive import QuarterCar, simulate
-from semiactive.adaptive import AdaptiveController
-from semiactive.controllers import ConstantVoltage, Controller, ForceTrackingController, Passive
-from semiactive.dampers import default_damper
-from semiactive.hinf import design_quarter_car_hinf
-from semiactive.roads import PaperRoad
-from semiactive.robust import hinf_fixed_gamma, hinf_synthesis
+from semiactive.control.adaptive import AdaptiveController
+from semiactive.control.controllers import (
+    ConstantVoltage,
+    Controller,
+    ForceTrackingController,
+    Passive,
+)
+from semiactive.control.hinf import design_quarter_car_hinf
+from semiactive.control.robust import hinf_fixed_gamma, hinf_synthesis
+from semiactive.models.dampers import default_damper
+from semiactive.models.roads import PaperRoad
 
 PINNED = np.load(Path(__file__).parent / "data" / "engine_v1_regression.npz")
 SIGNALS = ("d", "x1", "x2", "x1_dot", "x2_dot", "x2_ddot", "z", "f", "v")

@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import welch
 
-from semiactive.errors import InputError
-from semiactive.roads import (
+from semiactive.core.errors import InputError
+from semiactive.models.roads import (
     PAPER_DURATION,
     ROAD_NAMES,
     BumpRoad,
@@ -524,7 +524,7 @@ def test_track_realizations_are_the_documented_independent_seeds():
     track."""
     from dataclasses import replace
 
-    from semiactive.roads import track_realization
+    from semiactive.models.roads import track_realization
 
     road = ISO8608Road("C", seed=4)
     assert track_realization(road, 0) is road

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from semiactive import simulate
-from semiactive.controllers import make_controller
-from semiactive.metrics import comfort_indices, iso2631_wk, standard_indices, wk_weighted
-from semiactive.roads import ISO8608Road
+from semiactive.analysis.metrics import comfort_indices, iso2631_wk, standard_indices, wk_weighted
+from semiactive.control.controllers import make_controller
+from semiactive.models.roads import ISO8608Road
 
 # ISO 2631-1:1997 Table 3, Wk weighting factors x 1000 at the nominal one-third-octave band
 # centre frequencies [Hz], 0.1-160 Hz (the bands above are outside a vehicle's range)
@@ -123,7 +123,7 @@ def test_standard_indices_of_a_window():
     series), the power of v^2 / R at the given resistance, and a_w of the whole record
     Wk-weighted from rest and then cut to the window (the filter is not restarted: a_w of the
     window's samples weighted alone is different)."""
-    from semiactive.roads import ISO8608Road
+    from semiactive.models.roads import ISO8608Road
 
     res = simulate(ISO8608Road("C", seed=2), make_controller("skyhook"), duration=6.0)
     ind = standard_indices(res, 2.0, 5.0, resistance=4.0)

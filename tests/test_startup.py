@@ -14,7 +14,7 @@ HEAVY = ("numba", "scipy", "matplotlib", "control", "pyarrow")
 
 PROBE = """
 import sys
-from semiactive.cli import main
+from semiactive.cli.main import main
 code = main({argv!r})
 heavy = sorted(m for m in {heavy!r} if m in sys.modules)
 print("HEAVY=" + ",".join(heavy))
@@ -30,8 +30,9 @@ def imported(argv, tmp_path):
 
 
 def test_importing_the_package_and_the_cli_imports_nothing_heavy(tmp_path):
-    code = ("import sys, semiactive, semiactive.cli, semiactive.roads, semiactive.vehicles, "
-            "semiactive.dampers, semiactive.registry, semiactive.io, semiactive.csvtable; "
+    code = ("import sys, semiactive, semiactive.cli.main, semiactive.models.roads, "
+            "semiactive.models.vehicles, semiactive.models.dampers, semiactive.control.registry, "
+            "semiactive.io.files, semiactive.io.csvtable; "
             f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout  # fmt: skip

@@ -16,12 +16,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semiactive import QuarterCar, default_damper, simulate
-from semiactive.cli import main
-from semiactive.controllers import Passive
-from semiactive.laws import SkyhookOnOff
-from semiactive.metrics import INDEX_NAMES
-from semiactive.sweep import Study, run_sweep
-from semiactive.sweep_report import summarize
+from semiactive.analysis.metrics import INDEX_NAMES
+from semiactive.cli.main import main
+from semiactive.control.controllers import Passive
+from semiactive.control.laws import SkyhookOnOff
+from semiactive.studies.sweep import Study, run_sweep
+from semiactive.studies.sweep_report import summarize
 
 # the module fixture runs once: every test of this module on one xdist worker
 pytestmark = pytest.mark.xdist_group("sweep")
@@ -266,9 +266,9 @@ def test_the_study_damper_file_is_beside_the_study_and_drives_every_run(tmp_path
     """``damper = "bw.toml"`` is found in the study file's folder (not the current one), its
     model's parameters are what [vary] draws, study.json records it, and each run is the
     engine's with the file's damper and the drawn value."""
-    from semiactive.controllers import ConstantVoltage
-    from semiactive.dampers import load_damper
-    from semiactive.sweep import run_chunk
+    from semiactive.control.controllers import ConstantVoltage
+    from semiactive.models.dampers import load_damper
+    from semiactive.studies.sweep import run_chunk
 
     (tmp_path / "study").mkdir()
     (tmp_path / "here").mkdir()
@@ -316,9 +316,9 @@ def test_a_bad_study_damper_is_one_line_naming_the_key_and_the_file(tmp_path, ca
 def test_a_lugre_stiffness_study_is_not_given_to_the_batch_engine(tmp_path):
     """The batch engine knows the six LuGre parameters only: passive on a lugre-stiffness
     damper runs in the engine, so its accumulator stiffness k_acc is in every row."""
-    from semiactive.controllers import Passive
-    from semiactive.dampers import LuGreStiffness, damper_toml, load_damper
-    from semiactive.sweep import run_chunk
+    from semiactive.control.controllers import Passive
+    from semiactive.models.dampers import LuGreStiffness, damper_toml, load_damper
+    from semiactive.studies.sweep import run_chunk
 
     stiff = LuGreStiffness(**default_damper().to_dict(), k_acc=2.0e4)
     (tmp_path / "ls.toml").write_text(damper_toml(stiff))
@@ -381,7 +381,7 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path):
     p = _study(tmp_path, KILL)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get(
         "PYTHONPATH", "")])}  # fmt: skip
-    cmd = [sys.executable, "-c", "import sys; from semiactive.cli import main; "
+    cmd = [sys.executable, "-c", "import sys; from semiactive.cli.main import main; "
            "sys.exit(main(sys.argv[1:]))", "sweep", str(p), "--scheduler", "inline"]  # fmt: skip
     # each chunk builds its controller for 0.3 s, so the 12 take 3.6 s or more while the poll
     # looks every 20 ms (deadline: 120 s, for a cold compile on a busy machine); a sweep that
@@ -469,7 +469,7 @@ def test_summary_statistics_by_hand_on_a_table_with_failures():
     a NaN index of a successful run is not a failure. P(skyhook < passive) over the 17 runs
     where both have a J1 (skyhook's good runs without passive's failed run 5): J1 < 100 on runs
     0, 1, 2, 4, 6, 8, 9, so 7 / 17."""
-    from semiactive.sweep_report import summarize
+    from semiactive.studies.sweep_report import summarize
 
     study = _small_study()
     rows = {(r["controller"], r["index"]): r for r in summarize(_table_with_failures(study),
@@ -490,7 +490,7 @@ def test_summary_statistics_by_hand_on_a_table_with_failures():
 def test_summary_markdown_by_hand():
     """The markdown cell is the median with the 5th-95th percentiles of the hand computation,
     and the failed runs are listed per controller."""
-    from semiactive.sweep_report import summarize, summary_markdown
+    from semiactive.studies.sweep_report import summarize, summary_markdown
 
     study = _small_study()
     md = summary_markdown(summarize(_table_with_failures(study), study), study)
@@ -512,7 +512,7 @@ def test_summary_against_a_plain_twin(status, values):
     """Random statuses and values for 3 controllers x 6 runs (J1 random, the others the run
     number; failed rows keep their values, which must not count): every statistic against a
     plain loop over the rows."""
-    from semiactive.sweep_report import summarize
+    from semiactive.studies.sweep_report import summarize
 
     study = Study(controllers=("passive", "skyhook", "add"), road="bump", duration=1.0, runs=6)
     rows = []
@@ -550,7 +550,7 @@ def test_summary_against_a_plain_twin(status, values):
 def _stable(m1, m2, dt):
     """Whether ``dt`` is inside the engine's stable range for this car (the engine's own
     largest stable step, found by bisection; the sweep checks each vehicle another way)."""
-    from semiactive.engine import largest_stable_step
+    from semiactive.sim.engine import largest_stable_step
 
     return largest_stable_step(QuarterCar(m1=m1, m2=m2), (default_damper(),))[0] >= dt
 
@@ -621,7 +621,7 @@ def test_box_plots_say_where_there_are_no_successful_runs():
     (undefined) on every run. Each panel: skyhook's place (x = 2) says "no successful runs"
     (J6 also add's, x = 3), the others are boxes; a table in which every run failed: one
     message in the middle of each panel, no box."""
-    from semiactive.sweep_report import NO_DATA, boxplot_figures
+    from semiactive.studies.sweep_report import NO_DATA, boxplot_figures
 
     study = _small_study()
     rows = []

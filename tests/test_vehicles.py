@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from semiactive import InputError, QuarterCar
-from semiactive.controllers import Controller, controller_kernel
+from semiactive.control.controllers import Controller, controller_kernel
 
 
 @pytest.mark.parametrize(
@@ -60,7 +60,7 @@ def test_modes_are_those_of_a_passenger_car():
 import control  # noqa: E402
 
 from semiactive import FullCar, HalfCar, LinearDamper, simulate  # noqa: E402
-from semiactive.vehicles import GRAVITY, make_vehicle  # noqa: E402
+from semiactive.models.vehicles import GRAVITY, make_vehicle  # noqa: E402
 
 
 class Fn:
@@ -157,7 +157,7 @@ def test_half_car_with_pitch_inertia_m_a_b_is_two_quarter_cars():
     """I = m a b decouples the body's front and rear points: each axle behaves as a quarter
     car with sprung mass m b/(a+b) (front) and m a/(a+b) (rear), with the nonlinear dampers too."""
     from semiactive import ConstantVoltage
-    from semiactive.dampers import PLACEHOLDER_LUGRE
+    from semiactive.models.dampers import PLACEHOLDER_LUGRE
 
     a, b, m = 1.1, 1.6, 700.0
     half = HalfCar(m_body=m, i_pitch=m * a * b, a=a, b=b)
@@ -181,7 +181,7 @@ def test_half_car_with_pitch_inertia_m_a_b_is_two_quarter_cars():
 
 
 def test_rear_input_arrives_wheelbase_over_speed_after_the_front():
-    from semiactive.roads import BumpRoad
+    from semiactive.models.roads import BumpRoad
 
     car = HalfCar(speed=12.5)
     res = simulate(BumpRoad(), duration=2.0, dt=1e-4, vehicle=car, damper=LinearDamper(1e3))
@@ -196,7 +196,7 @@ def test_rear_input_arrives_wheelbase_over_speed_after_the_front():
 
 def test_symmetric_full_car_on_identical_tracks_does_not_roll():
     from semiactive import ConstantVoltage
-    from semiactive.roads import ISO8608Road
+    from semiactive.models.roads import ISO8608Road
 
     res = simulate(ISO8608Road("C", seed=3), ConstantVoltage(1.0), duration=3.0, dt=1e-4,
                    vehicle=FullCar(), tracks="identical")  # fmt: skip
@@ -379,7 +379,7 @@ def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
     out here from the geometry: heave + a pitch - x_front and so on), the load cell's force,
     then the body accelerations. Passive dampers, so the force and accelerations read at t_k
     (previous voltage) are those recorded (new voltage)."""
-    from semiactive.controllers import QUARTER_MEAS
+    from semiactive.control.controllers import QUARTER_MEAS
 
     roads = [sines(4, amp=0.01), sines(7, amp=0.01)][: vehicle.n_tracks]  # two tracks: rolls
     res = simulate(roads, _spy_for(vehicle), duration=0.3, dt=1e-4, vehicle=vehicle)

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from semiactive import ConstantVoltage, Passive, QuarterCar
-from semiactive.hinf import design_quarter_car_hinf
-from semiactive.paper import PaperConfig, build_controllers
+from semiactive.control.hinf import design_quarter_car_hinf
+from semiactive.studies.paper import PaperConfig, build_controllers
 
 PATH = Path(__file__).with_name("engine_v1_regression.npz")
 

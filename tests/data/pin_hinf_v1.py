@@ -21,9 +21,9 @@ import sys
 import numpy as np
 
 from semiactive import QuarterCar, default_damper, simulate
-from semiactive.controllers import ForceTrackingController
+from semiactive.control.controllers import ForceTrackingController
 from semiactive.experiments import stage_indices
-from semiactive.roads import PaperRoad
+from semiactive.models.roads import PaperRoad
 
 SIGNALS = ("t", "d", "x1", "x2", "x1_dot", "x2_dot", "x2_ddot", "z", "f", "v")
 STRIDE = 100

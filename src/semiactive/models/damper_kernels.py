@@ -1,0 +1,419 @@
+"""The compiled side of the damper models: the damper-kernel registry, the engine's dispatch
+(:func:`damper_force`, :func:`damper_update`) and the kernels of the built-in models.
+
+Kept apart from :mod:`semiactive.models.dampers` (the models, their parameters and NumPy algebra) so
+that building or checking a damper imports no numba; a model's ``kernel`` attribute imports
+this module on first use. See :mod:`semiactive.models.dampers` for the interface.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, types
+from numba.extending import overload
+
+from semiactive.core.jit import bind_kernel, cacheable, kernel_type, njit_cached
+from semiactive.models.dampers import MAX_DAMPER_STATE
+
+__all__ = [
+    "DamperKernel",
+    "BOUC_WEN_KERNEL",
+    "DAHL_KERNEL",
+    "LINEAR_KERNEL",
+    "LUGRE_KERNEL",
+    "LUGRE_STIFFNESS_KERNEL",
+    "TANH_KERNEL",
+    "LinearParams",
+    "LuGreParams",
+    "bouc_wen_response",
+    "damper_force",
+    "damper_update",
+    "inverse_array",
+    "kernel_of",
+    "lugre_force_array",
+    "lugre_inverse",
+    "lugre_response",
+    "register_damper_kernel",
+    "z_relax",
+]
+
+
+# -- the kernel registry ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DamperKernel:
+    """A damper model's compiled kernel (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+    params : type
+        Named tuple type of the parameters (from :func:`semiactive.core.jit.kernel_type`).
+    force, update : numba dispatchers
+        ``force(p, s, o, x, xd, v) -> f`` and ``update(p, s, o, x, xd, v, h)``.
+    state_names, state_units : tuple of str
+        The recorded internal states (the first ``len(state_names)`` slots).
+    n_state : int
+        Slots used, <= :data:`MAX_DAMPER_STATE`.
+    """
+
+    name: str
+    params: type
+    force: Callable
+    update: Callable
+    state_names: tuple[str, ...] = ()
+    state_units: tuple[str, ...] = ()
+    n_state: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.n_state <= MAX_DAMPER_STATE or len(self.state_names) > self.n_state:
+            raise ValueError(f"damper kernel {self.name!r}: bad state sizes")
+
+    @property
+    def cacheable(self) -> bool:
+        """Whether an engine using this kernel can be cached on disk."""
+        return cacheable(self.params)
+
+
+_KERNELS: dict[type, DamperKernel] = {}
+
+
+def register_damper_kernel(kernel: DamperKernel) -> DamperKernel:
+    """Register ``kernel`` so that the engine can dispatch on its parameters type (and the
+    compiled-code cache knows the functions an engine on that type inlines)."""
+    _KERNELS[kernel.params] = kernel
+    bind_kernel(kernel.params, kernel.force, kernel.update)
+    return kernel
+
+
+def kernel_of(params) -> DamperKernel:
+    """The registered kernel of a parameters tuple (or of its type)."""
+    cls = params if isinstance(params, type) else type(params)
+    try:
+        return _KERNELS[cls]
+    except KeyError:
+        raise TypeError(f"{cls.__name__} is not a registered damper-kernel parameters "
+                        "type") from None  # fmt: skip
+
+
+def damper_force(dampers, j, s, o, x, xd, v):
+    """Force [N] of damper ``j`` of the tuple of parameters ``dampers`` (compiled code only)."""
+    raise NotImplementedError("damper_force is only callable from compiled code")
+
+
+def damper_update(dampers, j, s, o, x, xd, v, h):
+    """Advance the state of damper ``j`` over ``h`` [s] (compiled code only)."""
+    raise NotImplementedError("damper_update is only callable from compiled code")
+
+
+def _homogeneous(dampers) -> bool:
+    """One model for every damper (a 1-tuple always is), so the tuple can be indexed by j."""
+    return isinstance(dampers, types.UniTuple)
+
+
+@overload(damper_force, inline="always")
+def _damper_force_impl(dampers, j, s, o, x, xd, v):
+    first = kernel_of(dampers[0].instance_class).force
+    if _homogeneous(dampers):  # one model: index the tuple directly
+
+        def impl(dampers, j, s, o, x, xd, v):
+            return first(dampers[j], s, o, x, xd, v)
+
+    else:  # several models: pick damper j's by a chain of tests (folded once j is known)
+
+        def impl(dampers, j, s, o, x, xd, v):
+            if j == 0:
+                return first(dampers[0], s, o, x, xd, v)
+            return damper_force(dampers[1:], j - 1, s, o, x, xd, v)
+
+    return impl
+
+
+@overload(damper_update, inline="always")
+def _damper_update_impl(dampers, j, s, o, x, xd, v, h):
+    first = kernel_of(dampers[0].instance_class).update
+    if _homogeneous(dampers):
+
+        def impl(dampers, j, s, o, x, xd, v, h):
+            first(dampers[j], s, o, x, xd, v, h)
+
+    else:
+
+        def impl(dampers, j, s, o, x, xd, v, h):
+            if j == 0:
+                first(dampers[0], s, o, x, xd, v, h)
+            else:
+                damper_update(dampers[1:], j - 1, s, o, x, xd, v, h)
+
+    return impl
+
+
+# -- modified LuGre (2)-(3) ---------------------------------------------------------------------
+LuGreParams = kernel_type(
+    "LuGreParams", ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0"), __name__
+)
+
+
+@njit(inline="always", error_model="numpy")
+def z_relax(z, xd, a0, decay):
+    """Exact solution of (3) over a time ``h`` with ``x'`` held, given ``decay = exp(-a0 |x'| h)``:
+    ``z(h) = s/a0 + (z - s/a0) decay`` with ``s = sign(x')``. Unconditionally stable, exact for
+    any rate ``a0 |x'|``, and it keeps ``|z| <= 1/a0`` (a convex combination of ``z`` and
+    ``+-1/a0``)."""
+    out = z
+    if xd != 0.0:
+        zs = 1.0 / a0
+        if xd < 0.0:
+            zs = -zs
+        out = zs + (z - zs) * decay
+    return out
+
+
+@njit(inline="always", error_model="numpy")
+def _lugre_kernel_force(p, s, o, x, xd, v):
+    """Equation (2) with z' from (3); state ``s[o] = z``."""
+    z = s[o]
+    return (
+        (p.sigma_a + p.sigma_0 * v) * z
+        + p.sigma_1 * (xd - p.a0 * abs(xd) * z)
+        + (p.sigma_2 + p.sigma_b * v) * xd
+    )
+
+
+@njit(inline="always", error_model="numpy")
+def _lugre_kernel_update(p, s, o, x, xd, v, h):
+    """Exact step of (3) (:func:`z_relax`). Slots ``s[o+1 : o+4]`` keep the last ``(x', h,
+    exp(-a0 |x'| h))``: the engine's second half step and the next step's first half use the
+    same ``x'`` and ``h``, so the exponential is computed once per step."""
+    if xd != s[o + 1] or h != s[o + 2]:
+        s[o + 1] = xd
+        s[o + 2] = h
+        s[o + 3] = np.exp(-p.a0 * abs(xd) * h)
+    if xd != 0.0:  # z_relax, written out (numba's nested inlining would warn)
+        s[o] = math.copysign(1.0 / p.a0, xd) + (s[o] - math.copysign(1.0 / p.a0, xd)) * s[o + 3]
+
+
+LUGRE_KERNEL = register_damper_kernel(
+    DamperKernel("lugre", LuGreParams, _lugre_kernel_force, _lugre_kernel_update,
+                 state_names=("z",), state_units=("m",), n_state=4)
+)  # fmt: skip
+
+
+# -- the model zoo: LuGre + accumulator, Dahl (LuGre's exact state update), tanh -----------------
+LuGreStiffnessParams = kernel_type(
+    "LuGreStiffnessParams",
+    ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "k_acc"),
+    __name__,
+)
+
+
+@njit(inline="always", error_model="numpy")
+def _lugre_stiffness_force(p, s, o, x, xd, v):
+    """(2) plus the accumulator ``k_acc x``; state ``s[o] = z`` as LuGre's."""
+    return _lugre_kernel_force(p, s, o, x, xd, v) + p.k_acc * x
+
+
+LUGRE_STIFFNESS_KERNEL = register_damper_kernel(
+    DamperKernel("lugre-stiffness", LuGreStiffnessParams, _lugre_stiffness_force,
+                 _lugre_kernel_update, state_names=("z",), state_units=("m",), n_state=4)
+)  # fmt: skip
+
+# Dahl: w = rho z with z the LuGre state at a0 = rho (so the same exact update)
+DahlParams = kernel_type("DahlParams", ("k_a", "k_b", "c_a", "c_b", "F_a", "F_b", "a0"),
+                         __name__)  # fmt: skip
+
+
+@njit(inline="always", error_model="numpy")
+def _dahl_force(p, s, o, x, xd, v):
+    """``(k_a + k_b v) x + (c_a + c_b v) x' + (F_a + F_b v) w`` with ``w = rho z``."""
+    return (p.k_a + p.k_b * v) * x + (p.c_a + p.c_b * v) * xd + (p.F_a + p.F_b * v) * p.a0 * s[o]
+
+
+DAHL_KERNEL = register_damper_kernel(
+    DamperKernel("dahl", DahlParams, _dahl_force, _lugre_kernel_update,
+                 state_names=("z",), state_units=("m",), n_state=4)
+)  # fmt: skip
+
+TanhParams = kernel_type(
+    "TanhParams", ("c_a", "c_b", "k_a", "k_b", "alpha_a", "alpha_b", "beta", "delta"), __name__
+)
+
+
+@njit(inline="always", error_model="numpy")
+def _tanh_force(p, s, o, x, xd, v):
+    """Kwok et al.'s ``(c_a + c_b v) x' + (k_a + k_b v) x + (alpha_a + alpha_b v) tanh(beta x'
+    + delta sign(x))``."""
+    sx = 0.0
+    if x > 0.0:
+        sx = 1.0
+    elif x < 0.0:
+        sx = -1.0
+    return ((p.c_a + p.c_b * v) * xd + (p.k_a + p.k_b * v) * x
+            + (p.alpha_a + p.alpha_b * v) * math.tanh(p.beta * xd + p.delta * sx))  # fmt: skip
+
+
+@njit(inline="always", error_model="numpy")
+def _no_state_update(p, s, o, x, xd, v, h):
+    pass
+
+
+TANH_KERNEL = register_damper_kernel(DamperKernel("tanh", TanhParams, _tanh_force,
+                                                  _no_state_update))  # fmt: skip
+
+
+# -- Bouc-Wen: Spencer, Dyke, Sain and Carlson (1997) ---------------------------------------------
+BoucWenParams = kernel_type(
+    "BoucWenParams",
+    ("alpha_a", "alpha_b", "c0_a", "c0_b", "c1_a", "c1_b", "k0", "k1", "gamma", "beta", "A",
+     "n", "eta"),
+    __name__,
+)  # fmt: skip
+_BW_SUBSTEP = 1.0
+"""Largest (fastest rate x substep) of the Bouc-Wen kernel's RK4 substeps."""
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_rates(p, x, xd, u, y, z):
+    """``(y', z', u'-free)`` of Spencer's model at the effective voltage ``u``: ``y' = (alpha z
+    + c0 x' + k0 (x - y)) / (c0 + c1)``, ``z' = -gamma |x' - y'| z |z|^(n-1) - beta (x' - y')
+    |z|^n + A (x' - y')``."""
+    alpha = p.alpha_a + p.alpha_b * u
+    c0 = p.c0_a + p.c0_b * u
+    c1 = p.c1_a + p.c1_b * u
+    yd = (alpha * z + c0 * xd + p.k0 * (x - y)) / (c0 + c1)
+    w = xd - yd
+    az = abs(z)
+    zn1 = az ** (p.n - 1.0)
+    zd = -p.gamma * abs(w) * z * zn1 - p.beta * w * zn1 * az + p.A * w
+    return yd, zd
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_force(p, s, o, x, xd, v):
+    """``f = c1 y' + k1 x`` (the offset ``-k1 x0`` is a preload, carried at static equilibrium);
+    state ``s[o:o+3] = (y, z, u)``, ``u`` the coil filter's voltage."""
+    u = s[o + 2]
+    yd, _ = _bw_rates(p, x, xd, u, s[o], s[o + 1])
+    return (p.c1_a + p.c1_b * u) * yd + p.k1 * x
+
+
+@njit(error_model="numpy")  # not inlined: its substep loop inlined into the engine's warns
+def _bw_update(p, s, o, x, xd, v, h):
+    """Advance ``(y, z)`` over ``h`` with ``x'`` held (``x`` moving with it) by classical RK4 in
+    substeps short enough for the fastest rate; ``u`` relaxes exactly to ``v`` (``u' = -eta (u
+    - v)``)."""
+    y, z, u = s[o], s[o + 1], s[o + 2]
+    alpha = p.alpha_a + p.alpha_b * u
+    c01 = (p.c0_a + p.c0_b * u) + (p.c1_a + p.c1_b * u)
+    zmax = (p.A / (p.gamma + p.beta)) ** (1.0 / p.n) if p.gamma + p.beta > 0.0 else 1.0
+    zc = max(abs(z), zmax)
+    rate = ((p.gamma + p.beta) * (abs(xd) + abs(alpha * zc) / c01) * p.n * zc ** (p.n - 1.0)
+            + (p.A * alpha + p.k0) / c01)  # fmt: skip
+    m = int(h * rate / _BW_SUBSTEP) + 1
+    dt = h / m
+    for i in range(m):
+        xi = x + xd * (i * dt)
+        k1y, k1z = _bw_rates(p, xi, xd, u, y, z)
+        k2y, k2z = _bw_rates(p, xi + 0.5 * dt * xd, xd, u, y + 0.5 * dt * k1y, z + 0.5 * dt * k1z)
+        k3y, k3z = _bw_rates(p, xi + 0.5 * dt * xd, xd, u, y + 0.5 * dt * k2y, z + 0.5 * dt * k2z)
+        k4y, k4z = _bw_rates(p, xi + dt * xd, xd, u, y + dt * k3y, z + dt * k3z)
+        y += dt / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+        z += dt / 6.0 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+    s[o] = y
+    s[o + 1] = z
+    s[o + 2] = v + (u - v) * math.exp(-p.eta * h)
+
+
+BOUC_WEN_KERNEL = register_damper_kernel(
+    DamperKernel("bouc-wen", BoucWenParams, _bw_force, _bw_update,
+                 state_names=("y", "z_bw", "u"), state_units=("m", "m", "V"), n_state=3)
+)  # fmt: skip
+
+
+@njit_cached()
+def bouc_wen_response(x, x_dot, v, dt, p, f_offset):
+    """Rig force of Spencer's model for sampled ``x``, ``x'`` and ``v`` from rest at the first
+    sample (``y = x[0]``, ``z = 0``, ``u = v[0]``); the velocity of each interval is its mid
+    value, as :func:`lugre_response`'s. ``p`` is a :data:`BoucWenParams`."""
+    n = x.shape[0]
+    f = np.empty(n)
+    s = np.zeros(3)
+    s[0] = x[0]
+    s[2] = v[0]
+    for k in range(n):
+        f[k] = _bw_force(p, s, 0, x[k], x_dot[k], v[k]) + f_offset
+        if k + 1 < n:
+            _bw_update(p, s, 0, x[k], 0.5 * (x_dot[k] + x_dot[k + 1]), v[k], dt)
+    return f
+
+
+# -- linear viscous damper ----------------------------------------------------------------------
+LinearParams = kernel_type("LinearParams", ("c_damper",), __name__)
+
+
+@njit(inline="always", error_model="numpy")
+def _linear_kernel_force(p, s, o, x, xd, v):
+    return p.c_damper * xd
+
+
+@njit(inline="always", error_model="numpy")
+def _linear_kernel_update(p, s, o, x, xd, v, h):
+    pass
+
+
+LINEAR_KERNEL = register_damper_kernel(
+    DamperKernel("linear", LinearParams, _linear_kernel_force, _linear_kernel_update)
+)
+
+
+# -- compiled kernels of the rig simulation and the inverse model ------------------------------
+@njit_cached(inline="always", error_model="numpy")
+def lugre_force_array(z, xd, v, p):
+    """Equation (2) with z' from (3); ``p = [sa, s0, s1, s2, sb, a0]`` (array form)."""
+    return (p[0] + p[1] * v) * z + p[2] * (xd - p[5] * abs(xd) * z) + (p[3] + p[4] * v) * xd
+
+
+@njit_cached(inline="always", error_model="numpy")
+def lugre_inverse(fc, z, xd, p, vmax, eps):
+    """Inverse model (34), clipped to ``[0, vmax]``; ``p = [sa, s0, s1, s2, sb, a0]``.
+
+    Where ``|s0 z + sb x'| <= eps`` the voltage has no effect: ``vmax`` if more force is wanted
+    in the direction the voltage acts, else 0. Shared by :meth:`ModifiedLuGre.inverse` and the
+    clipped H-infinity kernel.
+    """
+    den = p[1] * z + p[4] * xd
+    f0 = p[0] * z - p[2] * p[5] * abs(xd) * z + (p[2] + p[3]) * xd
+    if abs(den) > eps:
+        v = (fc - f0) / den
+    else:
+        v = vmax if (fc - f0) * den > 0.0 else 0.0
+    if not v > 0.0:  # also NaN
+        return 0.0
+    return vmax if v > vmax else v
+
+
+@njit_cached()
+def inverse_array(fc, z, xd, p, vmax, eps):
+    out = np.empty(fc.shape[0])
+    for i in range(fc.shape[0]):
+        out[i] = lugre_inverse(fc[i], z[i], xd[i], p, vmax, eps)
+    return out
+
+
+@njit_cached()
+def lugre_response(x_dot, v, dt, z0, p):
+    """Compiled kernel of :meth:`ModifiedLuGre.response` (arrays and scalars only)."""
+    n = x_dot.shape[0]
+    f = np.empty(n)
+    z = np.empty(n)
+    zk = z0
+    for k in range(n):
+        z[k] = zk
+        f[k] = lugre_force_array(zk, x_dot[k], v[k], p)
+        if k + 1 < n:
+            xm = 0.5 * (x_dot[k] + x_dot[k + 1])
+            zk = z_relax(zk, xm, p[5], np.exp(-p[5] * abs(xm) * dt))
+    return f, z

@@ -1,0 +1,542 @@
+"""The benchmark of semi-active control laws against the optimal bound, on standard metrics.
+
+A thin composition: every controller (the standard laws of :mod:`semiactive.control.laws`, the
+paper's,
+a user's) on every road, the ISO 2631-1 / road-holding metrics of
+:func:`~semiactive.analysis.metrics.standard_indices` with J4, mean and standard deviation over
+seeds;
+the bound ``optimal-preview`` (:mod:`semiactive.control.optimal`) on the roads it is computed on,
+with
+its checks; Savaresi's frequency responses (:mod:`semiactive.studies.frequency`) and their band
+indices normalised by passive; passive dampers at constant voltages from 0 to ``v_max``.
+
+Roads (:data:`ROADS`): ``paper`` (the paper's 22 s timeline, reported per stage:
+``paper-adaptation``, ``paper-bump``, ``paper-sine``, ``paper-cgrade``), ``iso-A`` .. ``iso-H``
+(ISO 8608 at 20 m/s) and ``bump``, each over ``duration`` seconds from rest (the paper road over
+its 22 s). Every run starts from rest and from the controller's initial state; the adaptive
+controllers therefore adapt on the road they are scored on (on the paper's test stages they
+have adapted during 0-11 s, as in the paper).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from semiactive.control.registry import BOUND, CONTROLLERS, ControllerSetup, check_damper_for
+from semiactive.core.errors import InputError, SimulationError, check_positive
+from semiactive.models.dampers import DamperModel
+from semiactive.studies.frequency import ROAD_VELOCITY, build_controller
+
+__all__ = [
+    "BOUND",
+    "DEFAULT_BOUND_ROADS",
+    "DEFAULT_ROADS",
+    "INDEX_UNITS",
+    "BenchmarkConfig",
+    "BenchmarkResults",
+    "default_controllers",
+    "run_benchmark",
+    "undefined_reason",
+]
+
+DEFAULT_ROADS = ("paper", "iso-B", "iso-C", "bump")
+DEFAULT_BOUND_ROADS = ("iso-C", "bump")
+"""Where the bound is computed by default: its IPOPT solves take 20-40 s per 2 s of road, so
+the default run stays under 3 minutes on 2 cores with ISO C (every seed) and the bump."""
+PAPER_STAGES = ("adaptation", "bump", "sine", "cgrade")
+RANDOM_ROADS = tuple(f"iso-{c}" for c in "ABCDEFGH")
+ROADS = ("paper", *RANDOM_ROADS, "bump")
+INDEX_UNITS = {"a_w": "m/s^2", "vdv": "m/s^1.75", "J4": "m/s^2", "tyre_load": "-",
+               "susp_rms": "m", "susp_peak": "m", "power": "W", "bound_cost": "m/s^2"}  # fmt: skip
+"""Every index of ``benchmark.json`` and its unit (``bound_cost`` = the bound's objective,
+``sqrt`` of the mean square Wk-weighted body acceleration over the whole run from rest; on the
+roads where the bound is computed)."""
+CONSTANT_LEVELS = 6
+"""Constant voltages 0, v_max / 5, ..., v_max of the passive curve in the comfort plane."""
+REPLAY_TOLERANCE = 0.02
+"""The bound's replay in the engine must reproduce its cost within 2 %."""
+
+
+def default_controllers() -> tuple[str, ...]:
+    """Passive, the standard laws, the paper's other controllers and the bound."""
+    names = ["passive", *CONTROLLERS.names(tag="benchmark")]
+    names += [n for n in CONTROLLERS.names(tag="paper") if n not in names]
+    return (*names, BOUND)
+
+
+def _road_names(spec: str) -> tuple[str, ...]:
+    return tuple(f"paper-{s}" for s in PAPER_STAGES) if spec == "paper" else (spec,)
+
+
+def _canonical_road(spec: str) -> str:
+    s = spec.strip()
+    low = s.lower()
+    for name in ROADS:
+        if low == name.lower():
+            return name
+    raise InputError(f"unknown benchmark road {spec!r} (choose {', '.join(ROADS)})")
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """What the benchmark runs (SI units).
+
+    Attributes
+    ----------
+    controllers : tuple of str
+        Registry names or ``module:Class``; ``optimal-preview`` is the bound.
+    roads : tuple of str
+        From :data:`ROADS`.
+    seeds : int
+        Seeds 0 .. seeds - 1 of the random roads (and of the paper's random stage), >= 1.
+    duration : float
+        [s] of the ISO roads and the bump (the paper road runs its 22 s).
+    dt : float
+        Engine step [s].
+    bound_roads : tuple of str or None
+        Roads the bound is computed on (ISO and bump roads, each among ``roads``); default
+        those of :data:`DEFAULT_BOUND_ROADS` that are among ``roads``.
+    n_freqs : int
+        Frequencies of the frequency responses over 0.5-25 Hz (0: none).
+    workers : int
+        Processes for the bound's solves (default: the cores, at most 2).
+    damper : DamperModel, optional
+        The damper of every run, any model the controllers can be built for
+        (:func:`~semiactive.models.dampers.check_damper_for`) [default: the package's identified
+        one].
+    damper_file : str, optional
+        The parameter file ``damper`` was read from (recorded in :meth:`to_dict`).
+    """
+
+    controllers: tuple[str, ...] = field(default_factory=default_controllers)
+    roads: tuple[str, ...] = DEFAULT_ROADS
+    seeds: int = 3
+    duration: float = 2.0
+    dt: float = 1e-4
+    bound_roads: tuple[str, ...] | None = None
+    n_freqs: int = 16
+    workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
+    damper: DamperModel | None = None
+    damper_file: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.controllers:
+            raise InputError("benchmark: give at least one controller")
+        if len(set(self.controllers)) != len(self.controllers):
+            raise InputError("benchmark: a controller is named twice")
+        for name in self.controllers:
+            CONTROLLERS.validate(name)
+        roads = tuple(_canonical_road(r) for r in self.roads)
+        if not roads:
+            raise InputError("benchmark: give at least one road")
+        if len(set(roads)) != len(roads):
+            raise InputError("benchmark: a road is named twice")
+        object.__setattr__(self, "roads", roads)
+        if self.bound_roads is None:
+            bound_roads = tuple(r for r in DEFAULT_BOUND_ROADS if r in roads)
+        else:
+            bound_roads = tuple(_canonical_road(r) for r in self.bound_roads)
+            for r in bound_roads:
+                if r not in roads:
+                    raise InputError(f"--bound-roads: {r} is not among the roads "
+                                     f"({', '.join(roads)})")  # fmt: skip
+        if "paper" in bound_roads:
+            raise InputError("benchmark: the bound is not computed on the 22 s paper road "
+                             "(hours of IPOPT); choose ISO or bump roads")  # fmt: skip
+        object.__setattr__(self, "bound_roads", bound_roads)
+        if isinstance(self.seeds, bool) or int(self.seeds) != self.seeds or self.seeds < 1:
+            raise InputError(f"--seeds must be a whole number >= 1, got {self.seeds}")
+        object.__setattr__(self, "seeds", int(self.seeds))
+        check_positive("duration", self.duration)
+        check_positive("dt", self.dt)
+        if int(self.n_freqs) != self.n_freqs or self.n_freqs < 0 or self.n_freqs == 1:
+            raise InputError(f"n_freqs must be 0 or a whole number >= 2, got {self.n_freqs}")
+        if int(self.workers) != self.workers or self.workers < 1:
+            raise InputError(f"workers must be a whole number >= 1, got {self.workers}")
+        from semiactive.models.dampers import default_damper
+
+        if self.damper is None:
+            object.__setattr__(self, "damper", default_damper())
+        bound = (BOUND,) if BOUND in self.controllers and bound_roads else ()
+        check_damper_for(self.damper, (*self.causal, *bound), self.damper_file or "damper")
+        if BOUND in self.controllers and bound_roads:  # last: it loads the bound's module
+            from semiactive.control.optimal import DEFAULT_INTERVAL, check_replay_step
+
+            check_replay_step(DEFAULT_INTERVAL, self.dt)
+        from semiactive.sim.timegrid import check_road_durations
+
+        check_road_durations(self.roads, self.duration, self.dt)
+
+    @property
+    def causal(self) -> tuple[str, ...]:
+        return tuple(c for c in self.controllers if c != BOUND)
+
+    def seeds_of(self, road: str) -> tuple[int, ...]:
+        """The seeds a road is run with (the bump is deterministic: one run)."""
+        return (0,) if road == "bump" else tuple(range(self.seeds))
+
+    def to_dict(self) -> dict:
+        from semiactive.models.dampers import damper_record
+
+        return {"controllers": list(self.controllers), "roads": list(self.roads),
+                "seeds": self.seeds, "duration": self.duration, "dt": self.dt,
+                "bound_roads": list(self.bound_roads), "n_freqs": self.n_freqs,
+                "damper": damper_record(self.damper, self.damper_file)}  # fmt: skip
+
+
+@dataclass
+class BenchmarkResults:
+    """Everything :func:`run_benchmark` measured.
+
+    Attributes
+    ----------
+    config : BenchmarkConfig
+    runs : dict
+        ``runs[controller][road]`` = list of per-seed index dicts (missing seeds failed).
+    failures : dict
+        ``failures[controller][road]`` = list of reasons.
+    bound : dict
+        Per (road, seed) of the bound: its model cost, its replayed cost, the best causal
+        controller's cost and the checks.
+    curve : dict
+        ``curve[road][voltage]`` = per-seed ``(a_w, tyre_load)`` of passive dampers at constant
+        voltages.
+    frequency : dict
+        ``frequency[controller]`` = :class:`~semiactive.studies.frequency.FrequencyResponse`.
+    band : dict
+        ``band[controller]`` = comfort and road-holding band indices over passive.
+    seconds : float
+    """
+
+    config: BenchmarkConfig
+    runs: dict = field(default_factory=dict)
+    failures: dict = field(default_factory=dict)
+    bound: dict = field(default_factory=dict)
+    curve: dict = field(default_factory=dict)
+    frequency: dict = field(default_factory=dict)
+    band: dict = field(default_factory=dict)
+    controller_configs: dict = field(default_factory=dict)
+    seconds: float = math.nan
+
+    def summary(self) -> dict:
+        """``results[controller][road][index] = {"mean", "std", "n", "seeds"}`` (std with
+        ddof 1, None for one run; ``mean`` and ``std`` are NaN where every seed failed)."""
+        out: dict = {}
+        for ctrl, by_road in self.runs.items():
+            for road, rows in by_road.items():
+                cell = out.setdefault(ctrl, {}).setdefault(road, {})
+                keys = [k for k in INDEX_UNITS if any(k in r for r in rows)] if rows else []
+                for k in keys or [k for k in INDEX_UNITS if k != "bound_cost"]:
+                    vals = np.array([r[k] for r in rows if k in r], dtype=float)
+                    n = int(vals.size)
+                    mean = float(np.mean(vals)) if n else math.nan
+                    std = float(np.std(vals, ddof=1)) if n > 1 else (None if n else math.nan)
+                    seeds = [r["seed"] for r in rows if k in r]
+                    cell[k] = {"mean": mean, "std": std, "n": n, "seeds": seeds}
+        return out
+
+    def above_bound(self, ctrl: str, road: str, index: str = "a_w") -> float:
+        """Mean over the seeds where both ran of ``index / bound's index - 1`` (NaN where
+        there is no common seed)."""
+        bound = {r["seed"]: r[index] for r in self.runs.get(BOUND, {}).get(road, [])}
+        mine = {r["seed"]: r[index] for r in self.runs.get(ctrl, {}).get(road, [])}
+        common = sorted(set(bound) & set(mine))
+        if not common:
+            return math.nan
+        return float(np.mean([mine[s] / bound[s] - 1.0 for s in common]))
+
+    def ranking(self, road: str, index: str = "a_w") -> list[tuple[str, float, float]]:
+        """``(controller, mean, std)`` on ``road`` by ascending mean ``index`` (failed ones
+        last)."""
+        rows = []
+        for ctrl, by_road in self.summary().items():
+            if road in by_road and index in by_road[road]:
+                c = by_road[road][index]
+                rows.append((ctrl, c["mean"], c["std"]))
+        return sorted(rows, key=lambda r: (math.isnan(r[1]), r[1]))
+
+    def to_json(self) -> dict:
+        """The document of ``benchmark.json`` (NaN kept: :func:`~semiactive.io.files.strict_json`
+        turns it into null with a reason)."""
+        bound = [{"road": r, "seed": s, **v} for (r, s), v in sorted(self.bound.items())]
+        bound_roads = self.config.bound_roads if BOUND in self.config.controllers else ()
+        freq = {c: {"f": fr.f.tolist(), "amplitude": fr.amplitude.tolist(),
+                    "acc": fr.acc.tolist(), "tyre": fr.tyre.tolist()}
+                for c, fr in self.frequency.items()}  # fmt: skip
+        curve = {road: {f"{v:g}": {"a_w": [p[0] for p in pts], "tyre_load": [p[1] for p in pts]}
+                        for v, pts in by_v.items()}
+                 for road, by_v in self.curve.items()}  # fmt: skip
+        return {
+            "schema": "semiactive-benchmark/1",
+            "config": self.config.to_dict(),
+            "units": dict(INDEX_UNITS),
+            "results": self.summary(),
+            "failures": self.failures,
+            "bound": {
+                "controller": BOUND,
+                "roads": list(bound_roads),
+                "not_computed_on": [
+                    n for r in self.config.roads for n in _road_names(r) if r not in bound_roads
+                ],
+                "settings": _bound_settings(),
+                "solves": bound,
+            },
+            "controller_configs": self.controller_configs,
+            "passive_curve": curve,
+            "frequency_response": {"road_velocity_m_s": ROAD_VELOCITY, "controllers": freq},
+            "band_indices": self.band,
+            "seconds": self.seconds,
+        }
+
+
+def _make_road(spec: str, seed: int):
+    from semiactive.models.roads import make_road
+
+    return make_road(spec, seed=seed)
+
+
+def _duration(cfg: BenchmarkConfig, spec: str) -> float:
+    from semiactive.models.roads import PaperRoad
+
+    return PaperRoad.PAPER_DURATION if spec == "paper" else cfg.duration
+
+
+def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[str, float]]:
+    """Index dicts per reported road name of one run (with the road's ``seed``)."""
+    from semiactive.analysis.metrics import standard_indices_by_window
+    from semiactive.control.optimal import bound_cost
+
+    windows = (
+        {f"paper-{s}": w for s, w in result.road.stages().items()}
+        if spec == "paper"
+        else {spec: (0.0, float(result.t[-1]))}
+    )
+    out = standard_indices_by_window(result, windows)
+    cost = bound_cost(result) if with_cost else None  # of the whole run: one per run
+    for name, row in out.items():
+        row["seed"] = seed
+        row["J4"] = float(result.indices[name.removeprefix("paper-") if spec == "paper" else
+                                         "all"]["J4"])  # fmt: skip
+        if with_cost:
+            row["bound_cost"] = cost
+    return out
+
+
+def _bound_task(spec: str, seed: int, duration: float, damper) -> dict:
+    """One bound solve (run in a worker process): the voltages and what they cost."""
+    from semiactive.control.optimal import optimal_preview
+
+    b = optimal_preview(_make_road(spec, seed), duration, damper=damper)
+    return {"v": b.v, "interval": b.interval, "cost": b.cost, "seconds": b.solve_seconds,
+            "iterations": b.iterations, "windows": b.windows}  # fmt: skip
+
+
+def run_benchmark(cfg: BenchmarkConfig | None = None,
+                  progress: Callable[[str], None] | None = None) -> BenchmarkResults:  # fmt: skip
+    """Run the benchmark (see the module docstring); ``progress(message)`` is told what runs.
+
+    A controller whose run fails is recorded with its reason in ``failures`` and left out of
+    that road's statistics; a failed bound solve likewise (``failures["optimal-preview"]``).
+    """
+    from semiactive.control.controllers import ConstantVoltage
+    from semiactive.models.vehicles import QuarterCar
+    from semiactive.sim.engine import simulate
+
+    cfg = BenchmarkConfig() if cfg is None else cfg
+    say = progress or (lambda _msg: None)
+    start = time.perf_counter()
+    car, damper = QuarterCar(), cfg.damper
+    res = BenchmarkResults(cfg)
+    # the bound's solves go to worker processes first, while the rest runs here
+    pool, futures, finished = None, {}, False
+    try:  # the pool is made inside: a Ctrl-C as its workers start ends them too
+        if BOUND in cfg.controllers and cfg.bound_roads:
+            from semiactive.control.optimal import require_casadi
+            from semiactive.core.interrupts import ignore_sigint, sigint_blocked
+
+            require_casadi()
+            # fork where there is one (a script without a __main__ guard works), spawn elsewhere
+            methods = multiprocessing.get_all_start_methods()
+            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            # the workers leave Ctrl-C to this process, which ends them (below); they start at
+            # the first submit
+            with sigint_blocked(spawn=ctx.get_start_method() != "fork"):
+                pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx,
+                                              initializer=ignore_sigint)  # fmt: skip
+                for spec in cfg.bound_roads:
+                    for seed in cfg.seeds_of(spec):
+                        futures[pool.submit(_bound_task, spec, seed, cfg.duration, damper)] = (
+                            spec,
+                            seed,
+                        )
+            say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads)} in "
+                f"{cfg.workers} worker process(es)")  # fmt: skip
+        built: dict[str, object] = {}
+
+        for name in cfg.causal:  # bad names and vehicles are found before any run
+            built[name] = build_controller(ControllerSetup(name, car, damper, cfg.dt))
+            res.controller_configs[name] = built[name].to_config()
+        costs: dict[tuple[str, int], dict[str, float]] = {}
+        for spec in cfg.roads:
+            duration = _duration(cfg, spec)
+            with_cost = spec in cfg.bound_roads
+            for seed in cfg.seeds_of(spec):
+                road = _make_road(spec, seed)
+                say(f"road {spec}, seed {seed}: {len(cfg.causal)} controllers")
+                for name in cfg.causal:
+                    try:  # (the engine starts every run from the controller's initial state)
+                        r = simulate(road, built[name], duration=duration, dt=cfg.dt, vehicle=car,
+                                     damper=damper)  # fmt: skip
+                    except SimulationError as exc:
+                        for rn in _road_names(spec):
+                            res.failures.setdefault(name, {}).setdefault(rn, []).append(
+                                f"seed {seed}: {exc}"
+                            )
+                            res.runs.setdefault(name, {}).setdefault(rn, [])
+                        continue
+                    for rn, row in _indices(r, spec, seed, with_cost).items():
+                        res.runs.setdefault(name, {}).setdefault(rn, []).append(row)
+                        if with_cost:
+                            costs.setdefault((spec, seed), {})[name] = row["bound_cost"]
+                # the passive curve: constant voltages 0 .. v_max
+                for v in np.linspace(0.0, damper.v_max, CONSTANT_LEVELS):
+                    label = f"constant {v:g} V"
+                    try:
+                        r = simulate(road, ConstantVoltage(float(v)), duration=duration,
+                                     dt=cfg.dt, vehicle=car, damper=damper)  # fmt: skip
+                    except SimulationError as exc:
+                        for rn in _road_names(spec):
+                            res.failures.setdefault(label, {}).setdefault(rn, []).append(
+                                f"seed {seed}: {exc}")  # fmt: skip
+                        continue
+                    for rn, row in _indices(r, spec, seed, with_cost).items():
+                        res.curve.setdefault(rn, {}).setdefault(float(v), []).append(
+                            (row["a_w"], row["tyre_load"])
+                        )
+                        if with_cost:
+                            costs.setdefault((spec, seed), {})[label] = row["bound_cost"]
+        if cfg.n_freqs:
+            from semiactive.studies.frequency import (
+                band_indices,
+                default_frequencies,
+                frequency_response,
+            )
+
+            f = default_frequencies(cfg.n_freqs)
+            for name in cfg.causal:
+                say(f"frequency response of {name} ({cfg.n_freqs} frequencies)")
+                try:
+                    res.frequency[name] = frequency_response(built[name], f, vehicle=car,
+                                                             damper=damper, dt=cfg.dt)  # fmt: skip
+                except SimulationError as exc:
+                    res.failures.setdefault(name, {}).setdefault("frequency", []).append(str(exc))
+            if "passive" in res.frequency:
+                ref = res.frequency["passive"]
+                res.band = {n: band_indices(fr, ref) for n, fr in res.frequency.items()}
+        # the bound: collect, replay in the engine, check
+        for fut in cf.as_completed(futures):
+            spec, seed = futures[fut]
+            try:
+                sol = fut.result()
+            except (SimulationError, cf.process.BrokenProcessPool) as exc:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: {exc}"
+                )
+                res.runs.setdefault(BOUND, {}).setdefault(spec, [])
+                continue
+            from semiactive.control.optimal import VoltageSchedule
+
+            res.runs.setdefault(BOUND, {}).setdefault(spec, [])
+            try:
+                replay = simulate(_make_road(spec, seed),
+                                  VoltageSchedule(tuple(sol["v"].tolist()), sol["interval"]),
+                                  duration=cfg.duration, dt=cfg.dt, vehicle=car,
+                                  damper=damper)  # fmt: skip
+            except SimulationError as exc:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: its replay failed: {exc}")  # fmt: skip
+                continue
+            row = _indices(replay, spec, seed, True)[spec]
+            causal = costs.get((spec, seed), {})
+            best = min(causal, key=causal.get) if causal else None
+            error = row["bound_cost"] / sol["cost"] - 1.0
+            check = {
+                "cost_model": sol["cost"],
+                "cost_replayed": row["bound_cost"],
+                "replay_error": error,
+                "replay_ok": abs(error) <= REPLAY_TOLERANCE,
+                "best_causal": best,
+                "best_causal_cost": causal[best] if best else math.nan,
+                "below_every_causal": (
+                    all(row["bound_cost"] < c for c in causal.values()) if causal else None
+                ),  # fmt: skip
+                "compared_with": sorted(causal),
+                "seconds": sol["seconds"],
+                "iterations": sol["iterations"],
+                "windows": sol["windows"],
+            }
+            res.bound[(spec, seed)] = check
+            # a bound that fails a check is a failure with its reason, not a result
+            if not check["replay_ok"]:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: its replay in the engine is {100 * error:+.2f} % off the "
+                    f"optimiser's cost (limit {100 * REPLAY_TOLERANCE:g} %)")  # fmt: skip
+            elif check["below_every_causal"] is False:
+                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
+                    f"seed {seed}: {best} ({causal[best]:.4g} m/s^2) is below the bound "
+                    f"({row['bound_cost']:.4g} m/s^2): IPOPT stopped at a poorer local "
+                    "optimum")  # fmt: skip
+            else:
+                res.runs[BOUND][spec].append(row)
+            say(f"the bound on {spec}, seed {seed}: {sol['cost']:.4g} m/s^2 in "
+                f"{sol['seconds']:.0f} s")  # fmt: skip
+        finished = True
+    finally:
+        if pool is not None:
+            if not finished:  # interrupted or failed: solves may still be running
+                _end_workers(pool)
+            pool.shutdown(wait=not finished, cancel_futures=True)
+    res.seconds = time.perf_counter() - start
+    return res
+
+
+def _end_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes (SIGTERM) in the middle of their solves: they
+    ignore SIGINT, and a solve may last a minute. (``terminate_workers`` from Python 3.14 on;
+    before, the pool's own table of its processes.)"""
+    stop = getattr(pool, "terminate_workers", None)
+    if stop is not None:
+        stop()
+        return
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+
+
+def undefined_reason(place: str) -> str | None:
+    """Why a value of ``benchmark.json`` at ``place`` is null (for
+    :func:`~semiactive.io.files.strict_json`)."""
+    if place.startswith("results."):
+        return "every run of this controller on this road failed (see failures)"
+    if place.endswith("best_causal_cost"):
+        return "no causal controller ran on this road"
+    return None
+
+
+def _bound_settings() -> dict:
+    """The settings of the bound's solves (the defaults of
+    :func:`~semiactive.control.optimal.optimal_preview`)."""
+    import inspect
+
+    from semiactive.control.optimal import optimal_preview
+
+    sig = inspect.signature(optimal_preview)
+    keys = ("wk", "rho", "interval", "substeps", "window", "preview", "tol")
+    return {k: sig.parameters[k].default for k in keys}

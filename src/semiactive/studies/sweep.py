@@ -1,0 +1,824 @@
+"""Monte Carlo studies: thousands of vehicles, every controller, on Dask, resumable.
+
+A study file (TOML) names the controllers, the road and the timeline, how many vehicles to
+draw and from which distributions (any car or damper parameter ``simulate --param`` takes).
+``controllers``, ``road``, ``duration`` and ``runs`` must be given (:data:`REQUIRED_KEYS`); the
+other keys have the defaults shown::
+
+    [sweep]
+    controllers = ["passive", "skyhook-onoff", "hinf"]
+    road = "paper"          # any road of simulate: paper, bump, sine, iso-A .. iso-H, FILE.csv
+    duration = 22.0         # [s]
+    dt = 1e-4               # [s]
+    runs = 500              # vehicles; every controller drives every vehicle
+    seed = 0                # of the draws and of a random road
+    road_seeds = 1          # road realisations: vehicle i drives seed + i % road_seeds
+    chunk = 64              # runs per task (and per file written)
+    voltage = 2.5           # [V], for "constant"
+    damper = "params.toml"  # a damper parameter file, any model (semiactive identify --out),
+                            # relative to this file [default: the package's identified damper]
+
+    [vary]
+    m2 = { uniform = [250.0, 450.0] }         # low, high
+    sigma_0 = { normal = [5.49e5, 5.49e4] }   # mean, standard deviation
+
+Vehicle ``i`` is the same for every controller, on the same road (paired comparisons: "the
+probability of beating passive" compares each controller with passive on the same vehicles).
+Each parameter has its own random stream (from ``seed`` and its name), so adding a parameter
+leaves the others' draws unchanged. Every controller is *designed* for the nominal car and
+damper (the defaults; ``damper``'s file, whose model's parameters ``[vary]`` then draws) and
+drives the drawn one: a robustness study, not a redesign per vehicle.
+
+Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A chunk of
+``passive``, ``constant`` or ``skyhook-onoff`` on the quarter car with a lag-free LuGre damper
+goes through the batch engine (:mod:`semiactive.sim.batch`); any other controller through
+:func:`semiactive.simulate`, run by run. Both give the same indices (tested). Chunks run on an
+embedded Dask ``LocalCluster`` (one single-threaded worker process per core), on an existing
+cluster (``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The
+table does not depend on which.
+
+Nothing is lost: each chunk is written to ``DIR/chunks/`` (atomically, one Parquet file) when
+it completes; a killed sweep loses only the chunks in flight, and ``resume=True`` runs the
+rest. A run that fails (invalid parameters, a step beyond the scheme's stable range, a
+diverged run) is a row with its status and reason. When every chunk is in, the sweep writes
+``results.parquet`` (one row per run), ``summary.csv`` / ``summary.md`` (mean, p5, p50, p95
+per controller and index; the probability of beating passive), box plots and ``report.html``
+(even when every run failed: the failures are the result); :class:`SweepReport` counts the
+failed runs per controller and status.
+
+The embedded cluster's worker processes do not take a terminal's Ctrl-C (SIGINT stays blocked
+in them): this process gets it and shuts the cluster down, quietly; the chunks written stay.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import math
+import os
+import tempfile
+import time
+import zlib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from semiactive.analysis.metrics import INDEX_NAMES
+from semiactive.control.registry import check_damper_for
+from semiactive.core.errors import InputError, Outcome, SimulationError, check_positive, check_seed
+from semiactive.io.files import STUDY
+from semiactive.studies.frequency import build_controller
+
+__all__ = [
+    "DISTRIBUTIONS",
+    "check_scheduler",
+    "check_sweep_folder",
+    "BATCH_CONTROLLERS",
+    "REQUIRED_KEYS",
+    "STATUS_WORDS",
+    "Study",
+    "SweepReport",
+    "count_failures",
+    "interrupted_sweep",
+    "run_chunk",
+    "run_sweep",
+    "load_table",
+]
+
+DISTRIBUTIONS = {"uniform": "low, high", "normal": "mean, standard deviation"}
+"""The distributions of ``[vary]`` and their two numbers."""
+BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
+"""Controllers the batch engine runs (on the quarter car, without a coil lag)."""
+_SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "road_seeds", "chunk",
+               "voltage", "damper")  # fmt: skip
+REQUIRED_KEYS = ("controllers", "road", "duration", "runs")
+"""The keys of ``[sweep]`` a study file must give (the others have defaults)."""
+_DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
+STUDY_FILE = STUDY
+"""The normalised study, written first: it marks the folder as this study's."""
+CHUNK_DIR = "chunks"
+STATUS_OK = "ok"
+
+
+def _parameter_names(damper) -> tuple[list[str], list[str]]:
+    from semiactive.models.vehicles import QuarterCar
+
+    return [f.name for f in fields(QuarterCar)], [f.name for f in fields(damper)]
+
+
+@dataclass(frozen=True)
+class Study:
+    """A Monte Carlo study (see the module docstring for the file).
+
+    Attributes
+    ----------
+    controllers : tuple of str
+        Registry names or ``package.module:ClassName``.
+    road : str
+        A road of :func:`semiactive.models.roads.make_road`.
+    duration, dt : float
+        Timeline and engine step [s].
+    runs : int
+        Vehicles drawn; every controller drives each.
+    seed : int
+        Seed of the draws and of a random road.
+    road_seeds : int
+        Realisations of a random road: vehicle ``i`` drives the one of seed ``seed + i %
+        road_seeds`` (1: every vehicle the same road).
+    chunk : int
+        Runs per task and per chunk file.
+    voltage : float
+        [V] of the ``constant`` controller.
+    vary : dict of name -> (distribution, a, b)
+        ``("uniform", low, high)`` or ``("normal", mean, std)``, in SI units.
+    damper : dict, optional
+        The nominal damper, as :func:`~semiactive.models.dampers.damper_record` records it (its
+        file,
+        model and parameters); default: the package's damper.
+    """
+
+    controllers: tuple[str, ...] = ("passive", "skyhook-onoff")
+    road: str = "paper"
+    duration: float = 22.0
+    dt: float = 1e-4
+    runs: int = 500
+    seed: int = 0
+    road_seeds: int = 1
+    chunk: int = 64
+    voltage: float = 2.5
+    vary: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+    damper: dict | None = None
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Study:
+        """Read and check a study file; every problem is an :class:`InputError` naming the
+        key."""
+        from semiactive.io.files import read_toml
+
+        return cls.from_dict(read_toml(path), where=str(path), folder=Path(path).parent)
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "study", folder: Path | None = None) -> Study:
+        """Check ``{"sweep": {...}, "vary": {...}}`` key by key (see :meth:`from_toml`); a
+        relative ``damper`` file is in ``folder`` (default: the current one)."""
+        unknown = sorted(set(data) - {"sweep", "vary"})
+        if unknown:
+            raise InputError(f"{where}: unknown table [{unknown[0]}] (expected [sweep], [vary])")
+        needs = ", ".join(REQUIRED_KEYS)
+        if "sweep" not in data:
+            raise InputError(f"{where}: no [sweep] table (a study needs one with {needs})")
+        sweep, vary = data["sweep"], data.get("vary", {})
+        for name, table in (("sweep", sweep), ("vary", vary)):
+            if not isinstance(table, dict):
+                raise InputError(f"{where}: [{name}] must be a table")
+        bad = sorted(set(sweep) - set(_SWEEP_KEYS))
+        if bad:
+            raise InputError(f"{where}: [sweep] unknown key {bad[0]!r} (known: "
+                             f"{', '.join(_SWEEP_KEYS)})")  # fmt: skip
+        missing = [k for k in REQUIRED_KEYS if k not in sweep]
+        if missing:
+            raise InputError(f"{where}: [sweep] is missing {', '.join(missing)} (a study "
+                             f"needs {needs})")  # fmt: skip
+        kw: dict = {}
+
+        def key(k: str) -> str:
+            return f"{where}: [sweep] {k}"
+
+        if "controllers" in sweep:
+            c = sweep["controllers"]
+            if (not isinstance(c, list) or not c or not all(isinstance(x, str) for x in c)
+                    or len(set(c)) != len(c)):  # fmt: skip
+                raise InputError(f"{key('controllers')}: a list of distinct names, got {c!r}")
+            from semiactive.control.registry import CONTROLLERS
+
+            for name in c:
+                try:
+                    CONTROLLERS.validate(name)
+                except InputError as exc:
+                    raise InputError(f"{key('controllers')}: {exc}") from None
+            kw["controllers"] = tuple(c)
+        if "road" in sweep:
+            if not isinstance(sweep["road"], str):
+                raise InputError(f"{key('road')}: a road name, got {sweep['road']!r}")
+            kw["road"] = sweep["road"]
+        for k in ("duration", "dt", "voltage"):
+            if k in sweep:
+                v = sweep[k]
+                if isinstance(v, bool) or not isinstance(v, int | float):
+                    raise InputError(f"{key(k)}: a number, got {v!r}")
+                try:
+                    kw[k] = check_positive(k, v) if k != "voltage" else float(v)
+                except InputError as exc:
+                    raise InputError(f"{key(k)}: {exc}") from None
+        for k in ("runs", "seed", "road_seeds", "chunk"):
+            if k in sweep:
+                try:
+                    kw[k] = check_seed(k, sweep[k])
+                except InputError:
+                    low = 0 if k == "seed" else 1
+                    raise InputError(f"{key(k)}: an integer >= {low}, got {sweep[k]!r}") from None
+                if k != "seed" and kw[k] < 1:
+                    raise InputError(f"{key(k)}: an integer >= 1, got {sweep[k]!r}")
+        if kw.get("voltage", 0.0) < 0.0:
+            raise InputError(f"{key('voltage')}: must be >= 0 V, got {kw['voltage']}")
+        from semiactive.models.dampers import damper_for, damper_record, default_damper
+
+        nominal = default_damper()
+        if "damper" in sweep:
+            file = sweep["damper"]
+            if not isinstance(file, str) or not file:
+                raise InputError(f"{key('damper')}: a parameter file's path, got {file!r}")
+            file = Path(file) if folder is None else Path(folder) / file
+            nominal = damper_for(file, prefix=f"{key('damper')}:")
+            check_damper_for(nominal, kw.get("controllers", cls.controllers),
+                             f"{key('damper')}: {file}")  # fmt: skip
+            kw["damper"] = damper_record(nominal, file)
+        car_names, damper_names = _parameter_names(nominal)
+        parsed = {}
+        for name, spec in vary.items():
+            k = f"{where}: [vary] {name}"
+            if name not in car_names + damper_names:
+                raise InputError(f"{k}: unknown parameter (known: "
+                                 f"{', '.join(car_names + damper_names)})")  # fmt: skip
+            if not isinstance(spec, dict) or len(spec) != 1:
+                raise InputError(f"{k}: expected {{ uniform = [low, high] }} or "
+                                 f"{{ normal = [mean, std] }}, got {spec!r}")  # fmt: skip
+            ((dist, args),) = spec.items()
+            if dist not in DISTRIBUTIONS:
+                raise InputError(f"{k}: unknown distribution {dist!r} (choose "
+                                 f"{', '.join(DISTRIBUTIONS)})")  # fmt: skip
+            if (not isinstance(args, list) or len(args) != 2
+                    or not all(isinstance(a, int | float) and not isinstance(a, bool)
+                               and math.isfinite(a) for a in args)):  # fmt: skip
+                raise InputError(f"{k}: {dist} takes two finite numbers "
+                                 f"[{DISTRIBUTIONS[dist]}], got {args!r}")  # fmt: skip
+            a, b = float(args[0]), float(args[1])
+            if dist == "uniform" and not a < b:
+                raise InputError(f"{k}: uniform needs low < high, got [{a}, {b}]")
+            if dist == "normal" and not b > 0.0:
+                raise InputError(f"{k}: normal needs a standard deviation > 0, got {b}")
+            parsed[name] = (dist, a, b)
+        kw["vary"] = parsed
+        study = cls(**kw)
+        study.check()
+        return study
+
+    def check(self) -> None:
+        """Check the road and the timeline (before any work)."""
+        from semiactive.models.roads import check_road_covers
+        from semiactive.sim.timegrid import check_whole_steps, time_grid
+
+        check_road_covers(self.make_road(), self.duration, "[sweep] duration")
+        time_grid(self.duration, self.dt, None)
+        check_whole_steps("[sweep] duration", self.duration, self.dt)
+        v_max = self.nominal_damper().v_max
+        if "constant" in self.controllers and not 0.0 <= self.voltage <= v_max:
+            raise InputError(f"[sweep] voltage: {self.voltage:g} V of the constant controller is "
+                             f"outside 0..v_max = {v_max:g} V of the damper (a [vary] v_max "
+                             "below it is clipped in that run)")  # fmt: skip
+
+    def make_road(self, realisation: int = 0):
+        """The study's road (a random one: realisation ``r`` drawn from ``seed + r``)."""
+        from semiactive.models.roads import make_road
+
+        try:
+            return make_road(self.road, seed=self.seed + realisation)
+        except InputError as exc:
+            raise InputError(f"[sweep] road: {exc}") from None
+
+    def nominal_damper(self):
+        """The damper the controllers are built for and the draws start from."""
+        from semiactive.models.dampers import damper_from_record, default_damper
+
+        if self.damper is None:
+            return default_damper()
+        return damper_from_record(self.damper, "[sweep] damper")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["controllers"] = list(self.controllers)
+        d["vary"] = {k: list(v) for k, v in self.vary.items()}
+        if self.damper is None:  # the package's damper (and the study's fingerprint as before)
+            del d["damper"]
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> Study:
+        d = dict(d)
+        d["controllers"] = tuple(d["controllers"])
+        d["vary"] = {k: (v[0], float(v[1]), float(v[2])) for k, v in d["vary"].items()}
+        return cls(**d)
+
+    def fingerprint(self) -> str:
+        """A hash of everything that determines the table."""
+        return zlib.crc32(json.dumps(self.to_dict(), sort_keys=True).encode()).to_bytes(4).hex()
+
+    def draws(self) -> dict[str, np.ndarray]:
+        """Every varied parameter's value for each vehicle (``runs`` values each)."""
+        out = {}
+        for name, (dist, a, b) in self.vary.items():
+            rng = np.random.default_rng([self.seed, zlib.crc32(name.encode())])
+            out[name] = (
+                rng.uniform(a, b, self.runs) if dist == "uniform" else rng.normal(a, b, self.runs)
+            )
+        return out
+
+    def chunks(self) -> list[tuple[str, int, int]]:
+        """``(controller, first run, end)`` of every task, in table order."""
+        return [(c, a, min(a + self.chunk, self.runs)) for c in self.controllers
+                for a in range(0, self.runs, self.chunk)]  # fmt: skip
+
+    def windows(self) -> dict[str, tuple[float, float]]:
+        """The index windows [s]: ``all`` and the road's stages inside the timeline."""
+        out = {"all": (0.0, self.duration)}
+        stages = getattr(self.make_road(), "stages", None)
+        if stages is not None:
+            out.update({k: v for k, v in stages().items() if v[1] <= self.duration + 1e-12})
+        return out
+
+    def index_columns(self) -> list[str]:
+        """``WINDOW.J1`` .. ``WINDOW.J6`` for every window."""
+        return [f"{w}.{j}" for w in self.windows() for j in INDEX_NAMES]
+
+
+# -- one chunk (runs on a worker) ---------------------------------------------------------------
+_ROAD_CACHE: dict = {}
+_ROADS_KEPT = 8
+"""Road realisations a worker keeps sampled (3.5 MB each for 22 s at dt = 1e-4 s)."""
+
+
+def _road_samples(study: Study, realisation: int) -> np.ndarray:
+    """A road at every half step (cached per process: later chunks reuse it)."""
+    key = (study.road, study.seed + realisation, study.duration, study.dt)
+    if key not in _ROAD_CACHE:
+        if len(_ROAD_CACHE) >= _ROADS_KEPT:
+            _ROAD_CACHE.clear()
+        n = round(study.duration / study.dt)
+        _ROAD_CACHE[key] = study.make_road(realisation).profile(np.arange(2 * n + 1) * study.dt / 2)
+    return _ROAD_CACHE[key]
+
+
+def _plants(draws: dict[str, np.ndarray], lo: int, hi: int, base):
+    """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1`` of the study's ``draws``
+    (the damper parameters drawn in place of the nominal damper ``base``'s)."""
+    from semiactive.models.vehicles import QuarterCar
+
+    car_names, _ = _parameter_names(base)
+    out = []
+    for i in range(lo, hi):
+        car_kw = {k: float(v[i]) for k, v in draws.items() if k in car_names}
+        d_kw = {k: float(v[i]) for k, v in draws.items() if k not in car_names}
+        try:
+            out.append((QuarterCar(**car_kw), type(base)(**{**base.to_dict(), **d_kw})))
+        except InputError as exc:
+            out.append(exc)
+    return out
+
+
+def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
+              parallel: bool = False) -> dict[str, list]:  # fmt: skip
+    """Runs ``lo .. hi - 1`` of ``controller``: the chunk's columns (``run``, ``controller``,
+    the varied parameters, ``status``, ``reason``, the indices), one entry per run.
+    ``parallel``: the batch engine on every core (in a Dask task: one core, so that the
+    worker's threads may run chunks side by side).
+
+    ``status`` is ``"ok"`` or the failure (``invalid`` parameters, an :class:`Outcome` name
+    in lower case) and ``reason`` says why in one line; a failed run's indices are NaN."""
+    from semiactive.control.registry import ControllerSetup
+    from semiactive.models.dampers import ModifiedLuGre
+    from semiactive.models.vehicles import QuarterCar
+    from semiactive.sim.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
+    from semiactive.sim.engine import simulate, step_is_stable
+
+    study = Study.from_json(study_json)
+    windows = study.windows()
+    nw = len(windows)
+    status = [STATUS_OK] * (hi - lo)
+    reason = [""] * (hi - lo)
+    indices = np.full((hi - lo, nw, len(INDEX_NAMES)), np.nan)
+    draws = study.draws()
+    nominal_car, nominal_damper = QuarterCar(), study.nominal_damper()
+    plants = _plants(draws, lo, hi, nominal_damper)
+    for r, p in enumerate(plants):
+        if isinstance(p, InputError):
+            status[r], reason[r] = "invalid", str(p)
+        elif not step_is_stable(p[0], (p[1],), study.dt):
+            status[r] = Outcome.STEP_TOO_LARGE.name.lower()
+            reason[r] = (f"dt = {study.dt:g} s is beyond the scheme's stable range for this "
+                         "vehicle and damper")  # fmt: skip
+    todo = [r for r in range(hi - lo) if status[r] == STATUS_OK]
+    realisation = np.arange(lo, hi) % study.road_seeds
+    built: dict = {}
+
+    def controller_for(k: int):  # a preview controller is built for its road
+        if k not in built:
+            options = {"voltage": study.voltage, "road": study.make_road(k),
+                       "duration": study.duration}  # fmt: skip
+            setup = ControllerSetup(controller, nominal_car, nominal_damper, study.dt, options)
+            built[k] = build_controller(setup)
+        return built[k]
+
+    controller_for(int(realisation[0]))  # a controller that cannot be built fails the chunk
+    batchable = controller in BATCH_CONTROLLERS and all(  # the batch engine's damper model
+        type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo
+    )
+    if batchable and todo:
+        code = SKYHOOK_ONOFF if controller == "skyhook-onoff" else CONSTANT
+        volt = {"passive": 0.0, "constant": study.voltage}.get(controller, nominal_damper.v_max)
+        rows = np.array([RUN.pack(**plants[r][0].to_dict(),
+                                  **{k: getattr(plants[r][1], k) for k in _DAMPER_KEYS},
+                                  controller=code, voltage=volt) for r in todo])  # fmt: skip
+        steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
+        used = sorted({int(realisation[r]) for r in todo})
+        roads = np.array([_road_samples(study, k) for k in used])
+        which = np.array([used.index(int(realisation[r])) for r in todo])
+        res = run_batch(rows, roads, study.dt, steps, parallel=parallel, road_of_run=which)
+        for q, r in enumerate(todo):
+            indices[r] = res.indices[q]
+            if res.outcome[q] != Outcome.SUCCESS:
+                status[r] = Outcome(int(res.outcome[q])).name.lower()
+                reason[r] = res.reason(q)
+    else:
+        half = study.duration / 2  # record next to nothing
+        record_dt = half if _multiple(half, study.dt) else None
+        for r in todo:
+            car, damper = plants[r]
+            k = int(realisation[r])
+            try:
+                out = simulate(study.make_road(k), controller_for(k), duration=study.duration,
+                               dt=study.dt, vehicle=car, damper=damper, windows=windows,
+                               record_dt=record_dt, max_samples=3)  # fmt: skip
+            except SimulationError as exc:
+                status[r] = exc.outcome.name.lower()
+                reason[r] = str(exc)
+                continue
+            for w, name in enumerate(windows):
+                indices[r, w] = [out.indices[name][j] for j in INDEX_NAMES]
+    cols: dict[str, list] = {"run": list(range(lo, hi)), "controller": [controller] * (hi - lo),
+                             "road_seed": [study.seed + int(k) for k in realisation]}  # fmt: skip
+    for name, values in draws.items():
+        cols[name] = [float(x) for x in values[lo:hi]]
+    cols["status"], cols["reason"] = status, reason
+    flat = indices.reshape(hi - lo, -1)
+    for c, col in enumerate(study.index_columns()):
+        cols[col] = [float(x) for x in flat[:, c]]
+    return cols
+
+
+def _multiple(x: float, dt: float) -> bool:
+    k = round(x / dt)
+    return k >= 1 and abs(k * dt - x) <= 1e-9 * max(1.0, x)
+
+
+# -- the sweep (runs here) ----------------------------------------------------------------------
+def _need(module: str) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        raise InputError(f"semiactive sweep needs {module}: pip install 'semiactive[sweep]'")
+
+
+def _chunk_path(out: Path, index: int) -> Path:
+    return out / CHUNK_DIR / f"chunk-{index:05d}.parquet"
+
+
+def _write_chunk(path: Path, cols: dict) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from semiactive.io.files import atomic_path
+
+    with atomic_path(path) as tmp:
+        pq.write_table(pa.table(cols), tmp)
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """:class:`InputError` unless ``scheduler`` is None, ``"inline"`` or a Dask address."""
+    if scheduler not in (None, "inline") and not str(scheduler).startswith(
+        ("tcp://", "tls://", "ucx://", "inproc://")
+    ):
+        raise InputError(f"--scheduler {scheduler}: give tcp://HOST:PORT, 'local' or 'inline'")
+
+
+def check_sweep_folder(study: Study, out: str | Path, resume: bool = False) -> None:
+    """:class:`InputError` unless ``out`` can hold ``study`` (a new or empty folder outside any
+    result folder; or this study's when resuming): checked before any work."""
+    _prepare(study, Path(out), resume, create=False)
+
+
+def _prepare(study: Study, out: Path, resume: bool, create: bool) -> None:
+    """Check that ``out`` can hold ``study`` (a new or empty folder; or this study's when
+    resuming), and with ``create`` make it; never overwrite another study or files semiactive
+    did not write."""
+    from semiactive.io.files import check_not_inside_result, write_json_atomic
+
+    marker = out / STUDY_FILE
+    check_not_inside_result(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file; a directory is expected")
+    if marker.exists():
+        try:
+            held = json.loads(marker.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise InputError(f"--out {out}: cannot read {STUDY_FILE} ({exc})") from None
+        from semiactive.core.version import __version__
+
+        if held.get("semiactive") != __version__:
+            raise InputError(f"--out {out}: was written by semiactive {held.get('semiactive')}, "
+                             f"this is {__version__}; finish it with that version or choose a "
+                             "new folder")  # fmt: skip
+        if held.get("study") != study.to_dict():
+            raise InputError(f"--out {out}: holds a different study; choose a new folder "
+                             "(nothing was changed)")  # fmt: skip
+        if not resume:
+            raise InputError(f"--out {out}: holds this study already; pass --resume to finish "
+                             "it, or choose a new folder")  # fmt: skip
+        return
+    if out.is_dir() and any(p.name not in (".DS_Store",) for p in out.iterdir()):
+        raise InputError(f"--out {out}: the folder holds files semiactive did not write; "
+                         "choose a new folder or empty it")  # fmt: skip
+    if resume:
+        raise InputError(f"--resume: {out} holds no sweep to resume (no {STUDY_FILE})")
+    if not create:
+        return
+    (out / CHUNK_DIR).mkdir(parents=True, exist_ok=True)
+    from semiactive.core.version import __version__
+
+    write_json_atomic(marker, {"study": study.to_dict(), "fingerprint": study.fingerprint(),
+                               "semiactive": __version__})  # fmt: skip
+
+
+@dataclass
+class SweepReport:
+    """How a sweep went.
+
+    Attributes
+    ----------
+    chunks, resumed : int
+        Chunks of the study; those found done on disk (``resume``).
+    failed : dict of int -> str
+        Chunks that failed (a task, not a run) and why; the final files wait for them.
+    seconds : float
+        Wall time [s].
+    files : list of str
+        The final files written (none while a chunk is missing).
+    runs, runs_ok : int
+        Runs in the table (vehicles x controllers) and those that succeeded (0 and 0 while
+        a chunk is missing).
+    failed_runs : dict of (controller, status) -> int
+        Failed runs per controller (study order) and status (most frequent first).
+    """
+
+    chunks: int
+    resumed: int
+    failed: dict[int, str]
+    seconds: float
+    files: list[str]
+    runs: int = 0
+    runs_ok: int = 0
+    failed_runs: dict[tuple[str, str], int] = field(default_factory=dict)
+
+    def failures_line(self) -> str:
+        """``"37 of 1000 runs failed: skyhook 30 (stroke bound), add 7 (5 nonfinite state, 2
+        invalid parameters)"`` (``""`` when none failed)."""
+        if not self.failed_runs:
+            return ""
+        by: dict[str, list[tuple[str, int]]] = {}
+        for (c, s), k in self.failed_runs.items():
+            by.setdefault(c, []).append((STATUS_WORDS.get(s, s.replace("_", " ")), k))
+        parts = [f"{c} {sum(k for _, k in why)} (" + (
+            why[0][0] if len(why) == 1 else ", ".join(f"{k} {w}" for w, k in why)) + ")"
+            for c, why in by.items()]  # fmt: skip
+        return f"{sum(self.failed_runs.values())} of {self.runs} runs failed: " + ", ".join(parts)
+
+
+STATUS_WORDS = {"invalid": "invalid parameters"}
+"""How a status reads in a sentence (the others: their words, ``stroke_bound`` -> ``stroke
+bound``)."""
+
+
+def count_failures(table, study: Study) -> tuple[int, dict[tuple[str, str], int]]:
+    """The successful runs of a results table and the failed ones per ``(controller,
+    status)``: controllers in study order, statuses most frequent first (then by name)."""
+    status = table.column("status").to_pylist()
+    counts: dict[tuple[str, str], int] = {}
+    for c, s in zip(table.column("controller").to_pylist(), status, strict=True):
+        if s != STATUS_OK:
+            counts[(c, s)] = counts.get((c, s), 0) + 1
+    order = {c: i for i, c in enumerate(study.controllers)}
+    keys = sorted(counts, key=lambda k: (order.get(k[0], len(order)), -counts[k], k[1]))
+    return status.count(STATUS_OK), {k: counts[k] for k in keys}
+
+
+def _worker_plugin():
+    """A Dask worker plugin: a numba cache on the worker's local disk (``NUMBA_CACHE_DIR``, unless
+    the worker has one; a cache on a shared file system would be written by every worker at
+    once) and one warm-up compile of the batch kernel when the worker joins. Defined here so
+    that it travels by value and sets the cache before the worker imports semiactive."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class SemiactiveWorker(WorkerPlugin):
+        name = "semiactive-setup"
+
+        def setup(self, worker) -> None:
+            import importlib
+
+            if "NUMBA_CACHE_DIR" not in os.environ:
+                os.environ["NUMBA_CACHE_DIR"] = os.path.join(
+                    tempfile.gettempdir(), f"semiactive-numba-{os.getuid()}"
+                )
+                importlib.import_module("numba").config.reload_config()
+            importlib.import_module("semiactive.sim.batch").warm_up()
+
+    return SemiactiveWorker()
+
+
+@contextlib.contextmanager
+def _dask(scheduler: str | None, workers: int):
+    """A Dask client: on an embedded LocalCluster (``scheduler=None``) or an existing cluster;
+    closed on the way out, whatever the way (an interrupt included), without the log lines
+    distributed writes about the tasks and workers it drops. The LocalCluster's event loop,
+    nannies and worker processes are started with SIGINT blocked
+    (:func:`~semiactive.core.interrupts.sigint_blocked`): a terminal's Ctrl-C reaches only this
+    process, which closes them (a worker in the middle of a chunk is given 4 s, then killed:
+    killing it at once makes the scheduler's broadcasts fail with log lines and tracebacks
+    that no logger setting here catches)."""
+    _need("distributed")
+    from distributed import Client, LocalCluster
+
+    from semiactive.core.interrupts import sigint_blocked
+
+    client = cluster = None
+    try:
+        if scheduler is None:
+            with sigint_blocked():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0",
+                                       silence_logs=logging.CRITICAL)  # fmt: skip
+                client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=10)
+            except OSError as exc:
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        yield client
+    finally:
+        log = logging.getLogger("distributed")
+        level = log.level
+        log.setLevel(logging.CRITICAL + 1)
+        try:
+            with sigint_blocked():  # a second Ctrl-C does not cut the shutdown short
+                if client is not None:
+                    client.close()
+                if cluster is not None:
+                    cluster.close()
+        finally:
+            log.setLevel(level)
+
+
+def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
+              workers: int | None = None, resume: bool = False,
+              progress: Callable[[int, int, int], None] | None = None) -> SweepReport:  # fmt: skip
+    """Run ``study`` into the folder ``out`` (see the module docstring).
+
+    Parameters
+    ----------
+    study : Study
+    out : path
+        The study's folder (created; or holding this study when ``resume``).
+    scheduler : str, optional
+        None: an embedded LocalCluster of ``workers`` processes; ``"inline"``: this process;
+        ``"tcp://HOST:PORT"``: an existing Dask cluster.
+    workers : int, optional
+        LocalCluster workers [default: the cores].
+    resume : bool
+        Finish a sweep that was stopped: the chunks on disk are kept.
+    progress : callable(done_runs, total_runs, resumed_runs), optional
+
+    Returns
+    -------
+    SweepReport
+        ``failed`` maps chunk numbers to reasons; the final files are written only when no
+        chunk failed (``--resume`` runs the failed ones again), also when every run failed
+        (``runs_ok`` 0; ``failed_runs`` counts them).
+    """
+    _need("pyarrow")
+    if scheduler != "inline":
+        _need("distributed")
+    check_scheduler(scheduler)
+    out = Path(out)
+    _prepare(study, out, resume, create=False)
+    tasks = study.chunks()
+    sizes = [b - a for _, a, b in tasks]
+    total = sum(sizes)
+    done_before = [i for i in range(len(tasks)) if _chunk_path(out, i).exists()]
+    pending = [i for i in range(len(tasks)) if i not in set(done_before)]
+    done = sum(sizes[i] for i in done_before)
+    resumed = done
+    failed: dict[int, str] = {}
+    t0 = time.perf_counter()
+    if progress:
+        progress(done, total, resumed)
+    sj = study.to_dict()
+    if scheduler == "inline":
+        _prepare(study, out, resume, create=True)
+        for i in pending:
+            c, a, b = tasks[i]
+            _write_chunk(_chunk_path(out, i), run_chunk(sj, c, a, b, parallel=True))
+            done += sizes[i]
+            if progress:
+                progress(done, total, resumed)
+    elif pending:
+        with _dask(scheduler, workers or os.cpu_count() or 1) as client:
+            from distributed import as_completed
+
+            _prepare(study, out, resume, create=True)  # the folder once the cluster answers
+            client.register_plugin(_worker_plugin())
+            tag = study.fingerprint()
+            futures = {client.submit(run_chunk, sj, *tasks[i], pure=False,
+                                     key=f"semiactive-{tag}-{i}"): i for i in pending}  # fmt: skip
+            for fut in as_completed(futures):
+                i = futures[fut]
+                if fut.status == "finished":
+                    _write_chunk(_chunk_path(out, i), fut.result())
+                    done += sizes[i]
+                elif fut.status == "error":
+                    exc = fut.exception()
+                    failed[i] = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+                else:
+                    failed[i] = f"the task was {fut.status}"
+                if progress:
+                    progress(done, total, resumed)
+    else:
+        _prepare(study, out, resume, create=True)
+    rep = SweepReport(len(tasks), len(done_before), failed, 0.0, [])
+    if not failed:
+        rep.files, rep.runs_ok, rep.failed_runs = _finish(study, out)
+        rep.runs = total
+    rep.seconds = time.perf_counter() - t0
+    return rep
+
+
+def interrupted_sweep(study: Study, out: str | Path) -> str:
+    """What an interrupted sweep left in ``out``, in one line: the chunks kept and how to go
+    on, or that nothing was written."""
+    out = Path(out)
+    if not (out / STUDY_FILE).is_file():
+        return "nothing was written"
+    n = sum(1 for i in range(len(study.chunks())) if _chunk_path(out, i).is_file())
+    return (f"{n} of {len(study.chunks())} chunks are kept in {out / CHUNK_DIR}; run again "
+            "with --resume to finish the sweep")  # fmt: skip
+
+
+# -- the table and the final files ---------------------------------------------------------
+def load_table(study: Study, out: Path):
+    """Every chunk's columns, concatenated in table order (controller, then run): a pyarrow
+    ``Table``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    tables = [pq.read_table(_chunk_path(out, i)) for i in range(len(study.chunks()))]
+    return pa.concat_tables(tables)
+
+
+def _finish(study: Study, out: Path) -> tuple[list[str], int, dict[tuple[str, str], int]]:
+    """results.parquet, summary.csv / .md / .json, box plots, report.html (each atomic): the
+    files, the successful runs and the failed ones (:func:`count_failures`)."""
+    import csv
+    import io as _io
+
+    import pyarrow.parquet as pq
+
+    from semiactive.io.files import (
+        atomic_path,
+        write_bytes_atomic,
+        write_json_atomic,
+        write_text_atomic,
+    )
+    from semiactive.studies.sweep_report import boxplots, report_html, summarize, summary_markdown
+
+    table = load_table(study, out)
+    with atomic_path(out / "results.parquet") as tmp:
+        pq.write_table(table, tmp)
+    rows = summarize(table, study)
+    buf = _io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
+    write_text_atomic(out / "summary.csv", buf.getvalue())
+    write_json_atomic(out / "summary.json", {"study": study.to_dict(), "summary": rows})
+    md = summary_markdown(rows, study)
+    write_text_atomic(out / "summary.md", md)
+    pngs = boxplots(table, study)
+    for name, data in pngs.items():
+        write_bytes_atomic(out / name, data)
+    cols = table.to_pydict()
+    failures = [f"{c} run {r}: {s}: {why}" for c, r, s, why in zip(
+        cols["controller"], cols["run"], cols["status"], cols["reason"], strict=True)
+        if s != STATUS_OK]  # fmt: skip
+    write_text_atomic(out / "report.html", report_html(study, md, pngs, failures[:200]))
+    files = ["results.parquet", "summary.csv", "summary.json", "summary.md", *pngs, "report.html"]
+    return (files, *count_failures(table, study))
