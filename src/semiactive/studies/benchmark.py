@@ -21,12 +21,14 @@ have adapted during 0-11 s, as in the paper).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import math
 import multiprocessing
 import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -34,6 +36,17 @@ from semiactive.control.registry import BOUND, CONTROLLERS, ControllerSetup, che
 from semiactive.core.errors import InputError, SimulationError, check_positive
 from semiactive.models.dampers import DamperModel
 from semiactive.studies.frequency import ROAD_VELOCITY, build_controller
+from semiactive.studies.scaffold import (
+    Failure,
+    NameMessages,
+    RunKey,
+    StudyConfig,
+    check_controllers,
+    check_count,
+    check_names,
+    check_timeline,
+    run_every,
+)
 
 __all__ = [
     "BOUND",
@@ -85,8 +98,14 @@ def _canonical_road(spec: str) -> str:
     raise InputError(f"unknown benchmark road {spec!r} (choose {', '.join(ROADS)})")
 
 
+CONTROLLER_MESSAGES = NameMessages(empty="benchmark: give at least one controller",
+                                   repeated="benchmark: a controller is named twice")  # fmt: skip
+ROAD_MESSAGES = NameMessages(empty="benchmark: give at least one road",
+                             repeated="benchmark: a road is named twice")  # fmt: skip
+
+
 @dataclass(frozen=True)
-class BenchmarkConfig:
+class BenchmarkConfig(StudyConfig):
     """What the benchmark runs (SI units).
 
     Attributes
@@ -126,20 +145,17 @@ class BenchmarkConfig:
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     damper: DamperModel | None = None
     damper_file: str | None = None
+    RECORDED: ClassVar[tuple[str, ...]] = ("controllers", "roads", "seeds", "duration", "dt",
+                                           "bound_roads", "n_freqs", "damper")  # fmt: skip
 
     def __post_init__(self) -> None:
-        if not self.controllers:
-            raise InputError("benchmark: give at least one controller")
-        if len(set(self.controllers)) != len(self.controllers):
-            raise InputError("benchmark: a controller is named twice")
-        for name in self.controllers:
-            CONTROLLERS.validate(name)
-        roads = tuple(_canonical_road(r) for r in self.roads)
-        if not roads:
-            raise InputError("benchmark: give at least one road")
-        if len(set(roads)) != len(roads):
-            raise InputError("benchmark: a road is named twice")
-        object.__setattr__(self, "roads", roads)
+        from semiactive.models.dampers import default_damper
+
+        if self.damper is None:
+            self._set("damper", default_damper())
+        check_controllers(self.controllers, CONTROLLER_MESSAGES)
+        roads = check_names([_canonical_road(r) for r in self.roads], ROAD_MESSAGES)
+        self._set("roads", roads)
         if self.bound_roads is None:
             bound_roads = tuple(r for r in DEFAULT_BOUND_ROADS if r in roads)
         else:
@@ -151,29 +167,33 @@ class BenchmarkConfig:
         if "paper" in bound_roads:
             raise InputError("benchmark: the bound is not computed on the 22 s paper road "
                              "(hours of IPOPT); choose ISO or bump roads")  # fmt: skip
-        object.__setattr__(self, "bound_roads", bound_roads)
-        if isinstance(self.seeds, bool) or int(self.seeds) != self.seeds or self.seeds < 1:
-            raise InputError(f"--seeds must be a whole number >= 1, got {self.seeds}")
-        object.__setattr__(self, "seeds", int(self.seeds))
+        self._set("bound_roads", bound_roads)
+        self._set("seeds", check_count(self.seeds, 1, "--seeds must be a whole number >= 1, got "
+                                       f"{self.seeds}"))  # fmt: skip
         check_positive("duration", self.duration)
         check_positive("dt", self.dt)
         if int(self.n_freqs) != self.n_freqs or self.n_freqs < 0 or self.n_freqs == 1:
             raise InputError(f"n_freqs must be 0 or a whole number >= 2, got {self.n_freqs}")
         if int(self.workers) != self.workers or self.workers < 1:
             raise InputError(f"workers must be a whole number >= 1, got {self.workers}")
-        from semiactive.models.dampers import default_damper
-
-        if self.damper is None:
-            object.__setattr__(self, "damper", default_damper())
-        bound = (BOUND,) if BOUND in self.controllers and bound_roads else ()
+        bound = (BOUND,) if self.runs_bound else ()
         check_damper_for(self.damper, (*self.causal, *bound), self.damper_file or "damper")
-        if BOUND in self.controllers and bound_roads:  # last: it loads the bound's module
+        if self.runs_bound:  # last: it loads the bound's module
             from semiactive.control.optimal import DEFAULT_INTERVAL, check_replay_step
 
             check_replay_step(DEFAULT_INTERVAL, self.dt)
-        from semiactive.sim.timegrid import check_road_durations
+        check_timeline(self.roads, self.duration, self.dt)
 
-        check_road_durations(self.roads, self.duration, self.dt)
+    @property
+    def model(self) -> DamperModel:
+        """The damper of every run (the default one filled in)."""
+        assert self.damper is not None  # (__post_init__ sets it)
+        return self.damper
+
+    @property
+    def runs_bound(self) -> bool:
+        """Whether the bound is computed (it is among the controllers, on some road)."""
+        return BOUND in self.controllers and bool(self.bound_roads)
 
     @property
     def causal(self) -> tuple[str, ...]:
@@ -182,14 +202,6 @@ class BenchmarkConfig:
     def seeds_of(self, road: str) -> tuple[int, ...]:
         """The seeds a road is run with (the bump is deterministic: one run)."""
         return (0,) if road == "bump" else tuple(range(self.seeds))
-
-    def to_dict(self) -> dict:
-        from semiactive.models.dampers import damper_record
-
-        return {"controllers": list(self.controllers), "roads": list(self.roads),
-                "seeds": self.seeds, "duration": self.duration, "dt": self.dt,
-                "bound_roads": list(self.bound_roads), "n_freqs": self.n_freqs,
-                "damper": damper_record(self.damper, self.damper_file)}  # fmt: skip
 
 
 @dataclass
@@ -267,7 +279,7 @@ class BenchmarkResults:
         """The document of ``benchmark.json`` (NaN kept: :func:`~semiactive.io.files.strict_json`
         turns it into null with a reason)."""
         bound = [{"road": r, "seed": s, **v} for (r, s), v in sorted(self.bound.items())]
-        bound_roads = self.config.bound_roads if BOUND in self.config.controllers else ()
+        bound_roads = (self.config.bound_roads or ()) if BOUND in self.config.controllers else ()
         freq = {c: {"f": fr.f.tolist(), "amplitude": fr.amplitude.tolist(),
                     "acc": fr.acc.tolist(), "tyre": fr.tyre.tolist()}
                 for c, fr in self.frequency.items()}  # fmt: skip
@@ -320,7 +332,7 @@ def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[st
         else {spec: (0.0, float(result.t[-1]))}
     )
     out = standard_indices_by_window(result, windows)
-    cost = bound_cost(result) if with_cost else None  # of the whole run: one per run
+    cost = bound_cost(result) if with_cost else math.nan  # of the whole run: one per run
     for name, row in out.items():
         row["seed"] = seed
         row["J4"] = float(result.indices[name.removeprefix("paper-") if spec == "paper" else
@@ -346,19 +358,102 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
     A controller whose run fails is recorded with its reason in ``failures`` and left out of
     that road's statistics; a failed bound solve likewise (``failures["optimal-preview"]``).
     """
-    from semiactive.control.controllers import ConstantVoltage
     from semiactive.models.vehicles import QuarterCar
-    from semiactive.sim.engine import simulate
 
     cfg = BenchmarkConfig() if cfg is None else cfg
     say = progress or (lambda _msg: None)
     start = time.perf_counter()
-    car, damper = QuarterCar(), cfg.damper
-    res = BenchmarkResults(cfg)
+    car, res = QuarterCar(), BenchmarkResults(cfg)
     # the bound's solves go to worker processes first, while the rest runs here
+    with _bound_solves(cfg, say) as solves:
+        built = {
+            name: build_controller(ControllerSetup(name, car, cfg.model, cfg.dt))
+            for name in cfg.causal
+        }  # bad names and vehicles are found before any run
+        res.controller_configs = {name: ctrl.to_config() for name, ctrl in built.items()}
+        costs = _run_roads(cfg, car, built, res, say)
+        if cfg.n_freqs:
+            _frequency_responses(cfg, car, built, res, say)
+        for spec, seed, sol in solves():
+            _check_bound(cfg, car, spec, seed, sol, costs.get((spec, seed), {}), res)
+            if (spec, seed) in res.bound:  # replayed and checked
+                say(f"the bound on {spec}, seed {seed}: {sol['cost']:.4g} m/s^2 in "
+                    f"{sol['seconds']:.0f} s")  # fmt: skip
+    res.seconds = time.perf_counter() - start
+    return res
+
+
+def _run_roads(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkResults,
+               say: Callable[[str], None]) -> dict[tuple[str, int], dict[str, float]]:  # fmt: skip
+    """Every causal controller and the passive curve's constant voltages on every road and
+    seed, into ``res``; the bound's cost of each run on the bound's roads, by (road, seed)."""
+    from semiactive.control.controllers import ConstantVoltage
+    from semiactive.sim.engine import simulate
+
+    damper = cfg.model
+    levels = {f"constant {v:g} V": float(v)
+              for v in np.linspace(0.0, damper.v_max, CONSTANT_LEVELS)}  # fmt: skip
+    ctrls = {**built, **{label: ConstantVoltage(v) for label, v in levels.items()}}
+    bound_roads = cfg.bound_roads or ()
+
+    def run(ctrl, road, key: RunKey) -> dict[str, dict[str, float]]:
+        # (the engine starts every run from the controller's initial state)
+        r = simulate(road, ctrl, duration=_duration(cfg, key.road), dt=cfg.dt, vehicle=car,
+                     damper=damper)  # fmt: skip
+        return _indices(r, key.road, key.seed, key.road in bound_roads)
+
+    done = run_every(ctrls, cfg.roads, run, seeds=cfg.seeds_of, make_road=_make_road,
+                     on_road=lambda spec, seed: say(f"road {spec}, seed {seed}: "
+                                                    f"{len(cfg.causal)} controllers"))  # fmt: skip
+    costs: dict[tuple[str, int], dict[str, float]] = {}
+    for key, what in done.each():
+        name, spec, seed = key.controller, key.road, key.seed
+        if isinstance(what, Failure):
+            for rn in _road_names(spec):
+                res.failures.setdefault(name, {}).setdefault(rn, []).append(
+                    f"seed {seed}: {what.reason}")  # fmt: skip
+                if name not in levels:
+                    res.runs.setdefault(name, {}).setdefault(rn, [])
+            continue
+        for rn, row in what.items():
+            if name in levels:  # the passive curve: constant voltages 0 .. v_max
+                res.curve.setdefault(rn, {}).setdefault(levels[name], []).append(
+                    (row["a_w"], row["tyre_load"]))  # fmt: skip
+            else:
+                res.runs.setdefault(name, {}).setdefault(rn, []).append(row)
+            if spec in bound_roads:
+                costs.setdefault((spec, seed), {})[name] = row["bound_cost"]
+    return costs
+
+
+def _frequency_responses(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkResults,
+                         say: Callable[[str], None]) -> None:  # fmt: skip
+    """Savaresi's frequency responses of the causal controllers and their band indices over
+    passive, into ``res``."""
+    from semiactive.studies.frequency import band_indices, default_frequencies, frequency_response
+
+    f = default_frequencies(cfg.n_freqs)
+    for name in cfg.causal:
+        say(f"frequency response of {name} ({cfg.n_freqs} frequencies)")
+        try:
+            res.frequency[name] = frequency_response(built[name], f, vehicle=car,
+                                                     damper=cfg.model, dt=cfg.dt)  # fmt: skip
+        except SimulationError as exc:
+            res.failures.setdefault(name, {}).setdefault("frequency", []).append(str(exc))
+    if "passive" in res.frequency:
+        ref = res.frequency["passive"]
+        res.band = {n: band_indices(fr, ref) for n, fr in res.frequency.items()}
+
+
+@contextlib.contextmanager
+def _bound_solves(cfg: BenchmarkConfig, say: Callable[[str], None]):
+    """The bound's solves, started in worker processes (none without the bound): yields a
+    function that gives ``(road, seed, solve)`` as each solve ends (``solve`` the reason as
+    text where it failed). On the way out by an exception or an interrupt, the workers are
+    ended in the middle of their solves."""
     pool, futures, finished = None, {}, False
     try:  # the pool is made inside: a Ctrl-C as its workers start ends them too
-        if BOUND in cfg.controllers and cfg.bound_roads:
+        if cfg.runs_bound:
             from semiactive.control.optimal import require_casadi
             from semiactive.core.interrupts import ignore_sigint, sigint_blocked
 
@@ -371,141 +466,81 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
             with sigint_blocked(spawn=ctx.get_start_method() != "fork"):
                 pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx,
                                               initializer=ignore_sigint)  # fmt: skip
-                for spec in cfg.bound_roads:
+                for spec in cfg.bound_roads or ():
                     for seed in cfg.seeds_of(spec):
-                        futures[pool.submit(_bound_task, spec, seed, cfg.duration, damper)] = (
-                            spec,
-                            seed,
-                        )
-            say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads)} in "
-                f"{cfg.workers} worker process(es)")  # fmt: skip
-        built: dict[str, object] = {}
+                        fut = pool.submit(_bound_task, spec, seed, cfg.duration, cfg.model)
+                        futures[fut] = (spec, seed)
+            say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads or ())} "
+                f"in {cfg.workers} worker process(es)")  # fmt: skip
 
-        for name in cfg.causal:  # bad names and vehicles are found before any run
-            built[name] = build_controller(ControllerSetup(name, car, damper, cfg.dt))
-            res.controller_configs[name] = built[name].to_config()
-        costs: dict[tuple[str, int], dict[str, float]] = {}
-        for spec in cfg.roads:
-            duration = _duration(cfg, spec)
-            with_cost = spec in cfg.bound_roads
-            for seed in cfg.seeds_of(spec):
-                road = _make_road(spec, seed)
-                say(f"road {spec}, seed {seed}: {len(cfg.causal)} controllers")
-                for name in cfg.causal:
-                    try:  # (the engine starts every run from the controller's initial state)
-                        r = simulate(road, built[name], duration=duration, dt=cfg.dt, vehicle=car,
-                                     damper=damper)  # fmt: skip
-                    except SimulationError as exc:
-                        for rn in _road_names(spec):
-                            res.failures.setdefault(name, {}).setdefault(rn, []).append(
-                                f"seed {seed}: {exc}"
-                            )
-                            res.runs.setdefault(name, {}).setdefault(rn, [])
-                        continue
-                    for rn, row in _indices(r, spec, seed, with_cost).items():
-                        res.runs.setdefault(name, {}).setdefault(rn, []).append(row)
-                        if with_cost:
-                            costs.setdefault((spec, seed), {})[name] = row["bound_cost"]
-                # the passive curve: constant voltages 0 .. v_max
-                for v in np.linspace(0.0, damper.v_max, CONSTANT_LEVELS):
-                    label = f"constant {v:g} V"
-                    try:
-                        r = simulate(road, ConstantVoltage(float(v)), duration=duration,
-                                     dt=cfg.dt, vehicle=car, damper=damper)  # fmt: skip
-                    except SimulationError as exc:
-                        for rn in _road_names(spec):
-                            res.failures.setdefault(label, {}).setdefault(rn, []).append(
-                                f"seed {seed}: {exc}")  # fmt: skip
-                        continue
-                    for rn, row in _indices(r, spec, seed, with_cost).items():
-                        res.curve.setdefault(rn, {}).setdefault(float(v), []).append(
-                            (row["a_w"], row["tyre_load"])
-                        )
-                        if with_cost:
-                            costs.setdefault((spec, seed), {})[label] = row["bound_cost"]
-        if cfg.n_freqs:
-            from semiactive.studies.frequency import (
-                band_indices,
-                default_frequencies,
-                frequency_response,
-            )
-
-            f = default_frequencies(cfg.n_freqs)
-            for name in cfg.causal:
-                say(f"frequency response of {name} ({cfg.n_freqs} frequencies)")
+        def solved():
+            for fut in cf.as_completed(futures):
+                spec, seed = futures[fut]
                 try:
-                    res.frequency[name] = frequency_response(built[name], f, vehicle=car,
-                                                             damper=damper, dt=cfg.dt)  # fmt: skip
-                except SimulationError as exc:
-                    res.failures.setdefault(name, {}).setdefault("frequency", []).append(str(exc))
-            if "passive" in res.frequency:
-                ref = res.frequency["passive"]
-                res.band = {n: band_indices(fr, ref) for n, fr in res.frequency.items()}
-        # the bound: collect, replay in the engine, check
-        for fut in cf.as_completed(futures):
-            spec, seed = futures[fut]
-            try:
-                sol = fut.result()
-            except (SimulationError, cf.process.BrokenProcessPool) as exc:
-                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
-                    f"seed {seed}: {exc}"
-                )
-                res.runs.setdefault(BOUND, {}).setdefault(spec, [])
-                continue
-            from semiactive.control.optimal import VoltageSchedule
+                    yield spec, seed, fut.result()
+                except (SimulationError, cf.process.BrokenProcessPool) as exc:
+                    yield spec, seed, str(exc)
 
-            res.runs.setdefault(BOUND, {}).setdefault(spec, [])
-            try:
-                replay = simulate(_make_road(spec, seed),
-                                  VoltageSchedule(tuple(sol["v"].tolist()), sol["interval"]),
-                                  duration=cfg.duration, dt=cfg.dt, vehicle=car,
-                                  damper=damper)  # fmt: skip
-            except SimulationError as exc:
-                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
-                    f"seed {seed}: its replay failed: {exc}")  # fmt: skip
-                continue
-            row = _indices(replay, spec, seed, True)[spec]
-            causal = costs.get((spec, seed), {})
-            best = min(causal, key=causal.get) if causal else None
-            error = row["bound_cost"] / sol["cost"] - 1.0
-            check = {
-                "cost_model": sol["cost"],
-                "cost_replayed": row["bound_cost"],
-                "replay_error": error,
-                "replay_ok": abs(error) <= REPLAY_TOLERANCE,
-                "best_causal": best,
-                "best_causal_cost": causal[best] if best else math.nan,
-                "below_every_causal": (
-                    all(row["bound_cost"] < c for c in causal.values()) if causal else None
-                ),  # fmt: skip
-                "compared_with": sorted(causal),
-                "seconds": sol["seconds"],
-                "iterations": sol["iterations"],
-                "windows": sol["windows"],
-            }
-            res.bound[(spec, seed)] = check
-            # a bound that fails a check is a failure with its reason, not a result
-            if not check["replay_ok"]:
-                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
-                    f"seed {seed}: its replay in the engine is {100 * error:+.2f} % off the "
-                    f"optimiser's cost (limit {100 * REPLAY_TOLERANCE:g} %)")  # fmt: skip
-            elif check["below_every_causal"] is False:
-                res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(
-                    f"seed {seed}: {best} ({causal[best]:.4g} m/s^2) is below the bound "
-                    f"({row['bound_cost']:.4g} m/s^2): IPOPT stopped at a poorer local "
-                    "optimum")  # fmt: skip
-            else:
-                res.runs[BOUND][spec].append(row)
-            say(f"the bound on {spec}, seed {seed}: {sol['cost']:.4g} m/s^2 in "
-                f"{sol['seconds']:.0f} s")  # fmt: skip
+        yield solved
         finished = True
     finally:
         if pool is not None:
             if not finished:  # interrupted or failed: solves may still be running
                 _end_workers(pool)
             pool.shutdown(wait=not finished, cancel_futures=True)
-    res.seconds = time.perf_counter() - start
-    return res
+
+
+def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | str,
+                 causal: dict[str, float], res: BenchmarkResults) -> None:  # fmt: skip
+    """One bound solve (or why it failed) into ``res``: replayed in the engine and checked
+    against the optimiser's cost and the causal controllers' (``causal``: their costs on
+    this road and seed); a bound that fails a check is a failure with its reason."""
+    from semiactive.control.optimal import VoltageSchedule
+    from semiactive.sim.engine import simulate
+
+    res.runs.setdefault(BOUND, {}).setdefault(spec, [])
+
+    def fail(why: str) -> None:
+        res.failures.setdefault(BOUND, {}).setdefault(spec, []).append(f"seed {seed}: {why}")
+
+    if isinstance(sol, str):
+        fail(sol)
+        return
+    try:
+        replay = simulate(_make_road(spec, seed),
+                          VoltageSchedule(tuple(sol["v"].tolist()), sol["interval"]),
+                          duration=cfg.duration, dt=cfg.dt, vehicle=car,
+                          damper=cfg.model)  # fmt: skip
+    except SimulationError as exc:
+        fail(f"its replay failed: {exc}")
+        return
+    row = _indices(replay, spec, seed, True)[spec]
+    best = min(causal, key=lambda n: causal[n]) if causal else None
+    error = row["bound_cost"] / sol["cost"] - 1.0
+    check = {
+        "cost_model": sol["cost"],
+        "cost_replayed": row["bound_cost"],
+        "replay_error": error,
+        "replay_ok": abs(error) <= REPLAY_TOLERANCE,
+        "best_causal": best,
+        "best_causal_cost": causal[best] if best else math.nan,
+        "below_every_causal": (
+            all(row["bound_cost"] < c for c in causal.values()) if causal else None
+        ),  # fmt: skip
+        "compared_with": sorted(causal),
+        "seconds": sol["seconds"],
+        "iterations": sol["iterations"],
+        "windows": sol["windows"],
+    }
+    res.bound[(spec, seed)] = check
+    if not check["replay_ok"]:
+        fail(f"its replay in the engine is {100 * error:+.2f} % off the optimiser's cost "
+             f"(limit {100 * REPLAY_TOLERANCE:g} %)")  # fmt: skip
+    elif best is not None and check["below_every_causal"] is False:
+        fail(f"{best} ({causal[best]:.4g} m/s^2) is below the bound ({row['bound_cost']:.4g} "
+             "m/s^2): IPOPT stopped at a poorer local optimum")  # fmt: skip
+    else:
+        res.runs[BOUND][spec].append(row)
 
 
 def _end_workers(pool: cf.ProcessPoolExecutor) -> None:

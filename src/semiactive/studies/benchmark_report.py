@@ -95,7 +95,7 @@ def ranking_markdown(results: BenchmarkResults) -> str:
                        f"{100 * b['replay_error']:+.3f} % | {b['best_causal']} | "
                        f"{b['best_causal_cost']:.4f} | {'yes' if b['below_every_causal'] else 'NO'}"
                        f" | {b['seconds']:.0f} |")  # fmt: skip
-        missing = [r for r in road_names(results) if r not in cfg.bound_roads]
+        missing = [r for r in road_names(results) if r not in (cfg.bound_roads or ())]
         if missing:
             out.append(f"\nThe bound is not computed on {', '.join(missing)} (its solves take "
                        "20-40 s per 2 s of road; add roads with --bound-roads).")  # fmt: skip
@@ -296,7 +296,8 @@ def _inset_plans(ax, laws, obstacles) -> list:
         top = max(p[1] for p in every if _in_view(ax, p))
         bottom = 0.97 - _INSET_SIZES[-1][1] - _TICK_ROOM[1] - 0.04
         ax.set_ylim(y0, y0 + (top - y0) / bottom)
-    plans, taken = [], []
+    plans: list = []
+    taken: list = []
     for zoom in zooms:
         clear = [frac_box(z) for z in zooms] + taken
         place = _free_place(ax, every, clear, frac_box(zoom))

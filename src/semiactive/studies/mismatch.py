@@ -15,15 +15,25 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 from semiactive.analysis.metrics import standard_indices_by_window
-from semiactive.control.registry import CONTROLLERS, ControllerSetup, check_damper_for
+from semiactive.control.registry import CONTROLLERS, ControllerSetup
 from semiactive.core.errors import check_nonnegative, check_seed
 from semiactive.models.dampers import DamperModel, damper_record, default_damper, load_damper
 from semiactive.models.roads import PaperRoad, check_road_covers, make_road
 from semiactive.models.vehicles import QuarterCar
-from semiactive.sim.engine import SimulationError, simulate
+from semiactive.sim.engine import simulate
 from semiactive.studies.frequency import build_controller
+from semiactive.studies.scaffold import (
+    NameMessages,
+    RunKey,
+    StudyConfig,
+    check_controllers,
+    check_names,
+    check_timeline,
+    run_every,
+)
 
 __all__ = [
     "COIL_LAG",
@@ -66,8 +76,15 @@ def identified_plant(coil_lag: float = COIL_LAG) -> DamperModel:
     return replace(d, coil_tau=check_nonnegative("coil_lag", coil_lag))
 
 
+CONTROLLER_MESSAGES = NameMessages(empty="mismatch: give at least one controller",
+                                   repeated="mismatch: a controller is named twice")  # fmt: skip
+ROAD_MESSAGES = NameMessages(empty="mismatch: give at least one road",
+                             repeated="mismatch: a road is named twice",
+                             not_a_name="mismatch: road {name!r} is not a name")  # fmt: skip
+
+
 @dataclass(frozen=True)
-class MismatchConfig:
+class MismatchConfig(StudyConfig):
     """What the mismatch study runs.
 
     Attributes
@@ -105,15 +122,14 @@ class MismatchConfig:
     sensor_noise: dict = field(default_factory=lambda: dict(SENSOR_NOISE))
     damper: DamperModel = field(default_factory=default_damper)
     damper_file: str | None = None
+    RECORDED: ClassVar[tuple[str, ...]] = ("controllers", "roads", "seed", "duration", "dt")
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "seed", check_seed("seed", self.seed))
-        for name in self.controllers:
-            CONTROLLERS.validate(name)
-        check_damper_for(self.damper, self.controllers, self.damper_file or "damper")
-        from semiactive.sim.timegrid import check_road_durations
-
-        check_road_durations(self.roads, self.duration, self.dt)
+        self._set("seed", check_seed("seed", self.seed))
+        check_controllers(self.controllers, CONTROLLER_MESSAGES, self.damper,
+                          self.damper_file or "damper")  # fmt: skip
+        check_names(self.roads, ROAD_MESSAGES)
+        check_timeline(self.roads, self.duration, self.dt)
         for spec in self.roads:
             if spec != "paper":
                 check_road_covers(make_road(spec), self.duration)
@@ -139,9 +155,7 @@ class MismatchResults:
             "plant": {"model": model_name(self.plant), **self.plant.to_dict()},
             "damper": damper_record(self.config.damper, self.config.damper_file),
             "sensor_noise": self.config.sensor_noise,
-            "config": {"controllers": list(self.config.controllers),
-                       "roads": list(self.config.roads), "seed": self.config.seed,
-                       "duration": self.config.duration, "dt": self.config.dt},
+            "config": self.config.to_dict(),
             "seconds": self.seconds,
         }  # fmt: skip
 
@@ -163,20 +177,27 @@ def run_mismatch(cfg: MismatchConfig | None = None,
     car, model = QuarterCar(), cfg.damper
     plant = cfg.plant if cfg.plant is not None else identified_plant()
     out = MismatchResults(cfg, plant)
-    for name in cfg.controllers:
-        ctrl = build_controller(ControllerSetup(name, car, model, cfg.dt))
+    ctrls = {n: build_controller(ControllerSetup(n, car, model, cfg.dt)) for n in cfg.controllers}
+
+    def both(ctrl, road, key: RunKey) -> tuple[dict, dict]:
+        say(f"{key.controller} on {key.road}: matched and mismatched ...")
+        duration = PaperRoad.PAPER_DURATION if key.road == "paper" else cfg.duration
+        a = simulate(road, ctrl, duration=duration, dt=cfg.dt, vehicle=car, damper=model)
+        b = simulate(road, ctrl, duration=duration, dt=cfg.dt, vehicle=car, damper=plant,
+                     sensor_noise=cfg.sensor_noise, noise_seed=cfg.seed)  # fmt: skip
+        return _indices(a, key.road), _indices(b, key.road)
+
+    done = run_every(ctrls, cfg.roads, both, seeds=lambda _spec: (cfg.seed,),
+                     make_road=lambda spec, seed: PaperRoad(seed=seed) if spec == "paper"
+                     else make_road(spec, seed))  # fmt: skip
+    for name in cfg.controllers:  # in the order of the controllers, then of the roads
         for spec in cfg.roads:
-            road = PaperRoad(seed=cfg.seed) if spec == "paper" else make_road(spec, cfg.seed)
-            duration = PaperRoad.PAPER_DURATION if spec == "paper" else cfg.duration
-            say(f"{name} on {spec}: matched and mismatched ...")
-            try:
-                a = simulate(road, ctrl, duration=duration, dt=cfg.dt, vehicle=car, damper=model)
-                b = simulate(road, ctrl, duration=duration, dt=cfg.dt, vehicle=car, damper=plant,
-                             sensor_noise=cfg.sensor_noise, noise_seed=cfg.seed)  # fmt: skip
-            except SimulationError as exc:
-                out.failures.setdefault(name, {})[spec] = str(exc)
+            key = RunKey(name, spec, cfg.seed)
+            if key in done.failed:
+                out.failures.setdefault(name, {})[spec] = done.failed[key].reason
+            if key not in done.ok:
                 continue
-            ia, ib = _indices(a, spec), _indices(b, spec)
+            ia, ib = done.ok[key]
             out.table.setdefault(name, {})[spec] = {
                 k: {"matched": ia[k], "mismatched": ib[k],
                     "change": 100.0 * (ib[k] / ia[k] - 1.0) if ia[k] else math.nan}

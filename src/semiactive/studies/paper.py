@@ -11,9 +11,9 @@ and the verdict on every claim of the paper's sections 4 and 5 (:data:`CLAIMS`).
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
+from typing import ClassVar
 
 import numpy as np
 
@@ -25,13 +25,21 @@ from semiactive.control.adaptive import (
     true_estimates,
 )
 from semiactive.control.hinf import HinfWeights
-from semiactive.control.registry import CONTROLLERS, ControllerSetup, check_damper_for
+from semiactive.control.registry import CONTROLLERS, ControllerSetup
 from semiactive.core.errors import InputError, check_nonnegative, check_positive, check_seed
-from semiactive.models.dampers import ModifiedLuGre, damper_for, damper_record, default_damper
+from semiactive.models.dampers import ModifiedLuGre, damper_for, default_damper
 from semiactive.models.roads import PaperRoad
 from semiactive.models.vehicles import QuarterCar
-from semiactive.sim.engine import SimulationError, SimulationResult, check_step, simulate
+from semiactive.sim.engine import SimulationResult, check_step, simulate
 from semiactive.studies.frequency import build_controller
+from semiactive.studies.scaffold import (
+    Failure,
+    NameMessages,
+    RunKey,
+    StudyConfig,
+    check_controllers,
+    run_every,
+)
 
 __all__ = [
     "PaperConfig",
@@ -65,8 +73,13 @@ CLAIMS = (
 )
 
 
+CONTROLLER_MESSAGES = NameMessages(
+    empty="controllers: give at least one", repeated="controllers: a name is repeated in {names}"
+)
+
+
 @dataclass(frozen=True)
-class PaperConfig:
+class PaperConfig(StudyConfig):
     """Everything the experiment depends on (SI units).
 
     Attributes
@@ -115,16 +128,20 @@ class PaperConfig:
     step_check: bool = True
     settle: float = 2.0
     damper_file: str | None = None
+    RECORDED: ClassVar[tuple[str, ...]] = (
+        "seed", "dt", "car", "damper", "controllers", "car_offset", "damper_offset",
+        "adapt_until", "gains", "weights", "heldout_seeds", "tuning_seeds", "step_check",
+        "settle")  # fmt: skip
 
     def __post_init__(self) -> None:
         check_positive("dt", self.dt)
         check_nonnegative("adapt_until", self.adapt_until)
-        object.__setattr__(self, "seed", check_seed("seed", self.seed))
+        self._set("seed", check_seed("seed", self.seed))
         if isinstance(self.heldout_seeds, str | bytes) or not hasattr(self.heldout_seeds,
                                                                        "__iter__"):  # fmt: skip
             raise InputError(f"heldout_seeds must be a list of seeds, got {self.heldout_seeds!r}")
         seeds = tuple(check_seed("heldout_seeds", x) for x in self.heldout_seeds)
-        object.__setattr__(self, "heldout_seeds", seeds)
+        self._set("heldout_seeds", seeds)
         if not isinstance(self.step_check, bool):
             raise InputError(f"step_check must be true or false, got {self.step_check!r}")
         from semiactive.models.roads import PAPER_DURATION
@@ -137,17 +154,9 @@ class PaperConfig:
                                  f"is not a whole number of steps of {step:g} s{half}; choose "
                                  "a dt that divides it, e.g. 1e-4 s")  # fmt: skip
         PaperRoad(settle=self.settle)  # checks the gap
-        if not self.controllers:
-            raise InputError("controllers: give at least one")
-        for name in self.controllers:
-            if not isinstance(name, str):
-                raise InputError(f"controllers: {name!r} is not a name")
-            CONTROLLERS.validate(name)
-        if len(set(self.controllers)) != len(self.controllers):
-            raise InputError(f"controllers: a name is repeated in {list(self.controllers)}")
-        check_damper_for(self.damper, self.controllers, self.damper_file or "damper",
-                         needs_lugre="the paper's experiment (its estimates' true values, Fig 3's "
-                         "rig identification)")  # fmt: skip
+        check_controllers(self.controllers, CONTROLLER_MESSAGES, self.damper,
+                          self.damper_file or "damper", needs_lugre="the paper's experiment "
+                          "(its estimates' true values, Fig 3's rig identification)")  # fmt: skip
 
     @classmethod
     def from_toml(cls, path, **overrides) -> PaperConfig:
@@ -208,24 +217,10 @@ class PaperConfig:
         except TypeError as exc:
             raise InputError(f"{path}: {exc}") from None
 
-    def to_dict(self) -> dict:
-        """JSON-ready configuration (names of the core issue for car and damper)."""
-        return {
-            "seed": self.seed,
-            "dt": self.dt,
-            "car": self.car.to_dict(),
-            "damper": damper_record(self.damper, self.damper_file),
-            "controllers": list(self.controllers),
-            "car_offset": self.car_offset,
-            "damper_offset": self.damper_offset,
-            "adapt_until": self.adapt_until,
-            "gains": self.gains.to_dict(),
-            "weights": self.weights.__dict__.copy(),
-            "heldout_seeds": list(self.heldout_seeds),
-            "tuning_seeds": list(TUNING_SEEDS),
-            "step_check": self.step_check,
-            "settle": self.settle,
-        }
+    @property
+    def tuning_seeds(self) -> tuple[int, ...]:
+        """The seeds the adaptive gains were tuned on (:data:`TUNING_SEEDS`)."""
+        return TUNING_SEEDS
 
 
 @dataclass
@@ -257,7 +252,8 @@ class PaperResults:
         cfg["version"] = __version__
         if self.hinf_gamma is not None:
             cfg["hinf_gamma"] = self.hinf_gamma
-        cfg["adaptive"] = {name: self.runs[name].controller.to_config() for name in self.estimates}
+        cfg["adaptive"] = {name: _controller_of(self.runs[name]).to_config()
+                           for name in self.estimates}  # fmt: skip
         return {
             "controllers": self.table,
             "estimates": self.estimates,
@@ -269,6 +265,12 @@ class PaperResults:
             "heldout": self.heldout,
             "config": cfg,
         }
+
+
+def _controller_of(res: SimulationResult):
+    """The controller a run was driven by (every run of the experiment has one)."""
+    assert res.controller is not None
+    return res.controller
 
 
 def build_controllers(cfg: PaperConfig, progress=None):
@@ -323,7 +325,7 @@ def evaluate_claims(table, runs, estimates) -> list[dict]:
     """Every claim of :data:`CLAIMS`, for every adaptive controller: our number and
     whether it holds (direction of the claim reproduced). Reductions are in % against
     H-infinity (:func:`~semiactive.analysis.metrics.improvement`; negative = worse)."""
-    out = []
+    out: list[dict] = []
     if "hinf" not in table:
         return out
     for name in estimates:
@@ -349,7 +351,7 @@ def evaluate_claims(table, runs, estimates) -> list[dict]:
         for group, names in (("quarter-car", ESTIMATE_NAMES[:5]), ("damper", ESTIMATE_NAMES[5:])):
             errs = {n: abs(estimates[name][n]["final"] / estimates[name][n]["true"] - 1)
                     for n in names}  # fmt: skip
-            worst = max(errs, key=errs.get)
+            worst = max(errs, key=lambda n: errs[n])
             out.append(_claim(name, f"converge-{group}",
                               f"{group} estimates converge to their true values (Figs 4-5; "
                               "within 5 % at the end of adaptation)", 5.0,
@@ -395,20 +397,21 @@ def _run_all(ctrls, road, cfg, dt, say) -> tuple[dict, dict, dict, dict, dict]:
     """Every controller on ``road`` at step ``dt``: (runs, table, estimates, timings,
     failures) as :class:`PaperResults` holds them. ``say(i, name, text)`` reports each run."""
     truth = dict(zip(ESTIMATE_NAMES, true_estimates(cfg.car, cfg.damper), strict=True))
-    runs, table, estimates, timings, failures = {}, {}, {}, {}, {}
-    for i, (name, ctrl) in enumerate(ctrls.items(), 1):
-        t0 = time.perf_counter()
-        try:
-            res = simulate(road, ctrl, duration=PaperRoad.PAPER_DURATION, dt=dt,
-                           vehicle=cfg.car, damper=cfg.damper)  # fmt: skip
-        except SimulationError as exc:
-            failures[name] = str(exc)
-            say(i, name, str(exc))
-            continue
-        timings[name] = time.perf_counter() - t0
-        say(i, name, f"{PaperRoad.PAPER_DURATION} s simulated in {timings[name]:.2f} s")
-        runs[name] = res
+
+    def told(i: int, key: RunKey, what, seconds: float) -> None:
+        say(i, key.controller, what.reason if isinstance(what, Failure) else
+            f"{PaperRoad.PAPER_DURATION} s simulated in {seconds:.2f} s")  # fmt: skip
+
+    done = run_every(ctrls, ("paper",), lambda ctrl, rd, _key: simulate(
+        rd, ctrl, duration=PaperRoad.PAPER_DURATION, dt=dt, vehicle=cfg.car, damper=cfg.damper),
+        make_road=lambda _spec, _seed: road, on_run=told)  # fmt: skip
+    runs = {key.controller: res for key, res in done.ok.items()}
+    timings = {key.controller: s for key, s in done.seconds.items()}
+    failures = {key.controller: f.reason for key, f in done.failed.items()}
+    table, estimates = {}, {}
+    for name, res in runs.items():
         table[name] = {stage: res.indices[stage] for stage in road.stages()}
+        ctrl = ctrls[name]
         if isinstance(ctrl, AdaptiveController):
             k_end = int(np.searchsorted(res.t, cfg.adapt_until, side="right")) - 1
             init = dict(zip(ESTIMATE_NAMES, ctrl.initial_estimates(), strict=True))
@@ -427,7 +430,10 @@ def _heldout(cfg, ctrls, claim_ids, progress) -> dict:
     """The claims (``claim_ids[controller]``) and :data:`TARGETS` on each held-out seed, and
     their pass fractions. A seed on which passive, hinf or the adaptive controller failed
     counts as not passing."""
-    per_seed, claims, targets, failed = {}, {}, {}, {}
+    per_seed: dict = {}
+    claims: dict = {}
+    targets: dict = {}
+    failed: dict = {}
     adaptive = [n for n, c in ctrls.items() if isinstance(c, AdaptiveController)]
     for seed in cfg.heldout_seeds:
         if progress:
