@@ -3,7 +3,6 @@ plane, the frequency responses as small multiples, and an offline HTML report.""
 
 from __future__ import annotations
 
-import base64
 import html
 import math
 
@@ -12,10 +11,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from semiactive.ident.rigdata import DEFAULT_RESISTANCE
+from semiactive.io.html import figures, markdown_html, page, table
 from semiactive.io.plotting import figure_png
 from semiactive.studies.benchmark import BOUND, BenchmarkResults
 from semiactive.studies.frequency import ROAD_VELOCITY
-from semiactive.studies.paper_report import markdown_html
 
 __all__ = [
     "FREQUENCY_LABELS",
@@ -34,6 +33,9 @@ COLUMNS = (("a_w", "a_w [m/s^2]", 3), ("vdv", "VDV [m/s^1.75]", 3), ("J4", "rms 
            ("tyre_load", "tyre load / static", 3), ("susp_rms", "susp. rms [mm]", 2),
            ("susp_peak", "susp. peak [mm]", 2), ("power", "power [W]", 2))  # fmt: skip
 _MM = {"susp_rms", "susp_peak"}
+STYLE = """td:nth-child(2), th:nth-child(2) { text-align: left; }
+table.config td, table.config th { text-align: left; }"""
+"""The page's own style rules (the ranking's controller column, the configuration table)."""
 
 
 def _cell(c: dict, key: str, digits: int) -> str:
@@ -567,55 +569,32 @@ def _value_text(v) -> str:
 
 def config_table_html(results: BenchmarkResults) -> str:
     """The configuration as an HTML table: setting, value, unit, meaning."""
-    cfg = results.config.to_dict()
     rows = []
-    for key, value in cfg.items():
+    for key, value in results.config.to_dict().items():
         name, unit, meaning = _CONFIG_ROWS.get(key, (key, "", ""))
         text = _value_text(value)
         if key == "bound_roads" and BOUND not in results.config.controllers:
             text = "not run (optimal-preview is not among the controllers)"
-        cells = "".join(f"<td>{html.escape(c)}</td>" for c in (name, text, unit, meaning))
-        rows.append(f"<tr>{cells}</tr>")
-    return ("<table class='config'><tr><th>setting</th><th>value</th><th>unit</th>"
-            "<th>meaning</th></tr>" + "".join(rows) + "</table>")  # fmt: skip
+        rows.append((name, text, unit, meaning))
+    return table(rows, head=("setting", "value", "unit", "meaning"), css_class="config")
 
 
 def benchmark_html(results: BenchmarkResults, md: str, figs: dict[str, bytes]) -> str:
     """A self-contained page (figures embedded, a caption each): the configuration, the
     tables, the figures; headings h1 > h2 > h3."""
     captions = benchmark_captions(results)
-    images = "".join(
-        f"<figure><img alt='{html.escape(name)}' "
-        f"src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
-        f"<figcaption>{html.escape(captions.get(name, name))}</figcaption></figure>"
-        for name, png in figs.items()
-    )
     fails = "".join(f"<li>{html.escape(c)} on {html.escape(r)}: {html.escape('; '.join(v))}</li>"
                     for c, by in results.failures.items() for r, v in by.items())  # fmt: skip
-    fails = f"<h2>Failed runs</h2><ul>{fails}</ul>" if fails else ""
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>semiactive: benchmark</title>
-<style>
-body {{ font-family: sans-serif; max-width: 1200px; margin: 2em auto; color: #222; }}
-table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }}
-td, th {{ border: 1px solid #bbb; padding: 3px 6px; text-align: right; }}
-td:nth-child(2), th:nth-child(2) {{ text-align: left; }}
-table.config td, table.config th {{ text-align: left; }}
-img {{ max-width: 100%; }} figure {{ margin: 1em 0; }}
-figcaption {{ font-size: 0.9em; color: #333; max-width: 60em; }}
-</style></head><body>
-<h1>Semi-active control laws against the optimal bound</h1>
-<p>Quarter car and identified MR damper (the defaults); ISO 2631-1 a_w and VDV of the body
+    intro = (
+        "<p>Quarter car and identified MR damper (the defaults); ISO 2631-1 a_w and VDV of the "
+        f"""body
 acceleration, RMS dynamic tyre load over the static load, suspension deflection, coil power
-v^2/R ({DEFAULT_RESISTANCE:g} ohm). The run took {results.seconds:.0f} s.</p>
-<h2>Configuration</h2>
-{config_table_html(results)}
-{fails}
-<h2>Results</h2>
-<p>Per road, the controllers ranked by their mean a_w (mean ± std over the seeds where there
-are several).</p>
-{markdown_html(md)}
-<h2>Figures</h2>
-{images}
-</body></html>
-"""
+v^2/R ({DEFAULT_RESISTANCE:g} ohm). The run took {results.seconds:.0f} s.</p>"""
+    )
+    return page("semiactive: benchmark", "Semi-active control laws against the optimal bound", [
+        intro, "<h2>Configuration</h2>", config_table_html(results),
+        f"<h2>Failed runs</h2><ul>{fails}</ul>" if fails else "",
+        "<h2>Results</h2>", "<p>Per road, the controllers ranked by their mean a_w (mean ± std "
+        "over the seeds where there\nare several).</p>", markdown_html(md),
+        "<h2>Figures</h2>", figures(figs, lambda name: captions.get(name, name)),
+    ], style=STYLE)  # fmt: skip

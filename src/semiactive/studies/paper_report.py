@@ -3,13 +3,11 @@ HTML report (everything the page says is in it: no reference to files the reader
 
 from __future__ import annotations
 
-import base64
-import html
-
 import numpy as np
 
 from semiactive.analysis.metrics import INDEX_NAMES, improvement, voltage_variation
 from semiactive.control.adaptive import ESTIMATE_MEANINGS, ESTIMATE_NAMES, ESTIMATE_UNITS
+from semiactive.io.html import figures, markdown_html, page, table
 from semiactive.models.dampers import LUGRE_UNITS
 from semiactive.models.roads import PaperRoad
 from semiactive.studies.paper import TARGETS, TUNING_SEEDS, claim_value_text
@@ -339,37 +337,6 @@ def paper_figure_objects(results, rig=None) -> dict:
     return dict(sorted(figs.items()))
 
 
-def markdown_html(md: str) -> str:
-    """The ``#`` to ``######`` headings (``<h1>`` to ``<h6>``), ``|`` tables and other lines
-    (as paragraphs) of a markdown text as HTML (the subset the reports write)."""
-    out, in_table = [], False
-    for line in md.splitlines():
-        hashes = len(line) - len(line.lstrip("#"))
-        if 1 <= hashes <= 6 and line[hashes : hashes + 1] == " ":
-            if in_table:
-                out.append("</table>")
-                in_table = False
-            out.append(f"<h{hashes}>{html.escape(line[hashes + 1 :])}</h{hashes}>")
-        elif line.startswith("|---"):
-            continue
-        elif line.startswith("|"):
-            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-            tag = "th" if not in_table else "td"
-            if not in_table:
-                out.append("<table>")
-                in_table = True
-            out.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
-        else:
-            if in_table:
-                out.append("</table>")
-                in_table = False
-            if line.strip():
-                out.append(f"<p>{html.escape(line)}</p>")
-    if in_table:
-        out.append("</table>")
-    return "\n".join(out)
-
-
 def _parameter_markdown(values: dict, units: dict, meaning: dict | None = None) -> str:
     lines = ["| parameter | value | unit |", "|---|---|---|"]
     for k, v in values.items():
@@ -425,50 +392,30 @@ def report_html(results, md: str, figs: dict) -> str:
     cfg = results.config
     car_units = dict(zip(ESTIMATE_NAMES[:5], ESTIMATE_UNITS[:5], strict=True))
     car_meaning = dict(zip(ESTIMATE_NAMES[:5], ESTIMATE_MEANINGS[:5], strict=True))
-    est_rows = "".join(
-        f"<tr><td>{html.escape(cn)}</td>"
-        + "".join(
-            f"<td>{100 * (e[n]['final'] / e[n]['true'] - 1):+.2f}</td>" for n in ESTIMATE_NAMES
-        )  # fmt: skip
-        + "</tr>"
-        for cn, e in results.estimates.items()
-    )
-    est_head = "".join(f"<th>{n}</th>" for n in ESTIMATE_NAMES)
-    images = "".join(
-        f"<figure><img alt='{name}' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
-        f"<figcaption>{html.escape(FIG_CAPTIONS.get(name, name))}</figcaption></figure>"
-        for name, png in figs.items()
-    )
+    estimates = table(([cn, *(f"{100 * (e[n]['final'] / e[n]['true'] - 1):+.2f}"
+                             for n in ESTIMATE_NAMES)]
+                       for cn, e in results.estimates.items()),
+                      head=["controller", *ESTIMATE_NAMES])  # fmt: skip
     gamma = "not designed" if results.hinf_gamma is None else f"{results.hinf_gamma:.4g}"
     heldout = (f"held-out seeds {', '.join(map(str, cfg.heldout_seeds))}"
                if cfg.heldout_seeds else "no held-out seeds")  # fmt: skip
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>semiactive: the paper's experiment</title>
-<style>
-body {{ font-family: sans-serif; max-width: 1150px; margin: 2em auto; color: #222; }}
-table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.82em; }}
-td, th {{ border: 1px solid #bbb; padding: 3px 6px; text-align: right; }}
-td:first-child, th:first-child {{ text-align: left; }}
-img {{ max-width: 100%; }} figure {{ margin: 1.5em 0; }}
-figcaption {{ font-size: 0.9em; color: #333; max-width: 60em; }}
-</style></head><body>
-<h1>The paper's experiment</h1>
-<p>Quarter car and modified LuGre MR damper (2)-(3) below; road seed {cfg.seed}, engine step
+    intro = (
+        "<p>Quarter car and modified LuGre MR damper (2)-(3) below; road seed "
+        f"""{cfg.seed}, engine step
 dt = {cfg.dt:g} s. Adaptation 0-{cfg.adapt_until:g} s on the random road, then the test profile
 (27): bump 11-11.25 s, 2 Hz sine 14-16.5 s, C-grade random road 19-22 s. The adaptive
 controllers start with the car's parameters {100 * cfg.car_offset:.0f} % and the damper's
 {100 * cfg.damper_offset:.0f} % off. H-infinity: verified closed-loop gamma {gamma}.
 Seeds {TUNING_SEEDS[0]}-{TUNING_SEEDS[-1]} were used for tuning; the claims and targets are
-also checked on the {heldout}.</p>
-<h2>Set-up</h2>
-<h3>Quarter car</h3>
-{markdown_html(_parameter_markdown(cfg.car.to_dict(), car_units, car_meaning))}
-<h3>MR damper</h3>
-{markdown_html(_parameter_markdown(cfg.damper.to_dict(), LUGRE_UNITS))}
-{markdown_html(md)}
-<h2>Estimates at the end of adaptation (% off the true value)</h2>
-<table><tr><th>controller</th>{est_head}</tr>{est_rows}</table>
-<h2>Figures</h2>
-{images}
-</body></html>
-"""
+also checked on the {heldout}.</p>"""
+    )
+    setup = "\n".join([
+        "<h2>Set-up</h2>", "<h3>Quarter car</h3>",
+        markdown_html(_parameter_markdown(cfg.car.to_dict(), car_units, car_meaning)),
+        "<h3>MR damper</h3>", markdown_html(_parameter_markdown(cfg.damper.to_dict(), LUGRE_UNITS)),
+    ])  # fmt: skip
+    return page("semiactive: the paper's experiment", "The paper's experiment", [
+        intro, setup, markdown_html(md),
+        "<h2>Estimates at the end of adaptation (% off the true value)</h2>", estimates,
+        "<h2>Figures</h2>", figures(figs, lambda name: FIG_CAPTIONS.get(name, name)),
+    ])  # fmt: skip

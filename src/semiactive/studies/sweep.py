@@ -55,22 +55,26 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import math
 import os
 import tempfile
 import time
-import zlib
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from semiactive.analysis.metrics import INDEX_NAMES
-from semiactive.control.registry import check_damper_for
-from semiactive.core.errors import InputError, Outcome, SimulationError, check_positive, check_seed
+from semiactive.core.errors import InputError, Outcome, SimulationError
 from semiactive.io.files import STUDY
 from semiactive.studies.frequency import build_controller
+from semiactive.studies.study import (
+    DISTRIBUTIONS,
+    REQUIRED_KEYS,
+    STATUS_OK,
+    Study,
+    parameter_names,
+)
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -88,260 +92,13 @@ __all__ = [
     "load_table",
 ]
 
-DISTRIBUTIONS = {"uniform": "low, high", "normal": "mean, standard deviation"}
-"""The distributions of ``[vary]`` and their two numbers."""
 BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
 """Controllers the batch engine runs (on the quarter car, without a coil lag)."""
-_SWEEP_KEYS = ("controllers", "road", "duration", "dt", "runs", "seed", "road_seeds", "chunk",
-               "voltage", "damper")  # fmt: skip
-REQUIRED_KEYS = ("controllers", "road", "duration", "runs")
-"""The keys of ``[sweep]`` a study file must give (the others have defaults)."""
 _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
-STATUS_OK = "ok"
-
-
-def _parameter_names(damper) -> tuple[list[str], list[str]]:
-    from semiactive.models.vehicles import QuarterCar
-
-    return [f.name for f in fields(QuarterCar)], [f.name for f in fields(damper)]
-
-
-@dataclass(frozen=True)
-class Study:
-    """A Monte Carlo study (see the module docstring for the file).
-
-    Attributes
-    ----------
-    controllers : tuple of str
-        Registry names or ``package.module:ClassName``.
-    road : str
-        A road of :func:`semiactive.models.roads.make_road`.
-    duration, dt : float
-        Timeline and engine step [s].
-    runs : int
-        Vehicles drawn; every controller drives each.
-    seed : int
-        Seed of the draws and of a random road.
-    road_seeds : int
-        Realisations of a random road: vehicle ``i`` drives the one of seed ``seed + i %
-        road_seeds`` (1: every vehicle the same road).
-    chunk : int
-        Runs per task and per chunk file.
-    voltage : float
-        [V] of the ``constant`` controller.
-    vary : dict of name -> (distribution, a, b)
-        ``("uniform", low, high)`` or ``("normal", mean, std)``, in SI units.
-    damper : dict, optional
-        The nominal damper, as :func:`~semiactive.models.dampers.damper_record` records it (its
-        file,
-        model and parameters); default: the package's damper.
-    """
-
-    controllers: tuple[str, ...] = ("passive", "skyhook-onoff")
-    road: str = "paper"
-    duration: float = 22.0
-    dt: float = 1e-4
-    runs: int = 500
-    seed: int = 0
-    road_seeds: int = 1
-    chunk: int = 64
-    voltage: float = 2.5
-    vary: dict[str, tuple[str, float, float]] = field(default_factory=dict)
-    damper: dict | None = None
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> Study:
-        """Read and check a study file; every problem is an :class:`InputError` naming the
-        key."""
-        from semiactive.io.files import read_toml
-
-        return cls.from_dict(read_toml(path), where=str(path), folder=Path(path).parent)
-
-    @classmethod
-    def from_dict(cls, data: dict, where: str = "study", folder: Path | None = None) -> Study:
-        """Check ``{"sweep": {...}, "vary": {...}}`` key by key (see :meth:`from_toml`); a
-        relative ``damper`` file is in ``folder`` (default: the current one)."""
-        unknown = sorted(set(data) - {"sweep", "vary"})
-        if unknown:
-            raise InputError(f"{where}: unknown table [{unknown[0]}] (expected [sweep], [vary])")
-        needs = ", ".join(REQUIRED_KEYS)
-        if "sweep" not in data:
-            raise InputError(f"{where}: no [sweep] table (a study needs one with {needs})")
-        sweep, vary = data["sweep"], data.get("vary", {})
-        for name, table in (("sweep", sweep), ("vary", vary)):
-            if not isinstance(table, dict):
-                raise InputError(f"{where}: [{name}] must be a table")
-        bad = sorted(set(sweep) - set(_SWEEP_KEYS))
-        if bad:
-            raise InputError(f"{where}: [sweep] unknown key {bad[0]!r} (known: "
-                             f"{', '.join(_SWEEP_KEYS)})")  # fmt: skip
-        missing = [k for k in REQUIRED_KEYS if k not in sweep]
-        if missing:
-            raise InputError(f"{where}: [sweep] is missing {', '.join(missing)} (a study "
-                             f"needs {needs})")  # fmt: skip
-        kw: dict = {}
-
-        def key(k: str) -> str:
-            return f"{where}: [sweep] {k}"
-
-        if "controllers" in sweep:
-            c = sweep["controllers"]
-            if (not isinstance(c, list) or not c or not all(isinstance(x, str) for x in c)
-                    or len(set(c)) != len(c)):  # fmt: skip
-                raise InputError(f"{key('controllers')}: a list of distinct names, got {c!r}")
-            from semiactive.control.registry import CONTROLLERS
-
-            for name in c:
-                try:
-                    CONTROLLERS.validate(name)
-                except InputError as exc:
-                    raise InputError(f"{key('controllers')}: {exc}") from None
-            kw["controllers"] = tuple(c)
-        if "road" in sweep:
-            if not isinstance(sweep["road"], str):
-                raise InputError(f"{key('road')}: a road name, got {sweep['road']!r}")
-            kw["road"] = sweep["road"]
-        for k in ("duration", "dt", "voltage"):
-            if k in sweep:
-                v = sweep[k]
-                if isinstance(v, bool) or not isinstance(v, int | float):
-                    raise InputError(f"{key(k)}: a number, got {v!r}")
-                try:
-                    kw[k] = check_positive(k, v) if k != "voltage" else float(v)
-                except InputError as exc:
-                    raise InputError(f"{key(k)}: {exc}") from None
-        for k in ("runs", "seed", "road_seeds", "chunk"):
-            if k in sweep:
-                try:
-                    kw[k] = check_seed(k, sweep[k])
-                except InputError:
-                    low = 0 if k == "seed" else 1
-                    raise InputError(f"{key(k)}: an integer >= {low}, got {sweep[k]!r}") from None
-                if k != "seed" and kw[k] < 1:
-                    raise InputError(f"{key(k)}: an integer >= 1, got {sweep[k]!r}")
-        if kw.get("voltage", 0.0) < 0.0:
-            raise InputError(f"{key('voltage')}: must be >= 0 V, got {kw['voltage']}")
-        from semiactive.models.dampers import damper_for, damper_record, default_damper
-
-        nominal = default_damper()
-        if "damper" in sweep:
-            file = sweep["damper"]
-            if not isinstance(file, str) or not file:
-                raise InputError(f"{key('damper')}: a parameter file's path, got {file!r}")
-            file = Path(file) if folder is None else Path(folder) / file
-            nominal = damper_for(file, prefix=f"{key('damper')}:")
-            check_damper_for(nominal, kw.get("controllers", cls.controllers),
-                             f"{key('damper')}: {file}")  # fmt: skip
-            kw["damper"] = damper_record(nominal, file)
-        car_names, damper_names = _parameter_names(nominal)
-        parsed = {}
-        for name, spec in vary.items():
-            k = f"{where}: [vary] {name}"
-            if name not in car_names + damper_names:
-                raise InputError(f"{k}: unknown parameter (known: "
-                                 f"{', '.join(car_names + damper_names)})")  # fmt: skip
-            if not isinstance(spec, dict) or len(spec) != 1:
-                raise InputError(f"{k}: expected {{ uniform = [low, high] }} or "
-                                 f"{{ normal = [mean, std] }}, got {spec!r}")  # fmt: skip
-            ((dist, args),) = spec.items()
-            if dist not in DISTRIBUTIONS:
-                raise InputError(f"{k}: unknown distribution {dist!r} (choose "
-                                 f"{', '.join(DISTRIBUTIONS)})")  # fmt: skip
-            if (not isinstance(args, list) or len(args) != 2
-                    or not all(isinstance(a, int | float) and not isinstance(a, bool)
-                               and math.isfinite(a) for a in args)):  # fmt: skip
-                raise InputError(f"{k}: {dist} takes two finite numbers "
-                                 f"[{DISTRIBUTIONS[dist]}], got {args!r}")  # fmt: skip
-            a, b = float(args[0]), float(args[1])
-            if dist == "uniform" and not a < b:
-                raise InputError(f"{k}: uniform needs low < high, got [{a}, {b}]")
-            if dist == "normal" and not b > 0.0:
-                raise InputError(f"{k}: normal needs a standard deviation > 0, got {b}")
-            parsed[name] = (dist, a, b)
-        kw["vary"] = parsed
-        study = cls(**kw)
-        study.check()
-        return study
-
-    def check(self) -> None:
-        """Check the road and the timeline (before any work)."""
-        from semiactive.models.roads import check_road_covers
-        from semiactive.sim.timegrid import check_whole_steps, time_grid
-
-        check_road_covers(self.make_road(), self.duration, "[sweep] duration")
-        time_grid(self.duration, self.dt, None)
-        check_whole_steps("[sweep] duration", self.duration, self.dt)
-        v_max = self.nominal_damper().v_max
-        if "constant" in self.controllers and not 0.0 <= self.voltage <= v_max:
-            raise InputError(f"[sweep] voltage: {self.voltage:g} V of the constant controller is "
-                             f"outside 0..v_max = {v_max:g} V of the damper (a [vary] v_max "
-                             "below it is clipped in that run)")  # fmt: skip
-
-    def make_road(self, realisation: int = 0):
-        """The study's road (a random one: realisation ``r`` drawn from ``seed + r``)."""
-        from semiactive.models.roads import make_road
-
-        try:
-            return make_road(self.road, seed=self.seed + realisation)
-        except InputError as exc:
-            raise InputError(f"[sweep] road: {exc}") from None
-
-    def nominal_damper(self):
-        """The damper the controllers are built for and the draws start from."""
-        from semiactive.models.dampers import damper_from_record, default_damper
-
-        if self.damper is None:
-            return default_damper()
-        return damper_from_record(self.damper, "[sweep] damper")
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["controllers"] = list(self.controllers)
-        d["vary"] = {k: list(v) for k, v in self.vary.items()}
-        if self.damper is None:  # the package's damper (and the study's fingerprint as before)
-            del d["damper"]
-        return d
-
-    @classmethod
-    def from_json(cls, d: dict) -> Study:
-        d = dict(d)
-        d["controllers"] = tuple(d["controllers"])
-        d["vary"] = {k: (v[0], float(v[1]), float(v[2])) for k, v in d["vary"].items()}
-        return cls(**d)
-
-    def fingerprint(self) -> str:
-        """A hash of everything that determines the table."""
-        return zlib.crc32(json.dumps(self.to_dict(), sort_keys=True).encode()).to_bytes(4).hex()
-
-    def draws(self) -> dict[str, np.ndarray]:
-        """Every varied parameter's value for each vehicle (``runs`` values each)."""
-        out = {}
-        for name, (dist, a, b) in self.vary.items():
-            rng = np.random.default_rng([self.seed, zlib.crc32(name.encode())])
-            out[name] = (
-                rng.uniform(a, b, self.runs) if dist == "uniform" else rng.normal(a, b, self.runs)
-            )
-        return out
-
-    def chunks(self) -> list[tuple[str, int, int]]:
-        """``(controller, first run, end)`` of every task, in table order."""
-        return [(c, a, min(a + self.chunk, self.runs)) for c in self.controllers
-                for a in range(0, self.runs, self.chunk)]  # fmt: skip
-
-    def windows(self) -> dict[str, tuple[float, float]]:
-        """The index windows [s]: ``all`` and the road's stages inside the timeline."""
-        out = {"all": (0.0, self.duration)}
-        stages = getattr(self.make_road(), "stages", None)
-        if stages is not None:
-            out.update({k: v for k, v in stages().items() if v[1] <= self.duration + 1e-12})
-        return out
-
-    def index_columns(self) -> list[str]:
-        """``WINDOW.J1`` .. ``WINDOW.J6`` for every window."""
-        return [f"{w}.{j}" for w in self.windows() for j in INDEX_NAMES]
+_parameter_names = parameter_names
 
 
 # -- one chunk (runs on a worker) ---------------------------------------------------------------

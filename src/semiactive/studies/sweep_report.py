@@ -1,14 +1,15 @@
 """The summary of a Monte Carlo study (:mod:`semiactive.studies.sweep`): statistics per controller
-and
-index, the probability of beating passive on the same vehicles, box plots and the HTML report.
-Everything here reads the study's table (a pyarrow ``Table`` of one row per run)."""
+and index, the probability of beating passive on the same vehicles, box plots and the HTML
+report. Everything here reads the study's table (a pyarrow ``Table`` of one row per run) and the
+study (:mod:`semiactive.studies.study`); the sweep calls it, never the reverse."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from semiactive.analysis.metrics import INDEX_NAMES
-from semiactive.studies.sweep import STATUS_OK, Study
+from semiactive.io.html import figures, markdown_html, page, table
+from semiactive.studies.study import STATUS_OK, Study
 
 __all__ = ["NO_DATA", "summarize", "summary_markdown", "boxplot_figures", "boxplots", "report_html"]
 
@@ -78,34 +79,6 @@ def summary_markdown(rows: list[dict], study: Study) -> str:
     failed = {c: by[(c, study.index_columns()[0])]["n_failed"] for c in study.controllers}
     lines.append("Failed runs: " + ", ".join(f"{c} {n}" for c, n in failed.items()) + ".")
     return "\n".join(lines) + "\n"
-
-
-def _md_tables_html(md: str) -> str:
-    """The markdown of :func:`summary_markdown` as HTML (paragraphs and tables)."""
-    import html
-
-    out, rows = [], []
-
-    def flush():
-        if rows:
-            cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows]
-            body = "".join("<tr>" + "".join(f"<{t}>{html.escape(c)}</{t}>" for c in r) + "</tr>"
-                           for t, r in zip(["th"] + ["td"] * (len(cells) - 1), cells,
-                                           strict=True))  # fmt: skip
-            out.append(f"<table>{body}</table>")
-            rows.clear()
-
-    for line in md.splitlines():
-        if line.startswith("|"):
-            if "---" not in line:
-                rows.append(line)
-            continue
-        flush()
-        if line.strip():
-            text = html.escape(line.strip("*"))
-            out.append(f"<h3>{text}</h3>" if line.startswith("**") else f"<p>{text}</p>")
-    flush()
-    return "".join(out)
 
 
 NO_DATA = "no successful runs"
@@ -182,28 +155,28 @@ _INDEX_MEANING = {
 
 
 def report_html(study: Study, md: str, pngs: dict[str, bytes], failures: list[str]) -> str:
-    import base64
+    """A self-contained page (box plots embedded, a caption each): the study, the varied
+    parameters, the summary ``md`` of :func:`summary_markdown`, the failed runs."""
     import html
 
-    vary = "".join(f"<tr><td>{html.escape(k)}</td><td>{d}</td><td>{a:.6g}</td><td>{b:.6g}</td>"
-                   "</tr>" for k, (d, a, b) in study.vary.items()) or (
-        "<tr><td colspan=4>nothing varied</td></tr>")  # fmt: skip
-    table = _md_tables_html(md)
-    figs = "".join(f"<figure><img src='data:image/png;base64,{base64.b64encode(b).decode()}'>"
-                   f"<figcaption>{html.escape(n)}: J1-J6 in window "
-                   f"{html.escape(n[4:-4])!r}; J1-J3 are RMS ratios to the road's RMS "
-                   "(dimensionless), J4 in m/s², J5 the peak damper force over the vehicle's "
-                   "weight, J6 in V.</figcaption></figure>" for n, b in pngs.items())  # fmt: skip
+    vary = table([(k, d, f"{a:.6g}", f"{b:.6g}") for k, (d, a, b) in study.vary.items()]
+                 or [("nothing varied",)],
+                 head=("parameter", "distribution", "low / mean", "high / std"))  # fmt: skip
     fail = "".join(f"<li>{html.escape(f)}</li>" for f in failures) or "<li>none</li>"
-    return f"""<!doctype html><html><head><meta charset="utf-8"><title>semiactive sweep</title>
-<style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}table{{border-collapse:collapse;
-font-size:13px}}td{{border:1px solid #ccc;padding:2px 6px}}img{{max-width:100%}}</style></head>
-<body><h1>Monte Carlo study</h1>
-<p>{study.runs} vehicles, controllers {", ".join(study.controllers)}; road {study.road!r}
-(seed {study.seed}), {study.duration} s at dt = {study.dt} s. Each controller is designed for
-the nominal car and damper and drives every drawn vehicle.</p>
-<h2>Varied parameters (SI units)</h2><table><tr><td>parameter</td><td>distribution</td>
-<td>low / mean</td><td>high / std</td></tr>{vary}</table>
-<h2>Summary</h2>{table}
-<h2>Failed runs</h2><ul>{fail}</ul>
-<h2>Distributions</h2>{figs}</body></html>"""
+    intro = html.escape(
+        f"{study.runs} vehicles, controllers {', '.join(study.controllers)}; road {study.road!r} "
+        f"(seed {study.seed}), {study.duration} s at dt = {study.dt} s. Each controller is "
+        "designed for the nominal car and damper and drives every drawn vehicle."
+    )
+
+    def caption(name: str) -> str:
+        return (f"{name}: J1-J6 in window {name[4:-4]!r}; J1-J3 are RMS ratios to the road's RMS "
+                "(dimensionless), J4 in m/s², J5 the peak damper force over the vehicle's "
+                "weight, J6 in V.")  # fmt: skip
+
+    return page("semiactive sweep", "Monte Carlo study", [
+        f"<p>{intro}</p>", "<h2>Varied parameters (SI units)</h2>", vary,
+        "<h2>Summary</h2>", markdown_html(md, bold_heading=3),
+        "<h2>Failed runs</h2>", f"<ul>{fail}</ul>",
+        "<h2>Distributions</h2>", figures(pngs, caption),
+    ])  # fmt: skip
