@@ -25,9 +25,10 @@ def page(title: str, heading: str, sections: Iterable[str], style: str = "") -> 
     ``sections`` (HTML fragments, in order); ``style``: rules added to :data:`STYLE`."""
     css = STYLE + ("\n" + style if style else "")
     body = "\n".join(s for s in sections if s)
-    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-            f"<title>{html.escape(title)}</title>\n<style>\n{css}\n</style></head><body>\n"
-            f"<h1>{html.escape(heading)}</h1>\n{body}\n</body></html>\n")  # fmt: skip
+    title, heading = html.escape(title, quote=False), html.escape(heading, quote=False)
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{title}</title>'
+            f"\n<style>\n{css}\n</style></head><body>\n<h1>{heading}</h1>\n{body}\n"
+            "</body></html>\n")  # fmt: skip
 
 
 def figure(name: str, png: bytes, caption: str) -> str:
