@@ -225,20 +225,20 @@ def test_progress_bar_only_when_stderr_is_a_terminal(tmp_path):
 def test_progress_bar_on_a_terminal(capsys):
     import io
 
-    from semiactive.cli.main import _Progress
+    from semiactive.cli.common import step_progress
 
     class Tty(io.StringIO):
         def isatty(self):
             return True
 
     stream = Tty()
-    bar = _Progress("passive", stream=stream, min_seconds=0.0)
+    bar = step_progress("passive", stream=stream, min_seconds=0.0)
     for done in (1000, 2000, 4000):
         bar(done, 4000 * 10)
     bar.close()
     assert "passive" in stream.getvalue() and "step" in stream.getvalue()
     quiet = io.StringIO()  # not a terminal
-    bar = _Progress("passive", stream=quiet, min_seconds=0.0)
+    bar = step_progress("passive", stream=quiet, min_seconds=0.0)
     bar(1000, 10_000)
     assert quiet.getvalue() == ""
 

@@ -1,5 +1,7 @@
 """``python -m semiactive.cli``: the same as the ``semiactive`` command."""
 
+import sys
+
 from semiactive.cli.main import main
 
-main()
+sys.exit(main())

@@ -262,6 +262,29 @@ def check_output_dir(path: str | Path, option: str = "--out",
     return path
 
 
+def check_output_file(path: str | Path, option: str = "--out") -> Path:
+    """Check, before any work, that the file ``path`` can be written: it is not a folder, not a
+    read-only file, not inside a result folder, and in an existing folder where a file can be
+    created (a probe file is made there and removed). :class:`InputError` otherwise."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{option} {p}: is a directory; a file is expected")
+    check_not_inside_result(p, option)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{option} {p}: the folder {parent} does not exist")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError(f"{option} {p}: the file is not writable")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.probe-", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{option} {p}: cannot write in the folder {parent} "
+                         f"({exc.strerror or exc})") from None  # fmt: skip
+    return p
+
+
 def _sha256(path: Path) -> str:
     """SHA-256 of a file, read a MB at a time."""
     h = hashlib.sha256()

@@ -364,15 +364,15 @@ def _road_samples(study: Study, realisation: int) -> np.ndarray:
 def _plants(draws: dict[str, np.ndarray], lo: int, hi: int, base):
     """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1`` of the study's ``draws``
     (the damper parameters drawn in place of the nominal damper ``base``'s)."""
+    from semiactive.models.parameters import with_plant_parameters
     from semiactive.models.vehicles import QuarterCar
 
-    car_names, _ = _parameter_names(base)
+    car = QuarterCar()
     out = []
     for i in range(lo, hi):
-        car_kw = {k: float(v[i]) for k, v in draws.items() if k in car_names}
-        d_kw = {k: float(v[i]) for k, v in draws.items() if k not in car_names}
         try:
-            out.append((QuarterCar(**car_kw), type(base)(**{**base.to_dict(), **d_kw})))
+            out.append(with_plant_parameters(car, base, {k: v[i] for k, v in draws.items()},
+                                             "[vary]"))  # fmt: skip
         except InputError as exc:
             out.append(exc)
     return out
