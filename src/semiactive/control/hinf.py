@@ -125,6 +125,15 @@ def _road_filter() -> tuple[float, float]:
     return 2.0 * math.pi * ROAD_SPEED * ROAD_N0, math.sqrt(ROAD_GQ * ROAD_SPEED)
 
 
+PLANT_INPUTS = ("w", "n_x1", "n_x2", "n_x1_dot", "n_x2_dot", "n_d", "f")
+"""Inputs of :func:`quarter_car_hinf_plant`: the road noise, five measurement noises, the force."""
+PLANT_OUTPUTS = ("z_acc", "z_body", "z_susp", "z_tyre", "z_force",
+                 "y_x1", "y_x2", "y_x1_dot", "y_x2_dot", "y_d")  # fmt: skip
+"""Outputs of :func:`quarter_car_hinf_plant`: five performance outputs, five measurements."""
+PLANT_STATES = ("x1", "x2", "x1_dot", "x2_dot", "d")
+"""States of :func:`quarter_car_hinf_plant` [m, m, m/s, m/s, m]."""
+
+
 def quarter_car_hinf_plant(car: QuarterCar, weights: HinfWeights = DEFAULT_WEIGHTS):
     """Generalized plant for the quarter-car H-infinity design (the paper's baseline, (34)).
 
@@ -215,26 +224,8 @@ def quarter_car_hinf_plant(car: QuarterCar, weights: HinfWeights = DEFAULT_WEIGH
     D = np.zeros((10, 7))
     D[0:5, 6:7] = D12
     D[5:10, 1:6] = N
-    return control.StateSpace(
-        A,
-        B,
-        C,
-        D,
-        inputs=["w", "n_x1", "n_x2", "n_x1_dot", "n_x2_dot", "n_d", "f"],
-        outputs=[
-            "z_acc",
-            "z_body",
-            "z_susp",
-            "z_tyre",
-            "z_force",
-            "y_x1",
-            "y_x2",
-            "y_x1_dot",
-            "y_x2_dot",
-            "y_d",
-        ],
-        states=["x1", "x2", "x1_dot", "x2_dot", "d"],
-    )
+    return control.StateSpace(A, B, C, D, inputs=list(PLANT_INPUTS), outputs=list(PLANT_OUTPUTS),
+                              states=list(PLANT_STATES))  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -537,8 +537,6 @@ def hinf_synthesis(
     HinfSynthesisError
         Neither hinfsyn nor any ``SB10FD`` trial gave an accepted controller.
     """
-    import control
-
     nmeas, ncon = _check_synthesis_sizes(P, nmeas, ncon)
     gamma_tol = check_positive("gamma_tol", gamma_tol)
     if gamma_tol >= 1.0:
@@ -549,7 +547,23 @@ def hinf_synthesis(
         raise InputError(f"max_bisections must be >= 0, got {max_bisections!r}")
     _require_slycot()
 
-    # 1. hinfsyn and its verification
+    K0, CL0, reported, g0 = _hinfsyn_verified(P, nmeas, ncon)
+    if (
+        not _force_bisection
+        and K0 is not None
+        and math.isfinite(g0)
+        and math.isfinite(reported)
+        and g0 <= reported * (1.0 + gamma_tol)
+    ):
+        return HinfResult(K0, g0, reported, CL0, "hinfsyn", 0, g0)
+    return _sb10fd_bisection(P, nmeas, ncon, g0, reported, gamma_tol, max_bisections)
+
+
+def _hinfsyn_verified(P, nmeas: int, ncon: int) -> tuple[Any, Any, float, float]:
+    """Step 1 of :func:`hinf_synthesis`: ``(K0, closed loop, reported gamma, achieved norm)``
+    of :func:`control.hinfsyn` (``None, None, nan, nan`` where it fails)."""
+    import control
+
     reported = math.nan
     g0 = math.nan
     K0 = CL0 = None
@@ -564,16 +578,13 @@ def hinf_synthesis(
         raise SlycotMissingError(str(exc)) from exc
     except Exception:  # any SLICOT/linear-algebra failure falls through to the bisection
         K0 = CL0 = None
-    if (
-        not _force_bisection
-        and K0 is not None
-        and math.isfinite(g0)
-        and math.isfinite(reported)
-        and g0 <= reported * (1.0 + gamma_tol)
-    ):
-        return HinfResult(K0, g0, reported, CL0, "hinfsyn", 0, g0)
+    return K0, CL0, reported, g0
 
-    # 2. fixed-gamma bisection with SB10FD
+
+def _sb10fd_bisection(P, nmeas: int, ncon: int, g0: float, reported: float, gamma_tol: float,
+                      max_bisections: int) -> HinfResult:  # fmt: skip
+    """Step 2 of :func:`hinf_synthesis`: the fixed-gamma bisection with SB10FD, from the
+    achieved norm ``g0`` and the reported gamma of step 1 (either may be nan)."""
     trials = 0
     best: tuple[Any, Any, float] | None = None
 
