@@ -96,7 +96,10 @@ def indices(result, t0: float = -np.inf, t1: float = np.inf, *, weight: float | 
         sig = {k: np.asarray(v) for k, v in result.items()}
         roads, body, wheels, forces, volts = ["d"], "x2", ["x1"], ["f"], ["v"]
         strokes = [sig["x2"] - sig["x1"]]
-        weights = [weight]
+        if weight is None:
+            raise InputError("indices of recorded series (a mapping) need weight=, the static "
+                             "tyre load w_qcar [N] of J5")  # fmt: skip
+        weights = [float(weight)]
     else:
         veh = result.vehicle
         sig = {"t": result.t, **result.signals}

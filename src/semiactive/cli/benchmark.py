@@ -40,7 +40,7 @@ from semiactive.control.registry import BOUND
 @click.option("--out", "out_dir", default="semiactive-benchmark", show_default=True,
               type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
 def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_file,
-              out_dir) -> None:  # fmt: skip
+              out_dir) -> int:  # fmt: skip
     """Every controller on every road against the bound no semi-active damper can beat:
     ISO 2631-1 a_w and VDV, tyre load, suspension deflection, coil power (mean and std over
     seeds); the comfort / road-holding plane; frequency responses; benchmark.json, ranking.md,
@@ -87,3 +87,4 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_fi
     if failed:
         echo("semiactive: simulation failed: " + "; ".join(failed) + " (see benchmark.json)")
         return EXIT_SIMULATION_FAILED
+    return 0

@@ -63,10 +63,10 @@ def names(option: str, value: str | None) -> tuple[str, ...] | None:
     return got
 
 
-def name_options(*options: tuple[str, str, str | None]) -> dict[str, tuple[str, ...]]:
+def name_options(*options: tuple[str, str, str | None]) -> dict[str, Any]:
     """``{key: names}`` of the comma-separated options given, from ``(key, option, value)``
     triples (an option not given is left out: the configuration's default)."""
-    over = {}
+    over: dict[str, Any] = {}
     for key, option, value in options:
         got = names(option, value)
         if got is not None:
@@ -132,7 +132,8 @@ class Progress:
         self.label, self.unit, self.stream = label, unit, stream or sys.stderr
         self.min_seconds, self.line, self.every = min_seconds, line, every
         self.unit_scale, self.leave = unit_scale, leave
-        self.t0, self.last, self.bar = time.perf_counter(), 0.0, None
+        self.t0, self.last = time.perf_counter(), 0.0
+        self.bar: Any = None
 
     def __call__(self, done: float, total: float, resumed: int = 0) -> None:
         now = time.perf_counter() - self.t0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -125,7 +126,7 @@ def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir)
     from semiactive.models.dampers import DAMPER_MODELS, damper_toml
 
     n = sum(t.t.size for t in tests)
-    selection = None
+    selection: dict[str, Any] | None = None
     if model == "all":
         echo(f"fitting {len(DAMPER_MODELS)} models on {len(tests)} test(s), {n} samples, and "
               "cross-validating (this takes minutes) ...")  # fmt: skip

@@ -49,7 +49,7 @@ from semiactive.control.registry import CONTROLLERS
 @click.option("--out", "out_dir", default="semiactive-mismatch", show_default=True,
               type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
 def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, noise,
-             out_dir) -> None:  # fmt: skip
+             out_dir) -> int:  # fmt: skip
     """Every controller, designed on the identified LuGre model, on a plant that is not its
     model (the best identified damper model, a coil lag, noisy sensors), against the matched
     case: mismatch.json and mismatch.md."""
@@ -90,8 +90,7 @@ def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, no
     click.echo(md)
     click.echo(f"wrote {folder.path}/: mismatch.json, mismatch.md, manifest.json in "
                f"{res.seconds:.0f} s")  # fmt: skip
-    if res.failures:
-        return EXIT_SIMULATION_FAILED
+    return EXIT_SIMULATION_FAILED if res.failures else 0
 
 
 def _mismatch_reason(place: str) -> str | None:

@@ -22,7 +22,7 @@ from semiactive.control.registry import CONTROLLERS
               help="The true damper's parameter file, of the lugre model (the experiment is "
               "built on it) [default: the package's identified damper]; not with a --config "
               "that has a [damper] table.")  # fmt: skip
-def paper(out_dir, config_file, seed, dt, names, damper_file) -> None:
+def paper(out_dir, config_file, seed, dt, names, damper_file) -> int:
     """Run the paper's experiment: adaptation on a random road (0-11 s), then bump, sine and
     C-grade tests, for passive, H-infinity and the adaptive controllers; Table 3, claims,
     Figs 3-9 and report.html."""
@@ -99,5 +99,4 @@ def paper(out_dir, config_file, seed, dt, names, damper_file) -> None:
                + f", manifest.json in {time.perf_counter() - t_start:.1f} s")  # fmt: skip
     for name, reason in results.failures.items():
         echo(f"semiactive: simulation failed: {name}: {reason} (no claim uses this run)")
-    if results.failures:
-        return EXIT_SIMULATION_FAILED
+    return EXIT_SIMULATION_FAILED if results.failures else 0

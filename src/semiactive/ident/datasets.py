@@ -31,7 +31,9 @@ def utfsm_files() -> dict[str, str]:
             out = {}
             for member in tar:
                 if member.isfile() and member.name.endswith(".txt"):
-                    out[member.name] = tar.extractfile(member).read().decode("utf-8")
+                    data = tar.extractfile(member)
+                    if data is not None:  # (a regular file always has its data)
+                        out[member.name] = data.read().decode("utf-8")
     return dict(sorted(out.items()))
 
 

@@ -68,7 +68,7 @@ def folds(tests) -> list[Fold]:
     with a test whose group is unknown, e.g. a random stroke, gives none; a split already
     made by an earlier fold is not repeated)."""
     groups = {t.name: rig_groups(t) for t in tests}
-    out = []
+    out: list[Fold] = []
     for kind, i, unit in (("amplitude", 0, "mm"), ("frequency", 1, "Hz")):
         values = sorted({g[i] for g in groups.values()})
         if len(values) < 2 or any(math.isnan(v) for v in values):

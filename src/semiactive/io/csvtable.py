@@ -162,7 +162,7 @@ def read_csv_table(path: str | Path, wanted: tuple[Column, ...], what: str = "fi
     for k, item in enumerate(names):
         m = _HEADER_RE.match(item)
         col = lookup.get(m.group(1).lower()) if m else None
-        if col is None:
+        if m is None or col is None:
             if extra == "error":
                 known = ", ".join(c.name for c in wanted)
                 raise InputError(f"{src} line {head_no}: unknown column {item!r} (a {what} "
@@ -172,9 +172,9 @@ def read_csv_table(path: str | Path, wanted: tuple[Column, ...], what: str = "fi
             raise InputError(f"{src} line {head_no}: column {col.name!r} is given twice")
         unit = (m.group(2) or m.group(3) or "").strip()
         if unit and unit not in UNITS[col.quantity]:
-            units = ", ".join(UNITS[col.quantity])
+            allowed = ", ".join(UNITS[col.quantity])
             raise InputError(f"{src} line {head_no}: column {item!r} is a {col.quantity}; "
-                             f"{unit!r} is not a unit of it (use {units})")  # fmt: skip
+                             f"{unit!r} is not a unit of it (use {allowed})")  # fmt: skip
         found[col.name] = (k, unit)
     missing = [c.label() for c in wanted if c.required and c.name not in found]
     if missing:

@@ -378,12 +378,17 @@ class ResultFolder:
         self._stage = stage
         return self
 
-    def _target(self, name: str) -> Path:
+    def _staged(self) -> Path:
+        """The stage folder (only inside the with-block)."""
         if self._stage is None:
             raise RuntimeError("ResultFolder: write inside its with-block")
+        return self._stage
+
+    def _target(self, name: str) -> Path:
+        stage = self._staged()
         if Path(name).name != name or name == MANIFEST:
             raise ValueError(f"ResultFolder: bad file name {name!r}")
-        return self._stage / name
+        return stage / name
 
     @contextlib.contextmanager
     def file(self, name: str):
@@ -412,13 +417,13 @@ class ResultFolder:
 
         files = {}
         for name in sorted(self.files):
-            p = self._stage / name
+            p = self._staged() / name
             files[name] = {"bytes": p.stat().st_size, "sha256": _sha256(p)}
         return {"semiactive": __version__, "command": self.command,
                 "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": files}  # fmt: skip
 
     def _publish(self) -> None:
-        stage, path = self._stage, self.path
+        stage, path = self._staged(), self.path
         (stage / MANIFEST).write_text(strict_json(self._manifest()), encoding="utf-8")
         if not path.exists():
             os.rename(stage, path)

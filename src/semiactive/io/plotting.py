@@ -95,7 +95,8 @@ def _light(color: str, amount: float = 0.5) -> tuple[float, float, float]:
     """``color`` mixed with ``amount`` of white."""
     from matplotlib.colors import to_rgb
 
-    return tuple(amount + (1.0 - amount) * c for c in to_rgb(color))
+    r, g, b = (amount + (1.0 - amount) * c for c in to_rgb(color))
+    return r, g, b
 
 
 def plot_signals(result, title: str = ""):

@@ -23,7 +23,7 @@ def parameter_names(vehicle: Vehicle | type[Vehicle],
                     ) -> tuple[list[str], list[str]]:  # fmt: skip
     """The parameter names of ``vehicle`` and of ``damper`` (instances or classes), each in
     declaration order."""
-    return [f.name for f in fields(vehicle)], [f.name for f in fields(damper)]  # type: ignore[arg-type]
+    return [f.name for f in fields(vehicle)], [f.name for f in fields(damper)]
 
 
 def with_plant_parameters(vehicle: V, damper: D, values: Mapping[str, float],
@@ -47,7 +47,7 @@ def with_plant_parameters(vehicle: V, damper: D, values: Mapping[str, float],
     car_kw = {k: float(v) for k, v in values.items() if k in car_names}
     damper_kw = {k: float(v) for k, v in values.items() if k not in car_names}
     if car_kw:
-        vehicle = replace(vehicle, **car_kw)  # type: ignore[type-var]
+        vehicle = replace(vehicle, **car_kw)
     if damper_kw:
         damper = with_parameters(damper, damper_kw, source)  # type: ignore[assignment]
     return vehicle, damper

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -151,6 +151,8 @@ class Vehicle:
     n_tracks: ClassVar[int] = 1
     """Number of road realizations the vehicle runs on (2 for left and right tracks)."""
     _KINDS: ClassVar[dict[str, str]] = {}
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+    """Every vehicle is a dataclass (for the type checker: :func:`dataclasses.fields`)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):

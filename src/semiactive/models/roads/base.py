@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -13,7 +13,8 @@ from semiactive.core.errors import InputError
 class Road:
     """Base class of the road profiles: ``d(t)`` [m] under the tyre at time ``t`` [s]."""
 
-    name: str
+    name: ClassVar[str] = "road"
+    """A short name (a road file's is its file name)."""
 
     def profile(self, t: ArrayLike) -> np.ndarray:
         """Road displacement ``d(t)`` [m] at the times ``t`` [s] (same shape as ``t``)."""

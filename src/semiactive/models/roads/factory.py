@@ -84,7 +84,7 @@ def track_realization(road: Road, track: int) -> Road:
     from dataclasses import replace
 
     child = np.random.SeedSequence([road.seed, track]).generate_state(1, dtype=np.uint64)[0]
-    return replace(road, seed=int(child))
+    return replace(road, seed=int(child))  # type: ignore[type-var]
 
 
 def road_from_config(config: dict[str, Any]) -> Road:

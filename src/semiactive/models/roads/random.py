@@ -122,10 +122,11 @@ class _OURoad(Road):
 
     def _grid(self) -> _OUStream:
         """The grid ``zr(t_start + k dt_road)``, streamed."""
-        if self._stream is None:
+        stream = self._stream
+        if stream is None:
             stream = _OUStream(self.seed, self.rate, self.variance, self.dt_road)
             object.__setattr__(self, "_stream", stream)
-        return self._stream
+        return stream
 
     def profile(self, t: ArrayLike) -> np.ndarray:
         """``zr(t)`` [m], linear interpolation of the grid; 0 for ``t <= t_start``.
