@@ -262,6 +262,29 @@ def check_output_dir(path: str | Path, option: str = "--out",
     return path
 
 
+def check_output_file(path: str | Path, option: str = "--out") -> Path:
+    """Check, before any work, that the file ``path`` can be written: it is not a folder, not a
+    read-only file, not inside a result folder, and in an existing folder where a file can be
+    created (a probe file is made there and removed). :class:`InputError` otherwise."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{option} {p}: is a directory; a file is expected")
+    check_not_inside_result(p, option)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{option} {p}: the folder {parent} does not exist")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError(f"{option} {p}: the file is not writable")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.probe-", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{option} {p}: cannot write in the folder {parent} "
+                         f"({exc.strerror or exc})") from None  # fmt: skip
+    return p
+
+
 def _sha256(path: Path) -> str:
     """SHA-256 of a file, read a MB at a time."""
     h = hashlib.sha256()
@@ -355,12 +378,17 @@ class ResultFolder:
         self._stage = stage
         return self
 
-    def _target(self, name: str) -> Path:
+    def _staged(self) -> Path:
+        """The stage folder (only inside the with-block)."""
         if self._stage is None:
             raise RuntimeError("ResultFolder: write inside its with-block")
+        return self._stage
+
+    def _target(self, name: str) -> Path:
+        stage = self._staged()
         if Path(name).name != name or name == MANIFEST:
             raise ValueError(f"ResultFolder: bad file name {name!r}")
-        return self._stage / name
+        return stage / name
 
     @contextlib.contextmanager
     def file(self, name: str):
@@ -389,13 +417,13 @@ class ResultFolder:
 
         files = {}
         for name in sorted(self.files):
-            p = self._stage / name
+            p = self._staged() / name
             files[name] = {"bytes": p.stat().st_size, "sha256": _sha256(p)}
         return {"semiactive": __version__, "command": self.command,
                 "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": files}  # fmt: skip
 
     def _publish(self) -> None:
-        stage, path = self._stage, self.path
+        stage, path = self._staged(), self.path
         (stage / MANIFEST).write_text(strict_json(self._manifest()), encoding="utf-8")
         if not path.exists():
             os.rename(stage, path)
