@@ -197,13 +197,13 @@ def test_progress_of_the_bound_says_the_time_left(monkeypatch):
     road of 4 in 30 s leaves 3 x 30 s = 90 s (2 min); nothing left at the end."""
     import io
 
-    from semiactive.cli import main as cli
+    from semiactive.cli import common as cli
 
     clock = iter([100.0, 130.0, 220.0])
     monkeypatch.setattr("time.perf_counter", lambda: next(clock))
     err = io.StringIO()
     monkeypatch.setattr(cli.sys, "stderr", err)
-    bar = cli._BoundProgress()
+    bar = cli.bound_progress()
     bar(1.0, 4.0)
     bar(4.0, 4.0)
     lines = err.getvalue().splitlines()

@@ -576,7 +576,10 @@ def _hinfsyn_verified(P, nmeas: int, ncon: int) -> tuple[Any, Any, float, float]
         g0 = hinf_norm(CL0)
     except ImportError as exc:  # control.exception.ControlSlycot
         raise SlycotMissingError(str(exc)) from exc
-    except Exception:  # any SLICOT/linear-algebra failure falls through to the bisection
+    except (RuntimeError, ArithmeticError, ValueError, TypeError, np.linalg.LinAlgError):
+        # SLICOT's errors (SlycotError: RuntimeError with ArithmeticError or ValueError),
+        # python-control's ControlArgument (a TypeError) and linear-algebra failures of the
+        # closed loop fall through to the bisection, which finds the controller anew
         K0 = CL0 = None
     return K0, CL0, reported, g0
 

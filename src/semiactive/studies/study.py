@@ -10,7 +10,7 @@ import math
 import numbers
 import zlib
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,6 @@ __all__ = [
     "SWEEP_KEYS",
     "Key",
     "Study",
-    "parameter_names",
     "read_draw",
     "read_keys",
 ]
@@ -149,13 +148,6 @@ def read_draw(spec: Any, where: str) -> tuple[str, float, float]:
     return dist, a, b
 
 
-def parameter_names(damper) -> tuple[list[str], list[str]]:
-    """The parameters a study may vary: the quarter car's and ``damper``'s."""
-    from semiactive.models.vehicles import QuarterCar
-
-    return [f.name for f in fields(QuarterCar)], [f.name for f in fields(damper)]
-
-
 @dataclass(frozen=True)
 class Study:
     """A Monte Carlo study (see the module docstring for the file).
@@ -232,7 +224,10 @@ class Study:
             nominal = damper_for(file, prefix=f"{label}:")
             check_damper_for(nominal, kw.get("controllers", cls.controllers), f"{label}: {file}")
             kw["damper"] = damper_record(nominal, file)
-        known = [n for names in parameter_names(nominal) for n in names]
+        from semiactive.models.parameters import parameter_names
+        from semiactive.models.vehicles import QuarterCar
+
+        known = [n for names in parameter_names(QuarterCar, nominal) for n in names]
         kw["vary"] = {}
         for name, spec in vary.items():
             if name not in known:

@@ -73,7 +73,6 @@ from semiactive.studies.study import (
     REQUIRED_KEYS,
     STATUS_OK,
     Study,
-    parameter_names,
 )
 
 __all__ = [
@@ -98,7 +97,6 @@ _DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_
 STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
-_parameter_names = parameter_names
 
 
 # -- one chunk (runs on a worker) ---------------------------------------------------------------
