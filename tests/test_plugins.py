@@ -16,7 +16,7 @@ from semiactive.control.controllers import make_controller
 from semiactive.control.registry import CONTROLLERS, ControllerSetup, Registry
 from semiactive.models.roads import BumpRoad
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "own-controller.md"
 
 
 def readme_example() -> str:
