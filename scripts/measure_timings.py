@@ -47,7 +47,13 @@ def wall(args: list[str], cwd: Path, env: dict[str, str] | None = None,
 
 
 def semiactive(*args: str) -> list[str]:
-    return [sys.executable, "-m", "semiactive.cli", *args]
+    # main()'s return value is the exit status (``python -m semiactive.cli`` discards it)
+    return [
+        sys.executable,
+        "-c",
+        "import sys; from semiactive.cli.main import main; sys.exit(main())",
+        *args,
+    ]
 
 
 def median_wall(args: list[str], cwd: Path, n: int = 5, **kw) -> float:
@@ -89,7 +95,8 @@ def counts() -> dict[str, int]:
     return {
         "registered controllers": len(CONTROLLERS.names()),
         "benchmark controllers (default run, besides the bound)": len(
-            [n for n in bench if n != BOUND]),
+            [n for n in bench if n != BOUND]
+        ),
         "UTFSM rig tests shipped": len(utfsm()),
     }
 
@@ -143,8 +150,10 @@ def main() -> None:
                          f"{seconds * 1e3:.1f} ms ({seconds / 220_000 * 1e9:.0f} ns/step)",
                          "warm, best of 5, in one process"))  # fmt: skip
         if opts.tests:
-            for label, args in (("`pytest -m \"not slow\"` (the quick subset)",
-                                 ["-m", "not slow"]), ("`pytest` (the whole suite)", [])):
+            for label, args in (
+                ('`pytest -m "not slow"` (the quick subset)', ["-m", "not slow"]),
+                ("`pytest` (the whole suite)", []),
+            ):
                 print(f"{label} ...", flush=True)
                 t = wall([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                           *args], ROOT)  # fmt: skip

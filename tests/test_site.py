@@ -31,6 +31,10 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-
                  "--disable-sync"]  # fmt: skip
 
 
+# main()'s return value is the exit status (``python -m semiactive.cli`` discards it)
+CLI = "import sys; from semiactive.cli.main import main; sys.exit(main())"
+
+
 def _unavailable(reason: str) -> None:
     if os.environ.get("CI"):
         pytest.fail(f"{reason} (required in CI)")
@@ -40,7 +44,7 @@ def _unavailable(reason: str) -> None:
 def _semiactive(*args: str, cwd: Path) -> None:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), *filter(None, [env.get("PYTHONPATH")])])
-    proc = subprocess.run([sys.executable, "-m", "semiactive.cli", *args], cwd=cwd, env=env,
+    proc = subprocess.run([sys.executable, "-c", CLI, *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
 
@@ -98,7 +102,8 @@ def check_page(browser, url: str, shot: Path) -> None:
         broken = [src[:120] for src, complete, width in images if not (complete and width > 0)]
         assert not broken, f"{url}: images not drawn: {broken}"
         assert not errors, f"{url}: console errors: {errors}"
-        page.screenshot(path=str(shot), full_page=True)
+        # the viewport only: a long API page is taller than what Chromium captures
+        page.screenshot(path=str(shot))
         print(f"screenshot: {shot}")
     finally:
         page.close()
@@ -126,7 +131,8 @@ def test_every_page_of_the_site_loads_with_its_images(site, browser, tmp_path):
     pages = nav_pages()
     assert len(pages) >= 20 and "api/cli/" in pages and "timings/" in pages
     for i, path in enumerate(pages):
-        check_page(browser, site + path, tmp_path / f"page{i:02d}-{path.strip('/').replace('/', '-') or 'index'}.png")
+        name = path.strip("/").replace("/", "-") or "index"
+        check_page(browser, site + path, tmp_path / f"page{i:02d}-{name}.png")
 
 
 def test_the_site_shows_the_figures_and_the_generated_reference(site, browser):
@@ -149,15 +155,16 @@ def test_the_site_shows_the_figures_and_the_generated_reference(site, browser):
 
 
 def test_the_benchmark_report(browser, tmp_path):
-    _semiactive("benchmark", "--controllers", "passive,skyhook", "--roads", "iso-C", "--seeds",
-                "1", "--duration", "0.5", "--freqs", "2", "--out", "bench", cwd=tmp_path)  # fmt: skip
+    _semiactive("benchmark", "--controllers", "passive,skyhook", "--roads", "iso-C",
+                "--seeds", "1", "--duration", "0.5", "--freqs", "2", "--out", "bench",
+                cwd=tmp_path)  # fmt: skip
     check_page(browser, (tmp_path / "bench" / "report.html").as_uri(), tmp_path / "bench.png")
 
 
 def test_the_sweep_report(browser, tmp_path):
     (tmp_path / "study.toml").write_text(
         '[sweep]\ncontrollers = ["passive", "skyhook-onoff"]\nroad = "iso-C"\nduration = 0.5\n'
-        'runs = 4\nchunk = 2\n[vary]\nm2 = { uniform = [250.0, 450.0] }\n'
+        "runs = 4\nchunk = 2\n[vary]\nm2 = { uniform = [250.0, 450.0] }\n"
     )
     _semiactive("sweep", "study.toml", "--out", "study", "--scheduler", "inline", cwd=tmp_path)
     check_page(browser, (tmp_path / "study" / "report.html").as_uri(), tmp_path / "sweep.png")

@@ -69,7 +69,9 @@ def _env(tmp_path: Path) -> dict[str, str]:
     bindir = tmp_path / ".bin"
     bindir.mkdir()
     exe = bindir / "semiactive"
-    exe.write_text(f'#!/bin/sh\nexec {shlex.quote(sys.executable)} -m semiactive.cli "$@"\n')
+    # main()'s return value is the exit status (``python -m semiactive.cli`` discards it)
+    run = "import sys; from semiactive.cli.main import main; sys.exit(main())"
+    exe.write_text(f'#!/bin/sh\nexec {shlex.quote(sys.executable)} -c {shlex.quote(run)} "$@"\n')
     exe.chmod(0o755)
     env = dict(os.environ)
     env["PATH"] = os.pathsep.join([str(bindir), str(Path(sys.executable).parent), env["PATH"]])
