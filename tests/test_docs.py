@@ -18,7 +18,11 @@ MODULES = [
     "core.jit",
     "core.layout",
     "analysis.metrics",
-    "models.roads",
+    "models.roads.deterministic",
+    "models.roads.factory",
+    "models.roads.paper",
+    "models.roads.random",
+    "models.roads.table",
     "control.robust",
     "models.vehicles",
 ]

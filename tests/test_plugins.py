@@ -1,4 +1,4 @@
-"""Your own controllers: the README's example as written, from the command line, the library
+"""Your own controllers: the tutorial's example as written, from the command line, the library
 and `paper`; the one registry; incomplete controllers refused naming what is missing."""
 
 import json
@@ -22,7 +22,7 @@ README = Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "own-contr
 def readme_example() -> str:
     """The README's complete controller file (the python block that starts with its name)."""
     m = re.search(r"```python\n(\"\"\"my_skyhook\.py.*?)```", README.read_text(), re.S)
-    assert m, "the README has no my_skyhook.py example"
+    assert m, "the tutorial has no my_skyhook.py example"
     return m.group(1)
 
 
@@ -239,7 +239,7 @@ def test_a_builder_function_returning_a_bare_object_is_refused(tmp_path, capsys,
 
 
 def test_the_console_script_finds_a_controller_in_the_current_folder(tmp_path):
-    """As the README says: run from the folder that holds my_skyhook.py (no PYTHONPATH)."""
+    """As the tutorial says: run from the folder that holds my_skyhook.py (no PYTHONPATH)."""
     import shutil
     import subprocess
 

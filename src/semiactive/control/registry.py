@@ -138,8 +138,8 @@ def check_controller(ctrl, what: str = "controller") -> None:
     missing = [a for a in CONTROLLER_INTERFACE if not hasattr(ctrl, a)]
     if missing:
         raise InputError(f"{what} ({type(ctrl).__name__}) lacks {', '.join(missing)} (subclass "
-                         "semiactive.control.controllers.Controller; see the README's controller "
-                         "how-to)")  # fmt: skip
+                         "semiactive.control.controllers.Controller; see the tutorial "
+                         "'Write and register your own controller')")  # fmt: skip
     from semiactive.control.controllers import kernel_token
 
     try:
