@@ -3,6 +3,8 @@ site_description: Simulate, identify and control semi-active MR-damper vehicle s
 repo_name: semiactive
 docs_dir: docs
 strict: true
+hooks:
+  - scripts/mkdocs_hooks.py
 
 theme:
   name: material
