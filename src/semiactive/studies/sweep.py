@@ -61,6 +61,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -123,7 +124,7 @@ def _plants(draws: dict[str, np.ndarray], lo: int, hi: int, base):
     from semiactive.models.vehicles import QuarterCar
 
     car = QuarterCar()
-    out = []
+    out: list[tuple[QuarterCar, Any] | InputError] = []
     for i in range(lo, hi):
         try:
             out.append(with_plant_parameters(car, base, {k: v[i] for k, v in draws.items()},
