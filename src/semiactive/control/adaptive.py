@@ -130,6 +130,10 @@ _SCALE = PARAMS.offset("scale")
 _PHI, _ZH, _ZETA = STATE.offset("estimates"), STATE.offset("z_hat"), STATE.offset("zeta")
 _VPREV, _FILT = STATE.offset("v_prev"), STATE.offset("filters")
 _PC, _PD = STATE.offset("cov_car"), STATE.offset("cov_damper")
+_NEST = STATE.sizes["estimates"]
+"""Estimates ``[m1, m2, c, k1, k2, th11, th12, th13, th21, th22]`` (the car's, then the damper's
+theta-form)."""
+_TH = _PHI + 5  # the damper's estimates after the car's five
 
 
 def true_estimates(car: QuarterCar, damper: ModifiedLuGre) -> np.ndarray:
@@ -419,8 +423,8 @@ def adaptive_law(meas, p, s, clip):
     body = p[_OBJECTIVE] > 0.5
     xd = x2d - x1d
     axd = abs(xd)
-    m1, m2, c, k1, k2 = s[0], s[1], s[2], s[3], s[4]
-    th11, th12, th13, th21, th22 = s[5], s[6], s[7], s[8], s[9]
+    m1, m2, c, k1, k2 = s[_PHI], s[_PHI + 1], s[_PHI + 2], s[_PHI + 3], s[_PHI + 4]
+    th11, th12, th13, th21, th22 = s[_TH], s[_TH + 1], s[_TH + 2], s[_TH + 3], s[_TH + 4]
     zh = s[_ZH]
     z1, z2, z3 = s[_ZETA], s[_ZETA + 1], s[_ZETA + 2]
     # filtered errors (5) and the regressor rows (7)
@@ -476,11 +480,11 @@ def adaptive_law(meas, p, s, clip):
 @controller_kernel
 def _adaptive_kernel(k, t, dt, meas, p, s, v_out, rec):
     v, v_cmd, beta, htr, dest, u1, u2, u3 = adaptive_law(meas, p, s, True)
-    for i in range(10):
-        rec[i] = s[i]
-    rec[10] = s[_ZH]
-    rec[11] = beta
-    rec[12] = v_cmd
+    for i in range(_NEST):
+        rec[i] = s[_PHI + i]
+    rec[_NEST] = s[_ZH]
+    rec[_NEST + 1] = beta
+    rec[_NEST + 2] = v_cmd
     # -- integrate over [t, t + dt] with the applied v: exact for (17) and (24), whose rate
     #    a0 |x'| is fast; explicit Euler for the slow estimates
     xd = meas[M_X2D] - meas[M_X1D]
@@ -495,13 +499,13 @@ def _adaptive_kernel(k, t, dt, meas, p, s, v_out, rec):
     s[_ZETA + 2] = s[_ZETA + 2] * decay + gain * u3
     s[_VPREV] = v
     if t < p[_T_FREEZE]:
-        for i in range(10):
-            s[i] += dt * dest[i]
+        for i in range(_NEST):
+            s[_PHI + i] += dt * dest[i]
         if p[_COMPOSITE] > 0.5:
             _composite_update(dt, meas, p, s, zh_k, v_prev, xd, abs(xd))
         if p[_PROJECT] > 0.5:
-            for i in range(10):
-                s[i] = min(max(s[i], p[_LO + i]), p[_HI + i])
+            for i in range(_NEST):
+                s[_PHI + i] = min(max(s[_PHI + i], p[_LO + i]), p[_HI + i])
     elif p[_COMPOSITE] > 0.5:
         _filters_update(dt, meas, p, s)
     v_out[0] = v

@@ -46,7 +46,7 @@ from numba.extending import overload
 from semiactive.core.errors import InputError, check_nonnegative
 from semiactive.core.jit import bind_kernel, kernel_type
 from semiactive.core.layout import Layout
-from semiactive.models.damper_kernels import lugre_inverse, z_relax
+from semiactive.models.damper_kernels import LUGRE_ARRAY, track_force
 
 __all__ = [
     "Controller",
@@ -169,10 +169,15 @@ def _passive_kernel(k, t, dt, meas, p, s, v, rec):
         v[j] = 0.0
 
 
+CONSTANT_PARAMS = Layout(voltage=1)
+"""Parameters of the constant-voltage kernel: the command [V]."""
+_C_VOLTAGE = CONSTANT_PARAMS.offset("voltage")
+
+
 @controller_kernel
 def _constant_kernel(k, t, dt, meas, p, s, v, rec):
     for j in range(v.shape[0]):
-        v[j] = p[0]
+        v[j] = p[_C_VOLTAGE]
 
 
 @dataclass(frozen=True)
@@ -200,7 +205,7 @@ class ConstantVoltage(Controller):
         return cls(setup.options.get("voltage", 2.5))
 
     def params(self) -> np.ndarray:
-        return np.array([self.voltage])
+        return CONSTANT_PARAMS.pack(voltage=self.voltage)
 
     def to_config(self) -> dict:
         return {"controller": self.name, "voltage": self.voltage}
@@ -224,29 +229,40 @@ def make_controller(
 
 
 # -- clipped H-infinity: a linear force controller + inverse LuGre model (34) -----------------
+FT_INPUTS = 5
+"""Inputs ``y = [x1, x2, x1', x2', d]`` of the clipped H-infinity controller: the first slots of
+:data:`QUARTER_MEAS`."""
+
+
 def force_tracking_layout(nk: int) -> Layout:
     """Parameter layout of the clipped H-infinity kernel with a controller of order ``nk``."""
-    return Layout(nk=1, damper=6, v_max=1, Ad=nk * nk, Bd=nk * 5, Cd=nk, Dd=5)
+    return Layout(nk=1, damper=LUGRE_ARRAY.size, v_max=1, Ad=nk * nk, Bd=nk * FT_INPUTS,
+                  Cd=nk, Dd=FT_INPUTS)  # fmt: skip
+
+
+_FT0 = force_tracking_layout(0)
+_FT_NK, _FT_DAMPER, _FT_VMAX, _FT_AD = (_FT0.offset(n) for n in ("nk", "damper", "v_max", "Ad"))
 
 
 @controller_kernel
 def _force_tracking_kernel(k, t, dt, meas, p, s, v, rec):
     """p = :func:`force_tracking_layout` (damper = [sa, s0, s1, s2, sb, a0]);
     s = [x_k (nk), z^, scratch (nk)]. Records the wanted force f_c and z^."""
-    nk = int(p[0])
-    a0, vmax = p[6], p[7]
-    ia = 8
+    nk = int(p[_FT_NK])
+    ny = FT_INPUTS
+    ia = _FT_AD  # the blocks after Ad (of length nk * nk) in force_tracking_layout's order
     ib = ia + nk * nk
-    ic = ib + nk * 5
+    ic = ib + nk * ny
     idd = ic + nk
     fc = 0.0
     for i in range(nk):
         fc += p[ic + i] * s[i]
-    for j in range(5):
+    for j in range(ny):
         fc += p[idd + j] * meas[j]
     zh = s[nk]
     xd = meas[M_X2D] - meas[M_X1D]
-    v[0] = lugre_inverse(fc, zh, xd, p[1:7], vmax, 1e-12)  # (34) with the observer's z^, clipped
+    # (34) with the observer's z^, clipped; the observer (17) over the step
+    v[0], zh_next = track_force(fc, zh, xd, p, _FT_DAMPER, p[_FT_VMAX], dt)
     rec[0] = fc
     rec[1] = zh
     # controller state update x_k+1 = Ad x_k + Bd y_k (y = x1, x2, x1', x2', d)
@@ -254,12 +270,12 @@ def _force_tracking_kernel(k, t, dt, meas, p, s, v, rec):
         acc = 0.0
         for j in range(nk):
             acc += p[ia + i * nk + j] * s[j]
-        for j in range(5):
-            acc += p[ib + i * 5 + j] * meas[j]
+        for j in range(ny):
+            acc += p[ib + i * ny + j] * meas[j]
         s[nk + 1 + i] = acc  # scratch, copied back once every row is computed
     for i in range(nk):
         s[i] = s[nk + 1 + i]
-    s[nk] = z_relax(zh, xd, a0, np.exp(-a0 * abs(xd) * dt))  # observer (17)
+    s[nk] = zh_next
 
 
 @dataclass(frozen=True, eq=False)
@@ -292,9 +308,9 @@ class ForceTrackingController(Controller):
     def params(self) -> np.ndarray:
         Ad = np.atleast_2d(np.asarray(self.Ad, dtype=float))
         nk = Ad.shape[0]
-        Bd = np.asarray(self.Bd, dtype=float).reshape(nk, 5)
+        Bd = np.asarray(self.Bd, dtype=float).reshape(nk, FT_INPUTS)
         Cd = np.asarray(self.Cd, dtype=float).reshape(nk)
-        Dd = np.asarray(self.Dd, dtype=float).reshape(5)
+        Dd = np.asarray(self.Dd, dtype=float).reshape(FT_INPUTS)
         return force_tracking_layout(nk).pack(nk=nk, damper=self.damper.as_array(),
                                               v_max=self.damper.v_max, Ad=Ad, Bd=Bd, Cd=Cd,
                                               Dd=Dd)  # fmt: skip

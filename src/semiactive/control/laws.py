@@ -50,7 +50,7 @@ from semiactive.control.controllers import (
 )
 from semiactive.core.errors import InputError, check_nonnegative, check_positive
 from semiactive.core.layout import Layout
-from semiactive.models.damper_kernels import lugre_inverse, z_relax
+from semiactive.models.damper_kernels import LUGRE_ARRAY, track_force
 from semiactive.models.vehicles import QuarterCar
 
 __all__ = [
@@ -85,29 +85,36 @@ def critical_gains(car, zeta: float = HOOK_ZETA) -> tuple[float, float]:
 
 
 # -- two-state laws ----------------------------------------------------------------------------
+TWO_STATE_PARAMS = Layout(v_on=1, alpha=1)
+"""Parameters of the two-state kernels: the 'on' voltage [V] and (``sh-add`` only) the switching
+frequency ``alpha`` [rad/s]; the other two-state laws pass ``v_on`` alone."""
+_T_VON, _T_ALPHA = TWO_STATE_PARAMS.offset("v_on"), TWO_STATE_PARAMS.offset("alpha")
+
+
 @controller_kernel
 def _skyhook_onoff_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = [v_max]. Records ``on`` (1 = v_max)."""
+    """p = [v_on]. Records ``on`` (1 = v_on)."""
     on = meas[M_X2D] * meas[M_XD] > 0.0
-    v[0] = p[0] if on else 0.0
+    v[0] = p[_T_VON] if on else 0.0
     rec[0] = 1.0 if on else 0.0
 
 
 @controller_kernel
 def _add_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = [v_max]. Records ``on``."""
+    """p = [v_on]. Records ``on``."""
     on = meas[M_A2] * meas[M_XD] > 0.0
-    v[0] = p[0] if on else 0.0
+    v[0] = p[_T_VON] if on else 0.0
     rec[0] = 1.0 if on else 0.0
 
 
 @controller_kernel
 def _sh_add_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = [v_max, alpha]. Records ``on`` and ``add`` (1 = the ADD rule was used)."""
+    """p = :data:`TWO_STATE_PARAMS`. Records ``on`` and ``add`` (1 = the ADD rule was used)."""
     a2, v2, xd = meas[M_A2], meas[M_X2D], meas[M_XD]
-    use_add = a2 * a2 - p[1] * p[1] * v2 * v2 > 0.0
+    alpha = p[_T_ALPHA]
+    use_add = a2 * a2 - alpha * alpha * v2 * v2 > 0.0
     on = (a2 * xd > 0.0) if use_add else (v2 * xd > 0.0)
-    v[0] = p[0] if on else 0.0
+    v[0] = p[_T_VON] if on else 0.0
     rec[0] = 1.0 if on else 0.0
     rec[1] = 1.0 if use_add else 0.0
 
@@ -202,19 +209,20 @@ class SHADD(_TwoState):
         return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)), alpha=alpha)
 
     def params(self) -> np.ndarray:
-        return np.array([self.v_on, self.alpha])
+        return TWO_STATE_PARAMS.pack(v_on=self.v_on, alpha=self.alpha)
 
     def to_config(self) -> dict:
         return {"controller": self.name, "v_on": self.v_on, "alpha": self.alpha}
 
 
 # -- force laws: a wanted force, the inverse model (34) and the observer (17) -------------------
-HOOK_PARAMS = Layout(damper=6, v_max=1, alpha=1, c_sky=1, c_gnd=1)
+HOOK_PARAMS = Layout(damper=LUGRE_ARRAY.size, v_max=1, alpha=1, c_sky=1, c_gnd=1)
 """Parameters of the skyhook / groundhook / hybrid kernel: the damper model ``[sigma_a,
 sigma_0, sigma_1, sigma_2, sigma_b, a0]`` of the inverse model and the observer, ``v_max`` [V],
 the blend ``alpha`` (1 = skyhook, 0 = groundhook), ``c_sky`` and ``c_gnd`` [N s/m]."""
 _HP = {n: HOOK_PARAMS.offset(n) for n in HOOK_PARAMS.sizes}
-_H_VMAX, _H_ALPHA, _H_SKY, _H_GND = _HP["v_max"], _HP["alpha"], _HP["c_sky"], _HP["c_gnd"]
+_H_DAMPER, _H_VMAX, _H_ALPHA = _HP["damper"], _HP["v_max"], _HP["alpha"]
+_H_SKY, _H_GND = _HP["c_sky"], _HP["c_gnd"]
 
 
 @controller_kernel
@@ -226,11 +234,9 @@ def _hook_kernel(k, t, dt, meas, p, s, v, rec):
     alpha = p[_H_ALPHA]
     fc = alpha * sky + (1.0 - alpha) * gnd
     zh = s[0]
-    v[0] = lugre_inverse(fc, zh, xd, p[0:6], p[_H_VMAX], 1e-12)
+    v[0], s[0] = track_force(fc, zh, xd, p, _H_DAMPER, p[_H_VMAX], dt)  # (34), observer (17)
     rec[0] = fc
     rec[1] = zh
-    a0 = p[5]
-    s[0] = z_relax(zh, xd, a0, np.exp(-a0 * abs(xd) * dt))  # observer (17)
 
 
 @dataclass(frozen=True, eq=False)
@@ -292,10 +298,10 @@ class HookController(Controller):
 
 
 # -- clipped optimal (LQR) ---------------------------------------------------------------------
-LQR_PARAMS = Layout(damper=6, v_max=1, K=4)
+LQR_PARAMS = Layout(damper=LUGRE_ARRAY.size, v_max=1, K=4)
 """Parameters of the clipped-LQR kernel: the damper model, ``v_max`` [V], and the gain ``K``
 on ``[x1 - d, x2 - d, x1', x2']`` (the active force is ``-K xi`` [N])."""
-_L_VMAX, _L_K = LQR_PARAMS.offset("v_max"), LQR_PARAMS.offset("K")
+_L_DAMPER, _L_VMAX, _L_K = (LQR_PARAMS.offset(n) for n in ("damper", "v_max", "K"))
 
 
 @controller_kernel
@@ -310,12 +316,10 @@ def _lqr_kernel(k, t, dt, meas, p, s, v, rec):
     xd = meas[M_XD]
     fc = f_lqr if f_lqr * xd > 0.0 else 0.0  # clipped to the dissipative set
     zh = s[0]
-    v[0] = lugre_inverse(fc, zh, xd, p[0:6], p[_L_VMAX], 1e-12)
+    v[0], s[0] = track_force(fc, zh, xd, p, _L_DAMPER, p[_L_VMAX], dt)  # (34), observer (17)
     rec[0] = f_lqr
     rec[1] = fc
     rec[2] = zh
-    a0 = p[5]
-    s[0] = z_relax(zh, xd, a0, np.exp(-a0 * abs(xd) * dt))
 
 
 def lqr_gain(car, weights=None) -> np.ndarray:

@@ -73,6 +73,7 @@ from semiactive.core.errors import (
     check_nonnegative,
     check_positive,
 )
+from semiactive.models.damper_formulas import lugre_force, z_relax_to
 
 __all__ = [
     "ABS_SMOOTHING",
@@ -287,9 +288,7 @@ def _interval_function(ca, car, damper, h: float, substeps: int, wk: bool, rho: 
         q = y[0:2]
         u = y[2:4]
         xd = u[1] - u[0]
-        zdot = xd - p.a0 * absolute(xd) * z  # (3)
-        f = (p.sigma_a * z + p.sigma_0 * z * v + p.sigma_1 * zdot + p.sigma_2 * xd
-             + p.sigma_b * xd * v)  # (2)  # fmt: skip
+        f = lugre_force(p, z, xd, absolute(xd), v)  # (2) with (3), the smoothed |x'|
         acc = ca.mtimes(ca.DM(-Minv @ Cm), u) + ca.mtimes(ca.DM(-Minv @ K), q)
         acc = acc + ca.DM(-Minv @ H)[:, 0] * f + ca.DM(-Minv @ L)[:, 0] * d  # (1)
         a2 = acc[1]
@@ -308,8 +307,7 @@ def _interval_function(ca, car, damper, h: float, substeps: int, wk: bool, rho: 
         engine's ``z_relax``, with the smoothed ``|x'|``)."""
         xd = y[3] - y[2]
         ax = absolute(xd)
-        z_inf = xd / (p.a0 * ax)
-        return z_inf + (z - z_inf) * ca.exp(-p.a0 * ax * tau)
+        return z_relax_to(z, xd / (p.a0 * ax), ca.exp(-p.a0 * ax * tau))
 
     # the engine's step: z half a step, the car by RK4 with z frozen, z the other half
     y = ca.vertcat(x[0:4], x[5:])

@@ -39,6 +39,7 @@ from scipy.optimize import lsq_linear, minimize_scalar
 
 from semiactive.core.errors import InputError, check_nonnegative, check_positive
 from semiactive.ident.rigdata import RigTest
+from semiactive.models.damper_formulas import LuGreCoefficients, lugre_force
 from semiactive.models.dampers import ModifiedLuGre, lugre_state
 
 __all__ = [
@@ -81,11 +82,13 @@ def _internal_state(test: RigTest, a0: float) -> np.ndarray:
 
 
 def _regressors(test: RigTest, a0: float) -> np.ndarray:
-    """Columns ``[z, v z, z', x', v x']`` of (2), so that ``f = columns @ sigmas``."""
+    """Columns ``[z, v z, z', x', v x']`` of (2), so that ``f = columns @ sigmas``: the force (2)
+    is linear in the sigmas, so column ``i`` is the force with ``sigma_i = 1`` and the others 0."""
     z = _internal_state(test, a0)
     xd, v = test.x_dot, test.voltage
-    zd = xd - a0 * np.abs(xd) * z  # (3)
-    return np.column_stack([z, v * z, zd, xd, v * xd])
+    axd = np.abs(xd)
+    return np.column_stack([lugre_force(LuGreCoefficients(*unit, a0), z, xd, axd, v)
+                            for unit in np.eye(5).tolist()])  # fmt: skip
 
 
 def evaluate(damper, tests, burn_in: float = 0.5) -> dict[str, float]:

@@ -17,7 +17,14 @@ from numba import njit, types
 from numba.extending import overload
 
 from semiactive.core.jit import bind_kernel, cacheable, kernel_type, njit_cached
-from semiactive.models.dampers import MAX_DAMPER_STATE
+from semiactive.core.layout import Layout
+from semiactive.models.damper_formulas import (
+    LUGRE_FIELDS,
+    MAX_DAMPER_STATE,
+    lugre_force,
+    lugre_inverse_terms,
+    z_relax_to,
+)
 
 __all__ = [
     "DamperKernel",
@@ -28,7 +35,9 @@ __all__ = [
     "LUGRE_STIFFNESS_KERNEL",
     "TANH_KERNEL",
     "LinearParams",
+    "LUGRE_ARRAY",
     "LuGreParams",
+    "lugre_params_at",
     "bouc_wen_response",
     "damper_force",
     "damper_update",
@@ -38,6 +47,7 @@ __all__ = [
     "lugre_inverse",
     "lugre_response",
     "register_damper_kernel",
+    "track_force",
     "z_relax",
 ]
 
@@ -152,35 +162,42 @@ def _damper_update_impl(dampers, j, s, o, x, xd, v, h):
 
 
 # -- modified LuGre (2)-(3) ---------------------------------------------------------------------
-LuGreParams = kernel_type(
-    "LuGreParams", ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0"), __name__
-)
+LuGreParams = kernel_type("LuGreParams", LUGRE_FIELDS, __name__)
+
+LUGRE_ARRAY = Layout(**{name: 1 for name in LUGRE_FIELDS})
+"""The array form ``[sigma_a, sigma_0, sigma_1, sigma_2, sigma_b, a0]`` of the LuGre parameters
+(``ModifiedLuGre.as_array``; the block ``damper`` of the force-tracking laws' parameters)."""
+_SA, _S0, _S1, _S2, _SB, _A0 = (LUGRE_ARRAY.offset(n) for n in LUGRE_FIELDS)
+_NL = LUGRE_ARRAY.size
+
+_force = njit(inline="always", error_model="numpy")(lugre_force)
+_inverse_terms = njit(inline="always", error_model="numpy")(lugre_inverse_terms)
+_relax_to = njit(inline="always", error_model="numpy")(z_relax_to)
 
 
 @njit(inline="always", error_model="numpy")
+def lugre_params_at(p, o):
+    """The :data:`LuGreParams` of the array form (:data:`LUGRE_ARRAY`) at ``p[o:]``."""
+    return LuGreParams(p[o + _SA], p[o + _S0], p[o + _S1], p[o + _S2], p[o + _SB], p[o + _A0])
+
+
+@njit(error_model="numpy")
 def z_relax(z, xd, a0, decay):
-    """Exact solution of (3) over a time ``h`` with ``x'`` held, given ``decay = exp(-a0 |x'| h)``:
-    ``z(h) = s/a0 + (z - s/a0) decay`` with ``s = sign(x')``. Unconditionally stable, exact for
-    any rate ``a0 |x'|``, and it keeps ``|z| <= 1/a0`` (a convex combination of ``z`` and
-    ``+-1/a0``)."""
+    """Exact solution of (3) over a time ``h`` with ``x'`` held, given ``decay = exp(-a0 |x'| h)``
+    (:func:`~semiactive.models.damper_formulas.z_relax_to` towards ``sign(x') / a0``; ``z``
+    unchanged where ``x' = 0``). Unconditionally stable, exact for any rate ``a0 |x'|``, and it
+    keeps ``|z| <= 1/a0``. Not inlined by numba (LLVM inlines it): nested ``inline="always"``
+    functions make numba warn."""
     out = z
     if xd != 0.0:
-        zs = 1.0 / a0
-        if xd < 0.0:
-            zs = -zs
-        out = zs + (z - zs) * decay
+        out = _relax_to(z, math.copysign(1.0 / a0, xd), decay)
     return out
 
 
 @njit(inline="always", error_model="numpy")
 def _lugre_kernel_force(p, s, o, x, xd, v):
     """Equation (2) with z' from (3); state ``s[o] = z``."""
-    z = s[o]
-    return (
-        (p.sigma_a + p.sigma_0 * v) * z
-        + p.sigma_1 * (xd - p.a0 * abs(xd) * z)
-        + (p.sigma_2 + p.sigma_b * v) * xd
-    )
+    return _force(p, s[o], xd, abs(xd), v)
 
 
 @njit(inline="always", error_model="numpy")
@@ -192,8 +209,7 @@ def _lugre_kernel_update(p, s, o, x, xd, v, h):
         s[o + 1] = xd
         s[o + 2] = h
         s[o + 3] = np.exp(-p.a0 * abs(xd) * h)
-    if xd != 0.0:  # z_relax, written out (numba's nested inlining would warn)
-        s[o] = math.copysign(1.0 / p.a0, xd) + (s[o] - math.copysign(1.0 / p.a0, xd)) * s[o + 3]
+    s[o] = z_relax(s[o], xd, p.a0, s[o + 3])
 
 
 LUGRE_KERNEL = register_damper_kernel(
@@ -372,20 +388,19 @@ LINEAR_KERNEL = register_damper_kernel(
 # -- compiled kernels of the rig simulation and the inverse model ------------------------------
 @njit_cached(inline="always", error_model="numpy")
 def lugre_force_array(z, xd, v, p):
-    """Equation (2) with z' from (3); ``p = [sa, s0, s1, s2, sb, a0]`` (array form)."""
-    return (p[0] + p[1] * v) * z + p[2] * (xd - p[5] * abs(xd) * z) + (p[3] + p[4] * v) * xd
+    """Equation (2) with z' from (3); ``p`` in the array form :data:`LUGRE_ARRAY`."""
+    return _force(lugre_params_at(p, 0), z, xd, abs(xd), v)
 
 
 @njit_cached(inline="always", error_model="numpy")
 def lugre_inverse(fc, z, xd, p, vmax, eps):
-    """Inverse model (34), clipped to ``[0, vmax]``; ``p = [sa, s0, s1, s2, sb, a0]``.
+    """Inverse model (34), clipped to ``[0, vmax]``; ``p`` in the array form :data:`LUGRE_ARRAY`.
 
     Where ``|s0 z + sb x'| <= eps`` the voltage has no effect: ``vmax`` if more force is wanted
     in the direction the voltage acts, else 0. Shared by :meth:`ModifiedLuGre.inverse` and the
-    clipped H-infinity kernel.
+    force-tracking laws (:func:`track_force`).
     """
-    den = p[1] * z + p[4] * xd
-    f0 = p[0] * z - p[2] * p[5] * abs(xd) * z + (p[2] + p[3]) * xd
+    f0, den = _inverse_terms(lugre_params_at(p, 0), z, xd, abs(xd))
     if abs(den) > eps:
         v = (fc - f0) / den
     else:
@@ -393,6 +408,18 @@ def lugre_inverse(fc, z, xd, p, vmax, eps):
     if not v > 0.0:  # also NaN
         return 0.0
     return vmax if v > vmax else v
+
+
+@njit_cached(inline="always", error_model="numpy")
+def track_force(fc, zh, xd, p, o, vmax, dt):
+    """The tail of the force-tracking laws: the voltage of the inverse model (34) for the wanted
+    force ``fc`` [N] at the observer's ``zh`` (clipped to ``[0, vmax]``), and the observer (17)
+    advanced over ``dt`` [s] (:func:`z_relax`), for the LuGre parameters at ``p[o:]``
+    (:data:`LUGRE_ARRAY`). Returns ``(v, zh_next)``."""
+    lp = p[o : o + _NL]
+    a0 = p[o + _A0]
+    v = lugre_inverse(fc, zh, xd, lp, vmax, 1e-12)
+    return v, z_relax(zh, xd, a0, np.exp(-a0 * abs(xd) * dt))
 
 
 @njit_cached()
@@ -410,10 +437,11 @@ def lugre_response(x_dot, v, dt, z0, p):
     f = np.empty(n)
     z = np.empty(n)
     zk = z0
+    a0 = p[_A0]
     for k in range(n):
         z[k] = zk
         f[k] = lugre_force_array(zk, x_dot[k], v[k], p)
         if k + 1 < n:
             xm = 0.5 * (x_dot[k] + x_dot[k + 1])
-            zk = z_relax(zk, xm, p[5], np.exp(-p[5] * abs(xm) * dt))
+            zk = z_relax(zk, xm, a0, np.exp(-a0 * abs(xm) * dt))
     return f, z

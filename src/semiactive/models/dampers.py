@@ -44,7 +44,6 @@ the engine's step check) and ``to_dict()``.
 from __future__ import annotations
 
 import functools
-import importlib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -53,6 +52,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from semiactive.core.errors import InputError, check_finite, check_nonnegative, check_positive
+from semiactive.models.damper_formulas import LUGRE_FIELDS, MAX_DAMPER_STATE, lugre_force
 
 if TYPE_CHECKING:
     from semiactive.models.damper_kernels import DamperKernel
@@ -81,20 +81,6 @@ __all__ = [
     "damper_from_record",
 ]
 
-MAX_DAMPER_STATE = 4
-"""Internal-state slots a damper kernel may use (the engine keeps them on its stack)."""
-
-_KERNEL_NAMES = ("DamperKernel", "LuGreParams", "LinearParams", "damper_force", "damper_update",
-                 "kernel_of", "lugre_force_array", "lugre_inverse", "lugre_response",
-                 "register_damper_kernel", "z_relax")  # fmt: skip
-
-
-def __getattr__(name: str):
-    """The compiled side (:mod:`semiactive.models.damper_kernels`) by its old names, imported on
-    use."""
-    if name in _KERNEL_NAMES:
-        return getattr(importlib.import_module("semiactive.models.damper_kernels"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class _Kernel:
@@ -105,7 +91,10 @@ class _Kernel:
         self.attr = attr
 
     def resolve(self) -> DamperKernel:
-        return getattr(importlib.import_module("semiactive.models.damper_kernels"), self.attr)
+        from semiactive.models import damper_kernels
+
+        kernel: DamperKernel = getattr(damper_kernels, self.attr)
+        return kernel
 
     def __get__(self, obj, cls=None):
         # on the class (``dataclass`` looks at class attributes when it builds the class) the
@@ -228,14 +217,9 @@ class ModifiedLuGre(DamperModel):
         return x_dot - self.a0 * np.abs(x_dot) * z
 
     def force(self, z, x_dot, v):
-        """Damper force f of equation (2) [N] (z' substituted from (3))."""
-        return (
-            self.sigma_a * z
-            + self.sigma_0 * z * v
-            + self.sigma_1 * self.z_rate(z, x_dot)
-            + self.sigma_2 * x_dot
-            + self.sigma_b * x_dot * v
-        )
+        """Damper force f of equation (2) [N] (z' substituted from (3);
+        :func:`~semiactive.models.damper_formulas.lugre_force`)."""
+        return lugre_force(self, z, x_dot, np.abs(x_dot), v)
 
     def steady_state_force(self, x_dot, v):
         """Force under steady sliding at constant velocity ``x_dot`` and voltage ``v`` [N]."""
@@ -287,9 +271,7 @@ class ModifiedLuGre(DamperModel):
     def as_array(self) -> np.ndarray:
         """``[sigma_a, sigma_0, sigma_1, sigma_2, sigma_b, a0]`` (for the rig and inverse
         kernels)."""
-        return np.array(
-            [self.sigma_a, self.sigma_0, self.sigma_1, self.sigma_2, self.sigma_b, self.a0]
-        )
+        return np.array([getattr(self, name) for name in LUGRE_FIELDS], dtype=float)
 
     def kernel_params(self):
         """:data:`~semiactive.models.damper_kernels.LuGreParams` of this damper (the engine's kernel
@@ -698,7 +680,7 @@ from measured data. Kept for tests that want a damper independent of the data fi
 DEFAULT_DAMPER_FILE = "utfsm_lugre.toml"
 """Package data file of the default damper: identified from the measured UTFSM tests."""
 
-LUGRE_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
+LUGRE_KEYS = LUGRE_FIELDS
 LUGRE_UNITS = {
     "sigma_a": "N/m",
     "sigma_0": "N/(m V)",
