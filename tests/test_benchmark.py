@@ -10,7 +10,7 @@ import pytest
 from semiactive import simulate
 from semiactive.analysis.metrics import standard_indices
 from semiactive.cli.main import main
-from semiactive.control.controllers import make_controller
+from semiactive.control.registry import make_controller
 from semiactive.io.files import verify_result_folder
 from semiactive.models.roads import make_road
 

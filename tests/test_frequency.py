@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from semiactive import InputError, LinearDamper, QuarterCar
-from semiactive.control.controllers import make_controller
+from semiactive.control.registry import make_controller
 from semiactive.studies.frequency import frequency_response
 
 

@@ -10,9 +10,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from semiactive import QuarterCar, simulate
-from semiactive.control.controllers import QUARTER_MEAS, make_controller
+from semiactive.control.controllers import QUARTER_MEAS
 from semiactive.control.laws import ADD, HOOK_PARAMS, SHADD, HookController, SkyhookOnOff, lqr_gain
-from semiactive.control.registry import CONTROLLERS
+from semiactive.control.registry import CONTROLLERS, make_controller
 from semiactive.models.dampers import default_damper
 from semiactive.models.roads import BumpRoad, ISO8608Road
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from semiactive import simulate
-from semiactive.control.controllers import make_controller
+from semiactive.control.registry import make_controller
 from semiactive.core.errors import InputError
 from semiactive.models.dampers import default_damper, model_name
 from semiactive.models.roads import PaperRoad

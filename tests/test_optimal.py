@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 
 from semiactive import InputError, simulate
-from semiactive.control.controllers import make_controller
 from semiactive.control.optimal import VoltageSchedule, bound_cost, optimal_preview, wk_state_space
-from semiactive.control.registry import CONTROLLERS
+from semiactive.control.registry import CONTROLLERS, make_controller
 from semiactive.models.roads import make_road
 
 # the module fixture runs once: the tests that use it on one xdist worker

@@ -319,7 +319,7 @@ def test_time_series_formats_hold_the_same_numbers_and_units(tmp_path, capsys, f
 
 
 def _hinf():
-    from semiactive.control.controllers import make_controller
+    from semiactive.control.registry import make_controller
 
     return make_controller("hinf")
 

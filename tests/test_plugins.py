@@ -12,8 +12,7 @@ import pytest
 
 from semiactive import InputError, QuarterCar, simulate
 from semiactive.cli.main import main
-from semiactive.control.controllers import make_controller
-from semiactive.control.registry import CONTROLLERS, ControllerSetup, Registry
+from semiactive.control.registry import CONTROLLERS, ControllerSetup, Registry, make_controller
 from semiactive.models.roads import BumpRoad
 
 README = Path(__file__).resolve().parents[1] / "README.md"

@@ -8,7 +8,7 @@ import pytest
 
 from semiactive import simulate
 from semiactive.analysis.metrics import comfort_indices, iso2631_wk, standard_indices, wk_weighted
-from semiactive.control.controllers import make_controller
+from semiactive.control.registry import make_controller
 from semiactive.models.roads import ISO8608Road
 
 # ISO 2631-1:1997 Table 3, Wk weighting factors x 1000 at the nominal one-third-octave band

@@ -57,7 +57,6 @@ __all__ = [
     "controller_kernel",
     "controller_step",
     "kernel_token",
-    "make_controller",
 ]
 
 QUARTER_MEAS = Layout(x1=1, x2=1, x1_dot=1, x2_dot=1, d=1, stroke=1, stroke_dot=1, f_meas=1,
@@ -209,23 +208,6 @@ class ConstantVoltage(Controller):
 
     def to_config(self) -> dict:
         return {"controller": self.name, "voltage": self.voltage}
-
-
-def make_controller(
-    name: str, vehicle=None, damper=None, dt: float = 1e-4, **options
-) -> Controller:
-    """Build a controller by its registered name (:data:`semiactive.control.registry.CONTROLLERS`)
-    or
-    ``"package.module:ClassName"``, for ``vehicle`` (default: the quarter car) and ``damper``
-    (default: the identified one) at the step ``dt`` [s]; ``options`` are the builder's (e.g.
-    ``voltage=3.0`` for ``constant``)."""
-    from semiactive.control.registry import CONTROLLERS, ControllerSetup
-    from semiactive.models.dampers import default_damper
-    from semiactive.models.vehicles import QuarterCar
-
-    vehicle = vehicle if vehicle is not None else QuarterCar()
-    damper = damper if damper is not None else default_damper()
-    return CONTROLLERS.build(ControllerSetup(name, vehicle, damper, dt, options))
 
 
 # -- clipped H-infinity: a linear force controller + inverse LuGre model (34) -----------------

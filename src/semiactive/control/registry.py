@@ -24,11 +24,15 @@ import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from semiactive.core.errors import InputError
 
+if TYPE_CHECKING:
+    from semiactive.control.controllers import Controller
+
 __all__ = [
+    "make_controller",
     "CONTROLLERS",
     "BOUND",
     "CONTROLLER_INTERFACE",
@@ -284,6 +288,21 @@ for _name, _target, _summary, _cars, _tags in (
      ("bound", LUGRE)),
 ):  # fmt: skip
     CONTROLLERS.register(_name, _target, _summary, _cars, _tags)
+
+
+def make_controller(
+    name: str, vehicle=None, damper=None, dt: float = 1e-4, **options
+) -> Controller:
+    """Build a controller by its registered name (:data:`CONTROLLERS`) or
+    ``"package.module:ClassName"``, for ``vehicle`` (default: the quarter car) and ``damper``
+    (default: the identified one) at the step ``dt`` [s]; ``options`` are the builder's (e.g.
+    ``voltage=3.0`` for ``constant``)."""
+    from semiactive.models.dampers import default_damper
+    from semiactive.models.vehicles import QuarterCar
+
+    vehicle = vehicle if vehicle is not None else QuarterCar()
+    damper = damper if damper is not None else default_damper()
+    return CONTROLLERS.build(ControllerSetup(name, vehicle, damper, dt, options))
 
 
 def check_damper_for(damper, controllers: Iterable[str] = (),
