@@ -265,7 +265,7 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     assert not compiled, f"the same sources compiled again: {compiled}"
     before = _cache_files(dst)
 
-    legacy = dst / "sim" / "__pycache__" / "engine._run_chunk-123.py311.nbi"
+    legacy = dst / "sim" / "__pycache__" / "loop._run_chunk-123.py311.nbi"
     legacy.write_bytes(b"numba's own naming")
     vehicles = dst / "models" / "vehicles.py"
     text = vehicles.read_text()
@@ -278,7 +278,7 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     assert second["engine"] == "STROKE_BOUND" and second["batch"] == 1  # Outcome.STROKE_BOUND
     stats = second["stats"]
     recompiled = {k for k, (h, m) in stats.items() if m}
-    assert any(k.startswith("semiactive.sim.engine._run_chunk_") for k in recompiled)
+    assert any(k.startswith("semiactive.sim.loop._run_chunk_") for k in recompiled)
     assert {"semiactive.sim.batch.run_batch_kernel", "semiactive.sim.batch._block",
             "semiactive.sim.batch._check"} <= recompiled  # fmt: skip
     for name in ("semiactive.sim.batch._load", "semiactive.models.roads._ou_filter"):

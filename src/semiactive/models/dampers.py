@@ -82,7 +82,6 @@ __all__ = [
 ]
 
 
-
 class _Kernel:
     """Class attribute ``kernel`` of a built-in model: its registered ``DamperKernel`` in
     :mod:`semiactive.models.damper_kernels`, imported (with numba) on first use."""

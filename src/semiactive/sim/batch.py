@@ -20,7 +20,7 @@ below 1e-18) and ``math.exp`` otherwise.
 
 A run that leaves its bounds (a non-finite state, checked at every step; a velocity beyond 50
 m/s, a stroke or tyre deflection beyond 1 m, checked every
-:data:`~semiactive.sim.engine.CHECK_EVERY` steps; like the engine) gets its
+:data:`~semiactive.sim.loop.CHECK_EVERY` steps; like the engine) gets its
 :class:`~semiactive.core.errors.Outcome`, classified and described as the engine does
 (:mod:`semiactive.sim.failures`), and the time; its indices are NaN.
 """
@@ -40,7 +40,6 @@ from semiactive.core.layout import Layout
 from semiactive.models.damper_formulas import lugre_force, z_relax_to
 from semiactive.models.damper_kernels import LuGreParams
 from semiactive.models.vehicles import GRAVITY, LINEAR_VELOCITY_BOUND, QuarterCar
-from semiactive.sim.engine import CHECK_EVERY
 from semiactive.sim.failures import (
     ST_INDEX,
     ST_OUTCOME,
@@ -50,6 +49,7 @@ from semiactive.sim.failures import (
     classify_state,
     describe_failure,
 )
+from semiactive.sim.loop import CHECK_EVERY
 
 __all__ = [
     "RUN",
@@ -210,7 +210,7 @@ def _finite(w):
 def _check(w, d, k, bounds):
     """The engine's state checks for every lane not yet failed, classified as the engine does
     (:func:`~semiactive.sim.failures.classify_state`): the bounds if ``bounds`` (every
-    :data:`~semiactive.sim.engine.CHECK_EVERY` steps), else only a non-finite state."""
+    :data:`~semiactive.sim.loop.CHECK_EVERY` steps), else only a non-finite state."""
     q, u = stack_like((0.0, 0.0)), stack_like((0.0, 0.0))
     stroke, tyre = stack_like((0.0,)), stack_like((0.0,))
     vel_max = stack_like((0.0, 0.0))
