@@ -98,7 +98,7 @@ def side_by_side(before, roads_before, duration, dt, pairs, name="passive"):
     """Median ratio (current / before) of alternating timed runs of the controller ``name``
     (built by each revision's ``make_controller``), and both best times."""
     from semiactive import simulate
-    from semiactive.control.controllers import make_controller
+    from semiactive.control.registry import make_controller
     from semiactive.models.roads import PaperRoad
 
     now = PaperRoad(seed=0)
