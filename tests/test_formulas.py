@@ -15,7 +15,6 @@ import pytest
 from semiactive.models.damper_formulas import LuGreCoefficients, lugre_force
 from semiactive.models.damper_kernels import (
     LUGRE_KERNEL,
-    LuGreParams,
     lugre_force_array,
     lugre_inverse,
     z_relax,
@@ -56,8 +55,9 @@ def _batch(z, xd, v):
     from semiactive.sim.batch import _acc
 
     # wheel at rest (u1 = 0, x1 = x2 = d = 0): the body row is -f / m2 with m2 = 1
-    lp = LuGreParams(*DAMPER.as_array().tolist())
-    return _acc(lp, v, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, xd, z, 0.0)[2]
+    d = DAMPER
+    kz, cv, s1a0 = d.sigma_a + d.sigma_0 * v, d.sigma_2 + d.sigma_b * v, d.sigma_1 * d.a0
+    return _acc(kz, d.sigma_1, s1a0, cv, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, xd, z, 0.0)[2]
 
 
 def _theta_form(z, xd, v):
@@ -113,9 +113,9 @@ def test_the_z_step_solves_equation_3(xd, z0):
     # the rig response and the engine's kernel update take the same step
     s = np.array([z0, np.nan, np.nan, 1.0])
     LUGRE_KERNEL.update(DAMPER.kernel_params(), s, 0, 0.0, xd, 0.0, h)
-    assert s[0] == got
+    assert s[0] == pytest.approx(got, rel=1e-14, abs=1e-20)  # numba's exp: within an ulp
     _, z = DAMPER.response(np.array([xd, xd]), 0.0, h, z0)
-    assert z[1] == got
+    assert z[1] == pytest.approx(got, rel=1e-14, abs=1e-20)
 
 
 def test_the_identification_regressors_are_equation_2():

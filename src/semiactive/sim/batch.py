@@ -37,8 +37,6 @@ from semiactive.analysis.metrics import INDEX_NAMES
 from semiactive.core.errors import Outcome
 from semiactive.core.jit import FASTMATH, njit_cached, stack_like
 from semiactive.core.layout import Layout
-from semiactive.models.damper_formulas import lugre_force, z_relax_to
-from semiactive.models.damper_kernels import LuGreParams
 from semiactive.models.vehicles import GRAVITY, LINEAR_VELOCITY_BOUND, QuarterCar
 from semiactive.sim.failures import (
     ST_INDEX,
@@ -77,11 +75,11 @@ EXP_POLY_MAX = 0.5
 """Largest exponent ``a0 |x'| dt / 2`` of the ``z`` half step evaluated by the polynomial
 (about 2.5 m/s of stroke velocity at dt = 1e-4 s with the identified ``a0``)."""
 
-LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, sky=1, a0=1,
+LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, sky=1, s1a0=1,
                    za=1, im1=1, im2=1, a0h=1, iw=1, x1=1, x2=1, u1=1, u2=1, z=1, v=1, arg=1,
                    dec=1, status=1, step=1, where=1, value=1, e=6, ch=6)  # fmt: skip
-"""Rows of a block's work vector, each :data:`LANES` long: the run's constants (``a0``,
-``za = 1/a0``, ``im = 1/m``, ``a0h = a0 dt/2``, ``iw = 1/weight``), its state
+"""Rows of a block's work vector, each :data:`LANES` long: the run's constants (``s1a0 =
+sigma_1 a0``, ``za = 1/a0``, ``im = 1/m``, ``a0h = a0 dt/2``, ``iw = 1/weight``), its state
 ``x1, x2, x1', x2', z``, this step's voltage, the ``z`` decay's exponent and value, the run's
 :data:`~semiactive.sim.failures.STATUS` (outcome, step, index, value), the six per-run index
 channels summed over the current segment (``e``) and their values at this step (``ch``): x2^2,
@@ -90,8 +88,8 @@ _NW = LANE_ROWS.size * LANES
 _R = {k: LANE_ROWS.offset(k) * LANES for k in LANE_ROWS.sizes}
 _SA, _S0, _S1, _S2, _SB, _C, _K1, _K2 = (_R[k] for k in ("sa", "s0", "s1", "s2", "sb", "c",
                                                           "k1", "k2"))  # fmt: skip
-_VC, _SKY, _A0, _ZA, _IM1, _IM2, _A0H, _IW = (
-    _R[k] for k in ("vc", "sky", "a0", "za", "im1", "im2", "a0h", "iw")
+_VC, _SKY, _S1A0, _ZA, _IM1, _IM2, _A0H, _IW = (
+    _R[k] for k in ("vc", "sky", "s1a0", "za", "im1", "im2", "a0h", "iw")
 )
 _X1, _X2, _U1, _U2, _Z, _V, _ARG, _DEC = (_R[k] for k in ("x1", "x2", "u1", "u2", "z", "v",
                                                           "arg", "dec"))  # fmt: skip
@@ -111,8 +109,6 @@ _P_SA, _P_S0, _P_S1, _P_S2, _P_SB, _P_A0 = (
 )
 _P_VMAX, _P_CTRL, _P_VOLT = RUN.offset("v_max"), RUN.offset("controller"), RUN.offset("voltage")
 _KW = {"fastmath": FASTMATH, "error_model": "numpy"}
-_force = njit(inline="always", **_KW)(lugre_force)
-_relax_to = njit(inline="always", **_KW)(z_relax_to)
 
 
 @njit(inline="always", **_KW)
@@ -152,17 +148,16 @@ def _decay(w):
 
 
 @njit(inline="always", **_KW)
-def _lugre(w, j):
-    """Lane ``j``'s damper parameters (2)-(3)."""
-    return LuGreParams(w[_SA + j], w[_S0 + j], w[_S1 + j], w[_S2 + j], w[_SB + j], w[_A0 + j])
+def _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d):
+    """Accelerations of (1) and the force (2) with ``z`` frozen: ``kz = sigma_a + sigma_0 v``,
+    ``cv = sigma_2 + sigma_b v``, ``s1a0 = sigma_1 a0``, ``im = 1/m``.
 
-
-@njit(inline="always", **_KW)
-def _acc(lp, v, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d):
-    """Accelerations of (1) and the force (2) with ``z`` frozen (damper ``lp``, voltage ``v``;
-    ``im = 1/m``)."""
+    The force is a second copy of :func:`~semiactive.models.damper_formulas.lugre_force`, with
+    the voltage's coefficients computed once per step: calling the one source here makes the
+    SIMD lanes round differently from one another (``tests/test_batch.py`` holds them equal bit
+    for bit); ``tests/test_formulas.py`` holds this copy equal to the paper's (2)."""
     xd = u2 - u1
-    f = _force(lp, z, xd, abs(xd), v)
+    f = kz * z + s1 * xd - s1a0 * abs(xd) * z + cv * xd
     fs = c * (u1 - u2) + k2 * (x1 - x2)
     return (-k1 * (x1 - d) - fs + f) * im1, (fs - f) * im2, f
 
@@ -175,7 +170,7 @@ def _z_half_step(w, j, u1, u2, z):
     za = w[_ZA + j]
     zs = za if xd > 0.0 else (-za if xd < 0.0 else 0.0)
     dec = w[_DEC + j] if xd != 0.0 else 1.0
-    return _relax_to(z, zs, dec)
+    return zs + (z - zs) * dec
 
 
 @njit_cached(**_KW)
@@ -190,7 +185,7 @@ def _load(p, w, hh):
         w[_C + j], w[_K1 + j], w[_K2 + j] = r[_P_C], r[_P_K1], r[_P_K2]
         w[_VC + j] = min(max(r[_P_VOLT], 0.0), r[_P_VMAX])
         w[_SKY + j] = 1.0 if r[_P_CTRL] == SKYHOOK_ONOFF else 0.0
-        w[_A0 + j], w[_ZA + j] = a0, 1.0 / a0
+        w[_S1A0 + j], w[_ZA + j] = r[_P_S1] * a0, 1.0 / a0
         w[_IM1 + j], w[_IM2 + j] = 1.0 / r[_P_M1], 1.0 / r[_P_M2]
         w[_A0H + j], w[_IW + j] = a0 * hh, 1.0 / ((r[_P_M1] + r[_P_M2]) * GRAVITY)
 
@@ -271,8 +266,9 @@ def _block(p, road, dt, n, bnd, wi, out, status):
             v_sky = w[_VC + j] if u2 * (u2 - u1) > 0.0 else 0.0
             v = v_sky if w[_SKY + j] != 0.0 else w[_VC + j]
             w[_V + j] = v
-            _, a2, f = _acc(_lugre(w, j), v, w[_C + j], w[_K1 + j], w[_K2 + j], w[_IM1 + j],
-                            w[_IM2 + j], x1, x2, u1, u2, z, d)  # fmt: skip
+            kz, cv = w[_SA + j] + w[_S0 + j] * v, w[_S2 + j] + w[_SB + j] * v
+            _, a2, f = _acc(kz, w[_S1 + j], w[_S1A0 + j], cv, w[_C + j], w[_K1 + j],
+                            w[_K2 + j], w[_IM1 + j], w[_IM2 + j], x1, x2, u1, u2, z, d)  # fmt: skip
             s = x2 - x1
             c0, c1, c2, c3, c4 = x2 * x2, s * s, x1 * x1, a2 * a2, v * v
             c5 = abs(f) * w[_IW + j]
@@ -308,15 +304,16 @@ def _block(p, road, dt, n, bnd, wi, out, status):
             x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
             z = _z_half_step(w, j, u1, u2, w[_Z + j])
             v = w[_V + j]
-            lp = _lugre(w, j)
+            kz, cv = w[_SA + j] + w[_S0 + j] * v, w[_S2 + j] + w[_SB + j] * v
+            s1, s1a0 = w[_S1 + j], w[_S1A0 + j]
             c, k1, k2, im1, im2 = w[_C + j], w[_K1 + j], w[_K2 + j], w[_IM1 + j], w[_IM2 + j]
-            k1a, k1b, _ = _acc(lp, v, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d)
+            k1a, k1b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d)
             q1, q2, w1, w2 = x1 + hh * u1, x2 + hh * u2, u1 + hh * k1a, u2 + hh * k1b
-            k2a, k2b, _ = _acc(lp, v, c, k1, k2, im1, im2, q1, q2, w1, w2, z, dm)
+            k2a, k2b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, w1, w2, z, dm)
             q1, q2, y1, y2 = x1 + hh * w1, x2 + hh * w2, u1 + hh * k2a, u2 + hh * k2b
-            k3a, k3b, _ = _acc(lp, v, c, k1, k2, im1, im2, q1, q2, y1, y2, z, dm)
+            k3a, k3b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, y1, y2, z, dm)
             q1, q2, r1, r2 = x1 + h * y1, x2 + h * y2, u1 + h * k3a, u2 + h * k3b
-            k4a, k4b, _ = _acc(lp, v, c, k1, k2, im1, im2, q1, q2, r1, r2, z, de)
+            k4a, k4b, _ = _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, q1, q2, r1, r2, z, de)
             x1 += h / 6.0 * (u1 + 2.0 * w1 + 2.0 * y1 + r1)
             x2 += h / 6.0 * (u2 + 2.0 * w2 + 2.0 * y2 + r2)
             u1 += h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
