@@ -20,7 +20,7 @@ below 1e-18) and ``math.exp`` otherwise.
 
 A run that leaves its bounds (a non-finite state, checked at every step; a velocity beyond 50
 m/s, a stroke or tyre deflection beyond 1 m, checked every
-:data:`~semiactive.sim.engine.CHECK_EVERY` steps; like the engine) gets its
+:data:`~semiactive.sim.loop.CHECK_EVERY` steps; like the engine) gets its
 :class:`~semiactive.core.errors.Outcome`, classified and described as the engine does
 (:mod:`semiactive.sim.failures`), and the time; its indices are NaN.
 """
@@ -38,7 +38,6 @@ from semiactive.core.errors import Outcome
 from semiactive.core.jit import FASTMATH, njit_cached, stack_like
 from semiactive.core.layout import Layout
 from semiactive.models.vehicles import GRAVITY, LINEAR_VELOCITY_BOUND, QuarterCar
-from semiactive.sim.engine import CHECK_EVERY
 from semiactive.sim.failures import (
     ST_INDEX,
     ST_OUTCOME,
@@ -48,6 +47,7 @@ from semiactive.sim.failures import (
     classify_state,
     describe_failure,
 )
+from semiactive.sim.loop import CHECK_EVERY
 
 __all__ = [
     "RUN",
@@ -150,7 +150,12 @@ def _decay(w):
 @njit(inline="always", **_KW)
 def _acc(kz, s1, s1a0, cv, c, k1, k2, im1, im2, x1, x2, u1, u2, z, d):
     """Accelerations of (1) and the force (2) with ``z`` frozen: ``kz = sigma_a + sigma_0 v``,
-    ``cv = sigma_2 + sigma_b v``, ``s1a0 = sigma_1 a0``, ``im = 1/m``."""
+    ``cv = sigma_2 + sigma_b v``, ``s1a0 = sigma_1 a0``, ``im = 1/m``.
+
+    The force is a second copy of :func:`~semiactive.models.damper_formulas.lugre_force`, with
+    the voltage's coefficients computed once per step: calling the one source here makes the
+    SIMD lanes round differently from one another (``tests/test_batch.py`` holds them equal bit
+    for bit); ``tests/test_formulas.py`` holds this copy equal to the paper's (2)."""
     xd = u2 - u1
     f = kz * z + s1 * xd - s1a0 * abs(xd) * z + cv * xd
     fs = c * (u1 - u2) + k2 * (x1 - x2)
@@ -200,7 +205,7 @@ def _finite(w):
 def _check(w, d, k, bounds):
     """The engine's state checks for every lane not yet failed, classified as the engine does
     (:func:`~semiactive.sim.failures.classify_state`): the bounds if ``bounds`` (every
-    :data:`~semiactive.sim.engine.CHECK_EVERY` steps), else only a non-finite state."""
+    :data:`~semiactive.sim.loop.CHECK_EVERY` steps), else only a non-finite state."""
     q, u = stack_like((0.0, 0.0)), stack_like((0.0, 0.0))
     stroke, tyre = stack_like((0.0,)), stack_like((0.0,))
     vel_max = stack_like((0.0, 0.0))
