@@ -281,7 +281,7 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     assert any(k.startswith("semiactive.sim.loop._run_chunk_") for k in recompiled)
     assert {"semiactive.sim.batch.run_batch_kernel", "semiactive.sim.batch._block",
             "semiactive.sim.batch._check"} <= recompiled  # fmt: skip
-    for name in ("semiactive.sim.batch._load", "semiactive.models.roads._ou_filter"):
+    for name in ("semiactive.sim.batch._load", "semiactive.models.roads.kernels._ou_filter"):
         assert stats[name][1] == 0 and stats[name][0] > 0, (name, stats[name])
     after = _cache_files(dst)
     assert not legacy.exists()

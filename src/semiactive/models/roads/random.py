@@ -41,7 +41,7 @@ _BLOCKS_KEPT = 8
 def _kernels() -> Any:
     """The compiled road kernels of :mod:`semiactive.models.roads` (imported at the first
     call: the package imports this module)."""
-    from semiactive.models.roads import road_kernels
+    from semiactive.models.roads.kernels import road_kernels
 
     return road_kernels()
 
