@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, TypedDict
 
 import numpy as np
 from numba import njit, prange
@@ -108,7 +109,16 @@ _P_SA, _P_S0, _P_S1, _P_S2, _P_SB, _P_A0 = (
     RUN.offset(k) for k in ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
 )
 _P_VMAX, _P_CTRL, _P_VOLT = RUN.offset("v_max"), RUN.offset("controller"), RUN.offset("voltage")
-_KW = {"fastmath": FASTMATH, "error_model": "numpy"}
+
+
+class _Options(TypedDict):
+    """The numba options of every kernel here (typed, so that ``**_KW`` matches ``njit``)."""
+
+    fastmath: set[str]
+    error_model: Literal["numpy"]
+
+
+_KW: _Options = {"fastmath": FASTMATH, "error_model": "numpy"}
 
 
 @njit(inline="always", **_KW)

@@ -88,7 +88,9 @@ def step_is_stable(vehicle: Vehicle, dampers: tuple, dt: float) -> bool:
     return _stable(*_linearised(vehicle, dampers), dt)
 
 
-def _linearised(vehicle: Vehicle, dampers: tuple) -> tuple:
+def _linearised(
+    vehicle: Vehicle, dampers: tuple
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
     """``(M^-1, C, K, H, lin)`` of the vehicle with its dampers linearised (see
     :func:`_split_step_matrix`)."""
     M, C, K, H, _ = vehicle.matrices()
