@@ -57,6 +57,7 @@ are then "tested using reached parameters" (frozen estimates; ``z^`` and the fil
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NotRequired, TypedDict
 
 import numpy as np
 
@@ -208,11 +209,12 @@ class AdaptiveGains:
         """The same gains with the Lyapunov adaptation gains (22) multiplied by ``factor``."""
         from dataclasses import replace
 
+        (g21, g22), (g11, g12, g13) = self.gamma_2, self.gamma_1
         return replace(
             self,
             gamma_phi=tuple(factor * g for g in self.gamma_phi),
-            gamma_2=tuple(factor * g for g in self.gamma_2),
-            gamma_1=tuple(factor * g for g in self.gamma_1),
+            gamma_2=(factor * g21, factor * g22),
+            gamma_1=(factor * g11, factor * g12, factor * g13),
         )
 
     def to_dict(self) -> dict:
@@ -220,7 +222,16 @@ class AdaptiveGains:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in self.__dict__.items()}
 
 
-VARIANTS = {
+class _Variant(TypedDict):
+    """The options of a named variant: :class:`AdaptiveController`'s parameters of that name."""
+
+    objective: str
+    composite: bool
+    projection: bool
+    boundary_layer: NotRequired[bool]
+
+
+VARIANTS: dict[str, _Variant] = {
     "adaptive": {"objective": "both", "composite": False, "projection": False},
     "adaptive-body": {"objective": "body", "composite": False, "projection": False},
     "adaptive-composite": {"objective": "body", "composite": True, "projection": True},
@@ -277,7 +288,7 @@ class AdaptiveController(Controller):
 
     record_names = ESTIMATE_NAMES + ("z_hat", "beta", "v_cmd")
     record_units = ESTIMATE_UNITS + ("m", "N/V", "V")
-    kernel = None  # set below (the kernel is defined after the class)
+    # kernel: set below the class (the kernel is defined after it)
 
     def __post_init__(self) -> None:
         if self.objective not in ("both", "body"):

@@ -37,7 +37,9 @@ Kernels take arrays and scalars only and read no globals, and allocate nothing p
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 import numpy as np
 from numba import njit
@@ -51,6 +53,7 @@ from semiactive.models.damper_kernels import LUGRE_ARRAY, track_force
 __all__ = [
     "Controller",
     "ForceTrackingController",
+    "LuGreLike",
     "Passive",
     "ConstantVoltage",
     "QUARTER_MEAS",
@@ -128,8 +131,11 @@ class Controller:
     """Base class: see the module docstring for the interface."""
 
     name: str = "controller"
-    record_names: tuple[str, ...] = ()
-    record_units: tuple[str, ...] = ()
+    record_names: ClassVar[tuple[str, ...]] = ()
+    record_units: ClassVar[tuple[str, ...]] = ()
+    kernel: ClassVar[Callable[..., None]]
+    """Set by each subclass (a function made by :func:`controller_kernel`); the base class has
+    none, so :func:`~semiactive.control.registry.check_controller` finds it missing."""
 
     @classmethod
     def from_setup(cls, setup) -> Controller:
@@ -260,6 +266,17 @@ def _force_tracking_kernel(k, t, dt, meas, p, s, v, rec):
     s[nk] = zh_next
 
 
+class LuGreLike(Protocol):
+    """What the controllers built on the inverse model (34) read of their damper (a
+    :class:`~semiactive.models.dampers.ModifiedLuGre`): its parameters packed as
+    :data:`~semiactive.models.damper_kernels.LUGRE_ARRAY` and its largest command [V]."""
+
+    def as_array(self) -> np.ndarray: ...
+
+    @property
+    def v_max(self) -> float: ...
+
+
 @dataclass(frozen=True, eq=False)
 class ForceTrackingController(Controller):
     """A discrete linear controller from ``y = [x1, x2, x1', x2', d]`` to a wanted damper force
@@ -279,7 +296,7 @@ class ForceTrackingController(Controller):
     Bd: np.ndarray
     Cd: np.ndarray
     Dd: np.ndarray
-    damper: object
+    damper: LuGreLike
     name: str = "hinf"
     gamma: float | None = None
     """The design's verified closed-loop H-infinity norm, if it comes from a synthesis."""

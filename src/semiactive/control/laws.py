@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -45,6 +46,7 @@ from semiactive.control.controllers import (
     M_X2D,
     M_XD,
     Controller,
+    LuGreLike,
     controller_kernel,
     require_quarter_car,
 )
@@ -125,8 +127,8 @@ class _TwoState(Controller):
 
     v_on: float = 5.0
     """The voltage of the 'on' state [V] (default: the damper's ``v_max``)."""
-    record_names = ("on",)
-    record_units = ("",)
+    record_names: ClassVar[tuple[str, ...]] = ("on",)
+    record_units: ClassVar[tuple[str, ...]] = ("",)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v_on", check_nonnegative("v_on", self.v_on))
@@ -257,7 +259,7 @@ class HookController(Controller):
     name : str
     """
 
-    damper: object
+    damper: LuGreLike
     alpha: float = 1.0
     c_sky: float = 3000.0
     c_gnd: float = 3000.0
@@ -368,7 +370,7 @@ class LQRClipped(Controller):
     """
 
     K: np.ndarray
-    damper: object
+    damper: LuGreLike
     name = "lqr-clipped"
     record_names = ("f_lqr", "f_c", "z_hat")
     record_units = ("N", "N", "m")
