@@ -47,7 +47,7 @@ import functools
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, overload
 
 import numpy as np
 
@@ -95,12 +95,18 @@ class _Kernel:
         kernel: DamperKernel = getattr(damper_kernels, self.attr)
         return kernel
 
-    def __get__(self, obj, cls=None):
+    @overload
+    def __get__(self, obj: None, cls: type | None = None) -> _Kernel: ...
+
+    @overload
+    def __get__(self, obj: DamperModel, cls: type | None = None) -> DamperKernel: ...
+
+    def __get__(self, obj: DamperModel | None, cls: type | None = None) -> _Kernel | DamperKernel:
         # on the class (``dataclass`` looks at class attributes when it builds the class) the
         # descriptor stands in for the kernel and forwards to it; on a model it is the kernel
         return self if obj is None else self.resolve()
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> Any:
         return getattr(self.resolve(), name)
 
 
@@ -202,7 +208,7 @@ class ModifiedLuGre(DamperModel):
     sigma_b: float
     a0: float
     v_max: float = 5.0
-    kernel: ClassVar[DamperKernel] = _Kernel("LUGRE_KERNEL")
+    kernel: ClassVar[_Kernel] = _Kernel("LUGRE_KERNEL")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -339,7 +345,7 @@ class LinearDamper(DamperModel):
     """
 
     c_damper: float
-    kernel: ClassVar[DamperKernel] = _Kernel("LINEAR_KERNEL")
+    kernel: ClassVar[_Kernel] = _Kernel("LINEAR_KERNEL")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -392,7 +398,7 @@ class LuGreStiffness(ModifiedLuGre):
 
     k_acc: float = 0.0
     f_offset: float = 0.0
-    kernel: ClassVar[DamperKernel] = _Kernel("LUGRE_STIFFNESS_KERNEL")
+    kernel: ClassVar[_Kernel] = _Kernel("LUGRE_STIFFNESS_KERNEL")
     units: ClassVar[dict] = {"sigma_a": "N/m", "sigma_0": "N/(m V)", "sigma_1": "N s/m",
                              "sigma_2": "N s/m", "sigma_b": "N s/(m V)", "a0": "1/m",
                              "k_acc": "N/m", "f_offset": "N", "v_max": "V"}  # fmt: skip
@@ -456,7 +462,7 @@ class Dahl(DamperModel):
     rho: float
     f_offset: float = 0.0
     v_max: float = 5.0
-    kernel: ClassVar[DamperKernel] = _Kernel("DAHL_KERNEL")
+    kernel: ClassVar[_Kernel] = _Kernel("DAHL_KERNEL")
     units: ClassVar[dict] = {"k_a": "N/m", "k_b": "N/(m V)", "c_a": "N s/m", "c_b": "N s/(m V)",
                              "F_a": "N", "F_b": "N/V", "rho": "1/m", "f_offset": "N",
                              "v_max": "V"}  # fmt: skip
@@ -530,7 +536,7 @@ class TanhDamper(DamperModel):
     delta: float
     f_offset: float = 0.0
     v_max: float = 5.0
-    kernel: ClassVar[DamperKernel] = _Kernel("TANH_KERNEL")
+    kernel: ClassVar[_Kernel] = _Kernel("TANH_KERNEL")
     units: ClassVar[dict] = {"c_a": "N s/m", "c_b": "N s/(m V)", "k_a": "N/m", "k_b": "N/(m V)",
                              "alpha_a": "N", "alpha_b": "N/V", "beta": "s/m", "delta": "-",
                              "f_offset": "N", "v_max": "V"}  # fmt: skip
@@ -614,7 +620,7 @@ class BoucWen(DamperModel):
     eta: float = 190.0
     f_offset: float = 0.0
     v_max: float = 5.0
-    kernel: ClassVar[DamperKernel] = _Kernel("BOUC_WEN_KERNEL")
+    kernel: ClassVar[_Kernel] = _Kernel("BOUC_WEN_KERNEL")
     units: ClassVar[dict] = {"alpha_a": "N/m", "alpha_b": "N/(m V)", "c0_a": "N s/m",
                              "c0_b": "N s/(m V)", "c1_a": "N s/m", "c1_b": "N s/(m V)",
                              "k0": "N/m", "k1": "N/m", "gamma": "1/m^2", "beta": "1/m^2",
@@ -698,7 +704,11 @@ def default_damper() -> ModifiedLuGre:
     UTFSM rig tests (package data ``utfsm_lugre.toml``, with its provenance)."""
     from importlib.resources import files
 
-    return load_damper(files("semiactive") / "data" / DEFAULT_DAMPER_FILE)
+    damper = load_damper(files("semiactive") / "data" / DEFAULT_DAMPER_FILE)
+    if not isinstance(damper, ModifiedLuGre):
+        raise InputError(f"the package's {DEFAULT_DAMPER_FILE} is a {damper_label(damper)} "
+                         "damper, not the modified LuGre model (2)-(3) it should hold")  # fmt: skip
+    return damper
 
 
 def damper_from_dict(d: dict, source: str = "damper parameters") -> ModifiedLuGre:
@@ -769,7 +779,7 @@ def damper_toml(damper: DamperModel, **tables) -> str:
     from semiactive.io.files import dumps_toml
 
     name = model_name(damper)
-    if name == "lugre":
+    if name == "lugre" and isinstance(damper, ModifiedLuGre):  # ("lugre" is that class only)
         return lugre_toml(damper, **tables)
     head = f"# {type(damper).__name__} MR damper model ({name}); SI units, per volt\n"
     return head + dumps_toml({name: damper.to_dict(), **tables})
@@ -832,7 +842,8 @@ def damper_record(damper: DamperModel, file=None) -> dict:
 def damper_from_record(record: Mapping, source: str = "damper record") -> DamperModel:
     """The damper of a :func:`damper_record`."""
     params = {k: v for k, v in record.items() if k not in ("file", "model")}
-    cls = DAMPER_MODELS.get(record.get("model"))
+    model = record.get("model")
+    cls = DAMPER_MODELS.get(model) if isinstance(model, str) else None
     if cls is None:
         raise InputError(f"{source}: unknown damper model {record.get('model')!r} (one of "
                          f"{', '.join(DAMPER_MODELS)})")  # fmt: skip
