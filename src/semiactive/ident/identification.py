@@ -40,7 +40,7 @@ from scipy.optimize import lsq_linear, minimize_scalar
 from semiactive.core.errors import InputError, check_nonnegative, check_positive
 from semiactive.ident.rigdata import RigTest
 from semiactive.models.damper_formulas import LuGreCoefficients, lugre_force
-from semiactive.models.dampers import ModifiedLuGre, lugre_state
+from semiactive.models.dampers import DamperModel, ModifiedLuGre, lugre_state
 
 __all__ = [
     "LuGreIdentifier",
@@ -87,8 +87,8 @@ def _regressors(test: RigTest, a0: float) -> np.ndarray:
     z = _internal_state(test, a0)
     xd, v = test.x_dot, test.voltage
     axd = np.abs(xd)
-    return np.column_stack([lugre_force(LuGreCoefficients(*unit, a0), z, xd, axd, v)
-                            for unit in np.eye(5).tolist()])  # fmt: skip
+    return np.column_stack([lugre_force(LuGreCoefficients(sa, s0, s1, s2, sb, a0), z, xd, axd, v)
+                            for sa, s0, s1, s2, sb in np.eye(5).tolist()])  # fmt: skip
 
 
 def evaluate(damper, tests, burn_in: float = 0.5) -> dict[str, float]:
@@ -345,7 +345,7 @@ class ModelSpec:
     log: tuple[bool, ...]
     starts: tuple[tuple[float, ...], ...]
     columns: Callable[[RigTest, np.ndarray], np.ndarray]
-    build: Callable[[dict, float], object]
+    build: Callable[[dict, float], DamperModel]
 
 
 def _lugre_stiffness_columns(test: RigTest, theta) -> np.ndarray:
@@ -436,6 +436,8 @@ class DamperIdentifier:
         correlated rig residuals as independent: compare models with them, not fits).
     condition_ : float
     """
+
+    params_: DamperModel  # set by fit (any model; the LuGre fit's is a ModifiedLuGre)
 
     def __init__(self, model: str = "lugre", burn_in: float = 0.5, v_max: float = 5.0) -> None:
         self.model = model
@@ -588,6 +590,8 @@ class DamperIdentifier:
                                 xtol=1e-8, ftol=1e-10, max_nfev=200)  # fmt: skip
             if best is None or res.cost < best[0].cost:
                 best = (res, scale)
+        if best is None:
+            raise IdentificationError("the bouc-wen fit has no starting point (BOUC_WEN_STARTS)")
         res, scale = best
         values = res.x * scale
         if not np.all(np.isfinite(values)):

@@ -7,6 +7,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -116,8 +117,10 @@ class SimulationResult:
         """Save all series (plus controller records) to a compressed ``.npz`` file; the entry
         ``units`` holds a JSON object of every series' unit."""
         units = json.dumps(self.column_units())
+        # typed Any: numpy's stub lets a ``**`` mapping fill its ``allow_pickle: bool`` too
+        series: dict[str, Any] = self.all_signals()
         with open(path, "wb") as fh:  # a file object: NumPy adds no ".npz" to the name
-            np.savez_compressed(fh, **self.all_signals(), units=np.array(units))
+            np.savez_compressed(fh, **series, units=np.array(units))
 
     def to_parquet(self, path: str | Path) -> None:
         """Save all series to Parquet (needs pyarrow: ``pip install 'semiactive[parquet]'``):
@@ -162,6 +165,8 @@ class SimulationResult:
         """Everything needed to repeat the run (vehicle, dampers, controller, roads, dt)."""
         from semiactive.core.version import __version__
 
+        if self.vehicle is None:
+            raise InputError("this result has no vehicle: its configuration cannot be written")
         pairs = zip(self.vehicle.damper_names, self.dampers, strict=True)
         dampers = [{"at": at, "model": d.kernel.name, **d.to_dict(), "v_max": d.v_max}
                    for at, d in pairs]  # fmt: skip
