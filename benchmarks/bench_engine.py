@@ -243,13 +243,13 @@ def main() -> None:
     ap.add_argument("--controllers", default="passive",
                     help="controllers timed side by side with --before: a,b,...")  # fmt: skip
     ap.add_argument("--tree", type=Path, default=None,
-                    help="folder to extract --before into and keep (its numba cache reused)")
+                    help="folder to extract --before into, kept (numba cache reused)")  # fmt: skip
     ap.add_argument("--instructions", action="store_true",
-                    help="count the instructions of a warm run of each controller (callgrind)")
+                    help="instructions of a warm run of each controller (callgrind)")  # fmt: skip
     ap.add_argument("--instruction-repeat", type=int, default=2,
-                    help="counted runs per controller and revision")
+                    help="counted runs per controller and revision")  # fmt: skip
     ap.add_argument("--no-scipy", action="store_true",
-                    help="skip the in-process timing of the engine against SciPy")
+                    help="skip the in-process timing of the engine against SciPy")  # fmt: skip
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
