@@ -21,10 +21,11 @@ the flat layout and the subpackages have at the top level (``semiactive.simulate
 (``valgrind --tool=callgrind``; with ``--before``, of both revisions): repeatable on a busy
 machine, unlike wall time. Method: the worker first builds each controller and runs it once
 (compilation or cache load, not counted), then runs each counted call as the comparison
-callback of a ``qsort`` of two elements, called through ``ctypes``; callgrind collects only
-inside ``qsort`` (``--collect-atstart=no --toggle-collect=qsort``) and writes one profile per
-call (``--dump-after=qsort``). An empty callback is counted too (the ``ctypes`` and ``qsort``
-overhead, a few thousand instructions) and subtracted. Under valgrind, LLVM sees another CPU
+callback of libc's ``lfind`` over one element, called through ``ctypes``; callgrind collects
+only inside ``lfind`` (``--collect-atstart=no --toggle-collect=lfind``: nothing else calls it,
+which is checked) and writes one profile per call (``--dump-after=lfind``). An empty callback
+is counted too (the ``ctypes`` and ``lfind`` overhead, a few thousand instructions) and
+subtracted. Under valgrind, LLVM sees another CPU
 than the real one, so for these runs numba compiles for the CPU valgrind reports
 (``NUMBA_CPU_NAME``, ``NUMBA_CPU_FEATURES``: same code for both revisions), first natively,
 so that the counted processes load it from the cache.
@@ -101,7 +102,7 @@ def serve(dt: float) -> None:
 
     ``where -``: the package's folder; ``warm NAME``: build the registered controller ``NAME``
     and run it once (compilation or cache load), its time [s] and a digest of ``x2``; ``time
-    NAME``: the time [s] of one more run; ``count NAME``: one run inside ``qsort`` (see the
+    NAME``: the time [s] of one more run; ``count NAME``: one run inside ``lfind`` (see the
     module docstring; ``-``: none)."""
     import semiactive as sa
 
@@ -110,7 +111,7 @@ def serve(dt: float) -> None:
     ctrls = {}
     cmp_type = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
     libc = ctypes.CDLL(ctypes.util.find_library("c"))
-    pair = (ctypes.c_char * 2)()
+    key, one, size = ctypes.c_char(), (ctypes.c_char * 1)(), ctypes.c_size_t(1)
 
     def run(name: str):
         return sa.simulate(road, ctrls[name], duration=duration, dt=dt)
@@ -136,11 +137,11 @@ def serve(dt: float) -> None:
             done = []
 
             def once(_a, _b, name=name, done=done) -> int:
-                if not done:  # qsort of two elements compares once; never run twice
+                if not done:  # lfind over one element compares once; never run twice
                     done.append(name == "-" or run(name))
                 return 0
 
-            libc.qsort(pair, 2, 1, cmp_type(once))
+            libc.lfind(ctypes.byref(key), one, ctypes.byref(size), 1, cmp_type(once))
             out = "ok"
         else:
             raise SystemExit(f"bench_engine worker: unknown command {line!r}")
@@ -217,13 +218,13 @@ def count_instructions(env: dict, dt: float, names: list[str], repeat: int, out:
     out.mkdir(parents=True, exist_ok=True)
     prefix = out / "callgrind.out"
     cmd = ["valgrind", "--tool=callgrind", "-q", f"--callgrind-out-file={prefix}",
-           "--collect-atstart=no", "--toggle-collect=qsort", "--dump-after=qsort",
+           "--collect-atstart=no", "--toggle-collect=lfind", "--dump-after=lfind",
            *worker_command(dt)]  # fmt: skip
     subprocess.run(cmd, env=env, input=script, text=True, check=True, stdout=subprocess.DEVNULL)
     parts = sorted(out.glob("callgrind.out.*"), key=lambda p: int(p.suffix[1:]))
     if len(parts) != len(order):
         raise SystemExit(f"bench_engine: callgrind wrote {len(parts)} profiles for "
-                         f"{len(order)} counted calls (another qsort was called)")  # fmt: skip
+                         f"{len(order)} counted calls (another lfind was called)")  # fmt: skip
     counts = []
     for part in parts:
         found = re.search(r"^(?:summary|totals):\s*(\d+)", part.read_text(), re.MULTILINE)
