@@ -22,10 +22,11 @@ the flat layout and the subpackages have at the top level (``semiactive.simulate
 machine, unlike wall time. Method: the worker first builds each controller and runs it once
 (compilation or cache load, not counted), then runs each counted call as the comparison
 callback of libc's ``lfind`` over one element, called through ``ctypes``; callgrind collects
-only inside ``lfind`` (``--collect-atstart=no --toggle-collect=lfind``: nothing else calls it,
-which is checked) and writes one profile per call (``--dump-after=lfind``). An empty callback
-is counted too (the ``ctypes`` and ``lfind`` overhead, a few thousand instructions) and
-subtracted. Under valgrind, LLVM sees another CPU
+only inside CPython's ``_CallPythonObject`` (which runs a ``ctypes`` callback:
+``--collect-atstart=no --toggle-collect=_CallPythonObject``; no other callback runs after the
+warm-up, which is checked) and writes one profile per call (``--dump-after=...``). An empty
+callback is counted too (the call's overhead, a few thousand instructions) and subtracted.
+``--pairs 0`` skips the wall times. Under valgrind, LLVM sees another CPU
 than the real one, so for these runs numba compiles for the CPU valgrind reports
 (``NUMBA_CPU_NAME``, ``NUMBA_CPU_FEATURES``: same code for both revisions), first natively,
 so that the counted processes load it from the cache.
@@ -218,13 +219,14 @@ def count_instructions(env: dict, dt: float, names: list[str], repeat: int, out:
     out.mkdir(parents=True, exist_ok=True)
     prefix = out / "callgrind.out"
     cmd = ["valgrind", "--tool=callgrind", "-q", f"--callgrind-out-file={prefix}",
-           "--collect-atstart=no", "--toggle-collect=lfind", "--dump-after=lfind",
+           "--collect-atstart=no", "--toggle-collect=_CallPythonObject",
+           "--dump-after=_CallPythonObject",
            *worker_command(dt)]  # fmt: skip
     subprocess.run(cmd, env=env, input=script, text=True, check=True, stdout=subprocess.DEVNULL)
     parts = sorted(out.glob("callgrind.out.*"), key=lambda p: int(p.suffix[1:]))
     if len(parts) != len(order):
         raise SystemExit(f"bench_engine: callgrind wrote {len(parts)} profiles for "
-                         f"{len(order)} counted calls (another lfind was called)")  # fmt: skip
+                         f"{len(order)} counted calls (another ctypes callback ran)")  # fmt: skip
     counts = []
     for part in parts:
         found = re.search(r"^(?:summary|totals):\s*(\d+)", part.read_text(), re.MULTILINE)
@@ -271,7 +273,7 @@ def main() -> None:
                      **trees}  # fmt: skip
         envs = {rev: worker_env(src, cache) for rev, (src, cache) in trees.items()}
         walls = {}
-        if args.before:
+        if args.before and args.pairs > 0:
             old, new = Worker(envs[args.before], args.dt), Worker(envs[NOW], args.dt)
             print(f"before ({args.before}): {old.ask('where')}\nnow: {new.ask('where')}")
             for name in names:
