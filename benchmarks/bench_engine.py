@@ -23,8 +23,9 @@ machine, unlike wall time. Method: the worker first builds each controller and r
 (compilation or cache load, not counted), then runs each counted call as the comparison
 callback of libc's ``lfind`` over one element, called through ``ctypes``; callgrind collects
 only inside CPython's ``_CallPythonObject`` (which runs a ``ctypes`` callback:
-``--collect-atstart=no --toggle-collect=_CallPythonObject``; no other callback runs after the
-warm-up, which is checked) and writes one profile per call (``--dump-after=...``). An empty
+``--collect-atstart=no --toggle-collect=_CallPythonObject``) and writes one profile per callback
+(``--dump-after=...``); the worker names the profile of each counted call (numba runs ctypes
+callbacks of its own while it loads its cache: their profiles are left out). An empty
 callback is counted too (the call's overhead, a few thousand instructions) and subtracted.
 ``--pairs 0`` skips the wall times. Under valgrind, LLVM sees another CPU
 than the real one, so for these runs numba compiles for the CPU valgrind reports
@@ -57,6 +58,7 @@ from scipy.integrate import solve_ivp
 
 ROOT = Path(__file__).resolve().parents[1]
 NOW = "now"
+CALLGRIND_DIR = "BENCH_ENGINE_CALLGRIND_DIR"  # where the worker finds callgrind's profiles
 #: Prints LLVM's name and features of the host CPU (run under valgrind: the CPU it emulates).
 CPU_PROBE = "import llvmlite.binding as ll; print(ll.get_host_cpu_name()); " \
             "print(ll.get_host_cpu_features().flatten())"  # fmt: skip
@@ -117,6 +119,13 @@ def serve(dt: float) -> None:
     def run(name: str):
         return sa.simulate(road, ctrls[name], duration=duration, dt=dt)
 
+    def _parts() -> int:
+        """The number of the last profile callgrind wrote (0: none yet)."""
+        if CALLGRIND_DIR not in os.environ:
+            return 0
+        found = Path(os.environ[CALLGRIND_DIR]).glob("callgrind.out.*")
+        return max((int(p.suffix[1:]) for p in found), default=0)
+
     for line in sys.stdin:
         cmd, name = line.split()
         if cmd == "where":
@@ -142,8 +151,12 @@ def serve(dt: float) -> None:
                     done.append(name == "-" or run(name))
                 return 0
 
+            before = _parts()
             libc.lfind(ctypes.byref(key), one, ctypes.byref(size), 1, cmp_type(once))
-            out = "ok"
+            after = _parts()
+            if CALLGRIND_DIR in os.environ and after != before + 1:  # another callback inside
+                raise SystemExit(f"bench_engine worker: {after - before} profiles of one call")
+            out = after
         else:
             raise SystemExit(f"bench_engine worker: unknown command {line!r}")
         print(json.dumps(out), flush=True)
@@ -222,13 +235,12 @@ def count_instructions(env: dict, dt: float, names: list[str], repeat: int, out:
            "--collect-atstart=no", "--toggle-collect=_CallPythonObject",
            "--dump-after=_CallPythonObject",
            *worker_command(dt)]  # fmt: skip
-    subprocess.run(cmd, env=env, input=script, text=True, check=True, stdout=subprocess.DEVNULL)
-    parts = sorted(out.glob("callgrind.out.*"), key=lambda p: int(p.suffix[1:]))
-    if len(parts) != len(order):
-        raise SystemExit(f"bench_engine: callgrind wrote {len(parts)} profiles for "
-                         f"{len(order)} counted calls (another ctypes callback ran)")  # fmt: skip
+    proc = subprocess.run(cmd, env={**env, CALLGRIND_DIR: str(out)}, input=script, text=True,
+                          check=True, stdout=subprocess.PIPE)  # fmt: skip
+    numbers = [json.loads(line) for line in proc.stdout.splitlines()[len(names) :]]
     counts = []
-    for part in parts:
+    for number in numbers:
+        part = prefix.with_name(f"{prefix.name}.{number}")
         found = re.search(r"^(?:summary|totals):\s*(\d+)", part.read_text(), re.MULTILINE)
         counts.append(int(found.group(1)))
     base, result = counts[0], {}
