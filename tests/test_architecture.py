@@ -110,3 +110,15 @@ def test_no_function_is_longer_than_120_lines_but_compiled_kernels():
                 if n > 120 and name not in COMPILED:
                     long.append(f"{name} ({n} lines)")
     assert long == []
+
+
+def test_the_version_is_one_number_everywhere():
+    """pyproject's version is the citation's and the changelog's newest entry's (a sweep is
+    resumed only by the version that started it, so the number must move with the code)."""
+    import re
+    import tomllib
+
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    cff = re.search(r"^version: (\S+)$", (ROOT / "CITATION.cff").read_text(), re.M)
+    newest = re.search(r"^## (\S+) \(", (ROOT / "CHANGELOG.md").read_text(), re.M)
+    assert cff and newest and cff.group(1) == newest.group(1) == version

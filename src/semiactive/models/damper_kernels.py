@@ -209,7 +209,12 @@ def _lugre_kernel_update(p, s, o, x, xd, v, h):
         s[o + 1] = xd
         s[o + 2] = h
         s[o + 3] = np.exp(-p.a0 * abs(xd) * h)
-    s[o] = z_relax(s[o], xd, p.a0, s[o + 3])
+    # z_relax written out, so that numba inlines it into every engine (z_relax itself is compiled
+    # apart: nested inlining makes numba warn); a function that LLVM inlines later gave the
+    # engine's last bits depending on whether it was compiled in the same process or loaded
+    # from the cache. tests/test_formulas.py holds this copy equal to z_relax_to.
+    if xd != 0.0:
+        s[o] = math.copysign(1.0 / p.a0, xd) + (s[o] - math.copysign(1.0 / p.a0, xd)) * s[o + 3]
 
 
 LUGRE_KERNEL = register_damper_kernel(

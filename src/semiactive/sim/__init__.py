@@ -1,8 +1,11 @@
 """Simulation: the compiled engine, the batch engine, failure classification and time grids.
 
-Holds :mod:`.engine` (one run of any vehicle, damper and controller), :mod:`.batch` (many
-quarter-car runs in one compiled call), :mod:`.failures` (what a failed step means) and
-:mod:`.timegrid` (whole numbers of steps).
+Holds :mod:`.engine` (``simulate``: one run of any vehicle, damper and controller), built from
+:mod:`.loop` (the compiled fixed-step loop and its named arguments), :mod:`.dispatch` (compiling
+and caching one loop per combination of parts), :mod:`.stability` (the step's stability check)
+and :mod:`.results` (``SimulationResult`` and its writers); :mod:`.batch` (many quarter-car runs
+in one compiled call), :mod:`.failures` (what a failed step means) and :mod:`.timegrid` (whole
+numbers of steps).
 
 May import: :mod:`semiactive.control` and every layer below it.
 """
