@@ -175,5 +175,6 @@ def test_the_sweep_report(browser, tmp_path):
 
 
 def test_the_paper_report(browser, tmp_path):
-    _semiactive("paper", "--out", "paper", cwd=tmp_path)
+    # two controllers give every figure of the report (the tutorials' test runs all of them)
+    _semiactive("paper", "--controllers", "passive,adaptive", "--out", "paper", cwd=tmp_path)
     check_page(browser, (tmp_path / "paper" / "report.html").as_uri(), tmp_path / "paper.png")
