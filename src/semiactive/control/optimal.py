@@ -363,14 +363,14 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
     (from ``t0`` [s], intervals of ``interval`` [s]) and IPOPT's status, a Ctrl-C a
     ``KeyboardInterrupt``."""
     N = d_half.shape[0]
-    V = ca.MX.sym("V", 1, N)
-    _, J = F.mapaccum(N)(ca.DM(x0), V, ca.DM(d_half.T))
-    solver = ca.nlpsol("bound", "ipopt", {"x": V.T, "f": ca.sum2(J)},
-                       {"print_time": False, "ipopt": ipopt_options})  # fmt: skip
     said = io.StringIO()  # CasADi's messages (through Python's streams)
-    with _interrupt_watch() as interrupted, contextlib.redirect_stdout(said), \
-            contextlib.redirect_stderr(said):  # fmt: skip
-        sol = solver(x0=v_guess, lbx=0.0, ubx=v_max)
+    with _interrupt_watch() as interrupted:  # from the problem's construction on
+        V = ca.MX.sym("V", 1, N)
+        _, J = F.mapaccum(N)(ca.DM(x0), V, ca.DM(d_half.T))
+        solver = ca.nlpsol("bound", "ipopt", {"x": V.T, "f": ca.sum2(J)},
+                           {"print_time": False, "ipopt": ipopt_options})  # fmt: skip
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            sol = solver(x0=v_guess, lbx=0.0, ubx=v_max)
     if interrupted:  # (CasADi's "KeyboardInterruptException" warning is not repeated)
         raise KeyboardInterrupt
     sys.stderr.write(said.getvalue())
@@ -445,51 +445,56 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         raise InputError(f"substeps must be a whole number >= 1, got {substeps}")
     substeps = int(substeps)
     h = interval / substeps
-    F, nx = _interval_function(ca, car, damper, h, substeps, wk, rho)
-    n_total = math.ceil(duration / interval - 1e-9)
-    n_win = max(1, round(window / interval))
-    n_prev = round(preview / interval)
-    # the road at every half step of the whole horizon (plus the last preview)
-    n_all = n_total + n_prev
-    t_half = np.arange(2 * substeps * n_all + 1) * (0.5 * h)
-    d_all = np.asarray(road.profile(t_half), dtype=float)
-    if not np.all(np.isfinite(d_all)):
-        raise InputError("the road has non-finite values")
-    opts = {"tol": tol, "print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS,
-            "hessian_approximation": "limited-memory", **ACCEPTABLE}  # fmt: skip
-    x0 = np.zeros(nx)
-    v_all = np.empty(n_total)
-    statuses: list[str] = []
-    iters = 0
-    n_windows = 0
-    start = time.perf_counter()
-    k = 0
-    while k < n_total:
-        n_keep = min(n_win, n_total - k)
-        n_here = min(n_keep + n_prev, n_all - k)
-        idx = (np.arange(n_here)[:, None] * 2 * substeps + np.arange(2 * substeps + 1)) + (
-            2 * substeps * k
-        )
-        d_half = d_all[idx]
-        v_guess = np.full(n_here, 0.5 * damper.v_max)
-        v, it, status = _solve_window(ca, F, x0, d_half, damper.v_max, v_guess, opts,
-                                      k * interval, interval)  # fmt: skip
-        statuses.append(status)
-        v_all[k : k + n_keep] = v[:n_keep]
-        # the state at the end of the kept part, from the kept voltages (not the preview's)
-        sim = F.mapaccum(n_keep)
-        xk, _ = sim(ca.DM(x0), ca.DM(v[:n_keep]).T, ca.DM(d_half[:n_keep].T))
-        x0 = np.asarray(xk)[:, -1].copy()
-        iters += it
-        n_windows += 1
-        k += n_keep
-        if progress is not None:
-            progress(min(k * interval, duration), duration)
-    # the cost of the whole history in the optimiser's model
-    idx = np.arange(n_total)[:, None] * 2 * substeps + np.arange(2 * substeps + 1)
-    sim = F.mapaccum(n_total)
-    _, J = sim(ca.DM(np.zeros(nx)), ca.DM(v_all).T, ca.DM(d_all[idx].T))
-    cost = math.sqrt(float(np.sum(np.asarray(J))) / (n_total * interval))
+    # a Ctrl-C while CasADi runs C++ code (building the problem, simulating between windows)
+    # is noted and re-raised: CasADi would otherwise swallow it and the run go on
+    with _interrupt_watch() as interrupted:
+        F, nx = _interval_function(ca, car, damper, h, substeps, wk, rho)
+        n_total = math.ceil(duration / interval - 1e-9)
+        n_win = max(1, round(window / interval))
+        n_prev = round(preview / interval)
+        # the road at every half step of the whole horizon (plus the last preview)
+        n_all = n_total + n_prev
+        t_half = np.arange(2 * substeps * n_all + 1) * (0.5 * h)
+        d_all = np.asarray(road.profile(t_half), dtype=float)
+        if not np.all(np.isfinite(d_all)):
+            raise InputError("the road has non-finite values")
+        opts = {"tol": tol, "print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS,
+                "hessian_approximation": "limited-memory", **ACCEPTABLE}  # fmt: skip
+        x0 = np.zeros(nx)
+        v_all = np.empty(n_total)
+        statuses: list[str] = []
+        iters = 0
+        n_windows = 0
+        start = time.perf_counter()
+        k = 0
+        while k < n_total:
+            n_keep = min(n_win, n_total - k)
+            n_here = min(n_keep + n_prev, n_all - k)
+            idx = (np.arange(n_here)[:, None] * 2 * substeps + np.arange(2 * substeps + 1)) + (
+                2 * substeps * k
+            )
+            d_half = d_all[idx]
+            v_guess = np.full(n_here, 0.5 * damper.v_max)
+            v, it, status = _solve_window(ca, F, x0, d_half, damper.v_max, v_guess, opts,
+                                          k * interval, interval)  # fmt: skip
+            statuses.append(status)
+            v_all[k : k + n_keep] = v[:n_keep]
+            # the state at the end of the kept part, from the kept voltages (not the preview's)
+            sim = F.mapaccum(n_keep)
+            xk, _ = sim(ca.DM(x0), ca.DM(v[:n_keep]).T, ca.DM(d_half[:n_keep].T))
+            x0 = np.asarray(xk)[:, -1].copy()
+            iters += it
+            n_windows += 1
+            k += n_keep
+            if progress is not None:
+                progress(min(k * interval, duration), duration)
+        # the cost of the whole history in the optimiser's model
+        idx = np.arange(n_total)[:, None] * 2 * substeps + np.arange(2 * substeps + 1)
+        sim = F.mapaccum(n_total)
+        _, J = sim(ca.DM(np.zeros(nx)), ca.DM(v_all).T, ca.DM(d_all[idx].T))
+        cost = math.sqrt(float(np.sum(np.asarray(J))) / (n_total * interval))
+    if interrupted:
+        raise KeyboardInterrupt
     return BoundResult(v_all, interval, cost, wk, rho, time.perf_counter() - start, iters,
                        n_windows, tuple(statuses))  # fmt: skip
 
