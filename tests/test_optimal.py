@@ -3,10 +3,7 @@ the replay controller on a hand-checked sequence, and its bad input."""
 
 import json
 import math
-import os
 import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -16,6 +13,8 @@ from semiactive import InputError, simulate
 from semiactive.control.optimal import VoltageSchedule, bound_cost, optimal_preview, wk_state_space
 from semiactive.control.registry import CONTROLLERS, make_controller
 from semiactive.models.roads import make_road
+
+from ctrl_c import Command
 
 # the module fixture runs once: the tests that use it on one xdist worker
 ONE_WORKER = pytest.mark.xdist_group("optimal")
@@ -236,19 +235,22 @@ def test_ctrl_c_inside_ipopt_is_exit_130_one_line(tmp_path):
     out = tmp_path / "out"
     with ResultFolder(out, "simulate") as folder:
         folder.write_text("timeseries.csv", "t[s],d[m]\n0,0\n")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "semiactive.cli.main", "simulate", "--controller", "optimal-preview",
-         "--road", "paper", "--duration", "4", "--no-plot", "--out", str(out)],
-        stderr=subprocess.PIPE, text=True, start_new_session=True,
-    )  # fmt: skip
-    first = proc.stderr.readline()  # said before the solve starts
-    assert first.startswith("computing the bound"), first
-    time.sleep(4.0)  # inside IPOPT: the first window of this road takes far longer
-    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
-    err = first + proc.stderr.read()
-    assert proc.wait(timeout=60) == 130, err
+    # as a terminal's Ctrl-C (tests/ctrl_c.py: SIGINT at Python's handler even where the test
+    # runner's worker process passes it on ignored, and to the whole process group)
+    cmd = Command(["simulate", "--controller", "optimal-preview", "--road", "paper",
+                   "--duration", "4", "--no-plot", "--out", out])  # fmt: skip
+    try:
+        started = cmd.wait_until(lambda: any(ln.startswith("computing the bound")
+                                             for ln in cmd.lines))  # fmt: skip
+        assert started, cmd.lines  # said before the solve starts
+        time.sleep(4.0)  # inside IPOPT: the first window of this road takes far longer
+        code, lines = cmd.ctrl_c()
+    finally:
+        cmd.kill()
+    err = "\n".join(lines)
+    assert code == 130, err
     assert "Traceback" not in err and "CasADi" not in err
-    assert [ln for ln in err.splitlines() if ln.startswith("semiactive:")] == [
+    assert [ln for ln in lines if ln.startswith("semiactive:")] == [
         "semiactive: interrupted (no result folder was replaced)"
     ]
     assert verify_result_folder(out) == []
