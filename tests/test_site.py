@@ -42,9 +42,7 @@ def _unavailable(reason: str) -> None:
 
 
 def _semiactive(*args: str, cwd: Path) -> None:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), *filter(None, [env.get("PYTHONPATH")])])
-    proc = subprocess.run([sys.executable, "-c", CLI, *args], cwd=cwd, env=env,
+    proc = subprocess.run([sys.executable, "-c", CLI, *args], cwd=cwd,
                           capture_output=True, text=True, timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
 

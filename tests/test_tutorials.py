@@ -65,24 +65,20 @@ def test_every_command_in_a_tutorial_is_a_command_of_the_cli():
 
 
 def _env(tmp_path: Path) -> dict[str, str]:
-    """The environment of a tutorial: ``semiactive`` runs this checkout's package."""
-    bindir = tmp_path / ".bin"
-    bindir.mkdir()
-    exe = bindir / "semiactive"
-    # main()'s return value is the exit status (``python -m semiactive.cli`` discards it)
-    run = "import sys; from semiactive.cli.main import main; sys.exit(main())"
-    exe.write_text(f'#!/bin/sh\nexec {shlex.quote(sys.executable)} -c {shlex.quote(run)} "$@"\n')
-    exe.chmod(0o755)
+    """The environment of a tutorial: ``semiactive`` is the installed console script beside this
+    Python (the package the rest of the suite imports, with its compiled cache), and the
+    tutorial's own files are importable."""
     env = dict(os.environ)
-    env["PATH"] = os.pathsep.join([str(bindir), str(Path(sys.executable).parent), env["PATH"]])
-    paths = [str(ROOT / "src"), str(tmp_path)]
-    env["PYTHONPATH"] = os.pathsep.join(paths + [p for p in [env.get("PYTHONPATH")] if p])
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env["PATH"]])
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), *filter(None, [env.get("PYTHONPATH")])])
     env["MPLBACKEND"] = "Agg"
     return env
 
 
-def run_page(name: str, tmp_path: Path) -> None:
+def run_page(name: str, tmp_path: Path) -> int:
+    """Run the page's marked blocks in order in ``tmp_path``; the number of blocks run."""
     env = _env(tmp_path)
+    ran = 0
     for i, (action, lang, code) in enumerate(blocks((TUTORIALS / f"{name}.md").read_text())):
         if action.startswith("file "):
             (tmp_path / action.removeprefix("file ")).write_text(code)
@@ -95,6 +91,8 @@ def run_page(name: str, tmp_path: Path) -> None:
             f"{name}.md, block {i + 1} ({lang}) exited {proc.returncode}:\n{code}\n"
             f"--- stdout\n{proc.stdout[-3000:]}\n--- stderr\n{proc.stderr[-3000:]}"
         )
+        ran += 1
+    return ran
 
 
 @pytest.mark.slow
@@ -106,4 +104,4 @@ def test_tutorial_runs_as_written(name, tmp_path):
     if name == "sweep":
         pytest.importorskip("distributed")
         pytest.importorskip("pyarrow")
-    run_page(name, tmp_path)
+    assert run_page(name, tmp_path) > 0, f"{name}.md has no block to run"
