@@ -201,14 +201,20 @@ class SHADD(_TwoState):
         (:func:`semiactive.studies.frequency.build_controller` does that)."""
         alpha = setup.options.get("alpha")
         if alpha is None:
-            from semiactive.models.dampers import default_damper
-
-            if not (setup.vehicle == QuarterCar() and setup.damper == default_damper()):
+            if not cls.default_crossing_applies(setup):
                 raise InputError("sh-add: on this car or damper the crossing frequency f_x must "
                                  "be measured (semiactive.studies.frequency.shadd_crossing) and "
                                  "passed as the option alpha = 2 pi f_x [rad/s]")  # fmt: skip
             alpha = 2.0 * math.pi * SHADD_CROSSING_HZ
         return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)), alpha=alpha)
+
+    @staticmethod
+    def default_crossing_applies(setup) -> bool:
+        """Whether :data:`SHADD_CROSSING_HZ` (measured on the package's quarter car and
+        identified damper) is the crossing of ``setup``'s car and damper."""
+        from semiactive.models.dampers import default_damper
+
+        return setup.vehicle == QuarterCar() and setup.damper == default_damper()
 
     def params(self) -> np.ndarray:
         return TWO_STATE_PARAMS.pack(v_on=self.v_on, alpha=self.alpha)

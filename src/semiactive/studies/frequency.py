@@ -193,14 +193,11 @@ def build_controller(setup):
     ``setup.dt``) unless ``alpha`` is among the options."""
     from dataclasses import replace
 
-    from semiactive.control.laws import SHADD_CROSSING_HZ
+    from semiactive.control.laws import SHADD
     from semiactive.control.registry import CONTROLLERS
-    from semiactive.models.dampers import default_damper
-    from semiactive.models.vehicles import QuarterCar
 
-    if setup.name == "sh-add" and "alpha" not in setup.options:
-        known = setup.vehicle == QuarterCar() and setup.damper == default_damper()
-        f_x = SHADD_CROSSING_HZ if known else shadd_crossing(setup.vehicle, setup.damper,
-                                                             dt=setup.dt)  # fmt: skip
+    if (setup.name == "sh-add" and "alpha" not in setup.options
+            and not SHADD.default_crossing_applies(setup)):  # fmt: skip
+        f_x = shadd_crossing(setup.vehicle, setup.damper, dt=setup.dt)
         setup = replace(setup, options={**setup.options, "alpha": 2.0 * np.pi * f_x})
     return CONTROLLERS.build(setup)
