@@ -140,6 +140,7 @@ def test_parameters_identifiable_only_up_to_scale():
     np.testing.assert_allclose(b.f, alpha * a.f, rtol=1e-9, atol=1e-9)  # only a load cell sees it
 
 
+@pytest.mark.xdist_group("adaptive-engine")  # its engine compiled once, not per worker
 @pytest.mark.parametrize(
     "name", ["adaptive", "adaptive-body", "adaptive-composite", "adaptive-smooth"]
 )

@@ -29,6 +29,7 @@ def smooth_random_road(seed=0, n=40, fmax=15.0):
     return Fn(lambda t: np.sum(a[:, None] * np.sin(2 * np.pi * f[:, None] * t[None, :]), axis=0))
 
 
+@pytest.mark.xdist_group("linear-quarter-car")  # its engine compiled once, not per worker
 def test_linear_damper_matches_python_control():
     """With f = c_d x', the engine must match python-control's linear simulation of the plant."""
     car, c_d = QuarterCar(), 1500.0
@@ -57,6 +58,7 @@ def _transmissibility(car, c_d, freq):
     return abs((-a12 * car.k1) / det)  # X2 = (a11*0 - a12*k1 D)/det
 
 
+@pytest.mark.xdist_group("linear-quarter-car")  # its engine compiled once, not per worker
 @pytest.mark.parametrize("freq", [0.7, 1.2, 8.0])
 def test_body_transmissibility_analytic(freq):
     car, c_d = QuarterCar(), 1200.0

@@ -40,6 +40,7 @@ def run(capsys, *args):
     return code, out, err
 
 
+@pytest.mark.xdist_group("users-skyhook")  # its engine compiled once, not per worker
 def test_readme_example_runs_from_the_library_and_implements_its_law(user_module):
     from my_skyhook import Skyhook
 
@@ -53,6 +54,7 @@ def test_readme_example_runs_from_the_library_and_implements_its_law(user_module
     assert res.controller.to_config() == {"controller": "my-skyhook", "v_on": 5.0}
 
 
+@pytest.mark.xdist_group("users-skyhook")  # its engine compiled once, not per worker
 def test_readme_example_runs_from_the_command_line(user_module, tmp_path, capsys):
     out = tmp_path / "o"
     code, stdout, err = run(capsys, "simulate", "--controller", "my_skyhook:Skyhook", "--road",
@@ -69,6 +71,7 @@ def test_readme_example_runs_from_the_command_line(user_module, tmp_path, capsys
         "quarter car"  # fmt: skip
 
 
+@pytest.mark.xdist_group("users-skyhook")  # its engine compiled once, not per worker
 def test_a_registered_short_name_works_everywhere(user_module, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(CONTROLLERS, "_entries", dict(CONTROLLERS._entries))  # undone after
     CONTROLLERS.register("my-skyhook", "my_skyhook:Skyhook", "on-off skyhook")
@@ -237,6 +240,7 @@ def test_a_builder_function_returning_a_bare_object_is_refused(tmp_path, capsys,
     assert code == 2 and "lacks check_vehicle" in err and err.count("\n") == 1
 
 
+@pytest.mark.xdist_group("users-skyhook")  # its engine compiled once, not per worker
 def test_the_console_script_finds_a_controller_in_the_current_folder(tmp_path):
     """As the tutorial says: run from the folder that holds my_skyhook.py (no PYTHONPATH)."""
     import shutil

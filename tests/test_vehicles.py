@@ -99,6 +99,7 @@ def _closed_loop(vehicle, c_d):
     return control.ss(A, plant.B[:, :r], np.eye(2 * n)[:n], np.zeros((n, r)))
 
 
+@pytest.mark.xdist_group("linear-half-and-full-car")  # its engine compiled once, not per worker
 @pytest.mark.parametrize("vehicle", [HalfCar(), FullCar(k_arb_front=8000.0)], ids=["half", "full"])
 def test_linear_vehicle_matches_python_control(vehicle):
     """With linear dampers each vehicle is linear: the engine must match python-control's
@@ -180,6 +181,7 @@ def test_half_car_with_pitch_inertia_m_a_b_is_two_quarter_cars():
             assert rel < 1e-12, (axle, rel)
 
 
+@pytest.mark.xdist_group("linear-half-and-full-car")  # its engine compiled once, not per worker
 def test_rear_input_arrives_wheelbase_over_speed_after_the_front():
     from semiactive.models.roads import BumpRoad
 
@@ -244,6 +246,7 @@ def test_road_inputs_are_the_documented_tracks_and_delays():
     assert FullCar.wheel_inputs == (0, 1, 2, 3) and HalfCar.wheel_inputs == (0, 1)
 
 
+@pytest.mark.xdist_group("linear-half-and-full-car")  # its engine compiled once, not per worker
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_a_one_sided_bump_reaches_its_two_wheels_and_rolls_the_car_its_way(side):
     """A bump under one track only (a flat road under the other): the two wheels of that side
