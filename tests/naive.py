@@ -52,9 +52,11 @@ def split_scheme(matrices, forces, updates, states, road, volts, dt, n):
 
     Strang splitting: every damper state half a step (``updates[j](s, x, xd, v, h) -> s``),
     RK4 of ``M q'' = -C q' - K q - H f - L d`` with the states frozen (``forces[j](s, x, xd, v)``),
-    the second half step. ``road(t) -> d`` (vector), ``volts`` the held voltages. Returns the
-    coordinates ``q`` at every step, shape ``(n + 1, n_dof)``.
+    the second half step. ``road(t) -> d`` (vector), ``volts`` the held voltages or a function
+    ``volts(k)`` of the step giving those of step ``k`` (a schedule). Returns the coordinates
+    ``q`` at every step, shape ``(n + 1, n_dof)``.
     """
+    schedule = volts if callable(volts) else (lambda k: volts)
     M, C, K, H, L = matrices
     nq = M.shape[0]
     q, u = np.zeros(nq), np.zeros(nq)
@@ -68,6 +70,7 @@ def split_scheme(matrices, forces, updates, states, road, volts, dt, n):
 
     for k in range(n):
         t = k * dt
+        volts = schedule(k)  # (what accel reads too)
         x, xd = H.T @ q, H.T @ u
         s = [updates[j](s[j], x[j], xd[j], volts[j], dt / 2) for j in range(len(s))]
         k1q, k1u = u, accel(q, u, t)

@@ -25,6 +25,7 @@ MODULES = [
     "models.roads.table",
     "control.robust",
     "models.vehicles",
+    "sim.timegrid",
 ]
 """The modules whose docstrings hold examples (each is required to keep at least one)."""
 

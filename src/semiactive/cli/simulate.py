@@ -180,6 +180,12 @@ def write_result(out_dir: str, res: Any, config: dict[str, Any], fmt: str,
 @click.option("--record-dt", type=float, default=None,
               help="Recording interval [s], a multiple of --dt [default: every step, thinned "
               "to 1e6 samples].")  # fmt: skip
+@click.option("--control-dt", type=float, default=None,
+              help="The controller's period [s], a whole multiple of --dt; it decides at "
+              "t = 0, control-dt, ... and its command is held [default: --dt].")  # fmt: skip
+@click.option("--delay", type=float, default=0.0, show_default=True,
+              help="From a decision to its command at the damper [s], a whole multiple of "
+              "--dt (0 V until the first arrives).")  # fmt: skip
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of random roads.")
 @click.option(
     "--param",
@@ -197,14 +203,15 @@ def write_result(out_dir: str, res: Any, config: dict[str, Any], fmt: str,
 @click.option("--plot/--no-plot", default=True, show_default=True, help="Write signals.png.")
 @click.option("--out", "out_dir", default="semiactive-out", show_default=True, type=click.Path(),
               help="Result folder (replaced whole).")  # fmt: skip
-def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt, record_dt, seed,
-             params, damper_file, fmt, plot, out_dir) -> None:  # fmt: skip
+def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt, record_dt,
+             control_dt, delay, seed, params, damper_file, fmt, plot,
+             out_dir) -> None:  # fmt: skip
     """Simulate one controller on one road; write the time series, J1-J6, the configuration,
     a plot and a manifest into one folder."""
     from semiactive.io.files import check_output_dir
     from semiactive.models.dampers import damper_record
     from semiactive.models.roads import check_road_covers, make_road
-    from semiactive.sim.timegrid import time_grid
+    from semiactive.sim.timegrid import control_steps, time_grid
 
     dt = check_options(controller, voltage, vehicle_name, tracks, duration, dt, record_dt)
     voltage_given = voltage is not None
@@ -217,6 +224,7 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     duration, duration_from = run_duration(road, duration, dt)
     check_road_covers(road, duration)
     time_grid(duration, dt, record_dt)  # a bad grid is found before anything is compiled
+    n_ctrl, _ = control_steps(dt, control_dt, delay, duration)
     car, damper = parse_params(params, vehicle_name, damper_file)
     check_damper_for(damper, (controller,), f"--damper {damper_file}" if damper_file else "damper")
     if voltage > damper.v_max:
@@ -225,15 +233,18 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
                          f"{damper.v_max:g} V")  # fmt: skip
     CONTROLLERS.check_vehicle(controller, car)  # (before the bound says how long it takes)
     options = {"voltage": voltage, "road": road, "duration": duration}
-    ctrl = build(controller, car, damper, dt, options, duration_from)
+    ctrl = build(controller, car, damper, n_ctrl * dt, options, duration_from)
     from semiactive.sim.engine import simulate as run
 
+    loop = "" if n_ctrl == 1 and not delay else \
+        f", deciding every {n_ctrl * dt:g} s with a {delay:g} s delay"  # fmt: skip
     echo(f"simulating {ctrl.name} on the {car.name} car, road {road.name}, for {duration} s "
-         f"at dt = {dt} s ...")  # fmt: skip
+         f"at dt = {dt} s{loop} ...")  # fmt: skip
     bar = step_progress(ctrl.name)
     try:
         res = run(road, ctrl, duration=duration, dt=dt, vehicle=car, damper=damper,
-                  record_dt=record_dt, tracks=tracks, progress=bar)  # fmt: skip
+                  record_dt=record_dt, tracks=tracks, progress=bar, control_dt=control_dt,
+                  delay=delay)  # fmt: skip
     finally:
         bar.close()
     for note in res.notes:

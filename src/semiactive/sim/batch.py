@@ -244,8 +244,12 @@ def _close(seg, cur, ed, cnt, w):
 
 
 @njit_cached(**_KW)
-def _block(p, road, dt, n, bnd, wi, out, status):
+def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     """Up to :data:`LANES` runs (rows ``p``) of ``n`` steps on ``road`` (samples at half steps).
+
+    The controller decides at the steps divisible by ``n_ctrl``; its command reaches the damper
+    ``n_delay`` steps later and is held until the next one (0 V before the first), as in the
+    engine (:func:`semiactive.sim.loop.run_chunk`).
 
     ``bnd`` = the sorted window-boundary steps, ``wi[w] = (i0, i1)`` window ``w``'s first and
     last boundary; ``out[j, w] = J1..J6``; ``status[j]`` = run ``j``'s
@@ -260,6 +264,8 @@ def _block(p, road, dt, n, bnd, wi, out, status):
     w = np.zeros(_NW)
     h, hh = dt, 0.5 * dt
     _load(p, w, hh)
+    ring = np.zeros((n_delay // n_ctrl + 1, LANES))  # the commands on their way
+    n_ring = ring.shape[0]
     ib, cur = 0, -1
     ed, cnt = 0.0, 0.0  # the road's channels are the same in every lane
     for k in range(n + 1):
@@ -271,11 +277,17 @@ def _block(p, road, dt, n, bnd, wi, out, status):
             ed, cnt = 0.0, 0.0
             for i in range(6 * LANES):
                 w[_E + i] = 0.0
+        decide = k % n_ctrl == 0
+        arrive = k >= n_delay and (k - n_delay) % n_ctrl == 0
+        row_out, row_in = (k // n_ctrl) % n_ring, ((k - n_delay) // n_ctrl) % n_ring
         for j in range(LANES):  # the controller, the outputs of (1)-(2), the index channels
             x1, x2, u1, u2, z = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j]
-            v_sky = w[_VC + j] if u2 * (u2 - u1) > 0.0 else 0.0
-            v = v_sky if w[_SKY + j] != 0.0 else w[_VC + j]
-            w[_V + j] = v
+            if decide:
+                v_sky = w[_VC + j] if u2 * (u2 - u1) > 0.0 else 0.0
+                ring[row_out, j] = v_sky if w[_SKY + j] != 0.0 else w[_VC + j]
+            if arrive:
+                w[_V + j] = ring[row_in, j]
+            v = w[_V + j]
             kz, cv = w[_SA + j] + w[_S0 + j] * v, w[_S2 + j] + w[_SB + j] * v
             _, a2, f = _acc(kz, w[_S1 + j], w[_S1A0 + j], cv, w[_C + j], w[_K1 + j],
                             w[_K2 + j], w[_IM1 + j], w[_IM2 + j], x1, x2, u1, u2, z, d)  # fmt: skip
@@ -357,23 +369,23 @@ def _block(p, road, dt, n, bnd, wi, out, status):
 
 
 @njit_cached(parallel=True)
-def run_batch_kernel(params, road, dt, n, bnd, wi, out, status):
+def run_batch_kernel(params, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     """Every run of ``params`` (one :data:`RUN` row each) on one road, in blocks of
     :data:`LANES` spread over the cores: ``out[i, w] = J1..J6`` of run ``i`` in window ``w``,
     ``status[i]`` its :data:`~semiactive.sim.failures.STATUS` (see :func:`_block`)."""
     nblk = (params.shape[0] + LANES - 1) // LANES
     for b in prange(nblk):
         lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
-        _block(params[lo:hi], road, dt, n, bnd, wi, out[lo:hi], status[lo:hi])
+        _block(params[lo:hi], road, dt, n, n_ctrl, n_delay, bnd, wi, out[lo:hi], status[lo:hi])
 
 
 @njit_cached(nogil=True)
-def run_batch_serial(params, road, dt, n, bnd, wi, out, status):
+def run_batch_serial(params, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     """:func:`run_batch_kernel` on one core, without the GIL (for threads that run batches
     side by side, e.g. a Dask worker's)."""
     for b in range((params.shape[0] + LANES - 1) // LANES):
         lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
-        _block(params[lo:hi], road, dt, n, bnd, wi, out[lo:hi], status[lo:hi])
+        _block(params[lo:hi], road, dt, n, n_ctrl, n_delay, bnd, wi, out[lo:hi], status[lo:hi])
 
 
 def warm_up() -> None:
@@ -429,7 +441,8 @@ class BatchResult:
 
 def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
               windows: dict[str, tuple[int, int]], parallel: bool = True,
-              road_of_run: np.ndarray | None = None) -> BatchResult:  # fmt: skip
+              road_of_run: np.ndarray | None = None, n_ctrl: int = 1,
+              n_delay: int = 0) -> BatchResult:  # fmt: skip
     """Run every row of ``params`` (:data:`RUN`) from rest on one road, or each on one of
     several roads.
 
@@ -449,6 +462,9 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
     road_of_run : ndarray of int, optional
         With several roads: the row of ``road_samples`` each run drives (the runs of one road
         go through the kernel together).
+    n_ctrl, n_delay : int
+        The control period and the command's delay in steps (:func:`semiactive.sim.timegrid.
+        control_steps`; default: every step, at once).
 
     Returns
     -------
@@ -470,14 +486,19 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
     if not spans or any(not 0 <= a < b <= n for a, b in spans):
         raise ValueError(f"windows must be step ranges 0 <= k0 < k1 <= {n}, got {windows}")
     bnd, wi = window_boundaries(spans)
+    if isinstance(n_ctrl, bool) or not isinstance(n_ctrl, int | np.integer) or n_ctrl < 1 \
+            or isinstance(n_delay, bool) or not isinstance(n_delay, int | np.integer) \
+            or n_delay < 0:  # fmt: skip
+        raise ValueError(f"n_ctrl must be an int >= 1 and n_delay an int >= 0, got {n_ctrl!r} "
+                         f"and {n_delay!r}")  # fmt: skip
     out = np.zeros((params.shape[0], len(spans), len(INDEX_NAMES)))
     status = np.zeros((params.shape[0], STATUS.size))
     kernel = run_batch_kernel if parallel else run_batch_serial
     for r in np.unique(road_of_run):
         sel = np.flatnonzero(road_of_run == r)
         o, st = np.zeros((sel.size, *out.shape[1:])), np.zeros((sel.size, STATUS.size))
-        kernel(np.ascontiguousarray(params[sel]), np.ascontiguousarray(roads[r]), dt, n, bnd,
-               wi, o, st)  # fmt: skip
+        kernel(np.ascontiguousarray(params[sel]), np.ascontiguousarray(roads[r]), dt, n,
+               int(n_ctrl), int(n_delay), bnd, wi, o, st)  # fmt: skip
         out[sel], status[sel] = o, st
     outcome = status[:, ST_OUTCOME].astype(int)
     failed = outcome != Outcome.SUCCESS

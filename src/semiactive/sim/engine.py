@@ -66,7 +66,7 @@ from semiactive.sim.failures import ST_OUTCOME, STATUS, describe_failure
 from semiactive.sim.loop import ACC, CHECK_EVERY, TRAPEZOID, ChunkArgs, Dims
 from semiactive.sim.results import SimulationResult, segments, window_indices
 from semiactive.sim.stability import check_step, largest_stable_step, step_is_stable
-from semiactive.sim.timegrid import MAX_RECORD_SAMPLES, MAX_STEPS, time_grid
+from semiactive.sim.timegrid import MAX_RECORD_SAMPLES, MAX_STEPS, control_steps, time_grid
 
 __all__ = [
     "CHECK_EVERY",
@@ -160,6 +160,8 @@ def simulate(
     progress=None,
     sensor_noise: dict[str, float] | None = None,
     noise_seed: int = 0,
+    control_dt: float | None = None,
+    delay: float = 0.0,
 ) -> SimulationResult:
     """Simulate a vehicle with MR dampers and a controller on a road.
 
@@ -202,6 +204,17 @@ def simulate(
         and the indices stay the true ones.
     noise_seed : int
         Seed of that noise (the same seed, the same noise).
+    control_dt : float, optional
+        The controller's period [s], a whole multiple of ``dt`` (default ``dt``: it decides at
+        every step). It reads the measurements and decides at ``t = 0, control_dt, ...``; its
+        kernel is called with the decision's index and ``control_dt`` as its step, so a
+        controller that integrates a state (an observer, a filter, an adaptation law) must be
+        built for that period (``make_controller(..., dt=control_dt)``). The command is held
+        until the next one (zero-order hold).
+    delay : float
+        Time [s] from a decision to its command reaching the damper, a whole multiple of
+        ``dt``, shorter than the run (default 0: at once). Until the first command arrives,
+        the damper is at 0 V.
 
     Returns
     -------
@@ -233,6 +246,7 @@ def simulate(
     controller.check_vehicle(vehicle)
     token = kernel_token(controller.kernel)
     n, stride, notes = time_grid(duration, dt, record_dt, max_samples)
+    n_ctrl, n_delay = control_steps(dt, control_dt, delay, n * dt)
     noise = _noise_vector(vehicle, sensor_noise)
     noise_seed = check_seed("noise_seed", noise_seed)
     roads = _track_roads(road, vehicle, tracks)
@@ -241,6 +255,8 @@ def simulate(
     win = _window_steps(all_windows, n, dt)
     rec = _Record.of(vehicle, dampers, controller, n // stride + 1)
     args = _chunk_args(vehicle, dampers, controller, token, dt, x0, win, rec, stride, noise)
+    args = args._replace(n_ctrl=n_ctrl, n_delay=n_delay,
+                         hold=np.zeros((n_delay // n_ctrl + 2, len(dampers))))  # fmt: skip
     cache = cacheable(type(token)) and all(d.kernel.cacheable for d in dampers)
     rows = 0
     run = None
@@ -264,7 +280,8 @@ def simulate(
             break
     result = rec.result(rows, all_windows, vehicle=vehicle, dampers=dampers,
                         controller=controller, roads=roads, dt=dt, record_dt=stride * dt,
-                        notes=notes)  # fmt: skip
+                        control_dt=float(f"{n_ctrl * dt:.12g}"),
+                        delay=float(f"{n_delay * dt:.12g}"), notes=notes)  # fmt: skip
     if args.status[ST_OUTCOME] != Outcome.SUCCESS:
         outcome, t_fail, message = describe_failure(vehicle, args.status, dt)
         raise SimulationError(outcome, message, t=t_fail, result=result)
@@ -385,7 +402,8 @@ def _chunk_args(vehicle: Vehicle, dampers: tuple, controller, token, dt: float, 
         specials=specials, spec=np.zeros((specials.size, TRAPEZOID)),
         corner=vehicle.corner_loads(), cursor=np.zeros(2, dtype=np.int64), stride=stride,
         row0=0, rec_mask=rec.rec_mask, out=rec.out, crec=rec.crec,
-        status=np.zeros(STATUS.size), noise=noise,
+        status=np.zeros(STATUS.size), noise=noise, n_ctrl=1, n_delay=0,
+        hold=np.zeros((2, m)), crow_io=np.zeros(len(rec.rec_names)),
     )  # fmt: skip
 
 

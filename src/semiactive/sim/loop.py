@@ -100,6 +100,10 @@ class ChunkArgs(NamedTuple):
     crec: np.ndarray
     status: np.ndarray
     noise: np.ndarray
+    n_ctrl: int
+    n_delay: int
+    hold: np.ndarray
+    crow_io: np.ndarray
 
 
 @njit(error_model="numpy", fastmath=FASTMATH)
@@ -151,7 +155,8 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
                Aq, Au, Bf, Bd, Ht, body, wheel, wheel_road, vel_max, vmax, coil,
                ctrl, cp, cs, road, q_io, u_io, s_io, veff_io,
                bounds, seg, specials, spec, corner, cursor,
-               stride, row0, rec_mask, out, crec, status, noise):  # fmt: skip
+               stride, row0, rec_mask, out, crec, status, noise,
+               n_ctrl, n_delay, hold, crow_io):  # fmt: skip
     """Integrate steps ``k_start .. k_start + n_adv`` (compiled per signature by
     :func:`semiactive.sim.dispatch.compiled_chunk`; arrays and scalars only).
 
@@ -178,6 +183,14 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
     A sample is recorded (into ``out`` and ``crec`` from row ``row0``; damper-state slots where
     ``rec_mask`` is 1) at every ``k`` divisible by ``stride``. Returns the number of rows
     recorded; ``status = [outcome, k, index, value]`` of the first failure.
+
+    The control loop: the controller decides at the steps ``k`` divisible by ``n_ctrl`` (its
+    period ``n_ctrl h``; it is called with the decision's index ``k // n_ctrl`` and that
+    period), and its clipped command reaches the damper ``n_delay`` steps later, held until
+    the next one arrives (zero-order hold). ``hold`` = the commands on their way (rows
+    ``0 .. L-1``, decision ``i`` in row ``i % L``, ``L = n_delay // n_ctrl + 1``) and, last
+    row, the command the damper holds; ``crow_io`` = the controller's record row, held
+    between decisions. Both carry over between chunks.
     """
     n, r, m = len(dims.n), len(dims.r), len(dampers)
     nb, nwh = body.shape[0], wheel.shape[0]
@@ -216,13 +229,15 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
     lagged = len(dims.coil) > 0
     noisy = len(dims.noise) > 0
     nmeas = len(dims.meas)
+    n_ring = hold.shape[0] - 1
+    hc = n_ctrl * h
     for j in range(m):
-        vc[j] = 0.0
+        vc[j] = hold[n_ring, j]
     meas = stack_like(dims.meas)
     vcmd = stack_like(dims.m)
     crow = stack_like(dims.rec)
     for i in range(nrec):
-        crow[i] = 0.0
+        crow[i] = crow_io[i]
     hh = 0.5 * h
     nrow = 0
     next_rec = ((k_start + stride - 1) // stride) * stride
@@ -273,43 +288,51 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
                     xh[j] = x[j]
                 _classify(qh, uh, xh, road, c0, wheel, wheel_road, vel_max, k, status)
             break
-        # -- measurements (what the sensors read at t_k: the force and the accelerations with
-        #    the previous voltages) and the controller
-        _accelerations(dims, dampers, q, u, road, c0, AQ, AU, BF, BD, HT, S, veff, f, a)
-        for i in range(n):
-            meas[i] = q[i]
-            meas[n + i] = u[i]
-        for i in range(r):
-            meas[2 * n + i] = road[i, c0]
-        for j in range(m):
-            meas[2 * n + r + j] = x[j]
-            meas[2 * n + r + m + j] = xd[j]
-            meas[2 * n + r + 2 * m + j] = f[j]
-        for b in range(nb):
-            ab = 0.0
+        # -- at a decision: the measurements (what the sensors read at t_k: the force and the
+        #    accelerations with the voltages acting) and the controller's command, on its way
+        if k % n_ctrl == 0:
+            _accelerations(dims, dampers, q, u, road, c0, AQ, AU, BF, BD, HT, S, veff, f, a)
             for i in range(n):
-                ab += body[b, i] * a[i]
-            meas[2 * n + r + 3 * m + b] = ab
-        if noisy:  # what noisy sensors read: white Gaussian, standard deviation noise[i]
-            for i in range(nmeas):
-                meas[i] += noise[i] * np.random.standard_normal()  # noqa: NPY002 (numba's)
-        controller_step(ctrl, k, t, h, meas, cp, cs, vcmd, crow)
-        for j in range(m):
-            vj = vcmd[j]
-            if not abs(vj) < np.inf:  # the first failure is kept; NaN then stops the run
-                if status[ST_OUTCOME] == Outcome.SUCCESS.value:
-                    status[ST_OUTCOME], status[ST_STEP] = Outcome.NONFINITE_COMMAND.value, k
-                    status[ST_INDEX], status[ST_VALUE] = j, vj
-                vj = np.nan
-            elif not vj > 0.0:
-                vj = 0.0
-            elif vj > vmax[j]:
-                vj = vmax[j]
-            vc[j] = vj
-            if not lagged:
-                veff[j] = vj
-            elif coil[j] == 0.0:
-                veff[j] = vj
+                meas[i] = q[i]
+                meas[n + i] = u[i]
+            for i in range(r):
+                meas[2 * n + i] = road[i, c0]
+            for j in range(m):
+                meas[2 * n + r + j] = x[j]
+                meas[2 * n + r + m + j] = xd[j]
+                meas[2 * n + r + 2 * m + j] = f[j]
+            for b in range(nb):
+                ab = 0.0
+                for i in range(n):
+                    ab += body[b, i] * a[i]
+                meas[2 * n + r + 3 * m + b] = ab
+            if noisy:  # what noisy sensors read: white Gaussian, standard deviation noise[i]
+                for i in range(nmeas):
+                    meas[i] += noise[i] * np.random.standard_normal()  # noqa: NPY002 (numba's)
+            controller_step(ctrl, k // n_ctrl, t, hc, meas, cp, cs, vcmd, crow)
+            row_out = (k // n_ctrl) % n_ring
+            for j in range(m):
+                vj = vcmd[j]
+                if not abs(vj) < np.inf:  # the first failure is kept; NaN then stops the run
+                    if status[ST_OUTCOME] == Outcome.SUCCESS.value:
+                        status[ST_OUTCOME], status[ST_STEP] = Outcome.NONFINITE_COMMAND.value, k
+                        status[ST_INDEX], status[ST_VALUE] = j, vj
+                    vj = np.nan
+                elif not vj > 0.0:
+                    vj = 0.0
+                elif vj > vmax[j]:
+                    vj = vmax[j]
+                hold[row_out, j] = vj
+        # -- a command arriving at the damper (n_delay steps after its decision)
+        if k >= n_delay and (k - n_delay) % n_ctrl == 0:
+            row_in = ((k - n_delay) // n_ctrl) % n_ring
+            for j in range(m):
+                vj = hold[row_in, j]
+                vc[j] = vj
+                if not lagged:
+                    veff[j] = vj
+                elif coil[j] == 0.0:
+                    veff[j] = vj
         # -- forces, accelerations, index channels and the record at t_k
         _accelerations(dims, dampers, q, u, road, c0, AQ, AU, BF, BD, HT, S, veff, f, a)
         if k == next_b:  # a window opens or closes: close the current segment
@@ -439,6 +462,9 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
         u_io[i] = u[i]
     for j in range(m):
         veff_io[j] = veff[j]
+        hold[n_ring, j] = vc[j]
+    for i in range(nrec):
+        crow_io[i] = crow[i]
     for i in range(_NS * m):
         s_io[i] = S[i]
     return nrow

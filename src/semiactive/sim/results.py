@@ -49,6 +49,9 @@ class SimulationResult:
         The parts of the run.
     dt, record_dt : float
         Engine step and recording interval [s].
+    control_dt, delay : float
+        The controller's period and the delay of its command at the damper [s] (``dt`` and 0
+        unless asked for).
     notes : list of str
         One-line remarks on the run (e.g. that the record was thinned).
     """
@@ -65,6 +68,8 @@ class SimulationResult:
     roads: tuple = ()
     dt: float = 0.0
     record_dt: float = 0.0
+    control_dt: float = 0.0
+    delay: float = 0.0
     notes: list[str] = field(default_factory=list)
 
     def __getattr__(self, name: str):
@@ -177,6 +182,8 @@ class SimulationResult:
             "road": [r.to_config() if hasattr(r, "to_config") else None for r in self.roads],
             "dt": self.dt,
             "record_dt": self.record_dt,
+            "control_dt": self.control_dt,
+            "delay": self.delay,
             "duration": float(self.windows["all"][1]),
             "version": __version__,
         }

@@ -11,7 +11,7 @@ import math
 from semiactive.core.errors import InputError, check_positive
 
 __all__ = ["MAX_RECORD_SAMPLES", "MAX_STEPS", "check_road_durations", "check_whole_steps",
-           "is_whole_steps", "time_grid", "whole_steps"]  # fmt: skip
+           "control_steps", "is_whole_steps", "time_grid", "whole_steps"]  # fmt: skip
 
 MAX_STEPS = 50_000_000
 """Largest number of steps of one run (e.g. 5000 s at dt = 1e-4 s)."""
@@ -109,3 +109,40 @@ def time_grid(duration: float, dt: float, record_dt: float | None = None,
                          f"{max_samples}); choose record_dt >= "
                          f"{math.ceil((n + 1) / max_samples) * dt:g} s")  # fmt: skip
     return n, stride, notes
+
+
+def control_steps(dt: float, control_dt: float | None, delay: float,
+                  duration: float | None = None) -> tuple[int, int]:  # fmt: skip
+    """The control period and the command's delay in whole steps ``dt`` [s]: ``control_dt``
+    [s] (default ``dt``) a positive whole multiple of ``dt``, ``delay`` [s] a whole multiple of
+    ``dt`` (0: none), ``>= 0`` and, given a ``duration`` [s], shorter than the run.
+
+    Raises
+    ------
+    InputError
+        Any of those not so, in one line.
+
+    Examples
+    --------
+    >>> control_steps(1e-4, 1e-3, 2e-4)
+    (10, 2)
+    """
+    dt = check_positive("dt", dt)
+    if control_dt is None:
+        n_ctrl = 1
+    else:
+        control_dt = check_positive("control_dt", control_dt)
+        n_ctrl, exact = _steps(control_dt, dt)
+        if n_ctrl < 1 or not exact:
+            raise InputError(f"control_dt = {control_dt:g} s must be a whole multiple of "
+                             f"dt = {dt:g} s (1, 2, 3, ... steps)")  # fmt: skip
+    if isinstance(delay, bool) or not isinstance(delay, int | float) or not math.isfinite(delay) \
+            or delay < 0:  # fmt: skip
+        raise InputError(f"delay must be a number of seconds >= 0, got {delay!r}")
+    n_delay, exact = _steps(float(delay), dt)
+    if not exact:
+        raise InputError(f"delay = {delay:g} s must be a whole multiple of dt = {dt:g} s")
+    if duration is not None and n_delay > 0 and n_delay * dt >= duration:
+        raise InputError(f"delay = {delay:g} s is not shorter than the run ({duration:g} s): "
+                         "no command would reach the damper")  # fmt: skip
+    return n_ctrl, n_delay

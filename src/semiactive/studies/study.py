@@ -81,6 +81,12 @@ def _voltage(v: float) -> float:
     return float(v)
 
 
+def _delay(v: float) -> float:
+    if not float(v) >= 0.0:
+        raise InputError(f"must be >= 0 s, got {float(v)}")
+    return float(v)
+
+
 _ANY_NAMES = NameMessages(empty="", repeated="")  # (the table's check refuses these first)
 SWEEP_KEYS: dict[str, Key] = {
     "controllers": Key(_names, "a list of distinct names",
@@ -88,6 +94,8 @@ SWEEP_KEYS: dict[str, Key] = {
     "road": Key(lambda v: isinstance(v, str), "a road name", required=True),
     "duration": Key(_number, "a number", lambda v: check_positive("duration", v), required=True),
     "dt": Key(_number, "a number", lambda v: check_positive("dt", v)),
+    "control_dt": Key(_number, "a number", lambda v: check_positive("control_dt", v)),
+    "delay": Key(_number, "a number", _delay),
     "runs": Key(_whole(1), "an integer >= 1", int, required=True),
     "seed": Key(_whole(0), "an integer >= 0", int),
     "road_seeds": Key(_whole(1), "an integer >= 1", int),
@@ -160,6 +168,10 @@ class Study:
         A road of :func:`semiactive.models.roads.make_road`.
     duration, dt : float
         Timeline and engine step [s].
+    control_dt : float, optional
+        The controllers' period [s], a whole multiple of ``dt`` (default: ``dt``).
+    delay : float
+        From a decision to its command at the damper [s], a whole multiple of ``dt``.
     runs : int
         Vehicles drawn; every controller drives each.
     seed : int
@@ -183,6 +195,8 @@ class Study:
     road: str = "paper"
     duration: float = 22.0
     dt: float = 1e-4
+    control_dt: float | None = None
+    delay: float = 0.0
     runs: int = 500
     seed: int = 0
     road_seeds: int = 1
@@ -241,11 +255,15 @@ class Study:
     def check(self) -> None:
         """Check the road and the timeline (before any work)."""
         from semiactive.models.roads import check_road_covers
-        from semiactive.sim.timegrid import check_whole_steps, time_grid
+        from semiactive.sim.timegrid import check_whole_steps, control_steps, time_grid
 
         check_road_covers(self.make_road(), self.duration, "[sweep] duration")
         time_grid(self.duration, self.dt, None)
         check_whole_steps("[sweep] duration", self.duration, self.dt)
+        try:
+            control_steps(self.dt, self.control_dt, self.delay, self.duration)
+        except InputError as exc:
+            raise InputError(f"[sweep] {exc}") from None
         v_max = self.nominal_damper().v_max
         if "constant" in self.controllers and not 0.0 <= self.voltage <= v_max:
             raise InputError(f"[sweep] voltage: {self.voltage:g} V of the constant controller is "
@@ -275,6 +293,9 @@ class Study:
         d["vary"] = {k: list(v) for k, v in self.vary.items()}
         if self.damper is None:  # the package's damper (and the study's fingerprint as before)
             del d["damper"]
+        for key, default in (("control_dt", None), ("delay", 0.0)):  # the same: as before
+            if d[key] == default:
+                del d[key]
         return d
 
     @classmethod
@@ -287,6 +308,11 @@ class Study:
     def fingerprint(self) -> str:
         """A hash of everything that determines the table."""
         return zlib.crc32(json.dumps(self.to_dict(), sort_keys=True).encode()).to_bytes(4).hex()
+
+    @property
+    def control_period(self) -> float:
+        """The controllers' period [s]: ``control_dt``, or ``dt``."""
+        return self.dt if self.control_dt is None else self.control_dt
 
     def draws(self) -> dict[str, np.ndarray]:
         """Every varied parameter's value for each vehicle (``runs`` values each)."""

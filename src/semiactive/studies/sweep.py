@@ -9,7 +9,9 @@ other keys have the defaults shown::
     controllers = ["passive", "skyhook-onoff", "hinf"]
     road = "paper"          # any road of simulate: paper, bump, sine, iso-A .. iso-H, FILE.csv
     duration = 22.0         # [s]
-    dt = 1e-4               # [s]
+    dt = 1e-4               # [s], the integration step
+    control_dt = 1e-4       # [s], the controllers' period, a whole multiple of dt [default: dt]
+    delay = 0.0             # [s], from a decision to the damper, a whole multiple of dt
     runs = 500              # vehicles; every controller drives every vehicle
     seed = 0                # of the draws and of a random road
     road_seeds = 1          # road realisations: vehicle i drives seed + i % road_seeds
@@ -148,6 +150,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     from semiactive.models.vehicles import QuarterCar
     from semiactive.sim.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
     from semiactive.sim.engine import simulate, step_is_stable
+    from semiactive.sim.timegrid import control_steps
 
     study = Study.from_json(study_json)
     windows = study.windows()
@@ -173,7 +176,8 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         if k not in built:
             options = {"voltage": study.voltage, "road": study.make_road(k),
                        "duration": study.duration}  # fmt: skip
-            setup = ControllerSetup(controller, nominal_car, nominal_damper, study.dt, options)
+            setup = ControllerSetup(controller, nominal_car, nominal_damper,
+                                    study.control_period, options)  # fmt: skip
             built[k] = build_controller(setup)
         return built[k]
 
@@ -191,7 +195,9 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         used = sorted({int(realisation[r]) for r in todo})
         roads = np.array([_road_samples(study, k) for k in used])
         which = np.array([used.index(int(realisation[r])) for r in todo])
-        res = run_batch(rows, roads, study.dt, steps, parallel=parallel, road_of_run=which)
+        n_ctrl, n_delay = control_steps(study.dt, study.control_dt, study.delay, study.duration)
+        res = run_batch(rows, roads, study.dt, steps, parallel=parallel, road_of_run=which,
+                        n_ctrl=n_ctrl, n_delay=n_delay)  # fmt: skip
         for q, r in enumerate(todo):
             indices[r] = res.indices[q]
             if res.outcome[q] != Outcome.SUCCESS:
@@ -206,7 +212,8 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
             try:
                 out = simulate(study.make_road(k), controller_for(k), duration=study.duration,
                                dt=study.dt, vehicle=car, damper=damper, windows=windows,
-                               record_dt=record_dt, max_samples=3)  # fmt: skip
+                               record_dt=record_dt, max_samples=3,
+                               control_dt=study.control_dt, delay=study.delay)  # fmt: skip
             except SimulationError as exc:
                 status[r] = exc.outcome.name.lower()
                 reason[r] = str(exc)
