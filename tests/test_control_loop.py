@@ -169,3 +169,69 @@ def test_cli_options_and_bad_values(tmp_path, capsys):
         err = capsys.readouterr().err
         assert code == 2 and err.startswith("semiactive: error:") and err.count("\n") == 1, err
         assert not (tmp_path / "bad").exists()
+
+
+STUDY = """
+[sweep]
+controllers = ["passive", "skyhook-onoff", "skyhook"]
+road = "bump"
+duration = 1.2
+runs = 2
+chunk = 2
+control_dt = 1e-3
+delay = 3e-4
+
+[vary]
+m2 = { uniform = [250.0, 450.0] }
+"""
+
+
+@pytest.mark.xdist_group("sweep")
+def test_a_study_file_sets_the_loop_for_the_batch_and_the_engine_runs(tmp_path):
+    """A sweep with control_dt and delay: the batch engine's rows (passive, skyhook-onoff) and
+    the engine's (skyhook, built for the control period) equal simulate with the same loop."""
+    import tomllib
+
+    import pyarrow.parquet as pq
+
+    from semiactive.analysis.metrics import INDEX_NAMES
+    from semiactive.control.registry import make_controller
+    from semiactive.studies.study import Study
+    from semiactive.studies.sweep import run_sweep
+
+    study = Study.from_dict(tomllib.loads(STUDY))
+    assert (study.control_dt, study.delay, study.control_period) == (1e-3, 3e-4, 1e-3)
+    run_sweep(study, tmp_path / "out", scheduler="inline")
+    cols = pq.read_table(tmp_path / "out" / "results.parquet").to_pydict()
+    for row, name in enumerate(cols["controller"]):
+        assert cols["status"][row] == "ok", cols["reason"][row]
+        car = QuarterCar(m2=cols["m2"][row])
+        ctrl = make_controller(name, dt=study.control_period)
+        ref = simulate(study.make_road(), ctrl, duration=study.duration, dt=study.dt, vehicle=car,
+                       control_dt=study.control_dt, delay=study.delay)  # fmt: skip
+        for j in INDEX_NAMES:
+            assert cols[f"all.{j}"][row] == pytest.approx(ref.indices["all"][j], rel=1e-10,
+                                                          abs=1e-14), (name, j)  # fmt: skip
+    # a study that leaves them out is recorded (and fingerprinted) as before
+    plain = Study.from_dict(tomllib.loads(STUDY.replace("control_dt = 1e-3\ndelay = 3e-4\n", "")))
+    assert "control_dt" not in plain.to_dict() and "delay" not in plain.to_dict()
+    assert plain.fingerprint() != study.fingerprint()
+
+
+@pytest.mark.parametrize(
+    "line, words",
+    [("control_dt = 1.5e-4", "[sweep] control_dt = 0.00015 s must be a whole multiple"),
+     ("control_dt = 0", "[sweep] control_dt: control_dt must be > 0"),
+     ("delay = -1e-4", "[sweep] delay: must be >= 0 s"),
+     ("delay = 2.0", "[sweep] delay = 2 s is not shorter than the run"),
+     ('delay = "1"', "[sweep] delay: a number")],
+)  # fmt: skip
+def test_a_study_file_with_a_bad_loop_is_refused_in_one_line(line, words):
+    import tomllib
+
+    from semiactive.studies.study import Study
+
+    text = STUDY.replace("control_dt = 1e-3\ndelay = 3e-4\n", line + "\n")
+    with pytest.raises(InputError) as info:
+        Study.from_dict(tomllib.loads(text))
+    assert words in str(info.value) and "\n" not in str(info.value), str(info.value)
