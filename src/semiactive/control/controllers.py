@@ -3,11 +3,13 @@
 Every controller plugs into the one compiled engine (:func:`semiactive.simulate`) through the
 same small interface:
 
-* ``kernel``: a numba function called once per step inside the compiled loop,
+* ``kernel``: a numba function called at each decision inside the compiled loop (every step
+  by default; every ``control_dt`` given to :func:`semiactive.simulate`),
 
   ``kernel(k, t, dt, meas, p, s, v, rec)``
 
-  with the step index ``k``, time ``t`` [s], step ``dt`` [s], the measurements ``meas`` (the
+  with the decision's index ``k``, time ``t`` [s], the controller's period ``dt`` [s] (the
+  engine step, or ``control_dt``), the measurements ``meas`` (the
   vehicle's :meth:`~semiactive.models.vehicles.Vehicle.measurement_layout`: ``q``, ``q'``, the road
   inputs ``d``, then per damper its stroke, rod velocity and the force a load cell reads at
   ``t_k`` while the previous voltage still acts, then the body accelerometers' readings; for
