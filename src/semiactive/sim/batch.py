@@ -266,6 +266,7 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     _load(p, w, hh)
     ring = np.zeros((n_delay // n_ctrl + 1, LANES))  # the commands on their way
     n_ring = ring.shape[0]
+    next_dec, next_arr, row_out, row_in = 0, n_delay, 0, 0
     ib, cur = 0, -1
     ed, cnt = 0.0, 0.0  # the road's channels are the same in every lane
     for k in range(n + 1):
@@ -277,16 +278,24 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             ed, cnt = 0.0, 0.0
             for i in range(6 * LANES):
                 w[_E + i] = 0.0
-        decide = k % n_ctrl == 0
-        arrive = k >= n_delay and (k - n_delay) % n_ctrl == 0
-        row_out, row_in = (k // n_ctrl) % n_ring, ((k - n_delay) // n_ctrl) % n_ring
-        for j in range(LANES):  # the controller, the outputs of (1)-(2), the index channels
-            x1, x2, u1, u2, z = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j]
-            if decide:
+        if k == next_dec:  # the controller: at once, or into the ring
+            next_dec += n_ctrl
+            for j in range(LANES):
+                u1, u2 = w[_U1 + j], w[_U2 + j]
                 v_sky = w[_VC + j] if u2 * (u2 - u1) > 0.0 else 0.0
-                ring[row_out, j] = v_sky if w[_SKY + j] != 0.0 else w[_VC + j]
-            if arrive:
+                v = v_sky if w[_SKY + j] != 0.0 else w[_VC + j]
+                if n_delay == 0:
+                    w[_V + j] = v
+                else:
+                    ring[row_out, j] = v
+            row_out = 0 if row_out + 1 == n_ring else row_out + 1
+        if n_delay > 0 and k == next_arr:  # a command arriving at the damper
+            next_arr += n_ctrl
+            for j in range(LANES):
                 w[_V + j] = ring[row_in, j]
+            row_in = 0 if row_in + 1 == n_ring else row_in + 1
+        for j in range(LANES):  # the outputs of (1)-(2), the index channels
+            x1, x2, u1, u2, z = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j]
             v = w[_V + j]
             kz, cv = w[_SA + j] + w[_S0 + j] * v, w[_S2 + j] + w[_SB + j] * v
             _, a2, f = _acc(kz, w[_S1 + j], w[_S1A0 + j], cv, w[_C + j], w[_K1 + j],

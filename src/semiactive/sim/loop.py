@@ -231,6 +231,13 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
     nmeas = len(dims.meas)
     n_ring = hold.shape[0] - 1
     hc = n_ctrl * h
+    # the next decision and the next arrival at the damper, and their rows of the ring
+    next_dec = (k_start + n_ctrl - 1) // n_ctrl * n_ctrl
+    row_out = (next_dec // n_ctrl) % n_ring
+    next_arr = n_delay
+    if k_start > n_delay:
+        next_arr += (k_start - n_delay + n_ctrl - 1) // n_ctrl * n_ctrl
+    row_in = ((next_arr - n_delay) // n_ctrl) % n_ring
     for j in range(m):
         vc[j] = hold[n_ring, j]
     meas = stack_like(dims.meas)
@@ -290,7 +297,8 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
             break
         # -- at a decision: the measurements (what the sensors read at t_k: the force and the
         #    accelerations with the voltages acting) and the controller's command, on its way
-        if k % n_ctrl == 0:
+        if k == next_dec:
+            next_dec += n_ctrl
             _accelerations(dims, dampers, q, u, road, c0, AQ, AU, BF, BD, HT, S, veff, f, a)
             for i in range(n):
                 meas[i] = q[i]
@@ -310,7 +318,6 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
                 for i in range(nmeas):
                     meas[i] += noise[i] * np.random.standard_normal()  # noqa: NPY002 (numba's)
             controller_step(ctrl, k // n_ctrl, t, hc, meas, cp, cs, vcmd, crow)
-            row_out = (k // n_ctrl) % n_ring
             for j in range(m):
                 vj = vcmd[j]
                 if not abs(vj) < np.inf:  # the first failure is kept; NaN then stops the run
@@ -322,10 +329,18 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
                     vj = 0.0
                 elif vj > vmax[j]:
                     vj = vmax[j]
-                hold[row_out, j] = vj
-        # -- a command arriving at the damper (n_delay steps after its decision)
-        if k >= n_delay and (k - n_delay) % n_ctrl == 0:
-            row_in = ((k - n_delay) // n_ctrl) % n_ring
+                if n_delay == 0:  # at once
+                    vc[j] = vj
+                    if not lagged:
+                        veff[j] = vj
+                    elif coil[j] == 0.0:
+                        veff[j] = vj
+                else:
+                    hold[row_out, j] = vj
+            row_out = 0 if row_out + 1 == n_ring else row_out + 1
+        # -- a command arriving at the damper, n_delay > 0 steps after its decision
+        if n_delay > 0 and k == next_arr:
+            next_arr += n_ctrl
             for j in range(m):
                 vj = hold[row_in, j]
                 vc[j] = vj
@@ -333,6 +348,7 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
                     veff[j] = vj
                 elif coil[j] == 0.0:
                     veff[j] = vj
+            row_in = 0 if row_in + 1 == n_ring else row_in + 1
         # -- forces, accelerations, index channels and the record at t_k
         _accelerations(dims, dampers, q, u, road, c0, AQ, AU, BF, BD, HT, S, veff, f, a)
         if k == next_b:  # a window opens or closes: close the current segment
