@@ -254,9 +254,8 @@ def simulate(
     all_windows = _all_windows(roads[0], n * dt, windows)
     win = _window_steps(all_windows, n, dt)
     rec = _Record.of(vehicle, dampers, controller, n // stride + 1)
-    args = _chunk_args(vehicle, dampers, controller, token, dt, x0, win, rec, stride, noise)
-    args = args._replace(n_ctrl=n_ctrl, n_delay=n_delay,
-                         hold=np.zeros((n_delay // n_ctrl + 2, len(dampers))))  # fmt: skip
+    args = _chunk_args(vehicle, dampers, controller, token, dt, x0, win, rec, stride, noise,
+                       n_ctrl, n_delay)  # fmt: skip
     cache = cacheable(type(token)) and all(d.kernel.cacheable for d in dampers)
     rows = 0
     run = None
@@ -360,11 +359,11 @@ class _Record:
 
 
 def _chunk_args(vehicle: Vehicle, dampers: tuple, controller, token, dt: float, x0,
-                win: np.ndarray, rec: _Record, stride: int,
-                noise: np.ndarray) -> ChunkArgs:  # fmt: skip
+                win: np.ndarray, rec: _Record, stride: int, noise: np.ndarray, n_ctrl: int,
+                n_delay: int) -> ChunkArgs:  # fmt: skip
     """The loop's arguments for the first chunk (the road, the chunk's steps and the first row
     are set per chunk): the vehicle's matrices flattened (row-major), the initial state, the
-    index accumulators, the sizes."""
+    index accumulators, the sizes, the control loop's period and delay [steps] and its ring."""
     M, C, K, H, L = vehicle.matrices()
     Minv = np.linalg.inv(M)
     Aq, Au, Bf, Bd = (np.ascontiguousarray(-Minv @ X) for X in (K, C, H, L))
@@ -402,8 +401,9 @@ def _chunk_args(vehicle: Vehicle, dampers: tuple, controller, token, dt: float, 
         specials=specials, spec=np.zeros((specials.size, TRAPEZOID)),
         corner=vehicle.corner_loads(), cursor=np.zeros(2, dtype=np.int64), stride=stride,
         row0=0, rec_mask=rec.rec_mask, out=rec.out, crec=rec.crec,
-        status=np.zeros(STATUS.size), noise=noise, n_ctrl=1, n_delay=0,
-        hold=np.zeros((2, m)), crow_io=np.zeros(len(rec.rec_names)),
+        status=np.zeros(STATUS.size), noise=noise, n_ctrl=n_ctrl, n_delay=n_delay,
+        hold=np.zeros((n_delay // n_ctrl + 2, m)),  # the ring of run_chunk, and the held row
+        crow_io=np.zeros(len(rec.rec_names)),
     )  # fmt: skip
 
 
