@@ -25,17 +25,15 @@ from scipy.integrate import solve_ivp
 from semiactive import QuarterCar, default_damper, simulate
 from semiactive.control.laws import SkyhookOnOff
 from semiactive.models.roads import PaperRoad
-from semiactive.sim.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
+from semiactive.sim.batch import CONSTANT, SKYHOOK_ONOFF, run_batch, run_row
 
 DT, DURATION = 1e-4, 22.0
-KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 
 
 def workload(runs: int, seed: int = 0):
     d = default_damper()
     rng = np.random.default_rng(seed)
-    rows = [RUN.pack(**QuarterCar(m2=float(m2)).to_dict(), **{k: getattr(d, k) for k in KEYS},
-                     controller=CONSTANT if i % 2 == 0 else SKYHOOK_ONOFF, voltage=0.0)
+    rows = [run_row(QuarterCar(m2=float(m2)), d, CONSTANT if i % 2 == 0 else SKYHOOK_ONOFF, 0.0)
             for i, m2 in enumerate(rng.uniform(250.0, 450.0, runs))]  # fmt: skip
     return np.array(rows)
 

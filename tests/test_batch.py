@@ -9,14 +9,7 @@ from semiactive.control.controllers import ConstantVoltage
 from semiactive.control.laws import SkyhookOnOff
 from semiactive.core.errors import Outcome
 from semiactive.models.roads import PaperRoad
-from semiactive.sim.batch import CONSTANT, LANES, RUN, SKYHOOK_ONOFF, run_batch
-
-_DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
-
-
-def _row(car, damper, ctrl, volt):
-    return RUN.pack(**car.to_dict(), **{k: getattr(damper, k) for k in _DAMPER_KEYS},
-                    controller=ctrl, voltage=volt)  # fmt: skip
+from semiactive.sim.batch import CONSTANT, LANES, RUN, SKYHOOK_ONOFF, run_batch, run_row
 
 
 def test_batch_equals_simulate_for_every_run_and_window():
@@ -30,7 +23,7 @@ def test_batch_equals_simulate_for_every_run_and_window():
              (QuarterCar(m2=300.0), CONSTANT, 3.0, ConstantVoltage(3.0)),
              (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff()),
              (QuarterCar(m2=250.0), SKYHOOK_ONOFF, 3.5, SkyhookOnOff(v_on=3.5))]  # fmt: skip
-    res = run_batch(np.array([_row(car, d, c, v) for car, c, v, _ in cases]), samples, dt,
+    res = run_batch(np.array([run_row(car, d, c, v) for car, c, v, _ in cases]), samples, dt,
                     windows)  # fmt: skip
     assert (res.outcome == 0).all()
     for i, (car, _, _, ctrl) in enumerate(cases):
@@ -48,7 +41,7 @@ def test_lanes_are_independent_and_a_diverged_run_is_reported():
     dt, n = 1e-4, 20000
     samples = PaperRoad(seed=0).profile(np.arange(2 * n + 1) * dt / 2)
     windows = {"all": (0, n)}
-    good = _row(car, d, SKYHOOK_ONOFF, 5.0)
+    good = run_row(car, d, SKYHOOK_ONOFF, 5.0)
     bad = good.copy()
     bad[RUN.offset("sigma_2")] = -2.0e5
     block = np.array([good] * (LANES + 3))
@@ -67,7 +60,7 @@ def test_several_roads_in_one_call_equal_one_road_at_a_time():
     dt, n = 1e-4, 5000
     roads = np.array([PaperRoad(seed=s).profile(np.arange(2 * n + 1) * dt / 2)
                       for s in (0, 1)])  # fmt: skip
-    rows = np.array([_row(car, d, SKYHOOK_ONOFF, 5.0), _row(car, d, CONSTANT, 1.0)] * 3)
+    rows = np.array([run_row(car, d, SKYHOOK_ONOFF, 5.0), run_row(car, d, CONSTANT, 1.0)] * 3)
     which = np.array([0, 1, 1, 0, 1, 0])
     both = run_batch(rows, roads, dt, {"all": (0, n)}, road_of_run=which)
     for r in (0, 1):
@@ -91,7 +84,7 @@ def test_batch_matches_the_numpy_twin_of_the_scheme():
     road = PaperRoad(seed=5)
     t_half = np.arange(2 * n + 1) * dt / 2
     samples = road.profile(t_half)
-    rows = np.array([_row(car, d, CONSTANT, v) for v in (0.0, 4.0)])
+    rows = np.array([run_row(car, d, CONSTANT, v) for v in (0.0, 4.0)])
     res = run_batch(rows, samples, dt, {"all": (0, n)})
     for i, v in enumerate((0.0, 4.0)):
         q = split_scheme(car.matrices(), [lambda s, x, xd, v: lugre_force(p, s[0], xd, v)],
@@ -124,7 +117,7 @@ def _fail_both_ways(road, dt=1e-4, n=400):
     with pytest.raises(SimulationError) as info:
         simulate(road, ConstantVoltage(0.0), duration=n * dt, dt=dt)
     samples = road.profile(np.arange(2 * n + 1) * dt / 2)
-    row = _row(QuarterCar(), default_damper(), CONSTANT, 0.0)
+    row = run_row(QuarterCar(), default_damper(), CONSTANT, 0.0)
     return info.value, run_batch(row[None], samples, dt, {"all": (0, n)})
 
 

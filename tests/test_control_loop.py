@@ -16,7 +16,7 @@ from semiactive.control.controllers import QUARTER_MEAS, ConstantVoltage, Passiv
 from semiactive.control.laws import SkyhookOnOff
 from semiactive.core.errors import InputError
 from semiactive.models.roads import BumpRoad, PaperRoad
-from semiactive.sim.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
+from semiactive.sim.batch import CONSTANT, SKYHOOK_ONOFF, run_batch, run_row
 from semiactive.sim.timegrid import control_steps
 
 from naive import lugre_force, lugre_update, split_scheme
@@ -111,10 +111,7 @@ def test_the_batch_engine_runs_the_same_loop():
     cases = [(QuarterCar(), CONSTANT, 0.0, Passive()),
              (QuarterCar(m2=300.0), CONSTANT, 3.0, ConstantVoltage(3.0)),
              (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff())]  # fmt: skip
-    rows = np.array([RUN.pack(**car.to_dict(), **{k: getattr(d, k) for k in
-                              ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0",
-                               "v_max")}, controller=code, voltage=volt)
-                     for car, code, volt, _ in cases])  # fmt: skip
+    rows = np.array([run_row(car, d, code, volt) for car, code, volt, _ in cases])
     res = run_batch(rows, samples, DT, windows, n_ctrl=n_ctrl, n_delay=n_delay)
     every = run_batch(rows, samples, DT, windows)
     assert (res.outcome == 0).all()

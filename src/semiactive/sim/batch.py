@@ -59,6 +59,7 @@ __all__ = [
     "run_batch",
     "run_batch_kernel",
     "run_batch_serial",
+    "run_row",
     "warm_up",
     "window_boundaries",
 ]
@@ -67,6 +68,7 @@ RUN = Layout(m1=1, m2=1, c=1, k1=1, k2=1, sigma_a=1, sigma_0=1, sigma_1=1, sigma
              sigma_b=1, a0=1, v_max=1, controller=1, voltage=1)  # fmt: skip
 """One run's packed parameters: the car [kg, N s/m, N/m], the damper (2)-(3) (SI, as
 :class:`~semiactive.models.dampers.ModifiedLuGre`), the controller's code and voltage [V]."""
+_DAMPER_FIELDS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 CONSTANT, SKYHOOK_ONOFF = 0.0, 1.0
 """Controller codes of :data:`RUN`: constant ``voltage`` (0 V = passive); two-state skyhook
 (``voltage`` when ``x2' (x2' - x1') > 0``, else 0). The voltage is clipped to [0, ``v_max``]."""
@@ -395,6 +397,14 @@ def run_batch_serial(params, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status)
     for b in range((params.shape[0] + LANES - 1) // LANES):
         lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
         _block(params[lo:hi], road, dt, n, n_ctrl, n_delay, bnd, wi, out[lo:hi], status[lo:hi])
+
+
+def run_row(car, damper, controller: float, voltage: float) -> np.ndarray:
+    """One :data:`RUN` row: a :class:`~semiactive.models.vehicles.QuarterCar`, a
+    :class:`~semiactive.models.dampers.ModifiedLuGre` (without coil lag), the controller's code
+    (:data:`CONSTANT`, :data:`SKYHOOK_ONOFF`) and its voltage [V]."""
+    return RUN.pack(**car.to_dict(), **{k: getattr(damper, k) for k in _DAMPER_FIELDS},
+                    controller=controller, voltage=voltage)  # fmt: skip
 
 
 def warm_up() -> None:

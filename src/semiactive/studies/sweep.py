@@ -96,7 +96,6 @@ __all__ = [
 
 BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
 """Controllers the batch engine runs (on the quarter car, without a coil lag)."""
-_DAMPER_KEYS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
 STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
@@ -148,7 +147,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     from semiactive.control.registry import ControllerSetup
     from semiactive.models.dampers import ModifiedLuGre
     from semiactive.models.vehicles import QuarterCar
-    from semiactive.sim.batch import CONSTANT, RUN, SKYHOOK_ONOFF, run_batch
+    from semiactive.sim.batch import CONSTANT, SKYHOOK_ONOFF, run_batch, run_row
     from semiactive.sim.engine import simulate, step_is_stable
     from semiactive.sim.timegrid import control_steps
 
@@ -188,9 +187,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     if batchable and todo:
         code = SKYHOOK_ONOFF if controller == "skyhook-onoff" else CONSTANT
         volt = {"passive": 0.0, "constant": study.voltage}.get(controller, nominal_damper.v_max)
-        rows = np.array([RUN.pack(**plants[r][0].to_dict(),
-                                  **{k: getattr(plants[r][1], k) for k in _DAMPER_KEYS},
-                                  controller=code, voltage=volt) for r in todo])  # fmt: skip
+        rows = np.array([run_row(plants[r][0], plants[r][1], code, volt) for r in todo])
         steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
         used = sorted({int(realisation[r]) for r in todo})
         roads = np.array([_road_samples(study, k) for k in used])
