@@ -47,6 +47,12 @@ from semiactive.studies.scaffold import (
     check_timeline,
     run_every,
 )
+from semiactive.studies.step_error import (
+    LoopSettings,
+    StepError,
+    estimate_step_error,
+    first_seeds,
+)
 
 __all__ = [
     "BOUND",
@@ -62,8 +68,9 @@ __all__ = [
 
 DEFAULT_ROADS = ("paper", "iso-B", "iso-C", "bump")
 DEFAULT_BOUND_ROADS = ("iso-C", "bump")
-"""Where the bound is computed by default: its IPOPT solves take 20-40 s per 2 s of road, so
-the default run stays under 3 minutes on 2 cores with ISO C (every seed) and the bump."""
+"""Where the bound is computed by default: its IPOPT solves take 20-40 s per 2 s of road, in
+worker processes while the causal runs go on (on 2 cores, the four solves on ISO C, every
+seed, and the bump take about 2 of the default run's 4.5 minutes)."""
 PAPER_STAGES = ("adaptation", "bump", "sine", "cgrade")
 RANDOM_ROADS = tuple(f"iso-{c}" for c in "ABCDEFGH")
 ROADS = ("paper", *RANDOM_ROADS, "bump")
@@ -74,6 +81,12 @@ INDEX_UNITS = {"a_w": "m/s^2", "vdv": "m/s^1.75", "J4": "m/s^2", "tyre_load": "-
 roads where the bound is computed)."""
 CONSTANT_LEVELS = 6
 """Constant voltages 0, v_max / 5, ..., v_max of the passive curve in the comfort plane."""
+DEFAULT_DT = 2.5e-5
+"""The benchmark's integration step [s]: four steps per control period (:data:`DEFAULT_CONTROL_DT`),
+the coarsest at which no index of the default run changes by more than 0.5 % with the step
+halved (two-state skyhook's coil power moves 1.4 % at 1e-4 s and 4.5 % at 5e-5 s)."""
+DEFAULT_CONTROL_DT = 1e-4
+"""The controllers' period [s] of the benchmark: 10 kHz, the paper's step."""
 REPLAY_TOLERANCE = 0.02
 """The bound's replay in the engine must reproduce its cost within 2 %."""
 
@@ -105,8 +118,10 @@ ROAD_MESSAGES = NameMessages(empty="benchmark: give at least one road",
 
 
 @dataclass(frozen=True)
-class BenchmarkConfig(StudyConfig):
-    """What the benchmark runs (SI units).
+class BenchmarkConfig(StudyConfig, LoopSettings):
+    """What the benchmark runs (SI units); besides these, the control loop and the step check
+    of :class:`~semiactive.studies.step_error.LoopSettings` (``control_dt`` default
+    :data:`DEFAULT_CONTROL_DT`).
 
     Attributes
     ----------
@@ -119,7 +134,7 @@ class BenchmarkConfig(StudyConfig):
     duration : float
         [s] of the ISO roads and the bump (the paper road runs its 22 s).
     dt : float
-        Engine step [s].
+        Integration step [s] (default :data:`DEFAULT_DT`).
     bound_roads : tuple of str or None
         Roads the bound is computed on (ISO and bump roads, each among ``roads``); default
         those of :data:`DEFAULT_BOUND_ROADS` that are among ``roads``.
@@ -139,14 +154,16 @@ class BenchmarkConfig(StudyConfig):
     roads: tuple[str, ...] = DEFAULT_ROADS
     seeds: int = 3
     duration: float = 2.0
-    dt: float = 1e-4
+    dt: float = DEFAULT_DT
+    control_dt: float | None = DEFAULT_CONTROL_DT
     bound_roads: tuple[str, ...] | None = None
     n_freqs: int = 16
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     damper: DamperModel | None = None
     damper_file: str | None = None
     RECORDED: ClassVar[tuple[str, ...]] = ("controllers", "roads", "seeds", "duration", "dt",
-                                           "bound_roads", "n_freqs", "damper")  # fmt: skip
+                                           *LoopSettings.LOOP_FIELDS, "bound_roads", "n_freqs",
+                                           "damper")  # fmt: skip
 
     def __post_init__(self) -> None:
         from semiactive.models.dampers import default_damper
@@ -183,6 +200,7 @@ class BenchmarkConfig(StudyConfig):
 
             check_replay_step(DEFAULT_INTERVAL, self.dt)
         check_timeline(self.roads, self.duration, self.dt)
+        self.check_loop(min(_duration(self, r) for r in self.roads))
 
     @property
     def model(self) -> DamperModel:
@@ -225,6 +243,8 @@ class BenchmarkResults:
         ``frequency[controller]`` = :class:`~semiactive.studies.frequency.FrequencyResponse`.
     band : dict
         ``band[controller]`` = comfort and road-holding band indices over passive.
+    step : StepError or None
+        The step check of the causal controllers' runs (None: not run).
     seconds : float
     """
 
@@ -236,11 +256,14 @@ class BenchmarkResults:
     frequency: dict = field(default_factory=dict)
     band: dict = field(default_factory=dict)
     controller_configs: dict = field(default_factory=dict)
+    step: StepError | None = None
     seconds: float = math.nan
 
     def summary(self) -> dict:
-        """``results[controller][road][index] = {"mean", "std", "n", "seeds"}`` (std with
-        ddof 1, None for one run; ``mean`` and ``std`` are NaN where every seed failed)."""
+        """``results[controller][road][index] = {"mean", "std", "n", "seeds", "step_flag"}``
+        (std with ddof 1, None for one run; ``mean`` and ``std`` are NaN where every seed
+        failed; ``step_flag``: the index changes by more than the tolerance with the step
+        halved, :attr:`step`)."""
         out: dict = {}
         for ctrl, by_road in self.runs.items():
             for road, rows in by_road.items():
@@ -252,7 +275,9 @@ class BenchmarkResults:
                     mean = float(np.mean(vals)) if n else math.nan
                     std = float(np.std(vals, ddof=1)) if n > 1 else (None if n else math.nan)
                     seeds = [r["seed"] for r in rows if k in r]
-                    cell[k] = {"mean": mean, "std": std, "n": n, "seeds": seeds}
+                    flag = self.step is not None and self.step.flagged(ctrl, road, k)
+                    cell[k] = {"mean": mean, "std": std, "n": n, "seeds": seeds,
+                               "step_flag": flag}  # fmt: skip
         return out
 
     def above_bound(self, ctrl: str, road: str, index: str = "a_w") -> float:
@@ -305,6 +330,7 @@ class BenchmarkResults:
             "passive_curve": curve,
             "frequency_response": {"road_velocity_m_s": ROAD_VELOCITY, "controllers": freq},
             "band_indices": self.band,
+            "step_error": None if self.step is None else self.step.to_dict(),
             "seconds": self.seconds,
         }
 
@@ -367,7 +393,7 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
     # the bound's solves go to worker processes first, while the rest runs here
     with _bound_solves(cfg, say) as solves:
         built = {
-            name: build_controller(ControllerSetup(name, car, cfg.model, cfg.dt))
+            name: build_controller(ControllerSetup(name, car, cfg.model, cfg.control_period))
             for name in cfg.causal
         }  # bad names and vehicles are found before any run
         res.controller_configs = {name: ctrl.to_config() for name, ctrl in built.items()}
@@ -396,15 +422,22 @@ def _run_roads(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkResults,
     ctrls = {**built, **{label: ConstantVoltage(v) for label, v in levels.items()}}
     bound_roads = cfg.bound_roads or ()
 
-    def run(ctrl, road, key: RunKey) -> dict[str, dict[str, float]]:
+    def run(ctrl, road, key: RunKey, half: bool = False) -> dict[str, dict[str, float]]:
         # (the engine starts every run from the controller's initial state)
-        r = simulate(road, ctrl, duration=_duration(cfg, key.road), dt=cfg.dt, vehicle=car,
-                     damper=damper)  # fmt: skip
+        r = simulate(road, ctrl, duration=_duration(cfg, key.road), vehicle=car, damper=damper,
+                     **cfg.loop(half))  # fmt: skip
         return _indices(r, key.road, key.seed, key.road in bound_roads)
 
     done = run_every(ctrls, cfg.roads, run, seeds=cfg.seeds_of, make_road=_make_road,
                      on_road=lambda spec, seed: say(f"road {spec}, seed {seed}: "
                                                     f"{len(cfg.causal)} controllers"))  # fmt: skip
+    if cfg.step_check:  # the causal controllers' first seed on every road, at dt / 2
+        sample = [k for k in first_seeds(done) if k.controller in built]
+        say(f"step check: {len(sample)} runs again at dt / 2 = {cfg.dt / 2:g} s")
+        res.step = estimate_step_error(
+            done, ctrls, lambda c, road, key: run(c, road, key, half=True), _step_indices,
+            dt=cfg.dt, control_dt=cfg.control_period, make_road=_make_road,
+            sample=lambda _done: sample, tolerance=cfg.step_tolerance)  # fmt: skip
     costs: dict[tuple[str, int], dict[str, float]] = {}
     for key, what in done.each():
         name, spec, seed = key.controller, key.road, key.seed
@@ -426,6 +459,11 @@ def _run_roads(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkResults,
     return costs
 
 
+def _step_indices(rows: dict[str, dict[str, float]], _key: RunKey) -> dict[str, dict[str, float]]:
+    """A run's indices per reported road, without the seed (what the step check compares)."""
+    return {road: {k: v for k, v in row.items() if k != "seed"} for road, row in rows.items()}
+
+
 def _frequency_responses(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkResults,
                          say: Callable[[str], None]) -> None:  # fmt: skip
     """Savaresi's frequency responses of the causal controllers and their band indices over
@@ -437,7 +475,7 @@ def _frequency_responses(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkR
         say(f"frequency response of {name} ({cfg.n_freqs} frequencies)")
         try:
             res.frequency[name] = frequency_response(built[name], f, vehicle=car,
-                                                     damper=cfg.model, dt=cfg.dt)  # fmt: skip
+                                                     damper=cfg.model, **cfg.loop())  # fmt: skip
         except SimulationError as exc:
             res.failures.setdefault(name, {}).setdefault("frequency", []).append(str(exc))
     if "passive" in res.frequency:

@@ -43,7 +43,12 @@ def _cell(c: dict, key: str, digits: int) -> str:
     if c is None or math.isnan(c["mean"]):
         return "failed"
     txt = f"{scale * c['mean']:.{digits}f}"
-    return txt + (f" ± {scale * c['std']:.{digits}f}" if c["n"] > 1 else "")
+    txt += f" ± {scale * c['std']:.{digits}f}" if c["n"] > 1 else ""
+    return txt + (f" {STEP_MARK}" if c.get("step_flag") else "")
+
+
+STEP_MARK = "†"
+"""After an index that changes by more than the step check's tolerance with ``dt`` halved."""
 
 
 def road_names(results: BenchmarkResults) -> list[str]:
@@ -102,6 +107,8 @@ def ranking_markdown(results: BenchmarkResults) -> str:
             out.append(f"\nThe bound is not computed on {', '.join(missing)} (its solves take "
                        "20-40 s per 2 s of road; add roads with --bound-roads).")  # fmt: skip
         out.append("")
+    if results.step is not None:
+        out += [step_markdown(results.step, STEP_MARK), ""]
     if results.band:
         out.append("### Frequency domain (0.5-25 Hz, over passive; below 1 = better)\n")
         out.append("| controller | comfort (Wk-weighted body acceleration) | road holding "
@@ -111,6 +118,23 @@ def ranking_markdown(results: BenchmarkResults) -> str:
             out.append(f"| {ctrl} | {b['comfort']:.3f} | {b['road_holding']:.3f} |")
         out.append("")
     return "\n".join(out)
+
+
+def step_markdown(step, mark: str) -> str:
+    """The step check as a section: what was repeated, the verdict, and per controller its
+    largest change (``mark``: what flags a cell in the tables)."""
+    worst = step.worst()
+    lines = ["### Step check", "",
+             f"{len(step.runs)} runs repeated at dt / 2 = {step.dt / 2:g} s with the same control "
+             f"period {step.control_dt:g} s. " + step.sentence(mark), "",
+             "| controller | largest change | of |", "|---|---|---|"]  # fmt: skip
+    for ctrl, by in worst.items():
+        if by:
+            k = max(by, key=lambda i: by[i])
+            over = f" {mark}" if by[k] > step.tolerance else ""
+            lines.append(f"| {ctrl} | {100 * by[k]:.3g} %{over} | {k} |")
+    lines += [f"- {k}: failed at dt / 2: {why}" for k, why in step.failures.items()]
+    return "\n".join(lines)
 
 
 LAW_COLOURS = (*(f"C{i}" for i in range(10)), "#aec7e8", "#ffbb78", "#98df8a", "#ff9896",
@@ -550,7 +574,11 @@ _CONFIG_ROWS = {
     "roads": ("roads", "", "paper: its four stages; iso-A..iso-H at 20 m/s; bump"),
     "seeds": ("seeds", "-", "the random roads run with seeds 0 .. seeds - 1"),
     "duration": ("duration", "s", "of the ISO roads and the bump (the paper road runs 22 s)"),
-    "dt": ("engine step dt", "s", ""),
+    "dt": ("integration step dt", "s", ""),
+    "control_dt": ("control period", "s", "the controllers decide every control_dt (held)"),
+    "delay": ("delay", "s", "from a decision to its command at the damper"),
+    "step_check": ("step check", "", "a sample of the runs repeated at dt / 2"),
+    "step_tolerance": ("step tolerance", "-", "a larger change with dt / 2 is flagged"),
     "bound_roads": ("bound computed on", "", "roads the bound optimal-preview is solved on"),
     "n_freqs": ("frequencies", "-", "of the frequency responses over 0.5-25 Hz (0: none)"),
 }

@@ -66,9 +66,12 @@ class FrequencyResponse:
 
 
 def frequency_response(controller, freqs=None, *, vehicle=None, damper=None, dt: float = 1e-4,
-                       road_velocity: float = ROAD_VELOCITY) -> FrequencyResponse:  # fmt: skip
+                       road_velocity: float = ROAD_VELOCITY, control_dt: float | None = None,
+                       delay: float = 0.0) -> FrequencyResponse:  # fmt: skip
     """The gains of ``controller`` on the quarter car at each of ``freqs`` [Hz] (default
-    :func:`default_frequencies`), each from its own run from rest (see the module docstring).
+    :func:`default_frequencies`), each from its own run from rest (see the module docstring),
+    at the step ``dt`` [s] and with the control loop ``control_dt``, ``delay`` [s] of
+    :func:`~semiactive.sim.engine.simulate`.
 
     Raises
     ------
@@ -95,7 +98,8 @@ def frequency_response(controller, freqs=None, *, vehicle=None, damper=None, dt:
         settle = max(SETTLE_SECONDS, 3.0 * period)
         span = max(MEASURE_PERIODS, math.ceil(0.5 / period)) * period
         res = simulate(SineRoad(amplitude=float(ai), frequency=float(fi)), controller,
-                       duration=settle + span, dt=dt, vehicle=car, damper=damper)  # fmt: skip
+                       duration=settle + span, dt=dt, vehicle=car, damper=damper,
+                       control_dt=control_dt, delay=delay)  # fmt: skip
         m = res.t >= res.t[-1] - span + 0.5 * dt  # whole periods, one sample per step
         d = res.d[m]
         rms_d = math.sqrt(float(np.mean(d**2)))

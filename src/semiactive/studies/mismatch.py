@@ -34,6 +34,7 @@ from semiactive.studies.scaffold import (
     check_timeline,
     run_every,
 )
+from semiactive.studies.step_error import LoopSettings, StepError, estimate_step_error, first_seeds
 
 __all__ = [
     "COIL_LAG",
@@ -84,8 +85,10 @@ ROAD_MESSAGES = NameMessages(empty="mismatch: give at least one road",
 
 
 @dataclass(frozen=True)
-class MismatchConfig(StudyConfig):
-    """What the mismatch study runs.
+class MismatchConfig(StudyConfig, LoopSettings):
+    """What the mismatch study runs; besides these, the control loop and the step check of
+    :class:`~semiactive.studies.step_error.LoopSettings` (every run, matched and mismatched,
+    repeated at ``dt / 2``).
 
     Attributes
     ----------
@@ -98,7 +101,7 @@ class MismatchConfig(StudyConfig):
     duration : float
         [s] of the roads other than ``paper``.
     dt : float
-        Engine step [s].
+        Integration step [s] (and by default the controllers' period).
     plant : DamperModel, optional
         Default :func:`identified_plant`.
     sensor_noise : dict
@@ -122,7 +125,8 @@ class MismatchConfig(StudyConfig):
     sensor_noise: dict = field(default_factory=lambda: dict(SENSOR_NOISE))
     damper: DamperModel = field(default_factory=default_damper)
     damper_file: str | None = None
-    RECORDED: ClassVar[tuple[str, ...]] = ("controllers", "roads", "seed", "duration", "dt")
+    RECORDED: ClassVar[tuple[str, ...]] = ("controllers", "roads", "seed", "duration", "dt",
+                                           *LoopSettings.LOOP_FIELDS)  # fmt: skip
 
     def __post_init__(self) -> None:
         self._set("seed", check_seed("seed", self.seed))
@@ -133,6 +137,7 @@ class MismatchConfig(StudyConfig):
         for spec in self.roads:
             if spec != "paper":
                 check_road_covers(make_road(spec), self.duration)
+        self.check_loop(min(_duration(self, spec) for spec in self.roads))
 
 
 @dataclass
@@ -144,6 +149,7 @@ class MismatchResults:
     plant: DamperModel
     table: dict = field(default_factory=dict)
     failures: dict = field(default_factory=dict)
+    step: StepError | None = None
     seconds: float = 0.0
 
     def to_json(self) -> dict:
@@ -156,8 +162,21 @@ class MismatchResults:
             "damper": damper_record(self.config.damper, self.config.damper_file),
             "sensor_noise": self.config.sensor_noise,
             "config": self.config.to_dict(),
+            "step_error": None if self.step is None else self.step.to_dict(),
             "seconds": self.seconds,
         }  # fmt: skip
+
+
+def _duration(cfg: MismatchConfig, spec: str) -> float:
+    return PaperRoad.PAPER_DURATION if spec == "paper" else cfg.duration
+
+
+def _step_groups(both: tuple[dict, dict], key: RunKey) -> dict[str, dict[str, float]]:
+    """A road's matched and mismatched indices as the step check's groups."""
+    return {f"{key.road} {case}": ix for case, ix in zip(CASES, both, strict=True)}
+
+
+CASES = ("matched", "mismatched")
 
 
 def _indices(result, spec: str) -> dict:
@@ -177,19 +196,28 @@ def run_mismatch(cfg: MismatchConfig | None = None,
     car, model = QuarterCar(), cfg.damper
     plant = cfg.plant if cfg.plant is not None else identified_plant()
     out = MismatchResults(cfg, plant)
-    ctrls = {n: build_controller(ControllerSetup(n, car, model, cfg.dt)) for n in cfg.controllers}
+    ctrls = {n: build_controller(ControllerSetup(n, car, model, cfg.control_period))
+             for n in cfg.controllers}  # fmt: skip
 
-    def both(ctrl, road, key: RunKey) -> tuple[dict, dict]:
-        say(f"{key.controller} on {key.road}: matched and mismatched ...")
-        duration = PaperRoad.PAPER_DURATION if key.road == "paper" else cfg.duration
-        a = simulate(road, ctrl, duration=duration, dt=cfg.dt, vehicle=car, damper=model)
-        b = simulate(road, ctrl, duration=duration, dt=cfg.dt, vehicle=car, damper=plant,
-                     sensor_noise=cfg.sensor_noise, noise_seed=cfg.seed)  # fmt: skip
+    def both(ctrl, road, key: RunKey, half: bool = False) -> tuple[dict, dict]:
+        if not half:
+            say(f"{key.controller} on {key.road}: matched and mismatched ...")
+        loop, duration = cfg.loop(half), _duration(cfg, key.road)
+        a = simulate(road, ctrl, duration=duration, vehicle=car, damper=model, **loop)
+        b = simulate(road, ctrl, duration=duration, vehicle=car, damper=plant,
+                     sensor_noise=cfg.sensor_noise, noise_seed=cfg.seed, **loop)  # fmt: skip
         return _indices(a, key.road), _indices(b, key.road)
 
-    done = run_every(ctrls, cfg.roads, both, seeds=lambda _spec: (cfg.seed,),
-                     make_road=lambda spec, seed: PaperRoad(seed=seed) if spec == "paper"
-                     else make_road(spec, seed))  # fmt: skip
+    def road_of(spec: str, seed: int):
+        return PaperRoad(seed=seed) if spec == "paper" else make_road(spec, seed)
+
+    done = run_every(ctrls, cfg.roads, both, seeds=lambda _spec: (cfg.seed,), make_road=road_of)
+    if cfg.step_check:
+        say(f"step check: every run again at dt / 2 = {cfg.dt / 2:g} s")
+        out.step = estimate_step_error(
+            done, ctrls, lambda c, road, key: both(c, road, key, half=True), _step_groups,
+            dt=cfg.dt, control_dt=cfg.control_period, make_road=road_of, sample=first_seeds,
+            tolerance=cfg.step_tolerance)  # fmt: skip
     for name in cfg.controllers:  # in the order of the controllers, then of the roads
         for spec in cfg.roads:
             key = RunKey(name, spec, cfg.seed)
@@ -222,10 +250,19 @@ def mismatch_markdown(res: MismatchResults) -> str:
             for k in keys:
                 c = res.table[n][spec][k]
                 ch = "n/a" if not math.isfinite(c["change"]) else f"{c['change']:+.1f} %"
-                cells.append(f"{c['matched']:.4g} -> {c['mismatched']:.4g} ({ch})")
+                a, b = (f"{c[case]:.4g}" + _mark(res.step, n, f"{spec} {case}", k)
+                        for case in CASES)  # fmt: skip
+                cells.append(f"{a} -> {b} ({ch})")
             lines.append(f"| {n} | " + " | ".join(cells) + " |")
         lines.append("")
     for n, by in res.failures.items():
         for spec, why in by.items():
             lines.append(f"- {n} on {spec} failed: {why}")
+    if res.step is not None:
+        lines += ["", res.step.sentence()]
+        lines += [f"- {k}: failed at dt / 2: {why}" for k, why in res.step.failures.items()]
     return "\n".join(lines)
+
+
+def _mark(step: StepError | None, controller: str, group: str, index: str) -> str:
+    return " †" if step is not None and step.flagged(controller, group, index) else ""

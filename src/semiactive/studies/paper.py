@@ -40,6 +40,7 @@ from semiactive.studies.scaffold import (
     check_controllers,
     run_every,
 )
+from semiactive.studies.step_error import LoopSettings, StepError
 
 __all__ = [
     "PaperConfig",
@@ -79,15 +80,17 @@ CONTROLLER_MESSAGES = NameMessages(
 
 
 @dataclass(frozen=True)
-class PaperConfig(StudyConfig):
-    """Everything the experiment depends on (SI units).
+class PaperConfig(StudyConfig, LoopSettings):
+    """Everything the experiment depends on (SI units); besides these, the control loop and the
+    step check of :class:`~semiactive.studies.step_error.LoopSettings` (``step_check``: every
+    controller also at ``dt / 2`` with the same period, Table 3's step uncertainty).
 
     Attributes
     ----------
     seed : int
         Seed of the random road stages.
     dt : float
-        Engine step [s].
+        Integration step [s] (and by default the controllers' period).
     car : QuarterCar
         The true car.
     damper : ModifiedLuGre
@@ -105,8 +108,6 @@ class PaperConfig(StudyConfig):
     heldout_seeds : tuple of int
         Seeds the claims and :data:`TARGETS` are also checked on, as pass fractions (default
         :data:`HELDOUT_SEEDS`; empty: not run). Needs ``passive`` and ``hinf``.
-    step_check : bool
-        Also run every controller at ``dt / 2`` on ``seed``: Table 3's step uncertainty.
     settle : float
         Settling gap [s] of a second run of every controller (``PaperRoad(settle=...)``): the
         bump from rest instead of with the random road's left-over motion (0: not run).
@@ -125,13 +126,12 @@ class PaperConfig(StudyConfig):
     weights: HinfWeights = field(default_factory=HinfWeights)
     adapt_until: float = PaperRoad.T_ADAPT_END
     heldout_seeds: tuple[int, ...] = HELDOUT_SEEDS
-    step_check: bool = True
     settle: float = 2.0
     damper_file: str | None = None
     RECORDED: ClassVar[tuple[str, ...]] = (
         "seed", "dt", "car", "damper", "controllers", "car_offset", "damper_offset",
-        "adapt_until", "gains", "weights", "heldout_seeds", "tuning_seeds", "step_check",
-        "settle")  # fmt: skip
+        "adapt_until", "gains", "weights", "heldout_seeds", "tuning_seeds",
+        *LoopSettings.LOOP_FIELDS, "settle")  # fmt: skip
 
     def __post_init__(self) -> None:
         check_positive("dt", self.dt)
@@ -142,17 +142,14 @@ class PaperConfig(StudyConfig):
             raise InputError(f"heldout_seeds must be a list of seeds, got {self.heldout_seeds!r}")
         seeds = tuple(check_seed("heldout_seeds", x) for x in self.heldout_seeds)
         self._set("heldout_seeds", seeds)
-        if not isinstance(self.step_check, bool):
-            raise InputError(f"step_check must be true or false, got {self.step_check!r}")
         from semiactive.models.roads import PAPER_DURATION
         from semiactive.sim.timegrid import is_whole_steps
 
-        for step in (self.dt, self.dt / 2) if self.step_check else (self.dt,):
-            if not is_whole_steps(PAPER_DURATION, step):  # else its last stage is cut short
-                half = " (dt / 2, the step check)" if step != self.dt else ""
-                raise InputError(f"dt = {self.dt:g} s: the paper's {PAPER_DURATION:g} s timeline "
-                                 f"is not a whole number of steps of {step:g} s{half}; choose "
-                                 "a dt that divides it, e.g. 1e-4 s")  # fmt: skip
+        if not is_whole_steps(PAPER_DURATION, self.dt):  # else its last stage is cut short
+            raise InputError(f"dt = {self.dt:g} s: the paper's {PAPER_DURATION:g} s timeline "
+                             f"is not a whole number of steps of {self.dt:g} s; choose a dt "
+                             "that divides it, e.g. 1e-4 s")  # fmt: skip
+        self.check_loop(PAPER_DURATION)
         PaperRoad(settle=self.settle)  # checks the gap
         check_controllers(self.controllers, CONTROLLER_MESSAGES, self.damper,
                           self.damper_file or "damper", needs_lugre="the paper's experiment "
@@ -241,6 +238,7 @@ class PaperResults:
     failures: dict = field(default_factory=dict)
     targets: dict = field(default_factory=dict)  # targets[controller] = evaluate_targets(...)
     half_step: dict | None = None  # table at dt/2: half_step[controller][stage][J]
+    step: StepError | None = None  # the step check: the table against half_step
     settled: dict | None = None  # {"settle", "carried_over", "table"}: the settling gap's runs
     heldout: dict | None = None  # pass fractions over cfg.heldout_seeds (see run_paper)
 
@@ -261,6 +259,7 @@ class PaperResults:
             "targets": self.targets,
             "failures": self.failures,
             "half_step": self.half_step,
+            "step_error": None if self.step is None else self.step.to_dict(),
             "settled": self.settled,
             "heldout": self.heldout,
             "config": cfg,
@@ -283,7 +282,8 @@ def build_controllers(cfg: PaperConfig, progress=None):
     if progress:
         progress(f"building {', '.join(cfg.controllers)} ...")
     for name in cfg.controllers:
-        ctrl = build_controller(ControllerSetup(name, cfg.car, cfg.damper, cfg.dt, options))
+        ctrl = build_controller(ControllerSetup(name, cfg.car, cfg.damper, cfg.control_period,
+                                                options))  # fmt: skip
         key = ctrl.name if ":" in name else name  # a user's class: the name it gives itself
         if key in ctrls:
             raise InputError(f"controllers: two controllers are named {key!r}")
@@ -393,9 +393,10 @@ def evaluate_targets(table, estimates, name) -> list[dict]:
     return out
 
 
-def _run_all(ctrls, road, cfg, dt, say) -> tuple[dict, dict, dict, dict, dict]:
-    """Every controller on ``road`` at step ``dt``: (runs, table, estimates, timings,
-    failures) as :class:`PaperResults` holds them. ``say(i, name, text)`` reports each run."""
+def _run_all(ctrls, road, cfg, say, half: bool = False) -> tuple[dict, dict, dict, dict, dict]:
+    """Every controller on ``road`` at the step ``cfg.dt`` (``half``: at ``dt / 2``, the same
+    control period): (runs, table, estimates, timings, failures) as :class:`PaperResults` holds
+    them. ``say(i, name, text)`` reports each run."""
     truth = dict(zip(ESTIMATE_NAMES, true_estimates(cfg.car, cfg.damper), strict=True))
 
     def told(i: int, key: RunKey, what, seconds: float) -> None:
@@ -403,7 +404,8 @@ def _run_all(ctrls, road, cfg, dt, say) -> tuple[dict, dict, dict, dict, dict]:
             f"{PaperRoad.PAPER_DURATION} s simulated in {seconds:.2f} s")  # fmt: skip
 
     done = run_every(ctrls, ("paper",), lambda ctrl, rd, _key: simulate(
-        rd, ctrl, duration=PaperRoad.PAPER_DURATION, dt=dt, vehicle=cfg.car, damper=cfg.damper),
+        rd, ctrl, duration=PaperRoad.PAPER_DURATION, vehicle=cfg.car, damper=cfg.damper,
+        **cfg.loop(half)),
         make_road=lambda _spec, _seed: road, on_run=told)  # fmt: skip
     runs = {key.controller: res for key, res in done.ok.items()}
     timings = {key.controller: s for key, s in done.seconds.items()}
@@ -438,7 +440,7 @@ def _heldout(cfg, ctrls, claim_ids, progress) -> dict:
     for seed in cfg.heldout_seeds:
         if progress:
             progress(f"held-out seed {seed} ({len(ctrls)} controllers) ...")
-        runs, table, estimates, _, failures = _run_all(ctrls, PaperRoad(seed=seed), cfg, cfg.dt,
+        runs, table, estimates, _, failures = _run_all(ctrls, PaperRoad(seed=seed), cfg,
                                                        lambda *a: None)  # fmt: skip
         per_seed[str(seed)] = table
         failed.update({f"{n} (seed {seed})": why for n, why in failures.items()})
@@ -490,7 +492,7 @@ def run_paper(cfg: PaperConfig | None = None,
         if progress:
             progress(f"[{i}/{len(ctrls)}] {name}: {text}")
 
-    runs, table, estimates, timings, failures = _run_all(ctrls, road, cfg, cfg.dt, say)
+    runs, table, estimates, timings, failures = _run_all(ctrls, road, cfg, say)
     claims = evaluate_claims(table, runs, estimates)
     out = PaperResults(cfg, runs, table, estimates, claims, gamma, timings, failures)
     if "passive" in table and "hinf" in table:
@@ -499,15 +501,22 @@ def run_paper(cfg: PaperConfig | None = None,
         return out
     if cfg.step_check:
         if progress:
-            progress(f"the same at dt/2 = {cfg.dt / 2:g} s (step uncertainty) ...")
-        half = _run_all({n: ctrls[n] for n in runs}, road, cfg, cfg.dt / 2, lambda *a: None)
+            progress(f"the same at dt/2 = {cfg.dt / 2:g} s, deciding every "
+                     f"{cfg.control_period:g} s (the step check) ...")  # fmt: skip
+        half = _run_all({n: ctrls[n] for n in runs}, road, cfg, lambda *a: None, half=True)
         out.half_step = half[1]
         failures.update({f"{n} (dt/2)": why for n, why in half[4].items()})
+        out.step = StepError(cfg.dt, cfg.control_period, cfg.step_tolerance,
+                             [RunKey(n, "paper", cfg.seed) for n in runs])  # fmt: skip
+        out.step.failures = {f"{n} on paper (seed {cfg.seed})": why
+                             for n, why in half[4].items()}  # fmt: skip
+        for n, by_stage in half[1].items():
+            out.step.add(n, table[n], by_stage)
     if cfg.settle > 0:
         if progress:
             progress(f"the same with a {cfg.settle:g} s settling gap before the bump ...")
         quiet = PaperRoad(seed=cfg.seed, settle=cfg.settle)
-        settled = _run_all({n: ctrls[n] for n in runs}, quiet, cfg, cfg.dt, lambda *a: None)
+        settled = _run_all({n: ctrls[n] for n in runs}, quiet, cfg, lambda *a: None)
         out.settled = {"settle": cfg.settle, "table": settled[1],
                        "carried_over": {n: _state_at(r, PaperRoad.T_ADAPT_END)
                                         for n, r in runs.items()}}  # fmt: skip

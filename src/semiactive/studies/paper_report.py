@@ -80,15 +80,20 @@ def _pct(x: float) -> str:
     return "n/a" if x is None or not np.isfinite(x) else f"{x:+.1f}"
 
 
-def table3_markdown(table: dict, half: dict | None = None, dt: float | None = None) -> str:
+def table3_markdown(table: dict, half: dict | None = None, dt: float | None = None,
+                    step=None) -> str:  # fmt: skip
     """Table 3's layout: per stage, J1-J6 of every controller; with ``half`` (the same at
-    ``dt / 2``) each cell is ``value at dt (value at dt/2)``: the step uncertainty."""
+    ``dt / 2``, the same control period) each cell is ``value at dt (value at dt/2)``: the step
+    uncertainty; with ``step`` (:class:`~semiactive.studies.step_error.StepError`) a cell that
+    changes by more than its tolerance is marked ``†``."""
     names = list(table)
     lines = []
     if half is not None:
-        step = f"dt = {dt:g} s" if dt else "dt"
-        lines += [f"Each cell: the value at {step} (in brackets: at dt/2, the step uncertainty).",
-                  ""]  # fmt: skip
+        at = f"dt = {dt:g} s" if dt else "dt"
+        lines += [f"Each cell: the value at {at} (in brackets: at dt/2 with the same control "
+                  "period, the step uncertainty).", ""]  # fmt: skip
+    if step is not None:
+        lines += [step.sentence(), ""]
     for stage, title in STAGE_TITLES.items():
         if not all(stage in table[n] for n in names):
             continue
@@ -100,6 +105,8 @@ def table3_markdown(table: dict, half: dict | None = None, dt: float | None = No
                 cell = _fmt(table[n][stage][j])
                 if half is not None and n in half:
                     cell += f" ({_fmt(half[n][stage][j])})"
+                if step is not None and step.flagged(n, stage, j):
+                    cell += " †"
                 cells.append(cell)
             lines.append(f"| {INDEX_TITLES[j]} | " + " | ".join(cells) + " |")
         lines.append("")
@@ -353,7 +360,7 @@ def paper_markdown(results, tv: dict | None = None) -> str:
     held = results.heldout
     better = improvement_markdown(results.table)
     parts = ["## Table 3: performance indices", "",
-             table3_markdown(results.table, results.half_step, cfg.dt),
+             table3_markdown(results.table, results.half_step, cfg.dt, results.step),
              *(["## Improvements over the references", "", better] if better else []),
              "## The paper's claims", "",
              "A claim holds when its direction is reproduced (a reduction is positive). ours = "

@@ -20,6 +20,7 @@ from semiactive.analysis.metrics import INDEX_NAMES
 from semiactive.control.registry import check_damper_for
 from semiactive.core.errors import InputError, check_positive
 from semiactive.studies.scaffold import NameMessages, check_controllers
+from semiactive.studies.step_error import STEP_TOLERANCE, check_tolerance
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -96,6 +97,8 @@ SWEEP_KEYS: dict[str, Key] = {
     "dt": Key(_number, "a number", lambda v: check_positive("dt", v)),
     "control_dt": Key(_number, "a number", lambda v: check_positive("control_dt", v)),
     "delay": Key(_number, "a number", _delay),
+    "step_check": Key(lambda v: isinstance(v, bool), "true or false"),
+    "step_tolerance": Key(_number, "a number", check_tolerance),
     "runs": Key(_whole(1), "an integer >= 1", int, required=True),
     "seed": Key(_whole(0), "an integer >= 0", int),
     "road_seeds": Key(_whole(1), "an integer >= 1", int),
@@ -172,6 +175,12 @@ class Study:
         The controllers' period [s], a whole multiple of ``dt`` (default: ``dt``).
     delay : float
         From a decision to its command at the damper [s], a whole multiple of ``dt``.
+    step_check : bool
+        Repeat the first :data:`~semiactive.studies.sweep.STEP_RUNS` vehicles of every
+        controller at ``dt / 2`` (the same period) and flag the indices that change by more
+        than ``step_tolerance`` (:mod:`semiactive.studies.step_error`).
+    step_tolerance : float
+        The flag's threshold, a fraction (0.005 = 0.5 %).
     runs : int
         Vehicles drawn; every controller drives each.
     seed : int
@@ -197,6 +206,8 @@ class Study:
     dt: float = 1e-4
     control_dt: float | None = None
     delay: float = 0.0
+    step_check: bool = True
+    step_tolerance: float = STEP_TOLERANCE
     runs: int = 500
     seed: int = 0
     road_seeds: int = 1
@@ -293,7 +304,12 @@ class Study:
         d["vary"] = {k: list(v) for k, v in self.vary.items()}
         if self.damper is None:  # the package's damper (and the study's fingerprint as before)
             del d["damper"]
-        for key, default in (("control_dt", None), ("delay", 0.0)):  # the same: as before
+        for key, default in (
+            ("control_dt", None),
+            ("delay", 0.0),
+            ("step_check", True),
+            ("step_tolerance", STEP_TOLERANCE),
+        ):  # the same: as before
             if d[key] == default:
                 del d[key]
         return d

@@ -12,6 +12,8 @@ other keys have the defaults shown::
     dt = 1e-4               # [s], the integration step
     control_dt = 1e-4       # [s], the controllers' period, a whole multiple of dt [default: dt]
     delay = 0.0             # [s], from a decision to the damper, a whole multiple of dt
+    step_check = true       # the first STEP_RUNS vehicles again at dt / 2, the same control_dt
+    step_tolerance = 0.005  # an index changing by more (a fraction) is flagged
     runs = 500              # vehicles; every controller drives every vehicle
     seed = 0                # of the draws and of a random road
     road_seeds = 1          # road realisations: vehicle i drives seed + i % road_seeds
@@ -38,6 +40,11 @@ goes through the batch engine (:mod:`semiactive.sim.batch`); any other controlle
 embedded Dask ``LocalCluster`` (one single-threaded worker process per core), on an existing
 cluster (``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The
 table does not depend on which.
+
+The step check (:mod:`semiactive.studies.step_error`): once every chunk is in, the first
+:data:`STEP_RUNS` vehicles of every controller run again at ``dt / 2`` with the same control
+period, and ``summary.md`` / ``summary.json`` flag (``†``) each index whose largest relative
+change over those vehicles exceeds ``step_tolerance``.
 
 Nothing is lost: each chunk is written to ``DIR/chunks/`` (atomically, one Parquet file) when
 it completes; a killed sweep loses only the chunks in flight, and ``resume=True`` runs the
@@ -92,6 +99,7 @@ __all__ = [
     "run_chunk",
     "run_sweep",
     "load_table",
+    "step_check",
 ]
 
 BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
@@ -99,6 +107,8 @@ BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff")
 STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
+STEP_RUNS = 8
+"""Vehicles of every controller the step check repeats at ``dt / 2`` (the first ones)."""
 
 
 # -- one chunk (runs on a worker) ---------------------------------------------------------------
@@ -534,6 +544,41 @@ def interrupted_sweep(study: Study, out: str | Path) -> str:
 
 
 # -- the table and the final files ---------------------------------------------------------
+def step_check(study: Study, table):
+    """The sweep's step check (:class:`~semiactive.studies.step_error.StepError`): the first
+    :data:`STEP_RUNS` vehicles of every controller run again in this process at ``dt / 2``
+    with the same control period and compared with ``table``'s rows, per window and index
+    (a vehicle that failed in the table is not repeated; one that fails at ``dt / 2`` is in
+    ``failures``). The runs are keyed by vehicle: ``RunKey(controller, road, vehicle)``."""
+    from dataclasses import replace
+
+    from semiactive.studies.scaffold import RunKey
+    from semiactive.studies.step_error import StepError
+
+    half = replace(study, dt=study.dt / 2, control_dt=study.control_period).to_dict()
+    cols = table.to_pydict()
+    where = {(c, r): i for i, (c, r) in enumerate(zip(cols["controller"], cols["run"],
+                                                      strict=True))}  # fmt: skip
+    out = StepError(study.dt, study.control_period, study.step_tolerance)
+    n = min(STEP_RUNS, study.runs)
+
+    def indices(columns: dict, i: int) -> dict[str, dict[str, float]]:
+        return {w: {j: columns[f"{w}.{j}"][i] for j in INDEX_NAMES} for w in study.windows()}
+
+    for c in study.controllers:
+        todo = [r for r in range(n) if cols["status"][where[(c, r)]] == STATUS_OK]
+        if not todo:
+            continue
+        fine = run_chunk(half, c, 0, n, parallel=True)
+        for r in todo:
+            out.runs.append(RunKey(c, study.road, r))
+            if fine["status"][r] != STATUS_OK:
+                out.failures[f"{c} vehicle {r}"] = f"{fine['status'][r]}: {fine['reason'][r]}"
+                continue
+            out.add(c, indices(cols, where[(c, r)]), indices(fine, r))
+    return out
+
+
 def load_table(study: Study, out: Path):
     """Every chunk's columns, concatenated in table order (controller, then run): a pyarrow
     ``Table``."""
@@ -564,13 +609,16 @@ def _finish(study: Study, out: Path) -> tuple[list[str], int, dict[tuple[str, st
     with atomic_path(out / "results.parquet") as tmp:
         pq.write_table(table, tmp)
     rows = summarize(table, study)
+    step = step_check(study, table) if study.step_check else None
     buf = _io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
     writer.writeheader()
     writer.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
     write_text_atomic(out / "summary.csv", buf.getvalue())
-    write_json_atomic(out / "summary.json", {"study": study.to_dict(), "summary": rows})
-    md = summary_markdown(rows, study)
+    write_json_atomic(out / "summary.json", {
+        "study": study.to_dict(), "summary": rows,
+        "step_error": None if step is None else step.to_dict()})  # fmt: skip
+    md = summary_markdown(rows, study, step)
     write_text_atomic(out / "summary.md", md)
     pngs = boxplots(table, study)
     for name, data in pngs.items():

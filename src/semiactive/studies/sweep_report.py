@@ -53,9 +53,11 @@ def _fmt(v) -> str:
     return "–" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
 
 
-def summary_markdown(rows: list[dict], study: Study) -> str:
+def summary_markdown(rows: list[dict], study: Study, step=None) -> str:
     """The summary as one table per window: a row per index, a column per controller with the
-    median and the 5th-95th percentiles, then P(beats passive) per controller."""
+    median and the 5th-95th percentiles, then P(beats passive) per controller; with ``step``
+    (the step check, :class:`~semiactive.studies.step_error.StepError`) a cell whose index
+    changes by more than its tolerance at ``dt / 2`` is marked ``†``."""
     by = {(r["controller"], r["index"]): r for r in rows}
     others = [c for c in study.controllers if c != "passive"] if "passive" in study.controllers \
         else []  # fmt: skip
@@ -71,13 +73,19 @@ def summary_markdown(rows: list[dict], study: Study) -> str:
             cells = [j]
             for c in study.controllers:
                 r = by[(c, f"{w}.{j}")]
+                mark = " †" if step is not None and step.flagged(c, w, j) else ""
                 cells.append("–" if r["p50"] is None else
-                             f"{r['p50']:.4g} ({r['p5']:.4g} - {r['p95']:.4g})")  # fmt: skip
+                             f"{r['p50']:.4g} ({r['p5']:.4g} - {r['p95']:.4g}){mark}")  # fmt: skip
             cells += [_fmt(by[(c, f"{w}.{j}")]["p_beats_passive"]) for c in others]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     failed = {c: by[(c, study.index_columns()[0])]["n_failed"] for c in study.controllers}
     lines.append("Failed runs: " + ", ".join(f"{c} {n}" for c, n in failed.items()) + ".")
+    if step is not None:
+        lines += ["", step.sentence("†", "dt =", "control_dt =")
+                  + f" The first {len({k.seed for k in step.runs})} vehicles of every "
+                  "controller were repeated."]  # fmt: skip
+        lines += [f"- {k}: failed at dt / 2: {why}" for k, why in step.failures.items()]
     return "\n".join(lines) + "\n"
 
 
