@@ -10,6 +10,8 @@ from semiactive.cli.common import (
     LEGACY,
     damper_option,
     echo,
+    loop_options,
+    loop_over,
     name_options,
 )
 from semiactive.control.registry import BOUND
@@ -34,13 +36,13 @@ from semiactive.control.registry import BOUND
               help="[s] of the ISO roads and the bump (the paper road runs 22 s).")  # fmt: skip
 @click.option("--freqs", "n_freqs", type=int, default=16, show_default=True,
               help="Frequencies of the frequency responses over 0.5-25 Hz (0: none).")  # fmt: skip
-@click.option("--dt", type=float, default=1e-4, show_default=True, help="Engine step [s].")
+@loop_options("2.5e-5 with --control-dt 1e-4")
 @click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
               help="The " + DAMPER_HELP)  # fmt: skip
 @click.option("--out", "out_dir", default="semiactive-benchmark", show_default=True,
               type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
-def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_file,
-              out_dir) -> int:  # fmt: skip
+def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, control_dt, delay,
+              step_check, step_tolerance, damper_file, out_dir) -> int:  # fmt: skip
     """Every controller on every road against the bound no semi-active damper can beat:
     ISO 2631-1 a_w and VDV, tyre load, suspension deflection, coil power (mean and std over
     seeds); the comfort / road-holding plane; frequency responses; benchmark.json, ranking.md,
@@ -54,9 +56,12 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_fi
                         ("bound_roads", "--bound-roads", bound_roads))  # fmt: skip
     check_output_dir(out_dir, legacy=LEGACY["benchmark"])
     over.update(damper_option(damper_file))
+    over.update(loop_over(dt, control_dt, delay, step_check, step_tolerance))
+    if dt is not None and control_dt is None:  # a --dt alone: decisions every step, as simulate
+        over["control_dt"] = None
     from semiactive.studies.benchmark import BenchmarkConfig, run_benchmark, undefined_reason
 
-    cfg = BenchmarkConfig(seeds=seeds, duration=duration, dt=dt, n_freqs=n_freqs, **over)
+    cfg = BenchmarkConfig(seeds=seeds, duration=duration, n_freqs=n_freqs, **over)
     if BOUND in cfg.controllers and cfg.bound_roads:
         from semiactive.control.optimal import require_casadi
 
@@ -79,6 +84,8 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, dt, damper_fi
         for name, png in figs.items():
             folder.write_bytes(name, png)
     click.echo(md)
+    if results.step is not None:
+        echo(f"step check: {results.step.advice()}")
     took = time.perf_counter() - t_start
     click.echo(f"wrote {folder.path}/: benchmark.json, ranking.md, report.html, "
                + ", ".join(figs) + f", manifest.json in {took:.0f} s")  # fmt: skip

@@ -84,6 +84,53 @@ def damper_option(damper_file: str | None) -> dict[str, Any]:
     return {"damper": damper_for(damper_file, prefix="--damper"), "damper_file": damper_file}
 
 
+def loop_options(dt_default: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """The options of a study's integration step, control loop and step check: ``--dt``
+    (``dt_default``: its help's default), ``--control-dt``, ``--delay``,
+    ``--step-check/--no-step-check`` and ``--step-tolerance`` (read by :func:`loop_over`)."""
+    options = (
+        click.option("--dt", type=float, default=None,
+                     help=f"Integration step [s] [default: {dt_default}]."),
+        click.option("--control-dt", type=float, default=None,
+                     help="The controllers' period [s], a whole multiple of --dt: they decide "
+                     "every control-dt and the command is held [default: the study's; a --dt "
+                     "alone: --dt]."),
+        click.option("--delay", type=float, default=None,
+                     help="From a decision to its command at the damper [s], a whole multiple "
+                     "of --dt [default: 0]."),
+        click.option("--step-check/--no-step-check", default=None,
+                     help="Repeat a sample of the runs at --dt / 2 (the same --control-dt) and "
+                     "flag indices that change by more than --step-tolerance [default: on]."),
+        click.option("--step-tolerance", type=float, default=None,
+                     help="The step check's threshold, a fraction [default: 0.005 = 0.5 %]."),
+    )  # fmt: skip
+
+    def wrap(f: Callable[..., Any]) -> Callable[..., Any]:
+        for option in reversed(options):
+            f = option(f)
+        return f
+
+    return wrap
+
+
+def loop_over(dt: float | None, control_dt: float | None, delay: float | None,
+              step_check: bool | None, step_tolerance: float | None) -> dict[str, Any]:  # fmt: skip
+    """A study configuration's overrides from :func:`loop_options` (an option not given is left
+    out: the configuration's default)."""
+    from semiactive.core.errors import check_positive
+
+    over: dict[str, Any] = {}
+    if dt is not None:
+        over["dt"] = check_positive("--dt", dt)
+    if control_dt is not None:
+        over["control_dt"] = check_positive("--control-dt", control_dt)
+    for key, value in (("delay", delay), ("step_check", step_check),
+                       ("step_tolerance", step_tolerance)):  # fmt: skip
+        if value is not None:
+            over[key] = value
+    return over
+
+
 def tqdm_bar(stream: IO[str], **kw: Any) -> Any:
     """A tqdm bar on the terminal ``stream``, sized to it (80 x 24 when it reports no size, as
     some pseudo-terminals do)."""

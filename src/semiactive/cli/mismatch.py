@@ -10,6 +10,8 @@ from semiactive.cli.common import (
     LEGACY,
     damper_option,
     echo,
+    loop_options,
+    loop_over,
     name_options,
 )
 from semiactive.control.registry import CONTROLLERS
@@ -46,10 +48,11 @@ from semiactive.control.registry import CONTROLLERS
               help="Coil time constant of the plant [s].")  # fmt: skip
 @click.option("--noise/--no-noise", default=True, show_default=True,
               help="Noisy sensors (the documented SENSOR_NOISE) or exact ones.")  # fmt: skip
+@loop_options("1e-4")
 @click.option("--out", "out_dir", default="semiactive-mismatch", show_default=True,
               type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
-def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, noise,
-             out_dir) -> int:  # fmt: skip
+def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, noise, dt,
+             control_dt, delay, step_check, step_tolerance, out_dir) -> int:  # fmt: skip
     """Every controller, designed on the identified LuGre model, on a plant that is not its
     model (the best identified damper model, a coil lag, noisy sensors), against the matched
     case: mismatch.json and mismatch.md."""
@@ -66,6 +69,7 @@ def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, no
     for name in over.get("controllers", ()):  # before the engine loads
         CONTROLLERS.validate(name)
     over.update(damper_option(damper_file))
+    over.update(loop_over(dt, control_dt, delay, step_check, step_tolerance))
     from semiactive.models.dampers import load_damper
     from semiactive.studies.mismatch import (
         SENSOR_NOISE,
@@ -88,6 +92,8 @@ def mismatch(names, roads, seed, duration, plant_file, damper_file, coil_lag, no
         folder.write_text("mismatch.md", "# Controllers on a plant that is not their model\n\n"
                           + md + "\n")  # fmt: skip
     click.echo(md)
+    if res.step is not None:
+        echo(f"step check: {res.step.advice()}")
     click.echo(f"wrote {folder.path}/: mismatch.json, mismatch.md, manifest.json in "
                f"{res.seconds:.0f} s")  # fmt: skip
     return EXIT_SIMULATION_FAILED if res.failures else 0

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import click
 
-from semiactive.cli.common import EXIT_SIMULATION_FAILED, LEGACY, damper_option, echo, name_options
+from semiactive.cli.common import (
+    EXIT_SIMULATION_FAILED,
+    LEGACY,
+    damper_option,
+    echo,
+    loop_options,
+    loop_over,
+    name_options,
+)
 from semiactive.control.registry import CONTROLLERS
 
 
@@ -14,7 +22,7 @@ from semiactive.control.registry import CONTROLLERS
 @click.option("--config", "config_file", default=None, type=click.Path(),
               help="TOML file overriding the experiment's configuration.")  # fmt: skip
 @click.option("--seed", type=int, default=None, help="Seed of the random roads [default: 0].")
-@click.option("--dt", type=float, default=None, help="Engine step [s] [default: 1e-4].")
+@loop_options("1e-4")
 @click.option("--controllers", "names", default=None, metavar="A,B,...",
               help="Comma-separated controllers to run (registry names or "
               "package.module:ClassName) [default: passive, hinf, the adaptive ones].")  # fmt: skip
@@ -22,22 +30,23 @@ from semiactive.control.registry import CONTROLLERS
               help="The true damper's parameter file, of the lugre model (the experiment is "
               "built on it) [default: the package's identified damper]; not with a --config "
               "that has a [damper] table.")  # fmt: skip
-def paper(out_dir, config_file, seed, dt, names, damper_file) -> int:
+def paper(out_dir, config_file, seed, dt, control_dt, delay, step_check, step_tolerance, names,
+          damper_file) -> int:  # fmt: skip
     """Run the paper's experiment: adaptation on a random road (0-11 s), then bump, sine and
     C-grade tests, for passive, H-infinity and the adaptive controllers; Table 3, claims,
     Figs 3-9 and report.html."""
     import time
 
-    from semiactive.core.errors import check_positive, check_seed
+    from semiactive.core.errors import check_seed
     from semiactive.io.files import ResultFolder, check_output_dir
 
     t_start = time.perf_counter()
-    if dt is not None:
-        check_positive("--dt", dt)
     if seed is not None:
         check_seed("--seed", seed)
     check_output_dir(out_dir, legacy=LEGACY["paper"])
-    over = {k: v for k, v in (("seed", seed), ("dt", dt)) if v is not None}
+    over = loop_over(dt, control_dt, delay, step_check, step_tolerance)
+    if seed is not None:
+        over["seed"] = seed
     over.update(name_options(("controllers", "--controllers", names)))
     for name in over.get("controllers", ()):
         CONTROLLERS.validate(name)
@@ -89,7 +98,7 @@ def paper(out_dir, config_file, seed, dt, names, damper_file) -> int:
         folder.write_text("report.html", page)
         for name, png in figs.items():
             folder.write_bytes(name, png)
-    click.echo(table3_markdown(results.table, results.half_step, cfg.dt))
+    click.echo(table3_markdown(results.table, results.half_step, cfg.dt, results.step))
     click.echo("The paper's claims ('holds' = the claim's direction is reproduced):")
     click.echo(claims_text(results.claims))
     if results.targets:
