@@ -187,7 +187,8 @@ def test_summary_mean_std_and_seeds_by_hand():
     assert cell["std"] == pytest.approx(math.sqrt(0.18), rel=1e-12)
     assert (cell["n"], cell["seeds"]) == (2, [0, 2])
     assert s["skyhook"]["iso-C"]["vdv"]["mean"] == pytest.approx(2.6, rel=1e-12)
-    assert s["skyhook"]["bump"]["a_w"] == {"mean": 0.7, "std": None, "n": 1, "seeds": [0]}
+    assert s["skyhook"]["bump"]["a_w"] == {"mean": 0.7, "std": None, "n": 1, "seeds": [0],
+                                           "step_flag": False}  # fmt: skip
     empty = s["add"]["iso-C"]["a_w"]
     assert math.isnan(empty["mean"]) and math.isnan(empty["std"]) and empty["n"] == 0
 

@@ -275,8 +275,8 @@ def test_time_grid_notes_a_duration_that_is_not_whole_steps():
     "args, needle",
     [
         (["paper", "--dt", "3e-4"], "the paper's 22 s timeline is not a whole number of steps"),
-        (["benchmark", "--controllers", "passive", "--roads", "bump", "--duration", "0.12345"],
-         "(1234.5 steps): choose 0.1234 s or 0.1235 s"),
+        (["benchmark", "--controllers", "passive", "--roads", "bump", "--duration", "0.12345",
+          "--dt", "1e-4"], "(1234.5 steps): choose 0.1234 s or 0.1235 s"),
         (["benchmark", "--controllers", "passive", "--dt", "3e-4", "--duration", "0.3"],
          "the paper road's 22 s"),
         (["mismatch", "--controllers", "passive", "--roads", "bump", "--duration", "0.12345"],

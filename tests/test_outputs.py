@@ -687,7 +687,8 @@ def test_benchmark_report_configuration_table_captions_and_headings():
     page = benchmark_html(res, ranking_markdown(res), figs)
     body = page.split("<body>")[1]
     assert "{'" not in body and "{&#x27;" not in body and "[&#x27;" not in body
-    assert "<tr><td>engine step dt</td><td>0.0001</td><td>s</td>" in body
+    assert "<tr><td>integration step dt</td><td>2.5e-05</td><td>s</td>" in body
+    assert "<tr><td>control period</td><td>0.0001</td><td>s</td>" in body
     assert "<tr><td>duration</td><td>1</td><td>s</td>" in body
     assert "<td>controllers</td><td>passive, constant, hinf</td>" in body
     captions = re.findall(r"<figcaption>(.*?)</figcaption>", body)

@@ -67,6 +67,18 @@ def test_outputs_and_layout(paper_out, capsys):
     table = (a / "table3.md").read_text()
     assert "in brackets: at dt/2" in table and "vs hinf-offset" in table
     assert set(res["half_step"]) == set(res["controllers"])
+    step = res["step_error"]  # Table 3 against its dt/2 twin, by hand
+    assert step["dt_repeat"] == 5e-5 and step["control_dt"] == 1e-4
+    for name, stages in res["controllers"].items():
+        for stage, js in stages.items():
+            for j, v in js.items():
+                h = res["half_step"][name][stage][j]
+                want = 0.0 if h == v else abs(h - v) / abs(v)
+                assert step["change"][name][stage][j] == pytest.approx(want, rel=1e-12), j
+    flagged = {(f["controller"], f["group"], f["index"]) for f in step["flagged"]}
+    assert flagged == {(n, g, j) for n, by in step["change"].items() for g, row in by.items()
+                       for j, c in row.items() if c > 0.005}  # fmt: skip
+    assert ("†" in table) == bool(flagged)
     assert set(res["settled"]["table"]) == set(res["controllers"])
     assert set(res["chattering"]) == set(res["controllers"])
 

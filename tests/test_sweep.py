@@ -1,5 +1,6 @@
 """Monte Carlo studies: the study file, the table, Dask, kill-and-resume, failed runs."""
 
+import json
 import math
 import os
 import signal
@@ -169,6 +170,42 @@ def test_the_table_summary_and_report(inline_small):
     assert (out / "box_all.png").stat().st_size > 10_000
     md = (out / "summary.md").read_text()
     assert "P(skyhook-onoff < passive)" in md and "**all**" in md
+
+
+def test_the_step_check_repeats_the_first_vehicles_at_half_the_step(inline_small):
+    """summary.json's step check equals, for passive, the largest relative change of each
+    index over the first vehicles computed here from ``simulate`` at dt / 2 deciding every dt
+    (the vehicles rebuilt from the table's drawn parameters); a vehicle count of 7 < STEP_RUNS
+    repeats all 7."""
+    from semiactive.analysis.metrics import INDEX_NAMES
+    from semiactive.models.dampers import default_damper
+    from semiactive.models.parameters import with_plant_parameters
+    from semiactive.models.vehicles import QuarterCar
+    from semiactive.sim.engine import simulate
+    from semiactive.studies.sweep import STEP_RUNS
+
+    study, out = inline_small
+    doc = json.loads((out / "summary.json").read_text())["step_error"]
+    n = min(STEP_RUNS, study.runs)
+    assert n == 7 and doc["dt_repeat"] == study.dt / 2 and doc["control_dt"] == study.dt
+    assert [(r["controller"], r["seed"]) for r in doc["runs"]] == [
+        (c, v) for c in study.controllers for v in range(n)]  # fmt: skip
+    cols = _table(out).to_pydict()
+    want: dict[str, float] = {}
+    for v in range(n):  # passive's rows come first
+        car, damper = with_plant_parameters(QuarterCar(), default_damper(),
+                                            {k: cols[k][v] for k in ("m2", "sigma_0")})  # fmt: skip
+        r = simulate(study.make_road(), None, duration=study.duration, dt=study.dt / 2,
+                     control_dt=study.dt, vehicle=car, damper=damper)  # fmt: skip
+        for j in INDEX_NAMES:
+            coarse, fine = cols[f"all.{j}"][v], float(r.indices["all"][j])
+            c = 0.0 if fine == coarse else abs(fine - coarse) / abs(coarse)
+            want[j] = max(want.get(j, 0.0), c)
+    got = doc["change"]["passive"]["all"]
+    for j in INDEX_NAMES:
+        assert got[j] == pytest.approx(want[j], rel=1e-6, abs=1e-13), j
+    md = (out / "summary.md").read_text()
+    assert "Step check" in md and ("no index changes" in md or "†" in md)
 
 
 @pytest.mark.slow
