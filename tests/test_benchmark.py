@@ -13,6 +13,7 @@ from semiactive.cli.main import main
 from semiactive.control.registry import make_controller
 from semiactive.io.files import verify_result_folder
 from semiactive.models.roads import make_road
+from semiactive.studies.benchmark import DEFAULT_CONTROL_DT, DEFAULT_DT
 
 # the module fixture runs once: every test of this module on one xdist worker
 pytestmark = pytest.mark.xdist_group("benchmark")
@@ -22,6 +23,10 @@ pytest.importorskip("casadi")
 ARGS = ["benchmark", "--controllers", "passive,skyhook,add,optimal-preview",
         "--roads", "iso-C,bump", "--bound-roads", "bump", "--seeds", "2", "--duration", "0.8",
         "--freqs", "3"]  # fmt: skip
+
+
+LOOP = {"dt": DEFAULT_DT, "control_dt": DEFAULT_CONTROL_DT}
+"""The benchmark's step and control period (2.5e-5 s, 1e-4 s): the runs made here use them."""
 
 
 def _no_nan(text):
@@ -61,7 +66,7 @@ def test_schema(run):
         for road, cell in by_road.items():
             for index in ("a_w", "vdv", "J4", "tyre_load", "susp_rms", "susp_peak", "power"):
                 entry = cell[index]
-                assert set(entry) == {"mean", "std", "n", "seeds"}, (ctrl, road, index)
+                assert set(entry) == {"mean", "std", "n", "seeds", "step_flag"}, (ctrl, road, index)
                 assert entry["seeds"] == ([0, 1] if road == "iso-C" else [0])
                 assert entry["n"] == len(entry["seeds"])
                 assert np.isfinite(entry["mean"])
@@ -88,7 +93,8 @@ def test_statistics_are_those_of_the_runs(run):
     _, doc = run
     vals = []
     for seed in (0, 1):
-        res = simulate(make_road("iso-C", seed=seed), make_controller("skyhook"), duration=0.8)
+        res = simulate(make_road("iso-C", seed=seed), make_controller("skyhook"), duration=0.8,
+                       **LOOP)  # fmt: skip
         vals.append(standard_indices(res)["a_w"])
     cell = doc["results"]["skyhook"]["iso-C"]["a_w"]
     assert cell["mean"] == pytest.approx(np.mean(vals), rel=1e-9)
@@ -154,7 +160,7 @@ def test_the_damper_file_is_the_damper_of_every_run(tmp_path, capsys):
     a_w = {}
     for label, damper in (("file", load_damper(best)), ("default", default_damper())):
         res = simulate(make_road("bump", seed=0), make_controller("constant"), duration=1.5,
-                       damper=damper)  # fmt: skip
+                       damper=damper, **LOOP)  # fmt: skip
         a_w[label] = standard_indices(res)["a_w"]
     got = doc["results"]["constant"]["bump"]["a_w"]["mean"]
     assert got == pytest.approx(a_w["file"], rel=1e-12)
