@@ -48,8 +48,16 @@ Checks (in every :func:`semiactive.studies.benchmark.run_benchmark` solve, where
 makes
 the bound a failure rather than a result, and in the tests): the bound's cost is below every
 causal controller's, and every constant voltage's, on the same road; its voltage history
-replayed in the engine reproduces its cost within 2 %; halving the interval and the step
+replayed in the engine reproduces its cost within 0.5 % (measured: 0.15 % at most, on 1 s of
+ISO B; 0.02 % or better on the benchmark's default roads); halving the interval and the step
 changes the cost by less than 1 % (the tests).
+
+Starts: every window is solved from each of several initial guesses (``starts``: by default
+0 V and ``v_max / 2``; the benchmark gives 0 V and the best causal law's voltage on the same
+road) and keeps the lowest objective; a start IPOPT does not solve is logged and not used. On
+the benchmark's ISO C seeds 0-2 and the bump the two starts end within 2e-4 of each other's
+objective. The last window looks no further than the run: road beyond it is never scored, and
+optimising for it cost up to 1.1 % of ``a_w`` (ISO C seed 2, 2 s).
 """
 
 from __future__ import annotations
@@ -61,7 +69,9 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -85,6 +95,7 @@ __all__ = [
     "optimal_preview",
     "optimal_preview_controller",
     "require_casadi",
+    "voltage_per_interval",
     "wk_state_space",
 ]
 
@@ -105,8 +116,17 @@ cores of the machine it was measured on; a bump or a rough road can take several
 DEFAULT_WINDOW, DEFAULT_PREVIEW = 2.0, 0.5
 """[s] Each receding window of the bound keeps ``DEFAULT_WINDOW`` seconds of road and looks
 ``DEFAULT_PREVIEW`` seconds further ahead."""
-SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-"""IPOPT's statuses that are a solution (any other ends the bound with ``SOLVER_FAILED``)."""
+DEFAULT_STARTS: dict[str, Any] = {"passive": 0.0, "half": "half"}
+"""The bound's starts when none are given: 0 V (passive) and ``v_max / 2`` (``"half"``). The
+benchmark adds the best causal law's voltage. Neither alone is always best: on 0.8 s of the
+bump IPOPT's acceptable stop from 0 V ends at 0.7235 m/s^2, above passive's own 0.7195, and
+from 2.5 V at 0.7161."""
+ZERO_OBJECTIVE = "Zero_Objective"
+"""The status of a window whose objective is 0 whatever the voltages (no road input over it and
+the car at rest): its start is kept, IPOPT is not run."""
+SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", ZERO_OBJECTIVE, "Start_Kept")
+"""IPOPT's statuses that are a solution (any other ends the bound with ``SOLVER_FAILED``), and
+:data:`ZERO_OBJECTIVE`."""
 DEFAULT_INTERVAL = 2e-3
 """[s] The control interval of the bound: the voltage is held over it (20 engine steps of
 1e-4 s)."""
@@ -168,7 +188,14 @@ class BoundResult:
     windows : int
         Number of receding windows.
     statuses : tuple of str
-        IPOPT's status of each window (one of :data:`SOLVED`).
+        IPOPT's status of each window (one of :data:`SOLVED`), of its best start.
+    starts : tuple of str
+        The names of the starts every window was solved from.
+    window_log : tuple of dict
+        Per window: ``t0`` [s], and per start its ``start_objective`` (of the start as given),
+        ``objective`` (IPOPT's; None where IPOPT failed), ``status`` (IPOPT's, or why it
+        failed) and ``iterations``; ``best``: the candidate kept (a start's name, or
+        ``"NAME (as given)"`` where a start itself was best).
     """
 
     v: np.ndarray
@@ -180,6 +207,8 @@ class BoundResult:
     iterations: int
     windows: int
     statuses: tuple[str, ...] = ()
+    starts: tuple[str, ...] = ()
+    window_log: tuple[dict, ...] = ()
 
     def controller(self) -> VoltageSchedule:
         """The controller that replays this voltage history in the engine."""
@@ -358,7 +387,8 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
     """One window by single shooting: the voltages of the intervals of ``d_half`` (shape (N,
     2 s + 1)) are the only variables, the cost is the model run forward from ``x0`` (its
     gradient by reverse-mode AD through the steps), the Hessian IPOPT's limited-memory
-    approximation. Returns the voltages, the iterations and IPOPT's status; a solve that ends
+    approximation. Returns the voltages, the iterations, IPOPT's status and the window's
+    objective (the sum of the intervals' costs at the solution); a solve that ends
     without a solution is a :class:`SimulationError` (``SOLVER_FAILED``) naming the window
     (from ``t0`` [s], intervals of ``interval`` [s]) and IPOPT's status, a Ctrl-C a
     ``KeyboardInterrupt``."""
@@ -367,6 +397,8 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
     with _interrupt_watch() as interrupted:  # from the problem's construction on
         V = ca.MX.sym("V", 1, N)
         _, J = F.mapaccum(N)(ca.DM(x0), V, ca.DM(d_half.T))
+        if ca.sum2(J).nnz() == 0:  # no road input and the car at rest: 0 for any voltage
+            return np.clip(np.asarray(v_guess, dtype=float), 0.0, v_max), 0, ZERO_OBJECTIVE, 0.0
         solver = ca.nlpsol("bound", "ipopt", {"x": V.T, "f": ca.sum2(J)},
                            {"print_time": False, "ipopt": ipopt_options})  # fmt: skip
         with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
@@ -385,13 +417,13 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
             t=t0,
         )
     v = np.clip(np.asarray(sol["x"], dtype=float).ravel(), 0.0, v_max)  # (bound_push slack)
-    return v, int(stats["iter_count"]), status
+    return v, int(stats["iter_count"]), status, float(sol["f"])
 
 
 def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: bool = True,
                     rho: float = 0.0, interval: float = DEFAULT_INTERVAL, substeps: int = 2,
                     window: float = DEFAULT_WINDOW, preview: float = DEFAULT_PREVIEW,
-                    tol: float = 1e-6,
+                    tol: float = 1e-6, starts: Mapping[str, Any] | None = None,
                     progress=None) -> BoundResult:  # fmt: skip
     """The optimal voltage history on ``road`` over ``[0, duration]`` (see the module
     docstring), from rest.
@@ -414,9 +446,16 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         Steps per interval (default: a 1 ms step; halving it changes the cost by less than
         1 %, see the tests; the engine's stable limit with this damper is about 4 ms).
     window, preview : float
-        Receding windows [s]: each optimises ``window + preview`` seconds and keeps ``window``.
+        Receding windows [s]: each optimises ``window + preview`` seconds and keeps ``window``;
+        the last one looks no further than ``duration`` (what lies beyond is never scored).
     tol : float
         IPOPT's tolerance.
+    starts : mapping of str to float or array, optional
+        IPOPT's initial guesses, by name: a constant voltage [V] or a voltage per interval of
+        the whole run (e.g. a causal law's, averaged over each interval). Every window is
+        solved from each and keeps the lowest objective; a start that IPOPT does not solve is
+        reported in :attr:`BoundResult.window_log` and not used (default
+        :data:`DEFAULT_STARTS`: 0 V, passive, and ``v_max / 2``).
     progress : callable, optional
         ``progress(seconds_done, duration)`` after each window.
 
@@ -445,16 +484,16 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         raise InputError(f"substeps must be a whole number >= 1, got {substeps}")
     substeps = int(substeps)
     h = interval / substeps
+    n_total = math.ceil(duration / interval - 1e-9)
+    guesses = _start_guesses(starts, n_total, damper.v_max)
     # a Ctrl-C while CasADi runs C++ code (building the problem, simulating between windows)
     # is noted and re-raised: CasADi would otherwise swallow it and the run go on
     with _interrupt_watch() as interrupted:
         F, nx = _interval_function(ca, car, damper, h, substeps, wk, rho)
-        n_total = math.ceil(duration / interval - 1e-9)
         n_win = max(1, round(window / interval))
         n_prev = round(preview / interval)
-        # the road at every half step of the whole horizon (plus the last preview)
-        n_all = n_total + n_prev
-        t_half = np.arange(2 * substeps * n_all + 1) * (0.5 * h)
+        # the road at every half step of the scored horizon (no preview past its end)
+        t_half = np.arange(2 * substeps * n_total + 1) * (0.5 * h)
         d_all = np.asarray(road.profile(t_half), dtype=float)
         if not np.all(np.isfinite(d_all)):
             raise InputError("the road has non-finite values")
@@ -463,21 +502,22 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         x0 = np.zeros(nx)
         v_all = np.empty(n_total)
         statuses: list[str] = []
+        log: list[dict] = []
         iters = 0
         n_windows = 0
         start = time.perf_counter()
         k = 0
         while k < n_total:
             n_keep = min(n_win, n_total - k)
-            n_here = min(n_keep + n_prev, n_all - k)
+            n_here = min(n_keep + n_prev, n_total - k)
             idx = (np.arange(n_here)[:, None] * 2 * substeps + np.arange(2 * substeps + 1)) + (
                 2 * substeps * k
             )
             d_half = d_all[idx]
-            v_guess = np.full(n_here, 0.5 * damper.v_max)
-            v, it, status = _solve_window(ca, F, x0, d_half, damper.v_max, v_guess, opts,
-                                          k * interval, interval)  # fmt: skip
+            v, it, status, entry = _best_start(ca, F, x0, d_half, damper.v_max, guesses, k,
+                                               opts, interval)  # fmt: skip
             statuses.append(status)
+            log.append(entry)
             v_all[k : k + n_keep] = v[:n_keep]
             # the state at the end of the kept part, from the kept voltages (not the preview's)
             sim = F.mapaccum(n_keep)
@@ -496,16 +536,97 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     if interrupted:
         raise KeyboardInterrupt
     return BoundResult(v_all, interval, cost, wk, rho, time.perf_counter() - start, iters,
-                       n_windows, tuple(statuses))  # fmt: skip
+                       n_windows, tuple(statuses), tuple(guesses), tuple(log))  # fmt: skip
+
+
+def voltage_per_interval(t: np.ndarray, v: np.ndarray, duration: float,
+                         interval: float = DEFAULT_INTERVAL) -> np.ndarray:  # fmt: skip
+    """A voltage history (``v`` [V] acting from each time ``t`` [s] on, e.g. a run's record
+    without its last sample) averaged over each of the bound's intervals of ``[0, duration]``
+    (the last one cut at ``duration``): a start for :func:`optimal_preview`."""
+    n = math.ceil(duration / interval - 1e-9)
+    which = np.minimum((np.asarray(t, dtype=float) / interval + 1e-9).astype(int), n - 1)
+    counts = np.bincount(which, minlength=n)
+    if np.any(counts == 0):
+        raise InputError("voltage_per_interval: an interval holds no sample (record every step)")
+    return np.bincount(which, weights=np.asarray(v, dtype=float), minlength=n) / counts
+
+
+def _start_guesses(starts: Mapping[str, Any] | None, n: int,
+                   v_max: float) -> dict[str, np.ndarray]:  # fmt: skip
+    """Each start as ``n`` voltages in ``[0, v_max]`` (one per interval), or
+    :class:`InputError`: none given, a value that is neither a number nor ``n`` finite
+    numbers."""
+    starts = DEFAULT_STARTS if starts is None else starts
+    if not starts:
+        raise InputError("optimal-preview: give at least one start")
+    out = {}
+    for name, value in starts.items():
+        if isinstance(value, str) and value != "half":
+            raise InputError(f"optimal-preview: start {name!r} must be a voltage, 'half' or "
+                             f"{n} voltages, got {value!r}")  # fmt: skip
+        x = np.asarray(v_max / 2 if isinstance(value, str) else value, dtype=float)
+        if x.ndim == 0:
+            x = np.full(n, float(x))
+        if x.shape != (n,) or not np.all(np.isfinite(x)):
+            raise InputError(f"optimal-preview: start {name!r} must be a voltage or {n} "
+                             f"voltages (one per interval), got shape {x.shape}")  # fmt: skip
+        out[str(name)] = np.clip(x, 0.0, v_max)
+    return out
+
+
+def _best_start(ca, F, x0, d_half, v_max, guesses: dict[str, np.ndarray], k: int, opts,
+                interval: float):  # fmt: skip
+    """One window solved from every start (its intervals ``k ..`` of each guess): the best
+    voltages, the iterations of every solve, the best one's status, and the window's log entry
+    (each start's objective as given and after IPOPT, or its failure). The candidates are
+    IPOPT's solutions and the starts themselves (feasible histories too: IPOPT's acceptable
+    stop can end above its start, e.g. from 0 V on 0.8 s of the bump); a start IPOPT does not
+    solve is not used as a solution; every one failing is a :class:`SimulationError`."""
+    n = d_half.shape[0]
+    entry: dict = {"t0": k * interval, "objective": {}, "status": {}, "iterations": {},
+                   "start_objective": {}}  # fmt: skip
+    best = None
+    iters, first_error = 0, None
+    window = F.mapaccum(n)
+    for name, guess in guesses.items():
+        _, J0 = window(ca.DM(x0), ca.DM(guess[k : k + n]).T, ca.DM(d_half.T))
+        f0 = float(np.sum(np.asarray(J0)))  # the start itself: a feasible history too
+        entry["start_objective"][name] = f0
+        if best is None or f0 < best[3]:
+            best = (guess[k : k + n].copy(), "Start_Kept", f"{name} (as given)", f0)
+        try:
+            v, it, status, f = _solve_window(ca, F, x0, d_half, v_max, guess[k : k + n], opts,
+                                             k * interval, interval)  # fmt: skip
+        except SimulationError as exc:
+            entry["objective"][name], entry["status"][name] = None, str(exc)
+            first_error = first_error or exc
+            continue
+        iters += it
+        entry["objective"][name], entry["status"][name] = f, status
+        entry["iterations"][name] = it
+        if best is None or f < best[3]:
+            best = (v, status, name, f)
+    if not entry["iterations"]:  # IPOPT solved no start
+        assert first_error is not None
+        every = f" from every start ({', '.join(guesses)}); the bound has no result"
+        raise SimulationError(first_error.outcome,
+                              str(first_error).replace("; the bound has no result", every),
+                              t=first_error.t)  # fmt: skip
+    assert best is not None
+    entry["best"] = best[2]
+    return best[0], iters, best[1], entry
 
 
 def bound_horizon(duration: float, window: float = DEFAULT_WINDOW,
-                  preview: float = DEFAULT_PREVIEW) -> float:  # fmt: skip
+                  preview: float = DEFAULT_PREVIEW,
+                  starts: int = len(DEFAULT_STARTS)) -> float:  # fmt: skip
     """Seconds of road the windows of :func:`optimal_preview` solve over for ``duration`` [s]
-    (each window ``window`` seconds kept plus ``preview`` seconds ahead): what its time grows
-    with (2.5 s for 2 s; 0.7 s for 0.2 s)."""
+    (each window ``window`` seconds kept plus ``preview`` seconds ahead, the last one none past
+    the end), summed over its ``starts``: what its time grows with (4 s for 2 s and two
+    starts; 9 s for 4 s)."""
     windows = max(1, math.ceil(duration / window - 1e-9))
-    return duration + windows * preview
+    return starts * (duration + (windows - 1) * preview)
 
 
 def check_replay_step(interval: float, dt: float) -> None:
@@ -522,13 +643,14 @@ def check_replay_step(interval: float, dt: float) -> None:
 def optimal_preview_controller(setup) -> Controller:
     """Registry builder of ``optimal-preview``: needs the options ``road`` and ``duration``
     [s] (it is offline: it knows the whole road), and takes ``wk``, ``rho``, ``interval``,
-    ``substeps``, ``window``, ``preview``, ``progress`` (see :func:`optimal_preview`)."""
+    ``substeps``, ``window``, ``preview``, ``starts``, ``progress`` (see
+    :func:`optimal_preview`)."""
     opts = dict(setup.options)
     if opts.get("road") is None or opts.get("duration") is None:
         raise InputError("optimal-preview is an offline bound that knows the whole road: it is "
                          "built for a road and a duration (semiactive benchmark, or simulate "
                          "with --road and --duration)")  # fmt: skip
-    keys = ("wk", "rho", "interval", "substeps", "window", "preview", "progress")
+    keys = ("wk", "rho", "interval", "substeps", "window", "preview", "starts", "progress")
     check_replay_step(float(opts.get("interval", DEFAULT_INTERVAL)), setup.dt)
     bound = optimal_preview(
         opts["road"],
