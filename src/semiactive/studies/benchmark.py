@@ -26,7 +26,7 @@ import math
 import multiprocessing
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -41,6 +41,7 @@ from semiactive.studies.scaffold import (
     NameMessages,
     RunKey,
     StudyConfig,
+    StudyRuns,
     check_controllers,
     check_count,
     check_names,
@@ -68,9 +69,9 @@ __all__ = [
 
 DEFAULT_ROADS = ("paper", "iso-B", "iso-C", "bump")
 DEFAULT_BOUND_ROADS = ("iso-C", "bump")
-"""Where the bound is computed by default: its IPOPT solves take 20-40 s per 2 s of road, in
-worker processes while the causal runs go on (on 2 cores, the four solves on ISO C, every
-seed, and the bump take about 2 of the default run's 4.5 minutes)."""
+"""Where the bound is computed by default: its IPOPT solves take 20-40 s per start and 2 s of
+road (several minutes where a start reaches IPOPT's iteration limit), in worker processes while
+the causal runs go on: ISO C (every seed) and the bump."""
 PAPER_STAGES = ("adaptation", "bump", "sine", "cgrade")
 RANDOM_ROADS = tuple(f"iso-{c}" for c in "ABCDEFGH")
 ROADS = ("paper", *RANDOM_ROADS, "bump")
@@ -87,8 +88,10 @@ the coarsest at which no index of the default run changes by more than 0.5 % wit
 halved (two-state skyhook's coil power moves 1.4 % at 1e-4 s and 4.5 % at 5e-5 s)."""
 DEFAULT_CONTROL_DT = 1e-4
 """The controllers' period [s] of the benchmark: 10 kHz, the paper's step."""
-REPLAY_TOLERANCE = 0.02
-"""The bound's replay in the engine must reproduce its cost within 2 %."""
+REPLAY_TOLERANCE = 5e-3
+"""The bound's replay in the engine must reproduce its cost within 0.5 %: over three times the
+largest error measured (0.15 % on 1 s of ISO B at dt = 1e-4 s; 0.10 % on 0.8 s of the bump;
+0.018 % or less on the default roads)."""
 
 
 def default_controllers() -> tuple[str, ...]:
@@ -368,36 +371,62 @@ def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[st
     return out
 
 
-def _bound_task(spec: str, seed: int, duration: float, damper) -> dict:
-    """One bound solve (run in a worker process): the voltages and what they cost."""
+def _bound_task(spec: str, seed: int, duration: float, damper, starts: dict) -> dict:
+    """One bound solve (run in a worker process) from ``starts``: the voltages, what they
+    cost, and each window's starts."""
     from semiactive.control.optimal import optimal_preview
 
-    b = optimal_preview(_make_road(spec, seed), duration, damper=damper)
+    b = optimal_preview(_make_road(spec, seed), duration, damper=damper, starts=starts)
     return {"v": b.v, "interval": b.interval, "cost": b.cost, "seconds": b.solve_seconds,
-            "iterations": b.iterations, "windows": b.windows}  # fmt: skip
+            "iterations": b.iterations, "windows": b.windows, "starts": list(b.starts),
+            "window_log": list(b.window_log)}  # fmt: skip
 
 
 def run_benchmark(cfg: BenchmarkConfig | None = None,
                   progress: Callable[[str], None] | None = None) -> BenchmarkResults:  # fmt: skip
     """Run the benchmark (see the module docstring); ``progress(message)`` is told what runs.
 
+    The roads the bound is computed on run first: each bound solve then starts, in a worker
+    process, from passive (0 V), ``v_max / 2`` and the voltage of the best causal law on its
+    road and seed (:func:`bound_starts`), while the other roads run here.
+
     A controller whose run fails is recorded with its reason in ``failures`` and left out of
     that road's statistics; a failed bound solve likewise (``failures["optimal-preview"]``).
     """
+    from semiactive.control.controllers import ConstantVoltage
     from semiactive.models.vehicles import QuarterCar
 
     cfg = BenchmarkConfig() if cfg is None else cfg
     say = progress or (lambda _msg: None)
     start = time.perf_counter()
     car, res = QuarterCar(), BenchmarkResults(cfg)
-    # the bound's solves go to worker processes first, while the rest runs here
-    with _bound_solves(cfg, say) as solves:
+    with _bound_solves(cfg, say) as (submit, solves):
         built = {
             name: build_controller(ControllerSetup(name, car, cfg.model, cfg.control_period))
             for name in cfg.causal
         }  # bad names and vehicles are found before any run
         res.controller_configs = {name: ctrl.to_config() for name, ctrl in built.items()}
-        costs = _run_roads(cfg, car, built, res, say)
+        levels = {f"constant {v:g} V": float(v)
+                  for v in np.linspace(0.0, cfg.model.v_max, CONSTANT_LEVELS)}  # fmt: skip
+        ctrls = {**built, **{label: ConstantVoltage(v) for label, v in levels.items()}}
+        bound_roads = (cfg.bound_roads or ()) if cfg.runs_bound else ()
+        voltages: dict[RunKey, np.ndarray] = {}
+        first = _run_roads(cfg, car, ctrls, [r for r in cfg.roads if r in bound_roads], say,
+                           voltages)  # fmt: skip
+        for spec in bound_roads:
+            for seed in cfg.seeds_of(spec):
+                submit(spec, seed, bound_starts(first, voltages, spec, seed, built))
+        rest = _run_roads(cfg, car, ctrls, [r for r in cfg.roads if r not in bound_roads], say,
+                          voltages)  # fmt: skip
+        done = _merged(cfg, first, rest)
+        costs = _collect(cfg, done, levels, res)
+        if cfg.step_check:  # the causal controllers' first seed on every road, at dt / 2
+            sample = [k for k in first_seeds(done) if k.controller in built]
+            say(f"step check: {len(sample)} runs again at dt / 2 = {cfg.dt / 2:g} s")
+            res.step = estimate_step_error(
+                done, ctrls, lambda c, road, key: _run(cfg, car, c, road, key, half=True),
+                _step_indices, dt=cfg.dt, control_dt=cfg.control_period, make_road=_make_road,
+                sample=lambda _done: sample, tolerance=cfg.step_tolerance)  # fmt: skip
         if cfg.n_freqs:
             _frequency_responses(cfg, car, built, res, say)
         for spec, seed, sol in solves():
@@ -409,35 +438,81 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
     return res
 
 
-def _run_roads(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkResults,
-               say: Callable[[str], None]) -> dict[tuple[str, int], dict[str, float]]:  # fmt: skip
-    """Every causal controller and the passive curve's constant voltages on every road and
-    seed, into ``res``; the bound's cost of each run on the bound's roads, by (road, seed)."""
-    from semiactive.control.controllers import ConstantVoltage
+def _run(
+    cfg: BenchmarkConfig,
+    car,
+    ctrl,
+    road,
+    key: RunKey,
+    half: bool = False,
+    voltages: dict[RunKey, np.ndarray] | None = None,
+) -> dict[str, dict[str, float]]:
+    """One run's index rows per reported road (``half``: the step check's, at ``dt / 2``);
+    with ``voltages``, on a road of the bound, its voltage per bound interval is kept there."""
     from semiactive.sim.engine import simulate
 
-    damper = cfg.model
-    levels = {f"constant {v:g} V": float(v)
-              for v in np.linspace(0.0, damper.v_max, CONSTANT_LEVELS)}  # fmt: skip
-    ctrls = {**built, **{label: ConstantVoltage(v) for label, v in levels.items()}}
-    bound_roads = cfg.bound_roads or ()
+    # (the engine starts every run from the controller's initial state)
+    on_bound = key.road in (cfg.bound_roads or ())
+    r = simulate(road, ctrl, duration=_duration(cfg, key.road), vehicle=car, damper=cfg.model,
+                 **cfg.loop(half))  # fmt: skip
+    if voltages is not None and on_bound:
+        from semiactive.control.optimal import voltage_per_interval
 
-    def run(ctrl, road, key: RunKey, half: bool = False) -> dict[str, dict[str, float]]:
-        # (the engine starts every run from the controller's initial state)
-        r = simulate(road, ctrl, duration=_duration(cfg, key.road), vehicle=car, damper=damper,
-                     **cfg.loop(half))  # fmt: skip
-        return _indices(r, key.road, key.seed, key.road in bound_roads)
+        voltages[key] = voltage_per_interval(r.t[:-1], r.v[:-1], cfg.duration)
+    return _indices(r, key.road, key.seed, on_bound)
 
-    done = run_every(ctrls, cfg.roads, run, seeds=cfg.seeds_of, make_road=_make_road,
+
+def bound_starts(done: StudyRuns, voltages: dict[RunKey, np.ndarray], spec: str, seed: int,
+                 causal: Mapping[str, object]) -> dict[str, object]:  # fmt: skip
+    """The bound's starts on one road and seed: 0 V (passive), ``v_max / 2`` and the voltage
+    of the causal law with the lowest bound cost there among those whose voltage is not 0
+    throughout (none if no such law ran). No one of them is always best (see the benchmark
+    guide): ``v_max / 2`` once took IPOPT's 5000 iterations without a solution (ISO C seed 0,
+    2 s) and once found the only bound below passive (0.8 s of the bump)."""
+    best = None
+    for name in causal:
+        key = RunKey(name, spec, seed)
+        if key in done.ok and key in voltages and np.any(voltages[key] > 0):
+            cost = done.ok[key][spec]["bound_cost"]
+            if best is None or cost < best[1]:
+                best = (name, cost)
+    out: dict[str, object] = {"passive": 0.0, "half": "half"}
+    if best is not None:
+        out[best[0]] = voltages[RunKey(best[0], spec, seed)]
+    return out
+
+
+def _run_roads(cfg: BenchmarkConfig, car, ctrls: dict, roads: list[str],
+               say: Callable[[str], None],
+               voltages: dict[RunKey, np.ndarray]) -> StudyRuns:  # fmt: skip
+    """Every controller of ``ctrls`` (the causal ones and the passive curve's constant
+    voltages) on ``roads``, each seed (the voltages of the runs on the bound's roads into
+    ``voltages``)."""
+    return run_every(ctrls, roads,
+                     lambda c, road, key: _run(cfg, car, c, road, key, voltages=voltages),
+                     seeds=cfg.seeds_of, make_road=_make_road,
                      on_road=lambda spec, seed: say(f"road {spec}, seed {seed}: "
                                                     f"{len(cfg.causal)} controllers"))  # fmt: skip
-    if cfg.step_check:  # the causal controllers' first seed on every road, at dt / 2
-        sample = [k for k in first_seeds(done) if k.controller in built]
-        say(f"step check: {len(sample)} runs again at dt / 2 = {cfg.dt / 2:g} s")
-        res.step = estimate_step_error(
-            done, ctrls, lambda c, road, key: run(c, road, key, half=True), _step_indices,
-            dt=cfg.dt, control_dt=cfg.control_period, make_road=_make_road,
-            sample=lambda _done: sample, tolerance=cfg.step_tolerance)  # fmt: skip
+
+
+def _merged(cfg: BenchmarkConfig, *parts: StudyRuns) -> StudyRuns:
+    """The runs of ``parts`` as one, in the order of the configuration's roads."""
+    out: StudyRuns = StudyRuns()
+    for part in parts:
+        out.ok.update(part.ok)
+        out.failed.update(part.failed)
+        out.seconds.update(part.seconds)
+        out.order += part.order
+    rank = {r: i for i, r in enumerate(cfg.roads)}
+    out.order.sort(key=lambda k: rank[k.road])  # (stable: seeds and controllers in order)
+    return out
+
+
+def _collect(cfg: BenchmarkConfig, done: StudyRuns, levels: dict[str, float],
+             res: BenchmarkResults) -> dict[tuple[str, int], dict[str, float]]:  # fmt: skip
+    """The runs into ``res`` (the constant voltages ``levels`` as the passive curve); the
+    bound's cost of each run on the bound's roads, by (road, seed)."""
+    bound_roads = cfg.bound_roads or ()
     costs: dict[tuple[str, int], dict[str, float]] = {}
     for key, what in done.each():
         name, spec, seed = key.controller, key.road, key.seed
@@ -485,11 +560,11 @@ def _frequency_responses(cfg: BenchmarkConfig, car, built: dict, res: BenchmarkR
 
 @contextlib.contextmanager
 def _bound_solves(cfg: BenchmarkConfig, say: Callable[[str], None]):
-    """The bound's solves, started in worker processes (none without the bound): yields a
-    function that gives ``(road, seed, solve)`` as each solve ends (``solve`` the reason as
-    text where it failed). On the way out by an exception or an interrupt, the workers are
-    ended in the middle of their solves."""
-    pool, futures, finished = None, {}, False
+    """The bound's worker processes (none without the bound): yields ``(submit, solved)``,
+    ``submit(road, seed, starts)`` starting a solve and ``solved()`` giving ``(road, seed,
+    solve)`` as each ends (``solve`` the reason as text where it failed). On the way out by an
+    exception or an interrupt, the workers are ended in the middle of their solves."""
+    pool, futures, finished, spawn = None, {}, False, False
     try:  # the pool is made inside: a Ctrl-C as its workers start ends them too
         if cfg.runs_bound:
             from semiactive.control.optimal import require_casadi
@@ -499,17 +574,19 @@ def _bound_solves(cfg: BenchmarkConfig, say: Callable[[str], None]):
             # fork where there is one (a script without a __main__ guard works), spawn elsewhere
             methods = multiprocessing.get_all_start_methods()
             ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-            # the workers leave Ctrl-C to this process, which ends them (below); they start at
-            # the first submit
-            with sigint_blocked(spawn=ctx.get_start_method() != "fork"):
-                pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx,
-                                              initializer=ignore_sigint)  # fmt: skip
-                for spec in cfg.bound_roads or ():
-                    for seed in cfg.seeds_of(spec):
-                        fut = pool.submit(_bound_task, spec, seed, cfg.duration, cfg.model)
-                        futures[fut] = (spec, seed)
-            say(f"the bound: {len(futures)} IPOPT solves on {', '.join(cfg.bound_roads or ())} "
-                f"in {cfg.workers} worker process(es)")  # fmt: skip
+            spawn = ctx.get_start_method() != "fork"
+            pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx,
+                                          initializer=ignore_sigint)  # fmt: skip
+
+        def submit(spec: str, seed: int, starts: dict) -> None:
+            assert pool is not None
+            # the workers leave Ctrl-C to this process, which ends them (below); they start
+            # at the first submit
+            with sigint_blocked(spawn=spawn):
+                fut = pool.submit(_bound_task, spec, seed, cfg.duration, cfg.model, starts)
+            futures[fut] = (spec, seed)
+            say(f"the bound on {spec}, seed {seed}: IPOPT from {', '.join(starts)} in a worker "
+                f"process ({cfg.workers} in all)")  # fmt: skip
 
         def solved():
             for fut in cf.as_completed(futures):
@@ -519,7 +596,7 @@ def _bound_solves(cfg: BenchmarkConfig, say: Callable[[str], None]):
                 except (SimulationError, cf.process.BrokenProcessPool) as exc:
                     yield spec, seed, str(exc)
 
-        yield solved
+        yield submit, solved
         finished = True
     finally:
         if pool is not None:
@@ -554,7 +631,10 @@ def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | st
         return
     row = _indices(replay, spec, seed, True)[spec]
     best = min(causal, key=lambda n: causal[n]) if causal else None
-    error = row["bound_cost"] / sol["cost"] - 1.0
+    if sol["cost"] > 0:
+        error = row["bound_cost"] / sol["cost"] - 1.0
+    else:  # no road input over the run: 0 whatever the voltages
+        error = 0.0 if row["bound_cost"] == 0 else math.inf
     check = {
         "cost_model": sol["cost"],
         "cost_replayed": row["bound_cost"],
@@ -562,13 +642,15 @@ def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | st
         "replay_ok": abs(error) <= REPLAY_TOLERANCE,
         "best_causal": best,
         "best_causal_cost": causal[best] if best else math.nan,
-        "below_every_causal": (
-            all(row["bound_cost"] < c for c in causal.values()) if causal else None
+        "below_every_causal": (  # at or below: equal where the bound kept passive's 0 V start
+            all(row["bound_cost"] <= c for c in causal.values()) if causal else None
         ),  # fmt: skip
         "compared_with": sorted(causal),
         "seconds": sol["seconds"],
         "iterations": sol["iterations"],
         "windows": sol["windows"],
+        "starts": sol["starts"],
+        "window_log": sol["window_log"],
     }
     res.bound[(spec, seed)] = check
     if not check["replay_ok"]:

@@ -95,13 +95,22 @@ def ranking_markdown(results: BenchmarkResults) -> str:
         out.append("### The bound's checks (optimal-preview)\n")
         out.append("| road | seed | cost, optimiser [m/s^2] | cost, replayed in the engine | "
                    "replay error | best causal | its cost | bound below every causal | "
-                   "IPOPT [s] |")  # fmt: skip
-        out.append("|---" * 9 + "|")
+                   "starts (kept) | IPOPT [s] |")  # fmt: skip
+        out.append("|---" * 10 + "|")
+        failed_starts = []
         for (road, seed), b in sorted(results.bound.items()):
+            log = b.get("window_log", [])
+            kept = ", ".join(w["best"] for w in log)
+            starts = f"{', '.join(b.get('starts', []))} ({kept})" if log else "–"
+            failed_starts += [f"{road} seed {seed}, window from {w['t0']:g} s, start {name}: "
+                              f"{w['status'][name]}" for w in log
+                              for name, f in w["objective"].items() if f is None]  # fmt: skip
             out.append(f"| {road} | {seed} | {b['cost_model']:.4f} | {b['cost_replayed']:.4f} | "
                        f"{100 * b['replay_error']:+.3f} % | {b['best_causal']} | "
                        f"{b['best_causal_cost']:.4f} | {'yes' if b['below_every_causal'] else 'NO'}"
-                       f" | {b['seconds']:.0f} |")  # fmt: skip
+                       f" | {starts} | {b['seconds']:.0f} |")  # fmt: skip
+        if failed_starts:
+            out.append("\nStarts IPOPT did not solve (not used): " + "; ".join(failed_starts))
         missing = [r for r in road_names(results) if r not in (cfg.bound_roads or ())]
         if missing:
             out.append(f"\nThe bound is not computed on {', '.join(missing)} (its solves take "
