@@ -257,3 +257,26 @@ def test_ctrl_c_is_one_line_ends_the_workers_and_keeps_the_previous_result(tmp_p
     assert cmd.seconds < 10.0, "the command waited for its workers"
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert verify_result_folder(out) == []
+
+
+def test_the_bound_starts_from_passive_and_the_best_causal_law():
+    """0 V, v_max / 2 and, of the laws that ran on the road and seed, the one with the lowest
+    bound cost whose voltage is not 0 throughout (passive's is: it is the 0 V start already)."""
+    from semiactive.studies.benchmark import bound_starts
+    from semiactive.studies.scaffold import RunKey, StudyRuns
+
+    done: StudyRuns = StudyRuns()
+    volts = {}
+    for name, cost, v in (("passive", 1.0, 0.0), ("a", 1.3, 2.0), ("b", 1.1, 1.0),
+                          ("c", 1.2, 4.0)):  # fmt: skip
+        key = RunKey(name, "iso-C", 2)
+        done.ok[key] = {"iso-C": {"bound_cost": cost}}
+        volts[key] = np.full(5, v)
+    done.ok[RunKey("b", "iso-C", 0)] = {"iso-C": {"bound_cost": 0.1}}  # another seed
+    volts[RunKey("b", "iso-C", 0)] = np.full(5, 3.0)
+    got = bound_starts(done, volts, "iso-C", 2, {"passive": 0, "a": 0, "b": 0, "c": 0})
+    assert list(got) == ["passive", "half", "b"] and got["passive"] == 0.0
+    assert got["half"] == "half"
+    np.testing.assert_array_equal(got["b"], np.full(5, 1.0))
+    assert bound_starts(done, volts, "iso-C", 2, {"passive": 0}) == {"passive": 0.0,
+                                                                      "half": "half"}  # fmt: skip

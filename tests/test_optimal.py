@@ -68,7 +68,7 @@ def test_bound_below_every_causal_controller(bound):
 @ONE_WORKER
 def test_bound_replayed_in_the_engine_reproduces_its_cost(bound):
     res = simulate(make_road(ROAD, seed=SEED), bound.controller(), duration=T)
-    assert bound_cost(res) == pytest.approx(bound.cost, rel=0.02)
+    assert bound_cost(res) == pytest.approx(bound.cost, rel=5e-3)  # the benchmark's check
     # the voltage of interval i at every one of its 20 steps: the first and the last
     v = res.signals["v"][:-1]  # (the last sample starts no step)
     n = v.size // 20
@@ -158,17 +158,18 @@ def test_a_solve_that_stops_short_is_exit_3_one_line(tmp_path, capsys, monkeypat
 
     monkeypatch.setattr(opt, "MAX_ITERATIONS", 3)
     with pytest.raises(SimulationError) as info:
-        optimal_preview(make_road("bump"), 0.1)
+        optimal_preview(make_road("iso-C"), 0.1)
     assert info.value.outcome == Outcome.SOLVER_FAILED and info.value.t == 0.0
     assert "Maximum_Iterations_Exceeded after 3 iterations" in str(info.value)
     out = tmp_path / "out"
     code, stdout, err = _cli(capsys, "simulate", "--controller", "optimal-preview", "--road",
-                             "bump", "--duration", "0.1", "--no-plot", "--out",
+                             "iso-C", "--duration", "0.1", "--no-plot", "--out",
                              str(out))  # fmt: skip
     lines = [ln for ln in err.splitlines() if ln.startswith("semiactive:")]
     assert code == 3 and len(lines) == 1 and "Traceback" not in err
     assert "IPOPT stopped with Maximum_Iterations_Exceeded" in lines[0]
-    assert "window 0-0.6 s" in lines[0] and not out.exists()  # 0.1 s and the 0.5 s preview
+    assert "window 0-0.1 s" in lines[0] and not out.exists()  # 0.1 s: no preview past the end
+    assert "from every start (passive, half)" in lines[0]
 
 
 @pytest.mark.slow  # a benchmark's runs and a worker process
@@ -183,10 +184,10 @@ def test_the_bound_in_a_benchmark_worker_fails_with_its_reason(tmp_path, monkeyp
     if "fork" not in multiprocessing.get_all_start_methods():
         pytest.skip("the lowered limit reaches a worker only by fork")
     monkeypatch.setattr(opt, "MAX_ITERATIONS", 3)
-    cfg = BenchmarkConfig(controllers=("passive", "optimal-preview"), roads=("bump",),
-                          bound_roads=("bump",), seeds=1, duration=0.1, n_freqs=0)  # fmt: skip
+    cfg = BenchmarkConfig(controllers=("passive", "optimal-preview"), roads=("iso-C",),
+                          bound_roads=("iso-C",), seeds=1, duration=0.1, n_freqs=0)  # fmt: skip
     res = run_benchmark(cfg)
-    (why,) = res.failures["optimal-preview"]["bump"]
+    (why,) = res.failures["optimal-preview"]["iso-C"]
     assert "Maximum_Iterations_Exceeded" in why and "passive" not in res.failures
 
 
@@ -254,3 +255,107 @@ def test_ctrl_c_inside_ipopt_is_exit_130_one_line(tmp_path):
         "semiactive: interrupted (no result folder was replaced)"
     ]
     assert verify_result_folder(out) == []
+
+
+class _Ahead:
+    """A road equal to ``base`` up to ``t_end`` and far rougher after it."""
+
+    def __init__(self, base, t_end):
+        self.base, self.t_end, self.name = base, t_end, "ahead"
+
+    def profile(self, t):
+        t = np.asarray(t, dtype=float)
+        return self.base.profile(t) + np.where(t > self.t_end + 1e-12, 0.05 * np.sin(90 * t), 0)
+
+
+@pytest.mark.slow  # two IPOPT solves
+def test_the_last_window_sees_no_road_past_the_end():
+    """Road past the scored interval changes nothing: two roads equal on [0, T] and different
+    after it give the same voltages, bit for bit (a preview past T would see the difference)."""
+    road = make_road(ROAD, seed=SEED)
+    starts = {"passive": 0.0}
+    a = optimal_preview(road, 0.3, starts=starts)
+    b = optimal_preview(_Ahead(road, 0.3), 0.3, starts=starts)
+    np.testing.assert_array_equal(a.v, b.v)
+    assert a.cost == b.cost and a.windows == 1
+
+
+def test_bound_horizon_by_hand():
+    from semiactive.control.optimal import bound_horizon
+
+    assert bound_horizon(2.0) == pytest.approx(4.0)  # one window, two starts
+    assert bound_horizon(4.0) == pytest.approx(2 * (4.0 + 0.5))  # the first window's preview
+    assert bound_horizon(0.2, starts=1) == pytest.approx(0.2)
+    assert bound_horizon(5.0, starts=1) == pytest.approx(5.0 + 2 * 0.5)
+
+
+@pytest.mark.slow  # four IPOPT solves
+def test_every_start_is_solved_and_the_best_kept(monkeypatch):
+    """Two starts: the window keeps the lowest of IPOPT's solutions and the starts themselves,
+    and an IPOPT solution kept equals a solve from that start alone; a start that IPOPT does
+    not solve (here made to fail) is logged and not used."""
+    import semiactive.control.optimal as opt
+    from semiactive.core.errors import Outcome, SimulationError
+
+    road, T = make_road(ROAD, seed=SEED), 0.3
+    starts = {"passive": 0.0, "half": 2.5}
+    both = optimal_preview(road, T, starts=starts)
+    (log,) = both.window_log
+    assert set(log["objective"]) == set(starts) and both.starts == ("passive", "half")
+    cands = {n: f for n, f in log["objective"].items() if f is not None}
+    cands |= {f"{n} (as given)": f for n, f in log["start_objective"].items()}
+    assert log["best"] == min(cands, key=cands.get)
+    assert log["start_objective"]["passive"] > 0 and min(cands.values()) > 0
+    if log["best"] in starts:  # an IPOPT solution: the same as that start alone
+        alone = optimal_preview(road, T, starts={log["best"]: starts[log["best"]]})
+        np.testing.assert_array_equal(both.v, alone.v)
+
+    real = opt._solve_window
+
+    def fail_from_half(ca, F, x0, d_half, v_max, v_guess, *args):
+        if np.all(v_guess == 2.5):
+            raise SimulationError(Outcome.SOLVER_FAILED, "IPOPT stopped with Test_Failure")
+        return real(ca, F, x0, d_half, v_max, v_guess, *args)
+
+    monkeypatch.setattr(opt, "_solve_window", fail_from_half)
+    one = optimal_preview(road, T, starts=starts)
+    (log,) = one.window_log
+    assert log["objective"]["half"] is None and "Test_Failure" in log["status"]["half"]
+    assert log["best"] in ("passive", "passive (as given)", "half (as given)")
+    np.testing.assert_array_equal(one.v, optimal_preview(road, T, starts=starts).v
+                                  if log["best"] != "passive" else
+                                  optimal_preview(road, T, starts={"passive": 0.0}).v)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "starts, needle",
+    [({}, "at least one start"), ({"x": "all"}, "must be a voltage, 'half'"),
+     ({"x": np.zeros(3)}, "must be a voltage or 50 voltages"),
+     ({"x": np.full(50, np.nan)}, "must be a voltage or 50 voltages")],
+)  # fmt: skip
+def test_bad_starts(starts, needle):
+    with pytest.raises(InputError, match=needle):  # 0.1 s: 50 intervals of 2 ms
+        optimal_preview(make_road("bump"), 0.1, starts=starts)
+
+
+def test_a_window_without_road_input_keeps_its_start():
+    """0.1 s of the bump (it starts at 0.5 s): the car stays at rest whatever the voltages, so
+    the objective is 0 (CasADi sees it is constant) and the start is kept without IPOPT."""
+    from semiactive.control.optimal import ZERO_OBJECTIVE
+
+    b = optimal_preview(make_road("bump"), 0.1, starts={"passive": 0.0})
+    (log,) = b.window_log
+    assert b.cost == 0.0 and log["status"]["passive"] == ZERO_OBJECTIVE and np.all(b.v == 0.0)
+    assert b.iterations == 0 and log["best"] == "passive (as given)"
+
+
+def test_voltage_per_interval_by_hand():
+    """A schedule held over 1 ms, recorded every 0.25 ms, averaged over the bound's 2 ms: the
+    mean of each pair; the last interval cut at the 5 ms end holds one value."""
+    from semiactive.control.optimal import voltage_per_interval
+
+    t = np.arange(20) * 2.5e-4
+    v = np.repeat([1.0, 3.0, 0.0, 5.0, 2.0], 4)
+    np.testing.assert_allclose(voltage_per_interval(t, v, 5e-3), [2.0, 2.5, 2.0], rtol=1e-15)
+    with pytest.raises(InputError, match="holds no sample"):
+        voltage_per_interval(np.array([0.0, 4.5e-3]), np.array([1.0, 2.0]), 5e-3)
