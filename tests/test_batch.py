@@ -5,11 +5,21 @@ import pytest
 
 from semiactive import QuarterCar, default_damper, simulate
 from semiactive.analysis.metrics import INDEX_NAMES
+from semiactive.control import laws
 from semiactive.control.controllers import ConstantVoltage
 from semiactive.control.laws import SkyhookOnOff
 from semiactive.core.errors import Outcome
 from semiactive.models.roads import PaperRoad
-from semiactive.sim.batch import CONSTANT, LANES, RUN, SKYHOOK_ONOFF, run_batch, run_row
+from semiactive.sim.batch import (
+    ADD,
+    CONSTANT,
+    LANES,
+    RUN,
+    SH_ADD,
+    SKYHOOK_ONOFF,
+    run_batch,
+    run_row,
+)
 
 
 def test_batch_equals_simulate_for_every_run_and_window():
@@ -22,9 +32,14 @@ def test_batch_equals_simulate_for_every_run_and_window():
     cases = [(QuarterCar(m2=350.0), CONSTANT, 0.0, ConstantVoltage(0.0)),
              (QuarterCar(m2=300.0), CONSTANT, 3.0, ConstantVoltage(3.0)),
              (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff()),
-             (QuarterCar(m2=250.0), SKYHOOK_ONOFF, 3.5, SkyhookOnOff(v_on=3.5))]  # fmt: skip
-    res = run_batch(np.array([run_row(car, d, c, v) for car, c, v, _ in cases]), samples, dt,
-                    windows)  # fmt: skip
+             (QuarterCar(m2=250.0), SKYHOOK_ONOFF, 3.5, SkyhookOnOff(v_on=3.5)),
+             (QuarterCar(m2=380.0), ADD, 5.0, laws.ADD()),
+             (QuarterCar(k2=1.8e4), ADD, 4.0, laws.ADD(v_on=4.0)),
+             (QuarterCar(m2=330.0), SH_ADD, 5.0, laws.SHADD(alpha=16.4)),
+             (QuarterCar(m1=40.0), SH_ADD, 5.0, laws.SHADD(alpha=60.0))]  # fmt: skip
+    alpha = [getattr(ctrl, "alpha", 0.0) for *_, ctrl in cases]
+    res = run_batch(np.array([run_row(car, d, c, v, a) for (car, c, v, _), a in
+                              zip(cases, alpha, strict=True)]), samples, dt, windows)  # fmt: skip
     assert (res.outcome == 0).all()
     for i, (car, _, _, ctrl) in enumerate(cases):
         ref = simulate(road, ctrl, duration=14.0, dt=dt, vehicle=car)

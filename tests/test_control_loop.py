@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 from semiactive import QuarterCar, default_damper, simulate
+from semiactive.control import laws
 from semiactive.control.controllers import QUARTER_MEAS, ConstantVoltage, Passive
 from semiactive.control.laws import SkyhookOnOff
 from semiactive.core.errors import InputError
 from semiactive.models.roads import BumpRoad, PaperRoad
-from semiactive.sim.batch import CONSTANT, SKYHOOK_ONOFF, run_batch, run_row
+from semiactive.sim.batch import ADD, CONSTANT, SH_ADD, SKYHOOK_ONOFF, run_batch, run_row
 from semiactive.sim.timegrid import control_steps
 
 from naive import lugre_force, lugre_update, split_scheme
@@ -100,8 +101,9 @@ def test_the_engine_matches_its_numpy_twin_driven_by_the_held_schedule(n_ctrl, n
 
 
 def test_the_batch_engine_runs_the_same_loop():
-    """Passive, a constant voltage (0 V until the delay is over) and two-state skyhook through
-    the batch engine, against simulate with the same period and delay."""
+    """Passive, a constant voltage (0 V until the delay is over), two-state skyhook, ADD and
+    SH-ADD (their accelerometer read with the voltage then at the damper) through the batch
+    engine, against simulate with the same period and delay."""
     d = default_damper()
     n_ctrl, n_delay, n = 10, 3, 140000
     road = PaperRoad(seed=5)
@@ -110,8 +112,11 @@ def test_the_batch_engine_runs_the_same_loop():
     windows = {"all": (0, n), **{s: tuple(round(t / DT) for t in w) for s, w in stages.items()}}
     cases = [(QuarterCar(), CONSTANT, 0.0, Passive()),
              (QuarterCar(m2=300.0), CONSTANT, 3.0, ConstantVoltage(3.0)),
-             (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff())]  # fmt: skip
-    rows = np.array([run_row(car, d, code, volt) for car, code, volt, _ in cases])
+             (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff()),
+             (QuarterCar(m2=360.0), ADD, 5.0, laws.ADD()),
+             (QuarterCar(m1=40.0), SH_ADD, 5.0, laws.SHADD(alpha=30.0))]  # fmt: skip
+    rows = np.array([run_row(car, d, code, volt, getattr(ctrl, "alpha", 0.0))
+                     for car, code, volt, ctrl in cases])  # fmt: skip
     res = run_batch(rows, samples, DT, windows, n_ctrl=n_ctrl, n_delay=n_delay)
     every = run_batch(rows, samples, DT, windows)
     assert (res.outcome == 0).all()

@@ -20,7 +20,7 @@ from semiactive import QuarterCar, default_damper, simulate
 from semiactive.analysis.metrics import INDEX_NAMES
 from semiactive.cli.main import main
 from semiactive.control.controllers import Passive
-from semiactive.control.laws import SkyhookOnOff
+from semiactive.control.laws import ADD, SHADD, SkyhookOnOff
 from semiactive.studies.sweep import Study, run_sweep
 from semiactive.studies.sweep_report import summarize
 
@@ -121,21 +121,22 @@ def test_the_needed_keys_make_a_study():
 
 @pytest.mark.slow
 def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
-    """The sweep's passive and skyhook-onoff rows (the batch engine) against simulate on the
-    same drawn car and damper, in every window of the paper's road."""
-    study = Study(controllers=("passive", "skyhook-onoff"), duration=14.0, runs=2, chunk=2,
+    """The sweep's passive, skyhook-onoff, add and sh-add rows (the batch engine) against
+    simulate on the same drawn car and damper, in every window of the paper's road."""
+    laws = {"passive": Passive(), "skyhook-onoff": SkyhookOnOff(), "add": ADD(), "sh-add": SHADD()}
+    study = Study(controllers=tuple(laws), duration=14.0, runs=2, chunk=2,
                   seed=1, road_seeds=2, vary={"m2": ("uniform", 250.0, 450.0),
                                               "sigma_2": ("normal", 1.4e3, 1e2)})  # fmt: skip
     run_sweep(study, tmp_path / "out", scheduler="inline")
     cols = _table(tmp_path / "out").to_pydict()
-    assert cols["road_seed"] == [1, 2, 1, 2]
+    assert cols["road_seed"] == [1, 2] * len(laws)
     base = default_damper()
-    for row in range(4):
+    for row in range(2 * len(laws)):
         assert cols["status"][row] == "ok"
         road = study.make_road(cols["road_seed"][row] - study.seed)
         car = QuarterCar(m2=cols["m2"][row])
         damper = type(base)(**{**base.to_dict(), "sigma_2": cols["sigma_2"][row]})
-        ctrl = Passive() if cols["controller"][row] == "passive" else SkyhookOnOff()
+        ctrl = laws[cols["controller"][row]]
         ref = simulate(road, ctrl, duration=14.0, dt=study.dt, vehicle=car, damper=damper)
         assert set(study.windows()) == {"all", "adaptation", "bump"}
         for w in study.windows():

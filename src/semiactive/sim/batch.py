@@ -1,9 +1,10 @@
 """Many quarter-car runs in one compiled call: J1-J6 per window, no time series.
 
 The batch engine integrates the quarter car (1) with the modified LuGre damper (2)-(3) for
-thousands of parameter sets at once, with the two simplest controllers: a constant voltage (0 V
-is ``passive``) and the two-state skyhook (``skyhook-onoff``: its ``v_on`` when ``x2' (x2' -
-x1') > 0``, else 0). Its scheme is the engine's (:mod:`semiactive.sim.engine`): half a step of the
+thousands of parameter sets at once, with the two-state controllers: a constant voltage (0 V
+is ``passive``), the two-state skyhook (``skyhook-onoff``: its ``v_on`` when ``x2' (x2' -
+x1') > 0``, else 0), ADD and SH-ADD (:data:`CONSTANT` .. :data:`SH_ADD`). Its scheme is the
+engine's (:mod:`semiactive.sim.engine`): half a step of the
 damper state ``z`` (exact, (3) with ``x'`` frozen), RK4 of (1) with ``z`` frozen, half a step of
 ``z``; its indices are the engine's (:mod:`semiactive.analysis.metrics`, trapezoid norms,
 accumulated
@@ -52,7 +53,9 @@ from semiactive.sim.loop import CHECK_EVERY
 
 __all__ = [
     "RUN",
+    "ADD",
     "CONSTANT",
+    "SH_ADD",
     "SKYHOOK_ONOFF",
     "LANES",
     "BatchResult",
@@ -65,23 +68,28 @@ __all__ = [
 ]
 
 RUN = Layout(m1=1, m2=1, c=1, k1=1, k2=1, sigma_a=1, sigma_0=1, sigma_1=1, sigma_2=1,
-             sigma_b=1, a0=1, v_max=1, controller=1, voltage=1)  # fmt: skip
+             sigma_b=1, a0=1, v_max=1, controller=1, voltage=1, alpha=1)  # fmt: skip
 """One run's packed parameters: the car [kg, N s/m, N/m], the damper (2)-(3) (SI, as
-:class:`~semiactive.models.dampers.ModifiedLuGre`), the controller's code and voltage [V]."""
+:class:`~semiactive.models.dampers.ModifiedLuGre`), the controller's code, its voltage [V] and
+(SH-ADD) its switching frequency ``alpha`` [rad/s]."""
 _DAMPER_FIELDS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
-CONSTANT, SKYHOOK_ONOFF = 0.0, 1.0
+CONSTANT, SKYHOOK_ONOFF, ADD, SH_ADD = 0.0, 1.0, 2.0, 3.0
 """Controller codes of :data:`RUN`: constant ``voltage`` (0 V = passive); two-state skyhook
-(``voltage`` when ``x2' (x2' - x1') > 0``, else 0). The voltage is clipped to [0, ``v_max``]."""
+(``voltage`` when ``x2' x' > 0``, else 0); ADD (``voltage`` when ``x2'' x' > 0``); SH-ADD (the
+skyhook rule where ``x2''^2 <= alpha^2 x2'^2``, else ADD's); ``x' = x2' - x1'``, ``x2''`` the
+accelerometer's reading at the decision, with the voltage then at the damper (as the engine's
+measurements, :mod:`semiactive.control.laws`). The voltage is clipped to [0, ``v_max``]."""
 LANES = 32
 """Runs integrated side by side in one block (the SIMD loop's length; 16 is 20 % slower)."""
 EXP_POLY_MAX = 0.5
 """Largest exponent ``a0 |x'| dt / 2`` of the ``z`` half step evaluated by the polynomial
 (about 2.5 m/s of stroke velocity at dt = 1e-4 s with the identified ``a0``)."""
 
-LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, sky=1, s1a0=1,
-                   za=1, im1=1, im2=1, a0h=1, iw=1, x1=1, x2=1, u1=1, u2=1, z=1, v=1, arg=1,
-                   dec=1, status=1, step=1, where=1, value=1, e=6, ch=6)  # fmt: skip
-"""Rows of a block's work vector, each :data:`LANES` long: the run's constants (``s1a0 =
+LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, code=1, alpha2=1,
+                   s1a0=1, za=1, im1=1, im2=1, a0h=1, iw=1, x1=1, x2=1, u1=1, u2=1, z=1, v=1,
+                   arg=1, dec=1, status=1, step=1, where=1, value=1, e=6, ch=6)  # fmt: skip
+"""Rows of a block's work vector, each :data:`LANES` long: the run's constants (the controller's
+code, ``alpha2 = alpha^2``, ``s1a0 =
 sigma_1 a0``, ``za = 1/a0``, ``im = 1/m``, ``a0h = a0 dt/2``, ``iw = 1/weight``), its state
 ``x1, x2, x1', x2', z``, this step's voltage, the ``z`` decay's exponent and value, the run's
 :data:`~semiactive.sim.failures.STATUS` (outcome, step, index, value), the six per-run index
@@ -91,8 +99,8 @@ _NW = LANE_ROWS.size * LANES
 _R = {k: LANE_ROWS.offset(k) * LANES for k in LANE_ROWS.sizes}
 _SA, _S0, _S1, _S2, _SB, _C, _K1, _K2 = (_R[k] for k in ("sa", "s0", "s1", "s2", "sb", "c",
                                                           "k1", "k2"))  # fmt: skip
-_VC, _SKY, _S1A0, _ZA, _IM1, _IM2, _A0H, _IW = (
-    _R[k] for k in ("vc", "sky", "s1a0", "za", "im1", "im2", "a0h", "iw")
+_VC, _CODE, _AL2, _S1A0, _ZA, _IM1, _IM2, _A0H, _IW = (
+    _R[k] for k in ("vc", "code", "alpha2", "s1a0", "za", "im1", "im2", "a0h", "iw")
 )
 _X1, _X2, _U1, _U2, _Z, _V, _ARG, _DEC = (_R[k] for k in ("x1", "x2", "u1", "u2", "z", "v",
                                                           "arg", "dec"))  # fmt: skip
@@ -111,6 +119,7 @@ _P_SA, _P_S0, _P_S1, _P_S2, _P_SB, _P_A0 = (
     RUN.offset(k) for k in ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
 )
 _P_VMAX, _P_CTRL, _P_VOLT = RUN.offset("v_max"), RUN.offset("controller"), RUN.offset("voltage")
+_P_ALPHA = RUN.offset("alpha")
 
 
 class _Options(TypedDict):
@@ -196,7 +205,7 @@ def _load(p, w, hh):
         w[_S2 + j], w[_SB + j] = r[_P_S2], r[_P_SB]
         w[_C + j], w[_K1 + j], w[_K2 + j] = r[_P_C], r[_P_K1], r[_P_K2]
         w[_VC + j] = min(max(r[_P_VOLT], 0.0), r[_P_VMAX])
-        w[_SKY + j] = 1.0 if r[_P_CTRL] == SKYHOOK_ONOFF else 0.0
+        w[_CODE + j], w[_AL2 + j] = r[_P_CTRL], r[_P_ALPHA] * r[_P_ALPHA]
         w[_S1A0 + j], w[_ZA + j] = r[_P_S1] * a0, 1.0 / a0
         w[_IM1 + j], w[_IM2 + j] = 1.0 / r[_P_M1], 1.0 / r[_P_M2]
         w[_A0H + j], w[_IW + j] = a0 * hh, 1.0 / ((r[_P_M1] + r[_P_M2]) * GRAVITY)
@@ -266,6 +275,9 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     w = np.zeros(_NW)
     h, hh = dt, 0.5 * dt
     _load(p, w, hh)
+    accel = False  # whether a lane's law reads the accelerometer (ADD, SH-ADD)
+    for j in range(LANES):
+        accel |= w[_CODE + j] >= ADD
     ring = np.zeros((n_delay // n_ctrl + 1, LANES))  # the commands on their way
     n_ring = ring.shape[0]
     next_dec, next_arr, row_out, row_in = 0, n_delay, 0, 0
@@ -283,9 +295,24 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
         if k == next_dec:  # the controller: at once, or into the ring
             next_dec += n_ctrl
             for j in range(LANES):
-                u1, u2 = w[_U1 + j], w[_U2 + j]
-                v_sky = w[_VC + j] if u2 * (u2 - u1) > 0.0 else 0.0
-                v = v_sky if w[_SKY + j] != 0.0 else w[_VC + j]
+                x1, x2, u1, u2, z = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j]
+                code, xd = w[_CODE + j], u2 - u1
+                a2 = 0.0
+                if accel:  # the accelerometer: x2'' with the voltage at the damper now
+                    v0 = w[_V + j]
+                    kz, cv = w[_SA + j] + w[_S0 + j] * v0, w[_S2 + j] + w[_SB + j] * v0
+                    _, a2, _ = _acc(kz, w[_S1 + j], w[_S1A0 + j], cv, w[_C + j], w[_K1 + j],
+                                    w[_K2 + j], w[_IM1 + j], w[_IM2 + j], x1, x2, u1, u2, z,
+                                    d)  # fmt: skip
+                sky = u2 * xd > 0.0
+                on_add = a2 * xd > 0.0
+                if code == SH_ADD:
+                    on = on_add if a2 * a2 - w[_AL2 + j] * u2 * u2 > 0.0 else sky
+                elif code == ADD:
+                    on = on_add
+                else:
+                    on = sky | (code == CONSTANT)
+                v = w[_VC + j] if on else 0.0
                 if n_delay == 0:
                     w[_V + j] = v
                 else:
@@ -399,12 +426,13 @@ def run_batch_serial(params, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status)
         _block(params[lo:hi], road, dt, n, n_ctrl, n_delay, bnd, wi, out[lo:hi], status[lo:hi])
 
 
-def run_row(car, damper, controller: float, voltage: float) -> np.ndarray:
+def run_row(car, damper, controller: float, voltage: float, alpha: float = 0.0) -> np.ndarray:
     """One :data:`RUN` row: a :class:`~semiactive.models.vehicles.QuarterCar`, a
     :class:`~semiactive.models.dampers.ModifiedLuGre` (without coil lag), the controller's code
-    (:data:`CONSTANT`, :data:`SKYHOOK_ONOFF`) and its voltage [V]."""
+    (:data:`CONSTANT`, :data:`SKYHOOK_ONOFF`, :data:`ADD`, :data:`SH_ADD`), its voltage [V] and
+    SH-ADD's ``alpha`` [rad/s]."""
     return RUN.pack(**car.to_dict(), **{k: getattr(damper, k) for k in _DAMPER_FIELDS},
-                    controller=controller, voltage=voltage)  # fmt: skip
+                    controller=controller, voltage=voltage, alpha=alpha)  # fmt: skip
 
 
 def warm_up() -> None:
