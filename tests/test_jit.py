@@ -185,7 +185,7 @@ warnings.simplefilter("error", category=CacheWarning)
 import numpy as np
 from semiactive import QuarterCar, SimulationError, simulate
 from semiactive.core import jit
-from semiactive.sim.batch import CONSTANT, RUN, run_batch
+from semiactive.sim.batch import CONSTANT, run_batch, run_row
 from semiactive.models.dampers import default_damper
 from semiactive.models.roads import PaperRoad
 assert __import__("semiactive").__file__.startswith(sys.argv[1]), "not the copy"
@@ -197,9 +197,7 @@ try:
 except SimulationError as e:
     engine = e.outcome.name
 car, d = QuarterCar(), default_damper()
-row = RUN.pack(m1=car.m1, m2=car.m2, c=car.c, k1=car.k1, k2=car.k2, sigma_a=d.sigma_a,
-               sigma_0=d.sigma_0, sigma_1=d.sigma_1, sigma_2=d.sigma_2, sigma_b=d.sigma_b,
-               a0=d.a0, v_max=d.v_max, controller=CONSTANT, voltage=0.0)
+row = run_row(car, d, CONSTANT, 0.0)
 res = run_batch(row[None], road.profile(np.arange(2 * n + 1) * dt / 2), dt, {"all": (0, n)})
 print(json.dumps({"engine": engine, "batch": int(res.outcome[0]), "stats": jit.cache_stats(),
                   "x2_end": x2_end, "v_max": v_max}))
@@ -233,15 +231,12 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     it through its token's type): the passive run commands 1 V; then the damper dispatch's
     overload edited (half the step for the damper state): the run moves differently."""
     from semiactive.models.roads import PaperRoad
-    from semiactive.sim.batch import CONSTANT, RUN, run_batch, run_batch_kernel
+    from semiactive.sim.batch import CONSTANT, run_batch, run_batch_kernel, run_row
 
     # warm this process's cache with the probe's kernels, then copy sources and cache
     car, d = semiactive.QuarterCar(), semiactive.default_damper()
     semiactive.simulate(PaperRoad(seed=0), duration=0.05, dt=1e-4)
-    row = RUN.pack(m1=car.m1, m2=car.m2, c=car.c, k1=car.k1, k2=car.k2, sigma_a=d.sigma_a,
-                   sigma_0=d.sigma_0, sigma_1=d.sigma_1, sigma_2=d.sigma_2,
-                   sigma_b=d.sigma_b, a0=d.a0, v_max=d.v_max, controller=CONSTANT,
-                   voltage=0.0)  # fmt: skip
+    row = run_row(car, d, CONSTANT, 0.0)
     run_batch(row[None], np.zeros(11), 1e-4, {"all": (0, 5)})
     src = Path(semiactive.__file__).parent
     # each subpackage caches beside its sources (the batch engine's in sim/__pycache__)
