@@ -20,7 +20,7 @@ from semiactive.analysis.metrics import INDEX_NAMES
 from semiactive.control.registry import check_damper_for
 from semiactive.core.errors import InputError, check_positive
 from semiactive.studies.scaffold import NameMessages, check_controllers
-from semiactive.studies.step_error import STEP_TOLERANCE, check_tolerance
+from semiactive.studies.step_error import STEP_TOLERANCE, LoopSettings, check_tolerance
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -160,7 +160,7 @@ def read_draw(spec: Any, where: str) -> tuple[str, float, float]:
 
 
 @dataclass(frozen=True)
-class Study:
+class Study(LoopSettings):
     """A Monte Carlo study (see the module docstring for the file).
 
     Attributes
@@ -171,16 +171,10 @@ class Study:
         A road of :func:`semiactive.models.roads.make_road`.
     duration, dt : float
         Timeline and engine step [s].
-    control_dt : float, optional
-        The controllers' period [s], a whole multiple of ``dt`` (default: ``dt``).
-    delay : float
-        From a decision to its command at the damper [s], a whole multiple of ``dt``.
-    step_check : bool
-        Repeat the first :data:`~semiactive.studies.sweep.STEP_RUNS` vehicles of every
-        controller at ``dt / 2`` (the same period) and flag the indices that change by more
-        than ``step_tolerance`` (:mod:`semiactive.studies.step_error`).
-    step_tolerance : float
-        The flag's threshold, a fraction (0.005 = 0.5 %).
+    control_dt, delay, step_check, step_tolerance
+        The control loop and the step check of
+        :class:`~semiactive.studies.step_error.LoopSettings`; a sweep's step check repeats the
+        first :data:`~semiactive.studies.sweep.STEP_RUNS` vehicles of every controller.
     runs : int
         Vehicles drawn; every controller drives each.
     seed : int
@@ -204,10 +198,6 @@ class Study:
     road: str = "paper"
     duration: float = 22.0
     dt: float = 1e-4
-    control_dt: float | None = None
-    delay: float = 0.0
-    step_check: bool = True
-    step_tolerance: float = STEP_TOLERANCE
     runs: int = 500
     seed: int = 0
     road_seeds: int = 1
@@ -266,13 +256,13 @@ class Study:
     def check(self) -> None:
         """Check the road and the timeline (before any work)."""
         from semiactive.models.roads import check_road_covers
-        from semiactive.sim.timegrid import check_whole_steps, control_steps, time_grid
+        from semiactive.sim.timegrid import check_whole_steps, time_grid
 
         check_road_covers(self.make_road(), self.duration, "[sweep] duration")
         time_grid(self.duration, self.dt, None)
         check_whole_steps("[sweep] duration", self.duration, self.dt)
         try:
-            control_steps(self.dt, self.control_dt, self.delay, self.duration)
+            self.check_loop(self.duration)
         except InputError as exc:
             raise InputError(f"[sweep] {exc}") from None
         v_max = self.nominal_damper().v_max
@@ -324,11 +314,6 @@ class Study:
     def fingerprint(self) -> str:
         """A hash of everything that determines the table."""
         return zlib.crc32(json.dumps(self.to_dict(), sort_keys=True).encode()).to_bytes(4).hex()
-
-    @property
-    def control_period(self) -> float:
-        """The controllers' period [s]: ``control_dt``, or ``dt``."""
-        return self.dt if self.control_dt is None else self.control_dt
 
     def draws(self) -> dict[str, np.ndarray]:
         """Every varied parameter's value for each vehicle (``runs`` values each)."""

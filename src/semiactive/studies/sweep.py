@@ -555,7 +555,7 @@ def step_check(study: Study, table):
     """The sweep's step check (:class:`~semiactive.studies.step_error.StepError`): the first
     :data:`STEP_RUNS` vehicles of every controller run again in this process at ``dt / 2``
     with the same control period and compared with ``table``'s rows, per window and index
-    (a vehicle that failed in the table is not repeated; one that fails at ``dt / 2`` is in
+    (a vehicle that failed in the table is not compared; one that fails at ``dt / 2`` is in
     ``failures``). The runs are keyed by vehicle: ``RunKey(controller, road, vehicle)``."""
     from dataclasses import replace
 
