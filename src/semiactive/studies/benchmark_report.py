@@ -15,6 +15,7 @@ from semiactive.io.html import figures, markdown_html, page, table
 from semiactive.io.plotting import figure_png
 from semiactive.studies.benchmark import BOUND, BenchmarkResults
 from semiactive.studies.frequency import ROAD_VELOCITY
+from semiactive.studies.step_error import STEP_MARK
 
 __all__ = [
     "FREQUENCY_LABELS",
@@ -45,10 +46,6 @@ def _cell(c: dict, key: str, digits: int) -> str:
     txt = f"{scale * c['mean']:.{digits}f}"
     txt += f" ± {scale * c['std']:.{digits}f}" if c["n"] > 1 else ""
     return txt + (f" {STEP_MARK}" if c.get("step_flag") else "")
-
-
-STEP_MARK = "†"
-"""After an index that changes by more than the step check's tolerance with ``dt`` halved."""
 
 
 def road_names(results: BenchmarkResults) -> list[str]:
@@ -117,7 +114,7 @@ def ranking_markdown(results: BenchmarkResults) -> str:
                        "20-40 s per 2 s of road; add roads with --bound-roads).")  # fmt: skip
         out.append("")
     if results.step is not None:
-        out += [step_markdown(results.step, STEP_MARK), ""]
+        out += [step_markdown(results.step), ""]
     if results.band:
         out.append("### Frequency domain (0.5-25 Hz, over passive; below 1 = better)\n")
         out.append("| controller | comfort (Wk-weighted body acceleration) | road holding "
@@ -129,20 +126,20 @@ def ranking_markdown(results: BenchmarkResults) -> str:
     return "\n".join(out)
 
 
-def step_markdown(step, mark: str) -> str:
+def step_markdown(step) -> str:
     """The step check as a section: what was repeated, the verdict, and per controller its
-    largest change (``mark``: what flags a cell in the tables)."""
+    largest change (flagged with :data:`~semiactive.studies.step_error.STEP_MARK`)."""
     worst = step.worst()
     lines = ["### Step check", "",
              f"{len(step.runs)} runs repeated at dt / 2 = {step.dt / 2:g} s with the same control "
-             f"period {step.control_dt:g} s. " + step.sentence(mark), "",
+             f"period {step.control_dt:g} s. " + step.sentence(), "",
              "| controller | largest change | of |", "|---|---|---|"]  # fmt: skip
     for ctrl, by in worst.items():
         if by:
             k = max(by, key=lambda i: by[i])
-            over = f" {mark}" if by[k] > step.tolerance else ""
+            over = f" {STEP_MARK}" if by[k] > step.tolerance else ""
             lines.append(f"| {ctrl} | {100 * by[k]:.3g} %{over} | {k} |")
-    lines += [f"- {k}: failed at dt / 2: {why}" for k, why in step.failures.items()]
+    lines += step.failure_lines()
     return "\n".join(lines)
 
 

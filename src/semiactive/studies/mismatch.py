@@ -250,7 +250,8 @@ def mismatch_markdown(res: MismatchResults) -> str:
             for k in keys:
                 c = res.table[n][spec][k]
                 ch = "n/a" if not math.isfinite(c["change"]) else f"{c['change']:+.1f} %"
-                a, b = (f"{c[case]:.4g}" + _mark(res.step, n, f"{spec} {case}", k)
+                a, b = (f"{c[case]:.4g}" + ("" if res.step is None else
+                                                 res.step.mark(n, f"{spec} {case}", k))
                         for case in CASES)  # fmt: skip
                 cells.append(f"{a} -> {b} ({ch})")
             lines.append(f"| {n} | " + " | ".join(cells) + " |")
@@ -260,9 +261,5 @@ def mismatch_markdown(res: MismatchResults) -> str:
             lines.append(f"- {n} on {spec} failed: {why}")
     if res.step is not None:
         lines += ["", res.step.sentence()]
-        lines += [f"- {k}: failed at dt / 2: {why}" for k, why in res.step.failures.items()]
+        lines += res.step.failure_lines()
     return "\n".join(lines)
-
-
-def _mark(step: StepError | None, controller: str, group: str, index: str) -> str:
-    return " †" if step is not None and step.flagged(controller, group, index) else ""

@@ -105,8 +105,8 @@ def table3_markdown(table: dict, half: dict | None = None, dt: float | None = No
                 cell = _fmt(table[n][stage][j])
                 if half is not None and n in half:
                     cell += f" ({_fmt(half[n][stage][j])})"
-                if step is not None and step.flagged(n, stage, j):
-                    cell += " †"
+                if step is not None:
+                    cell += step.mark(n, stage, j)
                 cells.append(cell)
             lines.append(f"| {INDEX_TITLES[j]} | " + " | ".join(cells) + " |")
         lines.append("")

@@ -29,13 +29,15 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 from semiactive.core.errors import InputError, SimulationError
 from semiactive.studies.scaffold import RunKey, StudyRuns
 
-__all__ = ["STEP_TOLERANCE", "LoopSettings", "StepError", "check_tolerance",
+__all__ = ["STEP_MARK", "STEP_TOLERANCE", "LoopSettings", "StepError", "check_tolerance",
            "estimate_step_error", "first_seeds", "relative_change"]  # fmt: skip
 
 T = TypeVar("T")
 
 STEP_TOLERANCE = 0.005
 """Relative change of an index, integration step halved, above which it is flagged."""
+STEP_MARK = "†"
+"""What follows a flagged index in the studies' tables and reports."""
 
 
 def check_tolerance(value: Any, name: str = "step_tolerance") -> float:
@@ -155,6 +157,14 @@ class StepError:
         c = self.change.get(controller, {}).get(group, {}).get(index)
         return c is not None and c > self.tolerance
 
+    def mark(self, controller: str, group: str, index: str) -> str:
+        """``" †"`` (:data:`STEP_MARK`) after a flagged index in a table, else ``""``."""
+        return f" {STEP_MARK}" if self.flagged(controller, group, index) else ""
+
+    def failure_lines(self) -> list[str]:
+        """A report's bullet per repeat that failed, with why."""
+        return [f"- {k}: failed at dt / 2: {why}" for k, why in self.failures.items()]
+
     def flags(self) -> list[tuple[str, str, str, float]]:
         """``(controller, group, index, change)`` of every flagged index, largest first."""
         out = [(ctrl, g, k, c) for ctrl, by in self.change.items() for g, row in by.items()
@@ -185,7 +195,7 @@ class StepError:
                 f"{self.dt / 2:g} {control_option} {self.control_dt:g} (the same decisions, "
                 "finer physics) and check again")  # fmt: skip
 
-    def sentence(self, mark: str = "†", dt_option: str = "--dt",
+    def sentence(self, mark: str = STEP_MARK, dt_option: str = "--dt",
                  control_option: str = "--control-dt") -> str:  # fmt: skip
         """The step check in one sentence for a report: the verdict (:meth:`advice`) and, where
         an index is flagged, what ``mark`` marks."""

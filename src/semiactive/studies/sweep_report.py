@@ -73,7 +73,7 @@ def summary_markdown(rows: list[dict], study: Study, step=None) -> str:
             cells = [j]
             for c in study.controllers:
                 r = by[(c, f"{w}.{j}")]
-                mark = " †" if step is not None and step.flagged(c, w, j) else ""
+                mark = "" if step is None else step.mark(c, w, j)
                 cells.append("–" if r["p50"] is None else
                              f"{r['p50']:.4g} ({r['p5']:.4g} - {r['p95']:.4g}){mark}")  # fmt: skip
             cells += [_fmt(by[(c, f"{w}.{j}")]["p_beats_passive"]) for c in others]
@@ -82,10 +82,10 @@ def summary_markdown(rows: list[dict], study: Study, step=None) -> str:
     failed = {c: by[(c, study.index_columns()[0])]["n_failed"] for c in study.controllers}
     lines.append("Failed runs: " + ", ".join(f"{c} {n}" for c, n in failed.items()) + ".")
     if step is not None:
-        lines += ["", step.sentence("†", "dt =", "control_dt =")
+        lines += ["", step.sentence(dt_option="dt =", control_option="control_dt =")
                   + f" The first {len({k.seed for k in step.runs})} vehicles of every "
                   "controller were repeated."]  # fmt: skip
-        lines += [f"- {k}: failed at dt / 2: {why}" for k, why in step.failures.items()]
+        lines += step.failure_lines()
     return "\n".join(lines) + "\n"
 
 
