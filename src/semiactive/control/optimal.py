@@ -413,7 +413,7 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
         raise SimulationError(
             Outcome.SOLVER_FAILED,
             f"optimal-preview: IPOPT stopped with {status} after {stats['iter_count']} "
-            f"iterations on the window {t0:g}-{t1:g} s of the road; the bound has no result",
+            f"iterations on the window {t0:g}-{t1:g} s of the road",
             t=t0,
         )
     v = np.clip(np.asarray(sol["x"], dtype=float).ravel(), 0.0, v_max)  # (bound_push slack)
@@ -590,14 +590,15 @@ def _best_start(ca, F, x0, d_half, v_max, guesses: dict[str, np.ndarray], k: int
     iters, first_error = 0, None
     window = F.mapaccum(n)
     for name, guess in guesses.items():
-        _, J0 = window(ca.DM(x0), ca.DM(guess[k : k + n]).T, ca.DM(d_half.T))
+        g = guess[k : k + n].copy()
+        _, J0 = window(ca.DM(x0), ca.DM(g).T, ca.DM(d_half.T))
         f0 = float(np.sum(np.asarray(J0)))  # the start itself: a feasible history too
         entry["start_objective"][name] = f0
         if best is None or f0 < best[3]:
-            best = (guess[k : k + n].copy(), "Start_Kept", f"{name} (as given)", f0)
+            best = (g, "Start_Kept", f"{name} (as given)", f0)
         try:
-            v, it, status, f = _solve_window(ca, F, x0, d_half, v_max, guess[k : k + n], opts,
-                                             k * interval, interval)  # fmt: skip
+            v, it, status, f = _solve_window(ca, F, x0, d_half, v_max, g, opts, k * interval,
+                                             interval)  # fmt: skip
         except SimulationError as exc:
             entry["objective"][name], entry["status"][name] = None, str(exc)
             first_error = first_error or exc
@@ -609,9 +610,8 @@ def _best_start(ca, F, x0, d_half, v_max, guesses: dict[str, np.ndarray], k: int
             best = (v, status, name, f)
     if not entry["iterations"]:  # IPOPT solved no start
         assert first_error is not None
-        every = f" from every start ({', '.join(guesses)}); the bound has no result"
-        raise SimulationError(first_error.outcome,
-                              str(first_error).replace("; the bound has no result", every),
+        raise SimulationError(first_error.outcome, f"{first_error} from every start "
+                              f"({', '.join(guesses)}); the bound has no result",
                               t=first_error.t)  # fmt: skip
     assert best is not None
     entry["best"] = best[2]
