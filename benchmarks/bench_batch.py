@@ -6,11 +6,12 @@ The issue-12 workload: the paper's 22 s timeline at dt = 1e-4 s, half the runs p
 windows.
 
     python benchmarks/bench_batch.py [--runs 10000] [--dask]
-    python benchmarks/bench_batch.py --laws passive,skyhook-onoff,add,sh-add [--runs 2000]
+    python benchmarks/bench_batch.py --laws all [--runs 2000]
+    python benchmarks/bench_batch.py --laws skyhook,hinf
 
-``--laws`` prints, per law (every run that law, at the damper's v_max), the batch's runs/s on 1
-and 2 cores and ``simulate``'s run by run on 1 core, measured side by side in one process, and
-their ratio per core.
+``--laws`` prints, per law (every run that law, as the registry builds it), the batch's runs/s
+on 1 and 2 cores and ``simulate``'s run by run on 1 core, measured side by side in one process,
+and their ratio per core.
 
 ``--dask`` also runs the same workload as a study (``semiactive.studies.sweep``: chunks of 64 runs
 on an
@@ -28,9 +29,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from semiactive import QuarterCar, default_damper, simulate
+from semiactive.control.controllers import Passive
 from semiactive.control.laws import SkyhookOnOff
 from semiactive.models.roads import PaperRoad
-from semiactive.sim.batch import ADD, CONSTANT, SH_ADD, SKYHOOK_ONOFF, run_batch, run_row
+from semiactive.sim.batch import run_batch, run_row
 
 DT, DURATION = 1e-4, 22.0
 
@@ -38,42 +40,49 @@ DT, DURATION = 1e-4, 22.0
 def workload(runs: int, seed: int = 0):
     d = default_damper()
     rng = np.random.default_rng(seed)
-    rows = [run_row(QuarterCar(m2=float(m2)), d, CONSTANT if i % 2 == 0 else SKYHOOK_ONOFF, 0.0)
+    rows = [run_row(QuarterCar(m2=float(m2)), d, Passive() if i % 2 == 0 else SkyhookOnOff())
             for i, m2 in enumerate(rng.uniform(250.0, 450.0, runs))]  # fmt: skip
     return np.array(rows)
 
 
-CODES = {"passive": CONSTANT, "skyhook-onoff": SKYHOOK_ONOFF, "add": ADD, "sh-add": SH_ADD}
-"""The laws the batch engine runs, by registry name."""
+LAWS = ("passive", "constant", "skyhook-onoff", "add", "sh-add", "skyhook", "groundhook",
+        "hybrid", "lqr-clipped", "hinf")  # fmt: skip
+"""The laws of the table by default: every standard law of the registry and ``hinf``."""
 
 
-def law_table(names, runs: int, road, samples, windows) -> None:
-    """Per law: the batch on 1 and 2 cores and ``simulate`` run by run, runs/s, side by side."""
+def law_table(names, runs: int, road, samples, windows, rounds: int = 5) -> None:
+    """Per law: the batch on 1 and 2 cores and ``simulate`` run by run (6 cars), runs/s, in
+    ``rounds`` interleaved rounds: best of each, and the median over the rounds of the per-core
+    ratio measured within one round (this machine's speed swings by tens of per cent within a
+    minute; a ratio of two measurements a second apart is steadier than either)."""
     from semiactive.control.registry import make_controller
 
     d = default_damper()
     rng = np.random.default_rng(1)
     cars = [QuarterCar(m2=float(m2)) for m2 in rng.uniform(250.0, 450.0, runs)]
     print("| law | batch, 1 core [runs/s] | batch, 2 cores | simulate, 1 core | batch / simulate "
-          "per core |\n|---|---|---|---|---|")  # fmt: skip
+          "per core (median of rounds) |\n|---|---|---|---|---|")  # fmt: skip
     for name in names:
-        ctrl = make_controller(name)
-        volt = 0.0 if name == "passive" else d.v_max
-        params = np.array([run_row(c, d, CODES[name], volt, getattr(ctrl, "alpha", 0.0))
-                           for c in cars])  # fmt: skip
+        ctrl = make_controller(name, dt=DT)
+        params = np.array([run_row(c, d, ctrl) for c in cars])
         run_batch(params[:2], samples, DT, windows)  # compile
-        rate = {}
-        for threads in (1, 2):
-            numba.set_num_threads(threads)
-            t0 = time.perf_counter()
-            run_batch(params, samples, DT, windows)
-            rate[threads] = runs / (time.perf_counter() - t0)
-        simulate(road, ctrl, duration=1.0, dt=DT)  # compile
-        t0 = time.perf_counter()
-        for car in cars[:3]:
-            simulate(road, ctrl, duration=DURATION, dt=DT, vehicle=car, record_dt=0.01)
-        sim = 3 / (time.perf_counter() - t0)
-        print(f"| {name} | {rate[1]:.0f} | {rate[2]:.0f} | {sim:.1f} | {rate[1] / sim:.1f} |")
+        simulate(road, ctrl, duration=1.0, dt=DT)
+        rate: dict = {1: [], 2: [], "sim": []}
+        for _ in range(rounds):
+            for key in (1, "sim", 2):
+                t0 = time.perf_counter()
+                if key == "sim":
+                    for car in cars[:6]:
+                        simulate(road, ctrl, duration=DURATION, dt=DT, vehicle=car,
+                                 record_dt=0.01)  # fmt: skip
+                    rate[key].append(6 / (time.perf_counter() - t0))
+                else:
+                    numba.set_num_threads(key)
+                    run_batch(params, samples, DT, windows)
+                    rate[key].append(runs / (time.perf_counter() - t0))
+        ratio = np.median(np.array(rate[1]) / np.array(rate["sim"]))
+        print(f"| {name} | {max(rate[1]):.0f} | {max(rate[2]):.0f} | {max(rate['sim']):.1f} | "
+              f"{ratio:.1f} |", flush=True)  # fmt: skip
 
 
 def scipy_run(road, car, d, duration):
@@ -96,8 +105,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10_000)
     ap.add_argument("--dask", action="store_true", help="also time the sweep on a LocalCluster")
-    ap.add_argument("--laws", default=None, metavar="A,B,...",
-                    help=f"a table per law instead ({', '.join(CODES)})")  # fmt: skip
+    ap.add_argument("--laws", default=None, metavar="A,B,...|all",
+                    help=f"a table per law instead (all: {', '.join(LAWS)})")  # fmt: skip
     args = ap.parse_args()
     road = PaperRoad(seed=0)
     n = round(DURATION / DT)
@@ -107,7 +116,8 @@ def main() -> None:
     windows = {"all": (0, n), **{k: (round(a / DT), round(b / DT))
                                  for k, (a, b) in road.stages().items()}}  # fmt: skip
     if args.laws:
-        law_table([x.strip() for x in args.laws.split(",")], args.runs, road, samples, windows)
+        names = LAWS if args.laws == "all" else [x.strip() for x in args.laws.split(",")]
+        law_table(names, args.runs, road, samples, windows)
         return
     params = workload(args.runs)
     run_batch(params[:2], samples, DT, windows)  # compile

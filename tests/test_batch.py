@@ -10,16 +10,7 @@ from semiactive.control.controllers import ConstantVoltage
 from semiactive.control.laws import SkyhookOnOff
 from semiactive.core.errors import Outcome
 from semiactive.models.roads import PaperRoad
-from semiactive.sim.batch import (
-    ADD,
-    CONSTANT,
-    LANES,
-    RUN,
-    SH_ADD,
-    SKYHOOK_ONOFF,
-    run_batch,
-    run_row,
-)
+from semiactive.sim.batch import LANES, RUN, run_batch, run_row
 
 
 def test_batch_equals_simulate_for_every_run_and_window():
@@ -29,24 +20,89 @@ def test_batch_equals_simulate_for_every_run_and_window():
     samples = road.profile(np.arange(2 * n + 1) * dt / 2)
     spans = {"all": (0.0, 14.0), **{s: road.stages()[s] for s in ("adaptation", "bump")}}
     windows = {k: (round(a / dt), round(b / dt)) for k, (a, b) in spans.items()}
-    cases = [(QuarterCar(m2=350.0), CONSTANT, 0.0, ConstantVoltage(0.0)),
-             (QuarterCar(m2=300.0), CONSTANT, 3.0, ConstantVoltage(3.0)),
-             (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff()),
-             (QuarterCar(m2=250.0), SKYHOOK_ONOFF, 3.5, SkyhookOnOff(v_on=3.5)),
-             (QuarterCar(m2=380.0), ADD, 5.0, laws.ADD()),
-             (QuarterCar(k2=1.8e4), ADD, 4.0, laws.ADD(v_on=4.0)),
-             (QuarterCar(m2=330.0), SH_ADD, 5.0, laws.SHADD(alpha=16.4)),
-             (QuarterCar(m1=40.0), SH_ADD, 5.0, laws.SHADD(alpha=60.0))]  # fmt: skip
-    alpha = [getattr(ctrl, "alpha", 0.0) for *_, ctrl in cases]
-    res = run_batch(np.array([run_row(car, d, c, v, a) for (car, c, v, _), a in
-                              zip(cases, alpha, strict=True)]), samples, dt, windows)  # fmt: skip
+    cases = [(QuarterCar(m2=350.0), ConstantVoltage(0.0)),
+             (QuarterCar(m2=300.0), ConstantVoltage(3.0)),
+             (QuarterCar(m2=420.0, k2=2.0e4), SkyhookOnOff()),
+             (QuarterCar(m2=250.0), SkyhookOnOff(v_on=3.5)),
+             (QuarterCar(m2=380.0), laws.ADD()),
+             (QuarterCar(k2=1.8e4), laws.ADD(v_on=4.0)),
+             (QuarterCar(m2=330.0), laws.SHADD(alpha=16.4)),
+             (QuarterCar(m1=40.0), laws.SHADD(alpha=60.0))]  # fmt: skip
+    res = run_batch(np.array([run_row(car, d, ctrl) for car, ctrl in cases]), samples, dt,
+                    windows)  # fmt: skip
     assert (res.outcome == 0).all()
-    for i, (car, _, _, ctrl) in enumerate(cases):
+    for i, (car, ctrl) in enumerate(cases):
         ref = simulate(road, ctrl, duration=14.0, dt=dt, vehicle=car)
         for w, name in enumerate(windows):
             for j, key in enumerate(INDEX_NAMES):
                 assert res.indices[i, w, j] == pytest.approx(ref.indices[name][key], rel=1e-10,
                                                              abs=1e-14), (i, name, key)  # fmt: skip
+
+
+def test_the_force_tracking_laws_equal_simulate_with_their_own_damper_model():
+    """Skyhook, groundhook, hybrid, clipped LQR and H-infinity (order 5, and a made-up order-2
+    linear controller zero-padded to HINF_ORDER) in one block with a two-state law: each equal
+    to simulate, with the inverse model and observer of a damper other than the car's."""
+    from dataclasses import replace
+
+    from semiactive.control.controllers import ForceTrackingController
+    from semiactive.control.registry import make_controller
+
+    plant = default_damper()
+    model = replace(plant, sigma_0=0.8 * plant.sigma_0, sigma_2=1.2 * plant.sigma_2)
+    dt, n = 1e-4, 60000
+    road = PaperRoad(seed=4)
+    samples = road.profile(np.arange(2 * n + 1) * dt / 2)
+    windows = {"all": (0, n), "part": (10000, 45000)}
+    order2 = ForceTrackingController(np.array([[0.99, 0.01], [-0.02, 0.97]]),
+                                     np.arange(10.0).reshape(2, 5) * 1e-3,
+                                     np.array([400.0, -250.0]),
+                                     np.array([-900.0, 3000.0, -150.0, 1800.0, 200.0]),
+                                     model)  # fmt: skip
+    built = [make_controller(name, damper=model) for name in
+             ("skyhook", "groundhook", "hybrid", "lqr-clipped", "hinf")]  # fmt: skip
+    cars = [QuarterCar(m2=330.0), QuarterCar(k2=1.8e4), QuarterCar(m1=40.0),
+            QuarterCar(m2=400.0, c=500.0), QuarterCar(), QuarterCar(m2=280.0),
+            QuarterCar()]  # fmt: skip
+    ctrls = [*built, order2, SkyhookOnOff()]
+    res = run_batch(np.array([run_row(c, plant, k) for c, k in zip(cars, ctrls, strict=True)]),
+                    samples, dt, windows)  # fmt: skip
+    assert (res.outcome == 0).all()
+    for i, (car, ctrl) in enumerate(zip(cars, ctrls, strict=True)):
+        ref = simulate(road, ctrl, duration=n * dt, dt=dt, vehicle=car, damper=plant,
+                       windows={"all": (0.0, n * dt), "part": (1.0, 4.5)})  # fmt: skip
+        assert ref.v.max() > 0.5, ctrl.name  # the law does command a voltage
+        for w, name in enumerate(windows):
+            for j, key in enumerate(INDEX_NAMES):
+                want = ref.indices[name][key]
+                assert res.indices[i, w, j] == pytest.approx(want, rel=1e-10, abs=1e-14), (
+                    ctrl.name, name, key)  # fmt: skip
+    # the model matters: the same laws inverted with the car's own damper differ
+    own = run_batch(np.array([run_row(cars[0], plant, make_controller("skyhook"))]), samples,
+                    dt, windows)  # fmt: skip
+    assert not np.allclose(own.indices[0], res.indices[0], rtol=1e-6)
+
+
+def test_a_controller_the_batch_does_not_run_gets_a_clear_error():
+    from semiactive.control.controllers import ForceTrackingController
+    from semiactive.control.registry import make_controller
+    from semiactive.core.errors import InputError
+    from semiactive.sim.batch import HINF_ORDER, batch_law, runs_in_batch
+
+    adaptive = make_controller("adaptive")
+    assert not runs_in_batch(adaptive)
+    with pytest.raises(InputError, match="does not run AdaptiveController"):
+        run_row(QuarterCar(), default_damper(), adaptive)
+    big = HINF_ORDER + 1
+    high = ForceTrackingController(np.eye(big) * 0.5, np.zeros((big, 5)), np.zeros(big),
+                                   np.zeros(5), default_damper())  # fmt: skip
+    with pytest.raises(InputError, match=f"up to order {HINF_ORDER}, not {big}"):
+        batch_law(high)
+
+    class MySkyhook(SkyhookOnOff):  # a subclass may change the law: not the batch's
+        pass
+
+    assert not runs_in_batch(MySkyhook()) and runs_in_batch(SkyhookOnOff())
 
 
 def test_lanes_are_independent_and_a_diverged_run_is_reported():
@@ -56,7 +112,7 @@ def test_lanes_are_independent_and_a_diverged_run_is_reported():
     dt, n = 1e-4, 20000
     samples = PaperRoad(seed=0).profile(np.arange(2 * n + 1) * dt / 2)
     windows = {"all": (0, n)}
-    good = run_row(car, d, SKYHOOK_ONOFF, 5.0)
+    good = run_row(car, d, SkyhookOnOff())
     bad = good.copy()
     bad[RUN.offset("sigma_2")] = -2.0e5
     block = np.array([good] * (LANES + 3))
@@ -70,12 +126,34 @@ def test_lanes_are_independent_and_a_diverged_run_is_reported():
     assert np.array_equal(res.indices[ok], np.repeat(alone.indices, len(ok), axis=0))
 
 
+def test_the_threads_give_the_one_thread_indices_to_the_last_bit():
+    """Blocks spread over two threads and one thread alone run the same compiled kernel: the
+    same bits (a sweep's table must not depend on where it ran)."""
+    import numba
+
+    from semiactive.control.registry import make_controller
+
+    d, dt, n = default_damper(), 1e-4, 4000
+    samples = PaperRoad(seed=2).profile(np.arange(2 * n + 1) * dt / 2)
+    laws = [make_controller(name) for name in ("skyhook", "hinf", "sh-add", "lqr-clipped")]
+    rows = np.array([run_row(QuarterCar(m2=250.0 + 2.0 * i), d, laws[i % 4])
+                     for i in range(3 * LANES + 5)])  # fmt: skip
+    one = run_batch(rows, samples, dt, {"all": (0, n)}, parallel=False)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    try:
+        many = run_batch(rows, samples, dt, {"all": (0, n)}, parallel=True)
+    finally:
+        numba.set_num_threads(threads)
+    assert (one.outcome == 0).all() and np.array_equal(one.indices, many.indices)
+
+
 def test_several_roads_in_one_call_equal_one_road_at_a_time():
     car, d = QuarterCar(), default_damper()
     dt, n = 1e-4, 5000
     roads = np.array([PaperRoad(seed=s).profile(np.arange(2 * n + 1) * dt / 2)
                       for s in (0, 1)])  # fmt: skip
-    rows = np.array([run_row(car, d, SKYHOOK_ONOFF, 5.0), run_row(car, d, CONSTANT, 1.0)] * 3)
+    rows = np.array([run_row(car, d, SkyhookOnOff()), run_row(car, d, ConstantVoltage(1.0))] * 3)
     which = np.array([0, 1, 1, 0, 1, 0])
     both = run_batch(rows, roads, dt, {"all": (0, n)}, road_of_run=which)
     for r in (0, 1):
@@ -99,7 +177,7 @@ def test_batch_matches_the_numpy_twin_of_the_scheme():
     road = PaperRoad(seed=5)
     t_half = np.arange(2 * n + 1) * dt / 2
     samples = road.profile(t_half)
-    rows = np.array([run_row(car, d, CONSTANT, v) for v in (0.0, 4.0)])
+    rows = np.array([run_row(car, d, ConstantVoltage(v)) for v in (0.0, 4.0)])
     res = run_batch(rows, samples, dt, {"all": (0, n)})
     for i, v in enumerate((0.0, 4.0)):
         q = split_scheme(car.matrices(), [lambda s, x, xd, v: lugre_force(p, s[0], xd, v)],
@@ -132,7 +210,7 @@ def _fail_both_ways(road, dt=1e-4, n=400):
     with pytest.raises(SimulationError) as info:
         simulate(road, ConstantVoltage(0.0), duration=n * dt, dt=dt)
     samples = road.profile(np.arange(2 * n + 1) * dt / 2)
-    row = run_row(QuarterCar(), default_damper(), CONSTANT, 0.0)
+    row = run_row(QuarterCar(), default_damper(), ConstantVoltage(0.0))
     return info.value, run_batch(row[None], samples, dt, {"all": (0, n)})
 
 

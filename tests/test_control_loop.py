@@ -15,9 +15,10 @@ from semiactive import QuarterCar, default_damper, simulate
 from semiactive.control import laws
 from semiactive.control.controllers import QUARTER_MEAS, ConstantVoltage, Passive
 from semiactive.control.laws import SkyhookOnOff
+from semiactive.control.registry import make_controller
 from semiactive.core.errors import InputError
 from semiactive.models.roads import BumpRoad, PaperRoad
-from semiactive.sim.batch import ADD, CONSTANT, SH_ADD, SKYHOOK_ONOFF, run_batch, run_row
+from semiactive.sim.batch import run_batch, run_row
 from semiactive.sim.timegrid import control_steps
 
 from naive import lugre_force, lugre_update, split_scheme
@@ -110,17 +111,20 @@ def test_the_batch_engine_runs_the_same_loop():
     samples = road.profile(np.arange(2 * n + 1) * DT / 2)
     stages = {s: road.stages()[s] for s in ("adaptation", "bump")}
     windows = {"all": (0, n), **{s: tuple(round(t / DT) for t in w) for s, w in stages.items()}}
-    cases = [(QuarterCar(), CONSTANT, 0.0, Passive()),
-             (QuarterCar(m2=300.0), CONSTANT, 3.0, ConstantVoltage(3.0)),
-             (QuarterCar(m2=420.0, k2=2.0e4), SKYHOOK_ONOFF, 5.0, SkyhookOnOff()),
-             (QuarterCar(m2=360.0), ADD, 5.0, laws.ADD()),
-             (QuarterCar(m1=40.0), SH_ADD, 5.0, laws.SHADD(alpha=30.0))]  # fmt: skip
-    rows = np.array([run_row(car, d, code, volt, getattr(ctrl, "alpha", 0.0))
-                     for car, code, volt, ctrl in cases])  # fmt: skip
+    hc = n_ctrl * DT  # the force laws' observers and H-infinity run at the control period
+    cases = [(QuarterCar(), Passive()),
+             (QuarterCar(m2=300.0), ConstantVoltage(3.0)),
+             (QuarterCar(m2=420.0, k2=2.0e4), SkyhookOnOff()),
+             (QuarterCar(m2=360.0), laws.ADD()),
+             (QuarterCar(m1=40.0), laws.SHADD(alpha=30.0)),
+             (QuarterCar(m2=330.0), make_controller("skyhook", dt=hc)),
+             (QuarterCar(k2=1.8e4), make_controller("lqr-clipped", dt=hc)),
+             (QuarterCar(m2=380.0), make_controller("hinf", dt=hc))]  # fmt: skip
+    rows = np.array([run_row(car, d, ctrl) for car, ctrl in cases])
     res = run_batch(rows, samples, DT, windows, n_ctrl=n_ctrl, n_delay=n_delay)
     every = run_batch(rows, samples, DT, windows)
     assert (res.outcome == 0).all()
-    for i, (car, _, _, ctrl) in enumerate(cases):
+    for i, (car, ctrl) in enumerate(cases):
         ref = simulate(road, ctrl, duration=n * DT, dt=DT, vehicle=car, control_dt=n_ctrl * DT,
                        delay=n_delay * DT)  # fmt: skip
         for w, name in enumerate(windows):

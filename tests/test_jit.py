@@ -185,7 +185,8 @@ warnings.simplefilter("error", category=CacheWarning)
 import numpy as np
 from semiactive import QuarterCar, SimulationError, simulate
 from semiactive.core import jit
-from semiactive.sim.batch import CONSTANT, run_batch, run_row
+from semiactive.control.controllers import Passive
+from semiactive.sim.batch import run_batch, run_row
 from semiactive.models.dampers import default_damper
 from semiactive.models.roads import PaperRoad
 assert __import__("semiactive").__file__.startswith(sys.argv[1]), "not the copy"
@@ -197,7 +198,7 @@ try:
 except SimulationError as e:
     engine = e.outcome.name
 car, d = QuarterCar(), default_damper()
-row = run_row(car, d, CONSTANT, 0.0)
+row = run_row(car, d, Passive())
 res = run_batch(row[None], road.profile(np.arange(2 * n + 1) * dt / 2), dt, {"all": (0, n)})
 print(json.dumps({"engine": engine, "batch": int(res.outcome[0]), "stats": jit.cache_stats(),
                   "x2_end": x2_end, "v_max": v_max}))
@@ -230,13 +231,14 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     the bound back and a literal of the passive controller's kernel edited (the engine inlines
     it through its token's type): the passive run commands 1 V; then the damper dispatch's
     overload edited (half the step for the damper state): the run moves differently."""
+    from semiactive.control.controllers import Passive
     from semiactive.models.roads import PaperRoad
-    from semiactive.sim.batch import CONSTANT, run_batch, run_batch_kernel, run_row
+    from semiactive.sim.batch import run_batch, run_batch_kernel, run_row
 
     # warm this process's cache with the probe's kernels, then copy sources and cache
     car, d = semiactive.QuarterCar(), semiactive.default_damper()
     semiactive.simulate(PaperRoad(seed=0), duration=0.05, dt=1e-4)
-    row = run_row(car, d, CONSTANT, 0.0)
+    row = run_row(car, d, Passive())
     run_batch(row[None], np.zeros(11), 1e-4, {"all": (0, 5)})
     src = Path(semiactive.__file__).parent
     # each subpackage caches beside its sources (the batch engine's in sim/__pycache__)

@@ -21,6 +21,7 @@ from semiactive.analysis.metrics import INDEX_NAMES
 from semiactive.cli.main import main
 from semiactive.control.controllers import Passive
 from semiactive.control.laws import ADD, SHADD, SkyhookOnOff
+from semiactive.control.registry import make_controller
 from semiactive.studies.sweep import Study, run_sweep
 from semiactive.studies.sweep_report import summarize
 
@@ -121,9 +122,16 @@ def test_the_needed_keys_make_a_study():
 
 @pytest.mark.slow
 def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
-    """The sweep's passive, skyhook-onoff, add and sh-add rows (the batch engine) against
-    simulate on the same drawn car and damper, in every window of the paper's road."""
-    laws = {"passive": Passive(), "skyhook-onoff": SkyhookOnOff(), "add": ADD(), "sh-add": SHADD()}
+    """The sweep's rows of two-state and force-tracking laws (the batch engine) against simulate
+    on the same drawn car and damper, in every window of the paper's road: the force laws'
+    inverse model and observer stay those of the nominal damper."""
+    laws = {
+        "passive": Passive(),
+        "skyhook-onoff": SkyhookOnOff(),
+        "add": ADD(),
+        "sh-add": SHADD(),
+        **{name: make_controller(name) for name in ("hybrid", "lqr-clipped", "hinf")},
+    }
     study = Study(controllers=tuple(laws), duration=14.0, runs=2, chunk=2,
                   seed=1, road_seeds=2, vary={"m2": ("uniform", 250.0, 450.0),
                                               "sigma_2": ("normal", 1.4e3, 1e2)})  # fmt: skip
@@ -143,6 +151,29 @@ def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
             for j in INDEX_NAMES:
                 assert cols[f"{w}.{j}"][row] == pytest.approx(ref.indices[w][j], rel=1e-10,
                                                               abs=1e-14), (row, w, j)  # fmt: skip
+
+
+def test_every_batch_controller_goes_through_the_batch_engine(monkeypatch):
+    """A chunk of each of BATCH_CONTROLLERS runs without simulate (made to fail here), and a
+    chunk of a law the batch engine does not run (adaptive) calls it."""
+    import semiactive.sim.engine as engine
+    from semiactive.studies.sweep import BATCH_CONTROLLERS, run_chunk
+
+    class Called(Exception):
+        pass
+
+    def refuse(*args, **kwargs):
+        raise Called
+
+    monkeypatch.setattr(engine, "simulate", refuse)
+    study = Study(controllers=BATCH_CONTROLLERS, duration=0.2, runs=2, chunk=2, road="bump",
+                  vary={"m2": ("uniform", 250.0, 450.0)})  # fmt: skip
+    for name in BATCH_CONTROLLERS:
+        cols = run_chunk(study.to_dict(), name, 0, 2)
+        assert cols["status"] == ["ok", "ok"], (name, cols["reason"])
+    with pytest.raises(Called):
+        run_chunk(Study(controllers=("adaptive",), duration=0.2, runs=1, chunk=1,
+                        road="bump").to_dict(), "adaptive", 0, 1)  # fmt: skip
 
 
 def test_the_table_summary_and_report(inline_small):

@@ -1,22 +1,27 @@
 """Many quarter-car runs in one compiled call: J1-J6 per window, no time series.
 
 The batch engine integrates the quarter car (1) with the modified LuGre damper (2)-(3) for
-thousands of parameter sets at once, with the two-state controllers: a constant voltage (0 V
-is ``passive``), the two-state skyhook (``skyhook-onoff``: its ``v_on`` when ``x2' (x2' -
-x1') > 0``, else 0), ADD and SH-ADD (:data:`CONSTANT` .. :data:`SH_ADD`). Its scheme is the
-engine's (:mod:`semiactive.sim.engine`): half a step of the
-damper state ``z`` (exact, (3) with ``x'`` frozen), RK4 of (1) with ``z`` frozen, half a step of
-``z``; its indices are the engine's (:mod:`semiactive.analysis.metrics`, trapezoid norms,
-accumulated
-from every step). It equals :func:`semiactive.simulate` run by run to about 1e-14
-(``tests/test_batch.py``); any other controller or vehicle goes through
-:func:`semiactive.simulate` itself (see :mod:`semiactive.studies.sweep`).
+thousands of parameter sets at once, with every standard law of the registry: a constant
+voltage (0 V is ``passive``), the two-state laws (``skyhook-onoff``, ``add``, ``sh-add``), the
+force-tracking laws with the inverse model (34) and the observer (17) (``skyhook``,
+``groundhook``, ``hybrid``, ``lqr-clipped``) and the clipped H-infinity controller (``hinf``,
+its discrete controller's states as rows of lanes); :func:`batch_law` says which controller is
+which code (:data:`CONSTANT` .. :data:`FORCE_TRACKING`). The adaptive controllers and the
+bound are not here (see :func:`batch_law`). Its scheme is the engine's
+(:mod:`semiactive.sim.engine`): half a step of the damper state ``z`` (exact, (3) with ``x'``
+frozen), RK4 of (1) with ``z`` frozen, half a step of ``z``; its control loop is the engine's
+(a decision every ``n_ctrl`` steps, held, after ``n_delay`` steps); its indices are the
+engine's (:mod:`semiactive.analysis.metrics`, trapezoid norms, accumulated from every step). It
+equals :func:`semiactive.simulate` run by run to 1e-10 (``tests/test_batch.py``); any other
+controller or vehicle goes through :func:`semiactive.simulate` itself (see
+:mod:`semiactive.studies.sweep`).
 
 Speed comes from running :data:`LANES` runs side by side in one loop: every per-run quantity is
 a row of ``LANES`` numbers in one work vector (layout :data:`LANE_ROWS`), so LLVM turns the loop
 over the lanes into SIMD instructions, and the blocks of ``LANES`` runs are spread over the
-cores with ``prange``. ``exp`` has no SIMD form in numba, so the ``z`` half step uses its Taylor
-polynomial of degree 15 wherever every lane's exponent is at most :data:`EXP_POLY_MAX` (error
+cores by threads that each call the one compiled kernel, which releases the GIL
+(:func:`run_batch_kernel`). ``exp`` has no SIMD form in numba, so the ``z`` half step uses its
+Taylor polynomial of degree 15 wherever every lane's exponent is at most :data:`EXP_POLY_MAX` (error
 below 1e-18) and ``math.exp`` otherwise.
 
 A run that leaves its bounds (a non-finite state, checked at every step; a velocity beyond 50
@@ -29,17 +34,34 @@ m/s, a stroke or tyre deflection beyond 1 m, checked every
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Literal, TypedDict
 
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from semiactive.analysis.metrics import INDEX_NAMES
-from semiactive.core.errors import Outcome
+from semiactive.control.controllers import (
+    FT_INPUTS,
+    ConstantVoltage,
+    ForceTrackingController,
+    Passive,
+)
+from semiactive.control.laws import ADD as AddLaw
+from semiactive.control.laws import SHADD, HookController, LQRClipped, SkyhookOnOff
+from semiactive.core.errors import InputError, Outcome
 from semiactive.core.jit import FASTMATH, njit_cached, stack_like
 from semiactive.core.layout import Layout
-from semiactive.models.vehicles import GRAVITY, LINEAR_VELOCITY_BOUND, QuarterCar
+from semiactive.models.damper_kernels import LUGRE_ARRAY
+from semiactive.models.vehicles import (
+    GRAVITY,
+    LINEAR_VELOCITY_BOUND,
+    STROKE_BOUND,
+    TYRE_DEFLECTION_BOUND,
+    QuarterCar,
+)
 from semiactive.sim.failures import (
     ST_INDEX,
     ST_OUTCOME,
@@ -55,46 +77,88 @@ __all__ = [
     "RUN",
     "ADD",
     "CONSTANT",
+    "FORCE_TRACKING",
+    "HINF_ORDER",
+    "HOOK",
+    "LQR",
     "SH_ADD",
     "SKYHOOK_ONOFF",
     "LANES",
     "BatchResult",
+    "batch_law",
     "run_batch",
     "run_batch_kernel",
-    "run_batch_serial",
     "run_row",
+    "runs_in_batch",
     "warm_up",
     "window_boundaries",
 ]
 
+HINF_ORDER = 5
+"""The largest order of a clipped linear controller
+(:class:`~semiactive.control.controllers.ForceTrackingController`) the batch engine runs: that
+of the registry's ``hinf`` (:func:`~semiactive.control.hinf.design_quarter_car_hinf`)."""
+_NY = FT_INPUTS
 RUN = Layout(m1=1, m2=1, c=1, k1=1, k2=1, sigma_a=1, sigma_0=1, sigma_1=1, sigma_2=1,
-             sigma_b=1, a0=1, v_max=1, controller=1, voltage=1, alpha=1)  # fmt: skip
-"""One run's packed parameters: the car [kg, N s/m, N/m], the damper (2)-(3) (SI, as
-:class:`~semiactive.models.dampers.ModifiedLuGre`), the controller's code, its voltage [V] and
-(SH-ADD) its switching frequency ``alpha`` [rad/s]."""
+             sigma_b=1, a0=1, v_max=1, controller=1, voltage=1, alpha=1,
+             model=LUGRE_ARRAY.size, model_v_max=1, blend=1, c_sky=1, c_gnd=1, K=4,
+             Ad=HINF_ORDER * HINF_ORDER, Bd=HINF_ORDER * _NY, Cd=HINF_ORDER,
+             Dd=_NY)  # fmt: skip
+"""One run's packed parameters (:func:`run_row` packs them from a car, a damper and a
+controller): the car [kg, N s/m, N/m]; the damper (2)-(3) (SI, as
+:class:`~semiactive.models.dampers.ModifiedLuGre`); the controller's code (:data:`CONSTANT` ..
+:data:`FORCE_TRACKING`), its voltage [V] (the two-state laws' ``v_on``) and SH-ADD's switching
+frequency ``alpha`` [rad/s]; for the force-tracking laws the damper model of their inverse (34)
+and observer (17) (:data:`~semiactive.models.damper_kernels.LUGRE_ARRAY`, its ``v_max`` [V]),
+the hooks' ``blend`` (1 = skyhook, 0 = groundhook) and gains ``c_sky``, ``c_gnd`` [N s/m], the
+LQR gain ``K`` on ``[x1 - d, x2 - d, x1', x2']`` and the discrete linear controller ``Ad, Bd,
+Cd, Dd`` (row-major, zero-padded to :data:`HINF_ORDER`) on ``y = [x1, x2, x1', x2', d]``."""
 _DAMPER_FIELDS = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0", "v_max")
-CONSTANT, SKYHOOK_ONOFF, ADD, SH_ADD = 0.0, 1.0, 2.0, 3.0
-"""Controller codes of :data:`RUN`: constant ``voltage`` (0 V = passive); two-state skyhook
-(``voltage`` when ``x2' x' > 0``, else 0); ADD (``voltage`` when ``x2'' x' > 0``); SH-ADD (the
-skyhook rule where ``x2''^2 <= alpha^2 x2'^2``, else ADD's); ``x' = x2' - x1'``, ``x2''`` the
-accelerometer's reading at the decision, with the voltage then at the damper (as the engine's
-measurements, :mod:`semiactive.control.laws`). The voltage is clipped to [0, ``v_max``]."""
+CONSTANT, SKYHOOK_ONOFF, ADD, SH_ADD, HOOK, LQR, FORCE_TRACKING = (float(i) for i in range(7))
+"""Controller codes of :data:`RUN`, the laws of :mod:`semiactive.control.laws` and
+:mod:`semiactive.control.controllers` (``x' = x2' - x1'``):
+
+* constant ``voltage`` (0 V = passive);
+* two-state skyhook (``voltage`` when ``x2' x' > 0``, else 0);
+* ADD (``voltage`` when ``x2'' x' > 0``);
+* SH-ADD (the skyhook rule where ``x2''^2 <= alpha^2 x2'^2``, else ADD's), with ``x2''`` the
+  accelerometer's reading at the decision, with the voltage then at the damper (as the
+  engine's measurements);
+* ``HOOK``: skyhook, groundhook and hybrid, the wanted force ``blend c_sky x2' [x2' x' > 0] -
+  (1 - blend) c_gnd x1' [-x1' x' > 0]``;
+* ``LQR``: ``f = -K [x1 - d, x2 - d, x1', x2']`` where ``f x' > 0``, else 0;
+* ``FORCE_TRACKING``: the discrete linear controller ``x_k+1 = Ad x_k + Bd y_k``, ``f = Cd x_k +
+  Dd y_k`` (``hinf``).
+
+The last three turn their force into a voltage with the inverse model (34) at the observer's
+``z^`` (17), which advances over the control period. Every voltage is clipped to [0,
+``v_max``]."""
 LANES = 32
 """Runs integrated side by side in one block (the SIMD loop's length; 16 is 20 % slower)."""
 EXP_POLY_MAX = 0.5
 """Largest exponent ``a0 |x'| dt / 2`` of the ``z`` half step evaluated by the polynomial
 (about 2.5 m/s of stroke velocity at dt = 1e-4 s with the identified ``a0``)."""
 
+_NH = HINF_ORDER
 LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, code=1, alpha2=1,
                    s1a0=1, za=1, im1=1, im2=1, a0h=1, iw=1, x1=1, x2=1, u1=1, u2=1, z=1, v=1,
-                   arg=1, dec=1, status=1, step=1, where=1, value=1, e=6, ch=6)  # fmt: skip
+                   arg=1, dec=1, status=1, step=1, where=1, value=1, e=6, ch=6, cmd=1, fc=1, vmax=1,
+                   model=LUGRE_ARRAY.size, mvmax=1, blend=1, csky=1, cgnd=1, K=4,
+                   ad=_NH * _NH, bd=_NH * _NY, cd=_NH, dd=_NY, mza=1, zh=1, argo=1, deco=1, xk=_NH,
+                   xn=_NH)  # fmt: skip
 """Rows of a block's work vector, each :data:`LANES` long: the run's constants (the controller's
 code, ``alpha2 = alpha^2``, ``s1a0 =
 sigma_1 a0``, ``za = 1/a0``, ``im = 1/m``, ``a0h = a0 dt/2``, ``iw = 1/weight``), its state
-``x1, x2, x1', x2', z``, this step's voltage, the ``z`` decay's exponent and value, the run's
+``x1, x2, x1', x2', z``, this step's voltage, the ``z`` half step's decay (exponent and value),
+the run's
 :data:`~semiactive.sim.failures.STATUS` (outcome, step, index, value), the six per-run index
 channels summed over the current segment (``e``) and their values at this step (``ch``): x2^2,
-stroke^2, x1^2, x2''^2, v^2, max |f|/weight."""
+stroke^2, x1^2, x2''^2, v^2, max |f|/weight; the decision's command ``cmd`` and the damper's
+``vmax`` [V]; the
+force-tracking laws' constants (:data:`RUN`'s ``model`` .. ``Dd``, the matrices row-major) and
+states: the model's ``mza = 1/a0``, the observer's ``zh`` (17) and its decay's exponent and
+value (``argo``, ``deco``) and the linear controller's ``xk`` (``xn``: its next
+value)."""
 _NW = LANE_ROWS.size * LANES
 _R = {k: LANE_ROWS.offset(k) * LANES for k in LANE_ROWS.sizes}
 _SA, _S0, _S1, _S2, _SB, _C, _K1, _K2 = (_R[k] for k in ("sa", "s0", "s1", "s2", "sb", "c",
@@ -106,6 +170,13 @@ _X1, _X2, _U1, _U2, _Z, _V, _ARG, _DEC = (_R[k] for k in ("x1", "x2", "u1", "u2"
                                                           "arg", "dec"))  # fmt: skip
 _ST, _STK, _SIX, _SVAL = _R["status"], _R["step"], _R["where"], _R["value"]
 _E, _CH = _R["e"], _R["ch"]
+_VMAX, _FC = _R["vmax"], _R["fc"]
+_CMD, _MODEL, _MVMAX, _BLEND, _CSKY, _CGND, _KK, _ZH = (
+    _R[k] for k in ("cmd", "model", "mvmax", "blend", "csky", "cgnd", "K", "zh")
+)
+_AD, _BD, _CD, _DD, _XK, _XN = (_R[k] for k in ("ad", "bd", "cd", "dd", "xk", "xn"))
+_MZA, _ARGO, _DECO = _R["mza"], _R["argo"], _R["deco"]
+_MSA, _MS0, _MS1, _MS2, _MSB, _MA0 = (_MODEL + i * LANES for i in range(LUGRE_ARRAY.size))
 _E0, _E1, _E2, _E3, _E4, _E5 = (_E + i * LANES for i in range(6))
 _C0, _C1, _C2, _C3, _C4, _C5 = (_CH + i * LANES for i in range(6))
 _NC = 8
@@ -120,6 +191,12 @@ _P_SA, _P_S0, _P_S1, _P_S2, _P_SB, _P_A0 = (
 )
 _P_VMAX, _P_CTRL, _P_VOLT = RUN.offset("v_max"), RUN.offset("controller"), RUN.offset("voltage")
 _P_ALPHA = RUN.offset("alpha")
+_P_LAW = RUN.offset("model")
+_N_LAW = RUN.size - _P_LAW
+"""The force-tracking laws' fields: from ``model`` to the end of :data:`RUN`, in the order of
+their rows ``model`` .. ``dd`` of :data:`LANE_ROWS` (one row a field)."""
+assert [LANE_ROWS.offset(k) - LANE_ROWS.offset("model") for k in ("mvmax", "dd", "mza")] == [
+    RUN.offset(k) - _P_LAW for k in ("model_v_max", "Dd")] + [_N_LAW]  # fmt: skip
 
 
 class _Options(TypedDict):
@@ -155,17 +232,19 @@ def _exp_neg(x):
 
 
 @njit(inline="always", **_KW)
-def _decay(w):
-    """``dec = exp(-arg)`` for every lane: the polynomial if every ``arg`` allows it."""
-    mx = 0.0
+def _decay(w, arg, dec):
+    """``w[dec + j] = exp(-w[arg + j])`` for every lane: the polynomial if every exponent allows
+    it (a test that vectorises, where a running maximum would not: without ``nnan`` a ``max``
+    cannot be reordered), else ``math.exp``."""
+    small = True
     for j in range(LANES):
-        mx = max(mx, w[_ARG + j])
-    if mx <= EXP_POLY_MAX:
+        small &= w[arg + j] <= EXP_POLY_MAX
+    if small:
         for j in range(LANES):
-            w[_DEC + j] = _exp_neg(w[_ARG + j])
+            w[dec + j] = _exp_neg(w[arg + j])
     else:
         for j in range(LANES):
-            w[_DEC + j] = math.exp(-w[_ARG + j])
+            w[dec + j] = math.exp(-w[arg + j])
 
 
 @njit(inline="always", **_KW)
@@ -194,6 +273,90 @@ def _z_half_step(w, j, u1, u2, z):
     return zs + (z - zs) * dec
 
 
+@njit(inline="always", **_KW)
+def _force_laws(w, d, hc, hook, lqr, lin):
+    """The force-tracking laws' decision (:data:`HOOK`, :data:`LQR`, :data:`FORCE_TRACKING`) in
+    every lane that runs one: the wanted force, its voltage by the inverse model (34) at the
+    observer's ``zh`` (clipped to the model's ``v_max``, then to the damper's) into ``cmd``, the
+    observer (17) over the control period ``hc`` and the linear controller's state. ``hook``,
+    ``lqr``, ``lin``: whether some lane runs that law (the others are skipped).
+
+    Each formula is a copy of the registry's kernel (:mod:`semiactive.control.laws`,
+    :func:`~semiactive.models.damper_formulas.lugre_inverse_terms`,
+    :func:`~semiactive.models.damper_kernels.lugre_inverse`), written per lane so that the lane
+    loop vectorises; ``tests/test_batch.py`` holds them equal to :func:`semiactive.simulate`."""
+    for j in range(LANES):  # the wanted force, one short loop per law
+        w[_FC + j] = 0.0
+    if hook:  # the body force -c_sky x2', the wheel force -c_gnd x1', where dissipative
+        for j in range(LANES):
+            u1, u2 = w[_U1 + j], w[_U2 + j]
+            xd = u2 - u1
+            sky = w[_CSKY + j] * u2 if u2 * xd > 0.0 else 0.0
+            gnd = -w[_CGND + j] * u1 if -u1 * xd > 0.0 else 0.0
+            b = w[_BLEND + j]
+            fh = b * sky + (1.0 - b) * gnd
+            w[_FC + j] = fh if w[_CODE + j] == HOOK else w[_FC + j]
+    if lqr:  # the LQR force, clipped to the dissipative set
+        for j in range(LANES):
+            x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
+            kk = _KK + j
+            fl = -(w[kk] * (x1 - d) + w[kk + LANES] * (x2 - d) + w[kk + 2 * LANES] * u1
+                   + w[kk + 3 * LANES] * u2)  # fmt: skip
+            fl = fl if fl * (u2 - u1) > 0.0 else 0.0
+            w[_FC + j] = fl if w[_CODE + j] == LQR else w[_FC + j]
+    if lin:  # f = Cd x_k + Dd y_k, y = [x1, x2, x1', x2', d]
+        for j in range(LANES):
+            ft = 0.0
+            for i in range(_NH):
+                ft += w[_CD + i * LANES + j] * w[_XK + i * LANES + j]
+            dd = _DD + j
+            ft += w[dd] * w[_X1 + j]
+            ft += w[dd + LANES] * w[_X2 + j]
+            ft += w[dd + 2 * LANES] * w[_U1 + j]
+            ft += w[dd + 3 * LANES] * w[_U2 + j]
+            ft += w[dd + 4 * LANES] * d
+            w[_FC + j] = ft if w[_CODE + j] == FORCE_TRACKING else w[_FC + j]
+    for j in range(LANES):
+        u1, u2, code, fc = w[_U1 + j], w[_U2 + j], w[_CODE + j], w[_FC + j]
+        xd = u2 - u1
+        # (34): the force is f0 + den v at the observer's z^
+        zh, axd = w[_ZH + j], abs(xd)
+        s1, a0 = w[_MS1 + j], w[_MA0 + j]
+        f0 = w[_MSA + j] * zh - s1 * a0 * axd * zh + (s1 + w[_MS2 + j]) * xd
+        den = w[_MS0 + j] * zh + w[_MSB + j] * xd
+        mv = w[_MVMAX + j]
+        if abs(den) > 1e-12:
+            vv = (fc - f0) / den
+        else:
+            vv = mv if (fc - f0) * den > 0.0 else 0.0
+        vv = 0.0 if not vv > 0.0 else (mv if vv > mv else vv)
+        vv = w[_VMAX + j] if vv > w[_VMAX + j] else vv  # the amplifier
+        w[_CMD + j] = vv if code >= HOOK else w[_CMD + j]
+        w[_ARGO + j] = a0 * axd * hc
+    _decay(w, _ARGO, _DECO)
+    for j in range(LANES):  # (17) over the period, exactly (z^ kept where x' = 0)
+        xd = w[_U2 + j] - w[_U1 + j]
+        zh, za = w[_ZH + j], w[_MZA + j]
+        zs = za if xd > 0.0 else -za
+        zn = zs + (zh - zs) * w[_DECO + j] if xd != 0.0 else zh
+        w[_ZH + j] = zn if w[_CODE + j] >= HOOK else zh
+    if lin:  # x_k+1 = Ad x_k + Bd y_k
+        for i in range(_NH):
+            for j in range(LANES):
+                acc = 0.0
+                for m in range(_NH):
+                    acc += w[_AD + (i * _NH + m) * LANES + j] * w[_XK + m * LANES + j]
+                bd = _BD + i * _NY * LANES + j
+                acc += w[bd] * w[_X1 + j]
+                acc += w[bd + LANES] * w[_X2 + j]
+                acc += w[bd + 2 * LANES] * w[_U1 + j]
+                acc += w[bd + 3 * LANES] * w[_U2 + j]
+                acc += w[bd + 4 * LANES] * d
+                w[_XN + i * LANES + j] = acc
+        for i in range(_NH * LANES):
+            w[_XK + i] = w[_XN + i]
+
+
 @njit_cached(**_KW)
 def _load(p, w, hh):
     """The block's constants from its :data:`RUN` rows ``p`` (fewer than LANES rows: the rest
@@ -209,6 +372,10 @@ def _load(p, w, hh):
         w[_S1A0 + j], w[_ZA + j] = r[_P_S1] * a0, 1.0 / a0
         w[_IM1 + j], w[_IM2 + j] = 1.0 / r[_P_M1], 1.0 / r[_P_M2]
         w[_A0H + j], w[_IW + j] = a0 * hh, 1.0 / ((r[_P_M1] + r[_P_M2]) * GRAVITY)
+        w[_VMAX + j] = r[_P_VMAX]
+        for i in range(_N_LAW):
+            w[_MODEL + i * LANES + j] = r[_P_LAW + i]
+        w[_MZA + j] = 1.0 / w[_MA0 + j] if w[_MA0 + j] > 0.0 else 0.0
 
 
 @njit(inline="always", **_KW)
@@ -219,6 +386,22 @@ def _finite(w):
         ok &= (w[_ST + j] != Outcome.SUCCESS.value) | (
             (abs(w[_X1 + j]) < np.inf) & (abs(w[_X2 + j]) < np.inf)
             & (abs(w[_U1 + j]) < np.inf) & (abs(w[_U2 + j]) < np.inf))  # fmt: skip
+    return ok
+
+
+@njit(inline="always", **_KW)
+def _inside(w, d):
+    """Whether every lane not yet failed is surely within the engine's bounds (finite, the
+    velocities, the stroke and the tyre deflection; the comparisons of
+    :func:`~semiactive.sim.failures.classify_state`), in one pass that vectorises: only
+    otherwise does :func:`_check` look at each lane."""
+    ok = True
+    for j in range(LANES):
+        x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
+        ok &= (w[_ST + j] != Outcome.SUCCESS.value) | (
+            (abs(x1) < np.inf) & (abs(x2) < np.inf)
+            & (abs(u1) <= LINEAR_VELOCITY_BOUND) & (abs(u2) <= LINEAR_VELOCITY_BOUND)
+            & (abs(x2 - x1) <= STROKE_BOUND) & (abs(x1 - d) <= TYRE_DEFLECTION_BOUND))  # fmt: skip
     return ok
 
 
@@ -275,9 +458,14 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     w = np.zeros(_NW)
     h, hh = dt, 0.5 * dt
     _load(p, w, hh)
-    accel = False  # whether a lane's law reads the accelerometer (ADD, SH-ADD)
+    accel, hook, lqr, lin = False, False, False, False  # whether a lane runs such a law
     for j in range(LANES):
-        accel |= w[_CODE + j] >= ADD
+        code = w[_CODE + j]
+        accel |= (code == ADD) | (code == SH_ADD)  # reads the accelerometer
+        hook |= code == HOOK
+        lqr |= code == LQR
+        lin |= code == FORCE_TRACKING
+    hc = n_ctrl * dt  # the control period
     ring = np.zeros((n_delay // n_ctrl + 1, LANES))  # the commands on their way
     n_ring = ring.shape[0]
     next_dec, next_arr, row_out, row_in = 0, n_delay, 0, 0
@@ -294,7 +482,7 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
                 w[_E + i] = 0.0
         if k == next_dec:  # the controller: at once, or into the ring
             next_dec += n_ctrl
-            for j in range(LANES):
+            for j in range(LANES):  # the two-state laws and the constant voltage
                 x1, x2, u1, u2, z = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j]
                 code, xd = w[_CODE + j], u2 - u1
                 a2 = 0.0
@@ -312,11 +500,14 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
                     on = on_add
                 else:
                     on = sky | (code == CONSTANT)
-                v = w[_VC + j] if on else 0.0
+                w[_CMD + j] = w[_VC + j] if on else 0.0
+            if hook or lqr or lin:
+                _force_laws(w, d, hc, hook, lqr, lin)
+            for j in range(LANES):
                 if n_delay == 0:
-                    w[_V + j] = v
+                    w[_V + j] = w[_CMD + j]
                 else:
-                    ring[row_out, j] = v
+                    ring[row_out, j] = w[_CMD + j]
             row_out = 0 if row_out + 1 == n_ring else row_out + 1
         if n_delay > 0 and k == next_arr:  # a command arriving at the damper
             next_arr += n_ctrl
@@ -350,15 +541,18 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
                     pt[ib, _CHANNEL[c], j] = w[_CH + c * LANES + j]
             cur = ib
             ib += 1
-        bounds = k % CHECK_EVERY == 0  # the bounds as the engine: NaN at every step
-        if bounds or not _finite(w):
-            _check(w, d, k, bounds)
+        if k % CHECK_EVERY == 0:  # the bounds as the engine (NaN at every step)
+            if not _inside(w, d):
+                _check(w, d, k, True)
+        elif not _finite(w):
+            _check(w, d, k, False)
         if k == n:
             if cur >= 0:
                 _close(seg, cur, ed, cnt, w)
             break
         # 1. half step of z (exact); 2. RK4 of (1) with z frozen; 3. half step of z
-        _decay(w)
+        if k == 0:  # later, the last step's second half step left exp(-a0 |x'| dt/2) here
+            _decay(w, _ARG, _DEC)
         dm, de = road[2 * k + 1], road[2 * k + 2]
         for j in range(LANES):
             x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
@@ -380,7 +574,7 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             u2 += h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
             w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j] = x1, x2, u1, u2, z
             w[_ARG + j] = w[_A0H + j] * abs(u2 - u1)
-        _decay(w)
+        _decay(w, _ARG, _DEC)
         for j in range(LANES):
             w[_Z + j] = _z_half_step(w, j, w[_U1 + j], w[_U2 + j], w[_Z + j])
     tot = np.zeros(_NC)
@@ -406,39 +600,99 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             out[j, iw, 5] = math.sqrt(tot[5] / tot[_CNT])
 
 
-@njit_cached(parallel=True)
+@njit_cached(nogil=True)
 def run_batch_kernel(params, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     """Every run of ``params`` (one :data:`RUN` row each) on one road, in blocks of
-    :data:`LANES` spread over the cores: ``out[i, w] = J1..J6`` of run ``i`` in window ``w``,
-    ``status[i]`` its :data:`~semiactive.sim.failures.STATUS` (see :func:`_block`)."""
-    nblk = (params.shape[0] + LANES - 1) // LANES
-    for b in prange(nblk):
-        lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
-        _block(params[lo:hi], road, dt, n, n_ctrl, n_delay, bnd, wi, out[lo:hi], status[lo:hi])
+    :data:`LANES`, on one core without the GIL: ``out[i, w] = J1..J6`` of run ``i`` in window
+    ``w``, ``status[i]`` its :data:`~semiactive.sim.failures.STATUS` (see :func:`_block`).
 
-
-@njit_cached(nogil=True)
-def run_batch_serial(params, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
-    """:func:`run_batch_kernel` on one core, without the GIL (for threads that run batches
-    side by side, e.g. a Dask worker's)."""
+    :func:`run_batch` spreads the blocks over threads that each call this kernel, rather than
+    over a ``prange``: a parallel kernel is a second compilation of :func:`_block` (LLVM
+    inlines it into each caller and optimises it there again), whose last bits differ from
+    this one's, and a sweep's table must not depend on whether it ran in this process or on a
+    cluster's single-threaded workers."""
     for b in range((params.shape[0] + LANES - 1) // LANES):
         lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
         _block(params[lo:hi], road, dt, n, n_ctrl, n_delay, bnd, wi, out[lo:hi], status[lo:hi])
 
 
-def run_row(car, damper, controller: float, voltage: float, alpha: float = 0.0) -> np.ndarray:
+def batch_law(controller) -> dict[str, object]:
+    """The :data:`RUN` fields of ``controller``: its code and parameters.
+
+    The batch engine runs these controllers (of exactly these classes; a subclass may change
+    the law, so it goes through :func:`semiactive.simulate`):
+    :class:`~semiactive.control.controllers.Passive`,
+    :class:`~semiactive.control.controllers.ConstantVoltage`,
+    :class:`~semiactive.control.laws.SkyhookOnOff`, :class:`~semiactive.control.laws.ADD`,
+    :class:`~semiactive.control.laws.SHADD`, :class:`~semiactive.control.laws.HookController`
+    (``skyhook``, ``groundhook``, ``hybrid``), :class:`~semiactive.control.laws.LQRClipped` and
+    :class:`~semiactive.control.controllers.ForceTrackingController` up to order
+    :data:`HINF_ORDER` (``hinf``, ``hinf-offset``).
+
+    Raises
+    ------
+    InputError
+        For any other controller (the message says why).
+    """
+    zero = {k: 0.0 for k in ("voltage", "alpha", "model_v_max", "blend", "c_sky", "c_gnd")}
+    law: dict[str, object] = {**zero, "model": np.zeros(LUGRE_ARRAY.size), "K": np.zeros(4),
+                              "Ad": np.zeros((_NH, _NH)), "Bd": np.zeros((_NH, _NY)),
+                              "Cd": np.zeros(_NH), "Dd": np.zeros(_NY)}  # fmt: skip
+    kind = type(controller)
+    if kind is Passive:
+        return {**law, "controller": CONSTANT}
+    if kind is ConstantVoltage:
+        return {**law, "controller": CONSTANT, "voltage": controller.voltage}
+    two_state = {SkyhookOnOff: SKYHOOK_ONOFF, AddLaw: ADD, SHADD: SH_ADD}
+    if kind in two_state:
+        return {**law, "controller": two_state[kind], "voltage": controller.v_on,
+                "alpha": getattr(controller, "alpha", 0.0)}  # fmt: skip
+    if kind not in (HookController, LQRClipped, ForceTrackingController):
+        raise InputError(f"the batch engine does not run {kind.__name__} "
+                         f"({getattr(controller, 'name', '?')!r})")  # fmt: skip
+    law.update(model=controller.damper.as_array(), model_v_max=controller.damper.v_max)
+    if kind is HookController:
+        law.update(controller=HOOK, blend=controller.alpha, c_sky=controller.c_sky,
+                   c_gnd=controller.c_gnd)  # fmt: skip
+    elif kind is LQRClipped:
+        law.update(controller=LQR, K=np.asarray(controller.K, dtype=float).reshape(4))
+    else:
+        Ad = np.atleast_2d(np.asarray(controller.Ad, dtype=float))
+        nk = Ad.shape[0]
+        if nk > _NH:
+            raise InputError(f"the batch engine runs linear controllers up to order {_NH}, "
+                             f"not {nk} ({controller.name!r})")  # fmt: skip
+        pad = np.zeros((_NH, _NH))
+        pad[:nk, :nk] = Ad
+        bd = np.zeros((_NH, _NY))
+        bd[:nk] = np.asarray(controller.Bd, dtype=float).reshape(nk, _NY)
+        cd = np.zeros(_NH)
+        cd[:nk] = np.asarray(controller.Cd, dtype=float).reshape(nk)
+        law.update(controller=FORCE_TRACKING, Ad=pad, Bd=bd, Cd=cd,
+                   Dd=np.asarray(controller.Dd, dtype=float).reshape(_NY))  # fmt: skip
+    return law
+
+
+def runs_in_batch(controller) -> bool:
+    """Whether the batch engine runs ``controller`` (:func:`batch_law`)."""
+    try:
+        batch_law(controller)
+    except InputError:
+        return False
+    return True
+
+
+def run_row(car, damper, controller) -> np.ndarray:
     """One :data:`RUN` row: a :class:`~semiactive.models.vehicles.QuarterCar`, a
-    :class:`~semiactive.models.dampers.ModifiedLuGre` (without coil lag), the controller's code
-    (:data:`CONSTANT`, :data:`SKYHOOK_ONOFF`, :data:`ADD`, :data:`SH_ADD`), its voltage [V] and
-    SH-ADD's ``alpha`` [rad/s]."""
+    :class:`~semiactive.models.dampers.ModifiedLuGre` (without coil lag) and a controller the
+    batch engine runs (:func:`batch_law`; ``InputError`` for another)."""
     return RUN.pack(**car.to_dict(), **{k: getattr(damper, k) for k in _DAMPER_FIELDS},
-                    controller=controller, voltage=voltage, alpha=alpha)  # fmt: skip
+                    **batch_law(controller))  # fmt: skip
 
 
 def warm_up() -> None:
-    """Compile (or load from numba's cache) both batch kernels once."""
-    for parallel in (False, True):
-        run_batch(np.ones((1, RUN.size)), np.zeros(5), 1e-4, {"all": (0, 2)}, parallel=parallel)
+    """Compile (or load from numba's cache) the batch kernel once."""
+    run_batch(np.ones((1, RUN.size)), np.zeros(5), 1e-4, {"all": (0, 2)}, parallel=False)
 
 
 def window_boundaries(windows) -> tuple[np.ndarray, np.ndarray]:
@@ -505,7 +759,9 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
     windows : dict of name -> (k0, k1)
         Index windows as step ranges, both ends included (``0 <= k0 < k1 <= n``).
     parallel : bool
-        Spread the blocks over numba's threads (else one core, without the GIL).
+        Spread the blocks of :data:`LANES` runs over ``numba.get_num_threads()`` threads, each
+        calling :func:`run_batch_kernel` (else this thread alone). The indices are the same to
+        the last bit either way.
     road_of_run : ndarray of int, optional
         With several roads: the row of ``road_samples`` each run drives (the runs of one road
         go through the kernel together).
@@ -540,13 +796,23 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
                          f"and {n_delay!r}")  # fmt: skip
     out = np.zeros((params.shape[0], len(spans), len(INDEX_NAMES)))
     status = np.zeros((params.shape[0], STATUS.size))
-    kernel = run_batch_kernel if parallel else run_batch_serial
-    for r in np.unique(road_of_run):
-        sel = np.flatnonzero(road_of_run == r)
-        o, st = np.zeros((sel.size, *out.shape[1:])), np.zeros((sel.size, STATUS.size))
-        kernel(np.ascontiguousarray(params[sel]), np.ascontiguousarray(roads[r]), dt, n,
-               int(n_ctrl), int(n_delay), bnd, wi, o, st)  # fmt: skip
-        out[sel], status[sel] = o, st
+    threads = numba.get_num_threads() if parallel else 1
+    with ThreadPoolExecutor(threads) as pool:
+        for r in np.unique(road_of_run):
+            sel = np.flatnonzero(road_of_run == r)
+            o, st = np.zeros((sel.size, *out.shape[1:])), np.zeros((sel.size, STATUS.size))
+            p, road = np.ascontiguousarray(params[sel]), np.ascontiguousarray(roads[r])
+
+            def blocks(lo, hi, p=p, road=road, o=o, st=st):  # runs lo .. hi - 1, in this thread
+                run_batch_kernel(p[lo:hi], road, dt, n, int(n_ctrl), int(n_delay), bnd, wi,
+                                 o[lo:hi], st[lo:hi])  # fmt: skip
+
+            starts = range(0, sel.size, LANES)
+            if threads == 1 or len(starts) == 1:
+                blocks(0, sel.size)
+            else:  # one block a task: the threads take the next as they finish
+                list(pool.map(lambda lo: blocks(lo, lo + LANES), starts))
+            out[sel], status[sel] = o, st
     outcome = status[:, ST_OUTCOME].astype(int)
     failed = outcome != Outcome.SUCCESS
     out[failed] = np.nan

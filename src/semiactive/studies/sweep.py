@@ -34,9 +34,9 @@ damper (the defaults; ``damper``'s file, whose model's parameters ``[vary]`` the
 drives the drawn one: a robustness study, not a redesign per vehicle.
 
 Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A chunk of
-``passive``, ``constant``, ``skyhook-onoff``, ``add`` or ``sh-add`` (:data:`BATCH_CONTROLLERS`)
-on the quarter car with a lag-free LuGre damper goes through the batch engine
-(:mod:`semiactive.sim.batch`); any other controller through
+every standard law, ``hinf`` and ``hinf-offset`` (:data:`BATCH_CONTROLLERS`; not the adaptive
+controllers, not the bound) on the quarter car with a lag-free LuGre damper goes through the
+batch engine (:mod:`semiactive.sim.batch`); any other controller through
 :func:`semiactive.simulate`, run by run. Both give the same indices (tested). Chunks run on an
 embedded Dask ``LocalCluster`` (one single-threaded worker process per core), on an existing
 cluster (``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The
@@ -103,8 +103,10 @@ __all__ = [
     "step_check",
 ]
 
-BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff", "add", "sh-add")
-"""Controllers the batch engine runs (on the quarter car, without a coil lag)."""
+BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff", "add", "sh-add", "skyhook",
+                     "groundhook", "hybrid", "lqr-clipped", "hinf", "hinf-offset")  # fmt: skip
+"""The registry's controllers the batch engine runs (on the quarter car with a lag-free LuGre
+damper; :func:`semiactive.sim.batch.batch_law` decides, from the built controller)."""
 STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
@@ -158,7 +160,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     from semiactive.control.registry import ControllerSetup
     from semiactive.models.dampers import ModifiedLuGre
     from semiactive.models.vehicles import QuarterCar
-    from semiactive.sim.batch import ADD, CONSTANT, SH_ADD, SKYHOOK_ONOFF, run_batch, run_row
+    from semiactive.sim.batch import run_batch, run_row, runs_in_batch
     from semiactive.sim.engine import simulate, step_is_stable
     from semiactive.sim.timegrid import control_steps
 
@@ -191,20 +193,12 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
             built[k] = build_controller(setup)
         return built[k]
 
-    controller_for(int(realisation[0]))  # a controller that cannot be built fails the chunk
-    batchable = controller in BATCH_CONTROLLERS and all(  # the batch engine's damper model
+    law = controller_for(int(realisation[0]))  # a controller that cannot be built fails the chunk
+    batchable = runs_in_batch(law) and all(  # a law and a damper model of the batch engine
         type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo
     )
     if batchable and todo:
-        code = {"skyhook-onoff": SKYHOOK_ONOFF, "add": ADD, "sh-add": SH_ADD}.get(
-            controller, CONSTANT
-        )
-        built_law = controller_for(int(realisation[0]))  # its v_on, and sh-add's alpha
-        volt = {"passive": 0.0, "constant": study.voltage}.get(
-            controller, getattr(built_law, "v_on", 0.0)
-        )
-        alpha = float(getattr(built_law, "alpha", 0.0))
-        rows = np.array([run_row(plants[r][0], plants[r][1], code, volt, alpha) for r in todo])
+        rows = np.array([run_row(plants[r][0], plants[r][1], law) for r in todo])
         steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
         used = sorted({int(realisation[r]) for r in todo})
         roads = np.array([_road_samples(study, k) for k in used])
