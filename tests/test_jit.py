@@ -225,8 +225,8 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     does), with the cache of this process's package copied beside it, compiles nothing. Then
     ``vehicles.STROKE_BOUND = 1e-9`` (a constant of another module than the kernels reading
     it) and a comment in ``cli.py``: the engine and the batch engine see the new bound (the run
-    fails with ``STROKE_BOUND``), the kernels that do not read it (the road's, the batch's
-    loader) are loaded from the cache, and the cache holds the same files as before (replaced,
+    fails with ``STROKE_BOUND``), the kernels that do not read it (the road's) are loaded from
+    the cache, and the cache holds the same files as before (replaced,
     none piled up); a cache file of numba's own naming (an earlier version's) is removed. Then
     the bound back and a literal of the passive controller's kernel edited (the engine inlines
     it through its token's type): the passive run commands 1 V; then the damper dispatch's
@@ -276,9 +276,8 @@ def test_a_copy_of_the_package_recompiles_only_what_an_edit_reaches(tmp_path):
     stats = second["stats"]
     recompiled = {k for k, (h, m) in stats.items() if m}
     assert any(k.startswith("semiactive.sim.loop._run_chunk_") for k in recompiled)
-    assert {"semiactive.sim.batch.run_batch_kernel", "semiactive.sim.batch._block",
-            "semiactive.sim.batch._check"} <= recompiled  # fmt: skip
-    for name in ("semiactive.sim.batch._load", "semiactive.models.roads.kernels._ou_filter"):
+    assert "semiactive.sim.batch.run_batch_kernel" in recompiled
+    for name in ("semiactive.models.roads.kernels._ou_filter",):
         assert stats[name][1] == 0 and stats[name][0] > 0, (name, stats[name])
     after = _cache_files(dst)
     assert not legacy.exists()

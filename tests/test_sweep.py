@@ -153,6 +153,34 @@ def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
                                                               abs=1e-14), (row, w, j)  # fmt: skip
 
 
+SWEEP_HERE = """
+import sys, tomllib
+import pyarrow.parquet as pq
+from semiactive.core import jit
+from semiactive.studies.sweep import Study, run_sweep
+run_sweep(Study.from_dict(tomllib.loads(sys.argv[1])), sys.argv[2], scheduler="inline")
+table = pq.read_table(sys.argv[2] + "/results.parquet").to_pydict()
+print(repr(table), jit.cache_stats()["semiactive.sim.batch.run_batch_kernel"])
+"""
+
+
+@pytest.mark.slow
+def test_the_batch_kernel_compiled_here_or_loaded_from_the_cache_gives_the_same_bits(tmp_path):
+    """The small study in a process that compiles the batch kernel and in one that loads it
+    from the cache: the same table to the last bit (a function LLVM inlined when compiled in
+    the same process, but called from the cache, once changed a skyhook run's J1 by 2e-16)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    outs = []
+    for run in ("compiled", "loaded"):
+        proc = subprocess.run([sys.executable, "-c", SWEEP_HERE, SMALL, str(tmp_path / run)],
+                              capture_output=True, text=True, env=env, timeout=600)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        outs.append(proc.stdout.strip().splitlines()[-1])
+    (table0, stats0), (table1, stats1) = (out.rsplit(" (", 1) for out in outs)
+    assert stats0.startswith("0, 1") and stats1.startswith("1, 0")  # (hits, misses)
+    assert table0 == table1 and "'skyhook'" in table0
+
+
 def test_every_batch_controller_goes_through_the_batch_engine(monkeypatch):
     """A chunk of each of BATCH_CONTROLLERS runs without simulate (made to fail here), and a
     chunk of a law the batch engine does not run (adaptive) calls it."""

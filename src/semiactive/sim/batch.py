@@ -357,7 +357,7 @@ def _force_laws(w, d, hc, hook, lqr, lin):
             w[_XK + i] = w[_XN + i]
 
 
-@njit_cached(**_KW)
+@njit(inline="always", **_KW)
 def _load(p, w, hh):
     """The block's constants from its :data:`RUN` rows ``p`` (fewer than LANES rows: the rest
     are copies of the last)."""
@@ -405,7 +405,7 @@ def _inside(w, d):
     return ok
 
 
-@njit_cached(**_KW)
+@njit(inline="always", **_KW)
 def _check(w, d, k, bounds):
     """The engine's state checks for every lane not yet failed, classified as the engine does
     (:func:`~semiactive.sim.failures.classify_state`): the bounds if ``bounds`` (every
@@ -427,7 +427,7 @@ def _check(w, d, k, bounds):
             w[_ST + j], w[_STK + j], w[_SIX + j], w[_SVAL + j] = code, k, where, value
 
 
-@njit_cached(**_KW)
+@njit(inline="always", **_KW)
 def _close(seg, cur, ed, cnt, w):
     """Store the current segment's sums."""
     for j in range(LANES):
@@ -437,7 +437,7 @@ def _close(seg, cur, ed, cnt, w):
             seg[cur, _CHANNEL[c], j] = w[_E + c * LANES + j]
 
 
-@njit_cached(**_KW)
+@njit(inline="always", **_KW)
 def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     """Up to :data:`LANES` runs (rows ``p``) of ``n`` steps on ``road`` (samples at half steps).
 
@@ -600,17 +600,19 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             out[j, iw, 5] = math.sqrt(tot[5] / tot[_CNT])
 
 
-@njit_cached(nogil=True)
+@njit_cached(nogil=True, **_KW)
 def run_batch_kernel(params, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     """Every run of ``params`` (one :data:`RUN` row each) on one road, in blocks of
     :data:`LANES`, on one core without the GIL: ``out[i, w] = J1..J6`` of run ``i`` in window
     ``w``, ``status[i]`` its :data:`~semiactive.sim.failures.STATUS` (see :func:`_block`).
 
-    :func:`run_batch` spreads the blocks over threads that each call this kernel, rather than
-    over a ``prange``: a parallel kernel is a second compilation of :func:`_block` (LLVM
-    inlines it into each caller and optimises it there again), whose last bits differ from
-    this one's, and a sweep's table must not depend on whether it ran in this process or on a
-    cluster's single-threaded workers."""
+    It is the one compiled function of the batch engine: :func:`_block` and everything it calls
+    are inlined into it by numba, so that its machine code is the same compiled in this process
+    or loaded from the cache (a separately compiled function that LLVM inlines when the caller
+    is compiled in the same process, but calls when the caller comes from the cache, changed
+    the last bits of some runs), and :func:`run_batch` spreads the blocks over threads that
+    each call it rather than over a ``prange`` (a second compilation): a sweep's table is the
+    same to the last bit in this process and on a cluster's workers."""
     for b in range((params.shape[0] + LANES - 1) // LANES):
         lo, hi = b * LANES, min((b + 1) * LANES, params.shape[0])
         _block(params[lo:hi], road, dt, n, n_ctrl, n_delay, bnd, wi, out[lo:hi], status[lo:hi])
