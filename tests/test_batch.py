@@ -42,7 +42,8 @@ def test_batch_equals_simulate_for_every_run_and_window():
 def test_the_force_tracking_laws_equal_simulate_with_their_own_damper_model():
     """Skyhook, groundhook, hybrid, clipped LQR and H-infinity (order 5, and a made-up order-2
     linear controller zero-padded to HINF_ORDER) in one block with a two-state law: each equal
-    to simulate, with the inverse model and observer of a damper other than the car's."""
+    to simulate, with the inverse model and observer of a damper other than the car's, one with
+    a v_max below the car's damper's and one above (both clips reached)."""
     from dataclasses import replace
 
     from semiactive.control.controllers import ForceTrackingController
@@ -61,6 +62,10 @@ def test_the_force_tracking_laws_equal_simulate_with_their_own_damper_model():
                                      model)  # fmt: skip
     built = [make_controller(name, damper=model) for name in
              ("skyhook", "groundhook", "hybrid", "lqr-clipped", "hinf")]  # fmt: skip
+    # the two clips: the model's v_max below the damper's (the inverse model's clip), above it
+    # (the amplifier's)
+    built[0] = make_controller("skyhook", damper=replace(model, v_max=2.0))
+    built[4] = make_controller("hinf", damper=replace(model, v_max=9.0))
     cars = [QuarterCar(m2=330.0), QuarterCar(k2=1.8e4), QuarterCar(m1=40.0),
             QuarterCar(m2=400.0, c=500.0), QuarterCar(), QuarterCar(m2=280.0),
             QuarterCar()]  # fmt: skip
@@ -68,15 +73,19 @@ def test_the_force_tracking_laws_equal_simulate_with_their_own_damper_model():
     res = run_batch(np.array([run_row(c, plant, k) for c, k in zip(cars, ctrls, strict=True)]),
                     samples, dt, windows)  # fmt: skip
     assert (res.outcome == 0).all()
+    peak = []
     for i, (car, ctrl) in enumerate(zip(cars, ctrls, strict=True)):
         ref = simulate(road, ctrl, duration=n * dt, dt=dt, vehicle=car, damper=plant,
                        windows={"all": (0.0, n * dt), "part": (1.0, 4.5)})  # fmt: skip
-        assert ref.v.max() > 0.5, ctrl.name  # the law does command a voltage
+        peak.append(ref.v.max())
+        assert peak[-1] > 0.5, ctrl.name  # the law does command a voltage
         for w, name in enumerate(windows):
             for j, key in enumerate(INDEX_NAMES):
                 want = ref.indices[name][key]
                 assert res.indices[i, w, j] == pytest.approx(want, rel=1e-10, abs=1e-14), (
                     ctrl.name, name, key)  # fmt: skip
+    # each clip is reached: skyhook's at 2 V (its model's v_max), hinf's at 5 V (the damper's)
+    assert peak[0] == 2.0 and peak[4] == plant.v_max
     # the model matters: the same laws inverted with the car's own damper differ
     own = run_batch(np.array([run_row(cars[0], plant, make_controller("skyhook"))]), samples,
                     dt, windows)  # fmt: skip
@@ -139,8 +148,10 @@ def test_the_threads_give_the_one_thread_indices_to_the_last_bit():
     rows = np.array([run_row(QuarterCar(m2=250.0 + 2.0 * i), d, laws[i % 4])
                      for i in range(3 * LANES + 5)])  # fmt: skip
     one = run_batch(rows, samples, dt, {"all": (0, n)}, parallel=False)
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one numba thread only")
     threads = numba.get_num_threads()
-    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(2)
     try:
         many = run_batch(rows, samples, dt, {"all": (0, n)}, parallel=True)
     finally:

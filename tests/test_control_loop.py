@@ -103,7 +103,8 @@ def test_the_engine_matches_its_numpy_twin_driven_by_the_held_schedule(n_ctrl, n
 
 def test_the_batch_engine_runs_the_same_loop():
     """Passive, a constant voltage (0 V until the delay is over), two-state skyhook, ADD and
-    SH-ADD (their accelerometer read with the voltage then at the damper) through the batch
+    SH-ADD (their accelerometer read with the voltage then at the damper), and the force laws
+    (their observer and H-infinity's controller advancing over the period) through the batch
     engine, against simulate with the same period and delay."""
     d = default_damper()
     n_ctrl, n_delay, n = 10, 3, 140000
@@ -119,7 +120,10 @@ def test_the_batch_engine_runs_the_same_loop():
              (QuarterCar(m1=40.0), laws.SHADD(alpha=30.0)),
              (QuarterCar(m2=330.0), make_controller("skyhook", dt=hc)),
              (QuarterCar(k2=1.8e4), make_controller("lqr-clipped", dt=hc)),
-             (QuarterCar(m2=380.0), make_controller("hinf", dt=hc))]  # fmt: skip
+             (QuarterCar(m2=380.0), make_controller("hinf", dt=hc)),
+             (QuarterCar(m1=45.0), make_controller("groundhook", dt=hc)),
+             (QuarterCar(m2=270.0), make_controller("hybrid", dt=hc)),
+             (QuarterCar(), make_controller("hinf-offset", dt=hc))]  # fmt: skip
     rows = np.array([run_row(car, d, ctrl) for car, ctrl in cases])
     res = run_batch(rows, samples, DT, windows, n_ctrl=n_ctrl, n_delay=n_delay)
     every = run_batch(rows, samples, DT, windows)

@@ -105,8 +105,11 @@ __all__ = [
 
 BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff", "add", "sh-add", "skyhook",
                      "groundhook", "hybrid", "lqr-clipped", "hinf", "hinf-offset")  # fmt: skip
-"""The registry's controllers the batch engine runs (on the quarter car with a lag-free LuGre
-damper; :func:`semiactive.sim.batch.batch_law` decides, from the built controller)."""
+"""The registry's controllers the sweep gives to the batch engine (on the quarter car with a
+lag-free LuGre damper, and only as the registry builds them:
+:func:`semiactive.sim.batch.runs_in_batch` of the built controller must hold too; a builder of
+one's own, ``module:function``, goes through :func:`semiactive.simulate`, since it may design
+its controller per road)."""
 STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
@@ -194,8 +197,12 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         return built[k]
 
     law = controller_for(int(realisation[0]))  # a controller that cannot be built fails the chunk
-    batchable = runs_in_batch(law) and all(  # a law and a damper model of the batch engine
-        type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo
+    # a registry law the batch engine runs (a builder of one's own may design per road) and a
+    # damper model it knows
+    batchable = (
+        controller in BATCH_CONTROLLERS
+        and runs_in_batch(law)
+        and all(type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo)
     )
     if batchable and todo:
         rows = np.array([run_row(plants[r][0], plants[r][1], law) for r in todo])
