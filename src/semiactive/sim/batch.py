@@ -233,13 +233,14 @@ def _exp_neg(x):
 
 @njit(inline="always", **_KW)
 def _decay(w, arg, dec):
-    """``w[dec + j] = exp(-w[arg + j])`` for every lane: the polynomial if every exponent of a
-    lane not yet failed allows it (a test that vectorises, where a running maximum would not:
-    without ``nnan`` a ``max`` cannot be reordered; a failed lane's state, infinite or NaN, does
-    not send the block's others to ``math.exp``), else ``math.exp``."""
+    """``w[dec + j] = exp(-w[arg + j])`` for every lane: the polynomial if no exponent is beyond
+    its range (a test that vectorises, where a running maximum would not: without ``nnan`` a
+    ``max`` cannot be reordered; a NaN exponent, a failed lane's, passes it, as it passed the
+    maximum, so that it does not change the other lanes' last bits), else ``math.exp``."""
     small = True
     for j in range(LANES):
-        small &= (w[_ST + j] != Outcome.SUCCESS.value) | (w[arg + j] <= EXP_POLY_MAX)
+        x = w[arg + j]
+        small &= (x <= EXP_POLY_MAX) | (x != x)
     if small:
         for j in range(LANES):
             w[dec + j] = _exp_neg(w[arg + j])
