@@ -533,7 +533,6 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             w[_E5 + j] = max(w[_E5 + j], c5)
             w[_C0 + j], w[_C1 + j], w[_C2 + j] = c0, c1, c2
             w[_C3 + j], w[_C4 + j], w[_C5 + j] = c3, c4, c5
-            w[_ARG + j] = w[_A0H + j] * abs(u2 - u1)
         ed += d * d
         cnt += 1.0
         if boundary:
@@ -554,6 +553,8 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             break
         # 1. half step of z (exact); 2. RK4 of (1) with z frozen; 3. half step of z
         if k == 0:  # later, the last step's second half step left exp(-a0 |x'| dt/2) here
+            for j in range(LANES):
+                w[_ARG + j] = w[_A0H + j] * abs(w[_U2 + j] - w[_U1 + j])
             _decay(w, _ARG, _DEC)
         dm, de = road[2 * k + 1], road[2 * k + 2]
         for j in range(LANES):
