@@ -169,7 +169,7 @@ MODELS = {
 """One damper of every model, of the order the UTFSM data give (inputs, not outputs)."""
 NEED_LUGRE = {"hinf", "hinf-offset", "adaptive", "adaptive-body", "adaptive-composite",
               "adaptive-smooth", "skyhook", "groundhook", "hybrid", "lqr-clipped",
-              "optimal-preview"}  # fmt: skip
+              "modal-skyhook", "optimal-preview"}  # fmt: skip
 """Read from the builders: hinf's observer and inverse (34), the hook laws and clipped LQR pack
 ``damper.as_array()`` (the six LuGre parameters, so a lugre-stiffness damper's ``k_acc`` would
 be silently left out); hinf-offset and the adaptive ones rebuild a ``ModifiedLuGre`` from the

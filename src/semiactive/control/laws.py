@@ -1,6 +1,7 @@
 """The standard semi-active control laws, each a controller kernel in the one registry.
 
-Sign conventions (those of the quarter car (1)): ``x1`` wheel, ``x2`` body, rod velocity
+Sign conventions (those of the quarter car (1), at each corner): ``x1`` wheel, ``x2`` body
+(the body point above the damper), rod velocity
 ``x' = x2' - x1'``; the damper force ``f`` acts on the body as ``-f`` and on the wheel as
 ``+f``; a semi-active damper only produces forces with ``f x' >= 0`` and its size is set by the
 voltage ``v`` in ``[0, v_max]``. Every law reads the measurements at ``t_k``
@@ -22,9 +23,21 @@ Each law (registry name), its rule, its source and the sensors it needs:
 * ``sh-add``: the skyhook rule where ``x2''^2 - alpha^2 x2'^2 <= 0``, the ADD rule elsewhere
   (Savaresi and Spelta, ASME JDSMC, 2007). Sensors: body velocity and acceleration, rod
   velocity.
-* ``lqr-clipped``: the LQR force of the linear quarter car where dissipative, else 0; ``v``
+* ``lqr-clipped``: the LQR force of the linear car where dissipative, else 0; ``v``
   from (34) with ``z^`` (Tseng and Hedrick, Vehicle System Dynamics 23, 1994). Sensors:
-  ``x1, x2, x1', x2', d`` and the rod velocity.
+  ``x1, x2, x1', x2', d`` and the rod velocity (on a half or full car: every coordinate, every
+  road input and each damper's rod velocity).
+* ``modal-skyhook``: sky-hook forces on the body's heave, pitch and roll, shared out to the
+  dampers by least squares, each clipped to what its damper can produce. Sensors: the body's
+  heave, pitch and roll rates, the rod velocities.
+
+Every car: on a half or full car each of these laws but ``lqr-clipped`` and ``modal-skyhook``
+drives every damper from its own corner's measurements (:mod:`semiactive.control.corners`:
+the body point above the damper, its wheel, its road, its stroke, its load cell, an
+accelerometer on the body at the corner), with gains designed on the corner's own quarter car
+(:meth:`~semiactive.models.vehicles.Vehicle.corner_cars`: its wheel, tyre and spring, and its
+share of the sprung mass, the static load the body puts on it). ``lqr-clipped`` is the LQR of
+the whole linear vehicle and ``modal-skyhook`` reads the whole body's motion.
 
 Default gains come from documented criteria, not from tuning on a road (see each class).
 """
@@ -32,23 +45,23 @@ Default gains come from documented criteria, not from tuning on a road (see each
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
-from semiactive.control.controllers import (
-    M_A2,
-    M_D,
-    M_X1,
-    M_X1D,
-    M_X2,
-    M_X2D,
-    M_XD,
-    Controller,
-    LuGreLike,
-    controller_kernel,
-    require_quarter_car,
+from semiactive.control.controllers import QUARTER_MEAS, Controller, LuGreLike, controller_kernel
+from semiactive.control.corners import (
+    C_A2,
+    C_X1,
+    C_X1D,
+    C_X2D,
+    C_XD,
+    QUARTER_WIRING,
+    CornerWiring,
+    corner_signal,
+    corner_wiring,
 )
 from semiactive.core.errors import InputError, check_nonnegative, check_positive
 from semiactive.core.layout import Layout
@@ -59,13 +72,21 @@ __all__ = [
     "ADD",
     "HOOK_PARAMS",
     "HookController",
-    "LQR_PARAMS",
     "LQRClipped",
+    "MODAL_NAMES",
+    "ModalSkyhook",
     "SHADD",
     "SHADD_CROSSING_HZ",
     "SkyhookOnOff",
     "critical_gains",
+    "hook_layout",
     "lqr_gain",
+    "least_squares_share",
+    "lqr_layout",
+    "modal_gains",
+    "modal_layout",
+    "static_shift",
+    "two_state_layout",
 ]
 
 SHADD_CROSSING_HZ = 2.616
@@ -86,62 +107,121 @@ def critical_gains(car, zeta: float = HOOK_ZETA) -> tuple[float, float]:
     return 2.0 * zeta * math.sqrt(car.k2 * car.m2), 2.0 * zeta * math.sqrt(car.k1 * car.m1)
 
 
+# -- corners: every law drives each damper from its own corner's measurements ----------------
+def _per_corner(name: str, value, m: int, check=check_nonnegative) -> tuple[float, ...]:
+    """``value`` (a number, or one per corner) as one float per corner, each checked."""
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.size not in (1, m):
+        raise InputError(f"{name}: one value or one per corner ({m}), got {value!r}")
+    return tuple(check(name, float(x)) for x in np.broadcast_to(arr, (m,)))
+
+
+@dataclass(frozen=True, eq=False)
+class _Cornered(Controller):
+    """Common part of the per-corner laws: the corners they are wired to (default: the quarter
+    car's), the check that they drive that car, and per-corner record names."""
+
+    wiring: CornerWiring = field(default=QUARTER_WIRING, kw_only=True)
+    """Which measurements each corner reads (:func:`~semiactive.control.corners.corner_wiring`
+    of the car the law is built for)."""
+    record_bases: ClassVar[tuple[str, ...]] = ()
+    record_base_units: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def n_corners(self) -> int:
+        """Number of dampers driven."""
+        return self.wiring.n_corners
+
+    @property
+    def record_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        """The recorded signals, per corner (``f_c_front``, ...; the bare names on the quarter
+        car)."""
+        return self.wiring.signal_names(self.record_bases)
+
+    @property
+    def record_units(self) -> tuple[str, ...]:  # type: ignore[override]
+        return tuple(u for u in self.record_base_units for _ in range(self.n_corners))
+
+    def check_vehicle(self, vehicle) -> None:
+        self.wiring.check(self.name, vehicle)
+
+
 # -- two-state laws ----------------------------------------------------------------------------
-TWO_STATE_PARAMS = Layout(v_on=1, alpha=1)
-"""Parameters of the two-state kernels: the 'on' voltage [V] and (``sh-add`` only) the switching
-frequency ``alpha`` [rad/s]; the other two-state laws pass ``v_on`` alone."""
-_T_VON, _T_ALPHA = TWO_STATE_PARAMS.offset("v_on"), TWO_STATE_PARAMS.offset("alpha")
+def two_state_layout(m: int, wiring_size: int) -> Layout:
+    """Parameters of the two-state kernels for ``m`` corners: the 'on' voltage [V], the
+    switching frequency ``alpha`` [rad/s] per corner (``sh-add`` only; 0 for the others) and the
+    corners' wiring (:meth:`~semiactive.control.corners.CornerWiring.as_array`)."""
+    return Layout(v_on=1, alpha=m, wiring=wiring_size)
+
+
+_T_VON, _T_ALPHA = 0, 1  # the offsets of two_state_layout's fields (alpha: m of them)
+
+
+@njit(inline="always", error_model="numpy")
+def _on_when_dissipative(meas, p, v, rec, channel):
+    """At each corner ``v_on`` when ``channel`` (a velocity or an acceleration of the body
+    point) times the rod velocity is positive, else 0; records ``on``."""
+    m = v.shape[0]
+    w = _T_ALPHA + m
+    for j in range(m):
+        on = corner_signal(meas, p, w, j, channel) * corner_signal(meas, p, w, j, C_XD) > 0.0
+        v[j] = p[_T_VON] if on else 0.0
+        rec[j] = 1.0 if on else 0.0
 
 
 @controller_kernel
 def _skyhook_onoff_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = [v_on]. Records ``on`` (1 = v_on)."""
-    on = meas[M_X2D] * meas[M_XD] > 0.0
-    v[0] = p[_T_VON] if on else 0.0
-    rec[0] = 1.0 if on else 0.0
+    """p = :func:`two_state_layout`. Records ``on`` (1 = v_on) per corner."""
+    _on_when_dissipative(meas, p, v, rec, C_X2D)
 
 
 @controller_kernel
 def _add_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = [v_on]. Records ``on``."""
-    on = meas[M_A2] * meas[M_XD] > 0.0
-    v[0] = p[_T_VON] if on else 0.0
-    rec[0] = 1.0 if on else 0.0
+    """p = :func:`two_state_layout`. Records ``on`` per corner."""
+    _on_when_dissipative(meas, p, v, rec, C_A2)
 
 
 @controller_kernel
 def _sh_add_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = :data:`TWO_STATE_PARAMS`. Records ``on`` and ``add`` (1 = the ADD rule was used)."""
-    a2, v2, xd = meas[M_A2], meas[M_X2D], meas[M_XD]
-    alpha = p[_T_ALPHA]
-    use_add = a2 * a2 - alpha * alpha * v2 * v2 > 0.0
-    on = (a2 * xd > 0.0) if use_add else (v2 * xd > 0.0)
-    v[0] = p[_T_VON] if on else 0.0
-    rec[0] = 1.0 if on else 0.0
-    rec[1] = 1.0 if use_add else 0.0
+    """p = :func:`two_state_layout`. Records ``on`` and ``add`` (1 = the ADD rule was used)
+    per corner."""
+    m = v.shape[0]
+    w = _T_ALPHA + m
+    for j in range(m):
+        a2 = corner_signal(meas, p, w, j, C_A2)
+        v2 = corner_signal(meas, p, w, j, C_X2D)
+        xd = corner_signal(meas, p, w, j, C_XD)
+        alpha = p[_T_ALPHA + j]
+        use_add = a2 * a2 - alpha * alpha * v2 * v2 > 0.0
+        on = (a2 * xd > 0.0) if use_add else (v2 * xd > 0.0)
+        v[j] = p[_T_VON] if on else 0.0
+        rec[j] = 1.0 if on else 0.0
+        rec[m + j] = 1.0 if use_add else 0.0
 
 
 @dataclass(frozen=True)
-class _TwoState(Controller):
-    """Common part of the two-state laws: ``v_max`` or 0."""
+class _TwoState(_Cornered):
+    """Common part of the two-state laws: ``v_on`` or 0 on each damper."""
 
     v_on: float = 5.0
     """The voltage of the 'on' state [V] (default: the damper's ``v_max``)."""
-    record_names: ClassVar[tuple[str, ...]] = ("on",)
-    record_units: ClassVar[tuple[str, ...]] = ("",)
+    record_bases: ClassVar[tuple[str, ...]] = ("on",)
+    record_base_units: ClassVar[tuple[str, ...]] = ("",)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v_on", check_nonnegative("v_on", self.v_on))
 
     @classmethod
     def from_setup(cls, setup):
-        return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)))
+        return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)),
+                   wiring=corner_wiring(setup.vehicle))  # fmt: skip
+
+    def _alpha(self) -> tuple[float, ...]:
+        return (0.0,) * self.n_corners
 
     def params(self) -> np.ndarray:
-        return np.array([self.v_on])
-
-    def check_vehicle(self, vehicle) -> None:
-        require_quarter_car(self, vehicle)
+        lay = two_state_layout(self.n_corners, self.wiring.size)
+        return lay.pack(v_on=self.v_on, alpha=self._alpha(), wiring=self.wiring.as_array())
 
     def to_config(self) -> dict:
         return {"controller": self.name, "v_on": self.v_on}
@@ -149,7 +229,8 @@ class _TwoState(Controller):
 
 @dataclass(frozen=True)
 class SkyhookOnOff(_TwoState):
-    """Two-state skyhook: ``v_on`` when ``x2' (x2' - x1') > 0``, else 0 (exactly this law)."""
+    """Two-state skyhook: ``v_on`` when ``x2' (x2' - x1') > 0``, else 0 (exactly this law), at
+    each corner from its own body point and rod velocity."""
 
     name = "skyhook-onoff"
     kernel = staticmethod(_skyhook_onoff_kernel)
@@ -158,7 +239,7 @@ class SkyhookOnOff(_TwoState):
 @dataclass(frozen=True)
 class ADD(_TwoState):
     """Acceleration-driven damping: ``v_on`` when ``x2'' (x2' - x1') > 0``, else 0, with
-    ``x2''`` the body accelerometer's reading at ``t_k``."""
+    ``x2''`` the accelerometer on the body at the corner, read at ``t_k``."""
 
     name = "add"
     kernel = staticmethod(_add_kernel)
@@ -174,25 +255,28 @@ class SHADD(_TwoState):
     ----------
     v_on : float
         [V].
-    alpha : float
-        Switching frequency [rad/s]. Default ``2 pi f_x`` with ``f_x`` the frequency where the
-        two-state skyhook and ADD cross in body acceleration on the nonlinear car with its
-        damper (:func:`semiactive.studies.frequency.shadd_crossing`; of the crossings, the one that
+    alpha : float or tuple of float
+        Switching frequency [rad/s], one for every corner or one per corner. Default ``2 pi
+        f_x`` with ``f_x`` the frequency where the two-state skyhook and ADD cross in body
+        acceleration on the nonlinear car with its damper
+        (:func:`semiactive.studies.frequency.shadd_crossing`; of the crossings, the one that
         minimises the Wk-weighted band integral of the switched response). For the default
         car and the identified damper ``f_x`` = :data:`SHADD_CROSSING_HZ` (measured, and
         re-measured by the tests); for any other car or damper the study measures it (about 50
-        short runs) and passes it in.
+        short runs; on a half or full car on each corner's quarter car,
+        :meth:`~semiactive.models.vehicles.Vehicle.corner_cars`) and passes it in.
     """
 
-    alpha: float = 2.0 * math.pi * SHADD_CROSSING_HZ
+    alpha: float | tuple[float, ...] = 2.0 * math.pi * SHADD_CROSSING_HZ
     name = "sh-add"
     kernel = staticmethod(_sh_add_kernel)
-    record_names = ("on", "add")
-    record_units = ("", "")
+    record_bases = ("on", "add")
+    record_base_units = ("", "")
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "alpha", check_positive("alpha", self.alpha))
+        alpha = _per_corner("alpha", self.alpha, self.n_corners, check_positive)
+        object.__setattr__(self, "alpha", alpha[0] if len(set(alpha)) == 1 else alpha)
 
     @classmethod
     def from_setup(cls, setup):
@@ -206,7 +290,8 @@ class SHADD(_TwoState):
                                  "be measured (semiactive.studies.frequency.shadd_crossing) and "
                                  "passed as the option alpha = 2 pi f_x [rad/s]")  # fmt: skip
             alpha = 2.0 * math.pi * SHADD_CROSSING_HZ
-        return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)), alpha=alpha)
+        return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)), alpha=alpha,
+                   wiring=corner_wiring(setup.vehicle))  # fmt: skip
 
     @staticmethod
     def default_crossing_applies(setup) -> bool:
@@ -216,125 +301,311 @@ class SHADD(_TwoState):
 
         return setup.vehicle == QuarterCar() and setup.damper == default_damper()
 
-    def params(self) -> np.ndarray:
-        return TWO_STATE_PARAMS.pack(v_on=self.v_on, alpha=self.alpha)
+    def _alpha(self) -> tuple[float, ...]:
+        return _per_corner("alpha", self.alpha, self.n_corners, check_positive)
 
     def to_config(self) -> dict:
-        return {"controller": self.name, "v_on": self.v_on, "alpha": self.alpha}
+        alpha = self.alpha if isinstance(self.alpha, float) else list(self.alpha)
+        return {"controller": self.name, "v_on": self.v_on, "alpha": alpha}
 
 
 # -- force laws: a wanted force, the inverse model (34) and the observer (17) -------------------
-HOOK_PARAMS = Layout(damper=LUGRE_ARRAY.size, v_max=1, alpha=1, c_sky=1, c_gnd=1)
-"""Parameters of the skyhook / groundhook / hybrid kernel: the damper model ``[sigma_a,
-sigma_0, sigma_1, sigma_2, sigma_b, a0]`` of the inverse model and the observer, ``v_max`` [V],
-the blend ``alpha`` (1 = skyhook, 0 = groundhook), ``c_sky`` and ``c_gnd`` [N s/m]."""
+def hook_layout(m: int, wiring_size: int) -> Layout:
+    """Parameters of the skyhook / groundhook / hybrid kernel for ``m`` corners: the damper
+    model ``[sigma_a, sigma_0, sigma_1, sigma_2, sigma_b, a0]`` of the inverse model and the
+    observer, ``v_max`` [V], the blend ``alpha`` (1 = skyhook, 0 = groundhook), ``c_sky`` and
+    ``c_gnd`` [N s/m] per corner, the corners' wiring."""
+    return Layout(damper=LUGRE_ARRAY.size, v_max=1, alpha=1, c_sky=m, c_gnd=m,
+                  wiring=wiring_size)  # fmt: skip
+
+
+HOOK_PARAMS = hook_layout(1, QUARTER_WIRING.size)
+""":func:`hook_layout` of the quarter car."""
 _HP = {n: HOOK_PARAMS.offset(n) for n in HOOK_PARAMS.sizes}
-_H_DAMPER, _H_VMAX, _H_ALPHA = _HP["damper"], _HP["v_max"], _HP["alpha"]
-_H_SKY, _H_GND = _HP["c_sky"], _HP["c_gnd"]
+_H_DAMPER, _H_VMAX, _H_ALPHA, _H_SKY = _HP["damper"], _HP["v_max"], _HP["alpha"], _HP["c_sky"]
 
 
 @controller_kernel
 def _hook_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = :data:`HOOK_PARAMS`; s = [z^]. Records the wanted force ``f_c`` and ``z_hat``."""
-    xd, v2, v1 = meas[M_XD], meas[M_X2D], meas[M_X1D]
-    sky = p[_H_SKY] * v2 if v2 * xd > 0.0 else 0.0  # body force -c_sky x2', where dissipative
-    gnd = -p[_H_GND] * v1 if -v1 * xd > 0.0 else 0.0  # wheel force -c_gnd x1', where dissipative
-    alpha = p[_H_ALPHA]
-    fc = alpha * sky + (1.0 - alpha) * gnd
-    zh = s[0]
-    v[0], s[0] = track_force(fc, zh, xd, p, _H_DAMPER, p[_H_VMAX], dt)  # (34), observer (17)
-    rec[0] = fc
-    rec[1] = zh
+    """p = :func:`hook_layout`; s = [z^ per corner]. Records ``f_c`` and ``z_hat`` per
+    corner."""
+    m = v.shape[0]
+    w = _H_SKY + 2 * m
+    for j in range(m):
+        xd = corner_signal(meas, p, w, j, C_XD)
+        v2 = corner_signal(meas, p, w, j, C_X2D)
+        v1 = corner_signal(meas, p, w, j, C_X1D)
+        sky = p[_H_SKY + j] * v2 if v2 * xd > 0.0 else 0.0  # body force -c_sky x2', dissipative
+        gnd = -p[_H_SKY + m + j] * v1 if -v1 * xd > 0.0 else 0.0  # wheel force -c_gnd x1'
+        alpha = p[_H_ALPHA]
+        fc = alpha * sky + (1.0 - alpha) * gnd
+        zh = s[j]
+        v[j], s[j] = track_force(fc, zh, xd, p, _H_DAMPER, p[_H_VMAX], dt)  # (34), observer (17)
+        rec[j] = fc
+        rec[m + j] = zh
 
 
 @dataclass(frozen=True, eq=False)
-class HookController(Controller):
+class HookController(_Cornered):
     """Continuous skyhook, groundhook or their hybrid: the wanted damper force
     ``f_c = alpha c_sky x2' [x2' x' > 0] - (1 - alpha) c_gnd x1' [-x1' x' > 0]`` (each hook's
     force only where the damper can produce it), turned into a voltage by the inverse model (34)
-    with the observer ``z^`` (17) and clipped to ``[0, v_max]``.
+    with the observer ``z^`` (17) and clipped to ``[0, v_max]``; at each corner from its own
+    body point, wheel and rod velocity.
 
     Parameters
     ----------
     damper : ModifiedLuGre
         The model of the inverse and the observer.
+    wiring : CornerWiring
+        The corners (default: the quarter car's).
     alpha : float
         1 = skyhook, 0 = groundhook, in between = hybrid (default 0.5 for ``hybrid``).
-    c_sky, c_gnd : float
-        [N s/m]; defaults :func:`critical_gains` of the car.
+    c_sky, c_gnd : float or tuple of float
+        [N s/m], one for every corner or one per corner; defaults :func:`critical_gains` of
+        each corner's quarter car (:meth:`~semiactive.models.vehicles.Vehicle.corner_cars`).
     name : str
     """
 
     damper: LuGreLike
     alpha: float = 1.0
-    c_sky: float = 3000.0
-    c_gnd: float = 3000.0
+    c_sky: float | tuple[float, ...] = 3000.0
+    c_gnd: float | tuple[float, ...] = 3000.0
     name: str = "skyhook"
-    record_names = ("f_c", "z_hat")
-    record_units = ("N", "m")
+    record_bases = ("f_c", "z_hat")
+    record_base_units = ("N", "m")
     kernel = staticmethod(_hook_kernel)
 
     def __post_init__(self) -> None:
         if not 0.0 <= float(self.alpha) <= 1.0:
             raise InputError(f"alpha must be in [0, 1], got {self.alpha!r}")
         for n in ("c_sky", "c_gnd"):
-            object.__setattr__(self, n, check_nonnegative(n, getattr(self, n)))
+            gains = _per_corner(n, getattr(self, n), self.n_corners)
+            object.__setattr__(self, n, gains[0] if len(set(gains)) == 1 else gains)
 
     @classmethod
     def from_setup(cls, setup):
-        c_sky, c_gnd = critical_gains(setup.vehicle)
+        gains = [critical_gains(car) for car in setup.vehicle.corner_cars()]
+        c_sky, c_gnd = tuple(g[0] for g in gains), tuple(g[1] for g in gains)
         # by name: skyhook 1, groundhook 0, hybrid 0.5; as module:Class, the class default (1)
         alpha = {"skyhook": 1.0, "groundhook": 0.0, "hybrid": 0.5}.get(setup.name, cls.alpha)
         o = setup.options
         return cls(setup.damper, alpha=float(o.get("alpha", alpha)),
-                   c_sky=float(o.get("c_sky", c_sky)), c_gnd=float(o.get("c_gnd", c_gnd)),
-                   name=setup.name if ":" not in setup.name else cls.name)  # fmt: skip
+                   c_sky=o.get("c_sky", c_sky), c_gnd=o.get("c_gnd", c_gnd),
+                   name=setup.name if ":" not in setup.name else cls.name,
+                   wiring=corner_wiring(setup.vehicle))  # fmt: skip
 
     def params(self) -> np.ndarray:
-        return HOOK_PARAMS.pack(damper=self.damper.as_array(), v_max=self.damper.v_max,
-                                alpha=self.alpha, c_sky=self.c_sky, c_gnd=self.c_gnd)  # fmt: skip
+        m = self.n_corners
+        return hook_layout(m, self.wiring.size).pack(
+            damper=self.damper.as_array(), v_max=self.damper.v_max, alpha=self.alpha,
+            c_sky=_per_corner("c_sky", self.c_sky, m), c_gnd=_per_corner("c_gnd", self.c_gnd, m),
+            wiring=self.wiring.as_array())  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(1)
-
-    def check_vehicle(self, vehicle) -> None:
-        require_quarter_car(self, vehicle)
+        return np.zeros(self.n_corners)
 
     def to_config(self) -> dict:
-        return {"controller": self.name, "alpha": self.alpha, "c_sky": self.c_sky,
-                "c_gnd": self.c_gnd}  # fmt: skip
+        def plain(x):
+            return x if isinstance(x, float) else list(x)
+
+        return {"controller": self.name, "alpha": self.alpha, "c_sky": plain(self.c_sky),
+                "c_gnd": plain(self.c_gnd)}  # fmt: skip
+
+
+# -- modal skyhook: sky-hook forces on the body's heave, pitch and roll ------------------------
+MODAL_NAMES = ("heave", "pitch", "roll")
+"""The body's modal coordinates, in the order of a vehicle's body coordinates (the quarter car
+has heave alone)."""
+
+
+def modal_layout(m: int, nb: int, wiring_size: int) -> Layout:
+    """Parameters of the modal-skyhook kernel for ``m`` dampers and ``nb`` body coordinates:
+    the damper model and ``v_max`` of the inverse (34), ``nb``, where each body coordinate's
+    velocity is in the measurements, the sky-hook gain of each [N s/m or N m s/rad], the
+    distribution ``P`` (``m x nb``, the least-squares inverse of the dampers' action on the
+    body) and the corners' wiring."""
+    return Layout(damper=LUGRE_ARRAY.size, v_max=1, nb=1, body=nb, c=nb, P=m * nb,
+                  wiring=wiring_size)  # fmt: skip
+
+
+_MO = modal_layout(0, 0, 0)
+_M_DAMPER, _M_VMAX, _M_NB, _M_BODY = (_MO.offset(n) for n in ("damper", "v_max", "nb", "body"))
+
+
+@controller_kernel
+def _modal_kernel(k, t, dt, meas, p, s, v, rec):
+    """p = :func:`modal_layout`; s = [z^ per damper]. Records ``f_c`` and ``z_hat`` per
+    damper."""
+    m, nb = v.shape[0], int(p[_M_NB])
+    co = _M_BODY + nb
+    po = co + nb
+    w = po + m * nb
+    for j in range(m):
+        fc = 0.0
+        for b in range(nb):  # f = P C q_body'   (the body then feels -H_body f = -C q_body')
+            fc += p[po + j * nb + b] * (p[co + b] * meas[int(p[_M_BODY + b])])
+        xd = corner_signal(meas, p, w, j, C_XD)
+        fc = fc if fc * xd > 0.0 else 0.0  # each damper clipped to the dissipative set
+        zh = s[j]
+        v[j], s[j] = track_force(fc, zh, xd, p, _M_DAMPER, p[_M_VMAX], dt)  # (34), observer
+        rec[j] = fc
+        rec[m + j] = zh
+
+
+def least_squares_share(h_body: np.ndarray) -> np.ndarray:
+    """``P = H^T (H H^T)^-1`` (dampers x body coordinates) for ``H`` = ``h_body`` (body
+    coordinates x dampers, of full row rank): the smallest damper forces ``f = P F`` with ``H f
+    = F`` (the pseudo-inverse; on the quarter car exactly 1)."""
+    h = np.asarray(h_body, dtype=float)
+    if np.linalg.matrix_rank(h) < h.shape[0]:
+        raise InputError("modal-skyhook: the dampers cannot move every body coordinate")
+    return np.linalg.solve(h @ h.T, h).T
+
+
+def modal_gains(vehicle, zeta: float = HOOK_ZETA) -> tuple[float, ...]:
+    """Default sky-hook gains of :class:`ModalSkyhook` [N s/m, N m s/rad, N m s/rad]: each body
+    coordinate ``b`` gets ``2 zeta sqrt(K_b M_b)``, with ``M_b`` its mass or inertia and ``K_b =
+    (H_body diag(k) H_body^T)_bb`` the stiffness the suspension springs ``k`` (of
+    :meth:`~semiactive.models.vehicles.Vehicle.corner_cars`) give it; on the quarter car this
+    is :func:`critical_gains`' ``c_sky``."""
+    M, _, _, H, _ = vehicle.matrices()
+    body = list(vehicle.body_coordinates)
+    hb = H[body, :]
+    k = np.array([car.k2 for car in vehicle.corner_cars()])
+    kb = hb @ np.diag(k) @ hb.T
+    return tuple(2.0 * zeta * math.sqrt(kb[i, i] * M[b, b]) for i, b in enumerate(body))
+
+
+@dataclass(frozen=True, eq=False)
+class ModalSkyhook(_Cornered):
+    """Modal skyhook: the body forces ``-c_b q_b'`` on heave, pitch and roll (each body
+    coordinate's own velocity), shared out to the dampers by least squares (``f = P C
+    q_body'``, ``P`` the pseudo-inverse of ``H_body``, the dampers' action on the body:
+    exact on the quarter and the half car, the smallest forces that give it on the full car),
+    each damper's share kept where it can produce it (``f_j x'_j > 0``) and turned into a
+    voltage by the inverse model (34) with its observer ``z^`` (17), clipped to ``[0, v_max]``.
+    On the quarter car it is ``skyhook``.
+
+    Parameters
+    ----------
+    damper : ModifiedLuGre
+    gains : tuple of float
+        ``c_b`` per body coordinate (heave [N s/m], pitch and roll [N m s/rad]); default
+        :func:`modal_gains` (options ``c_heave``, ``c_pitch``, ``c_roll`` override one each).
+    distribution : ndarray
+        ``P`` (dampers x body coordinates).
+    body : tuple of int
+        Where each body coordinate's velocity sits in the measurement vector.
+    """
+
+    damper: LuGreLike
+    gains: tuple[float, ...] = (3000.0,)
+    distribution: np.ndarray = field(default_factory=lambda: np.ones((1, 1)))
+    body: tuple[int, ...] = (QUARTER_MEAS.offset("x2_dot"),)
+    name = "modal-skyhook"
+    record_bases = ("f_c", "z_hat")
+    record_base_units = ("N", "m")
+    kernel = staticmethod(_modal_kernel)
+
+    def __post_init__(self) -> None:
+        nb = len(self.body)
+        gains = tuple(check_nonnegative("modal gain", float(g)) for g in self.gains)
+        P = np.asarray(self.distribution, dtype=float)
+        if len(gains) != nb or P.shape != (self.n_corners, nb):
+            raise InputError(f"modal-skyhook: {nb} body coordinates need {nb} gains and a "
+                             f"{self.n_corners} x {nb} distribution, got {len(gains)} and "
+                             f"{P.shape}")  # fmt: skip
+        object.__setattr__(self, "gains", gains)
+        object.__setattr__(self, "distribution", P)
+
+    @classmethod
+    def from_setup(cls, setup):
+        vehicle = setup.vehicle
+        _, _, _, H, _ = vehicle.matrices()
+        body = list(vehicle.body_coordinates)
+        gains = list(modal_gains(vehicle))
+        for i, mode in enumerate(MODAL_NAMES[: len(body)]):
+            gains[i] = float(setup.options.get(f"c_{mode}", gains[i]))
+        q_dot = vehicle.measurement_layout().offset("q_dot")
+        return cls(setup.damper, gains=tuple(gains), distribution=least_squares_share(H[body, :]),
+                   body=tuple(q_dot + b for b in body), wiring=corner_wiring(vehicle))  # fmt: skip
+
+    def params(self) -> np.ndarray:
+        nb = len(self.body)
+        return modal_layout(self.n_corners, nb, self.wiring.size).pack(
+            damper=self.damper.as_array(), v_max=self.damper.v_max, nb=nb,
+            body=np.array(self.body, dtype=float), c=self.gains, P=self.distribution,
+            wiring=self.wiring.as_array())  # fmt: skip
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(self.n_corners)
+
+    def to_config(self) -> dict:
+        return {"controller": self.name,
+                **{f"c_{n}": g for n, g in zip(MODAL_NAMES, self.gains, strict=False)}}  # fmt: skip
 
 
 # -- clipped optimal (LQR) ---------------------------------------------------------------------
-LQR_PARAMS = Layout(damper=LUGRE_ARRAY.size, v_max=1, K=4)
-"""Parameters of the clipped-LQR kernel: the damper model, ``v_max`` [V], and the gain ``K``
-on ``[x1 - d, x2 - d, x1', x2']`` (the active force is ``-K xi`` [N])."""
-_L_DAMPER, _L_VMAX, _L_K = (LQR_PARAMS.offset(n) for n in ("damper", "v_max", "K"))
+def lqr_layout(m: int, n: int, r: int, wiring_size: int) -> Layout:
+    """Parameters of the clipped-LQR kernel for ``m`` dampers, ``n`` coordinates and ``r``
+    road inputs: the damper model, ``v_max`` [V], ``n``, ``r``, the gain ``K`` (``m x 2n``) on
+    ``xi = [q - S d, q']`` (damper ``j``'s LQR force is ``-(K xi)_j`` [N]), the static shift
+    ``S`` (``n x r``) and the corners' wiring. The kernel reads ``q``, ``q'`` and ``d`` where
+    :meth:`~semiactive.models.vehicles.Vehicle.measurement_layout` puts them (first)."""
+    return Layout(damper=LUGRE_ARRAY.size, v_max=1, n=1, r=1, K=m * 2 * n, S=n * r,
+                  wiring=wiring_size)  # fmt: skip
+
+
+_LO = lqr_layout(0, 0, 0, 0)
+_L_DAMPER, _L_VMAX, _L_N, _L_K = (_LO.offset(n) for n in ("damper", "v_max", "n", "K"))
+_L_R = _LO.offset("r")
 
 
 @controller_kernel
 def _lqr_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = :data:`LQR_PARAMS`; s = [z^]. Records the LQR force ``f_lqr``, the wanted
-    (dissipative) force ``f_c`` and ``z_hat``."""
-    d = meas[M_D]
-    xi0, xi1, xi2, xi3 = meas[M_X1] - d, meas[M_X2] - d, meas[M_X1D], meas[M_X2D]
-    kk = _L_K
-    # the force on the body of the LQR design is -f (f: the damper's force, extension positive)
-    f_lqr = -(p[kk] * xi0 + p[kk + 1] * xi1 + p[kk + 2] * xi2 + p[kk + 3] * xi3)
-    xd = meas[M_XD]
-    fc = f_lqr if f_lqr * xd > 0.0 else 0.0  # clipped to the dissipative set
-    zh = s[0]
-    v[0], s[0] = track_force(fc, zh, xd, p, _L_DAMPER, p[_L_VMAX], dt)  # (34), observer (17)
-    rec[0] = f_lqr
-    rec[1] = fc
-    rec[2] = zh
+    """p = :func:`lqr_layout`; s = [z^ per damper]. Records the LQR force ``f_lqr``, the wanted
+    (dissipative) force ``f_c`` and ``z_hat`` per damper."""
+    m, n, r = v.shape[0], int(p[_L_N]), int(p[_L_R])
+    ss = _L_K + m * 2 * n
+    w = ss + n * r
+    for j in range(m):
+        kj = _L_K + j * 2 * n
+        acc = 0.0
+        for i in range(n):
+            xi = meas[i]  # q_i - (S d)_i
+            for q in range(r):
+                xi -= p[ss + i * r + q] * meas[2 * n + q]
+            acc += p[kj + i] * xi
+        for i in range(n):
+            acc += p[kj + n + i] * meas[n + i]
+        # the force on the body of the LQR design is -H f (f: the damper's, extension positive)
+        f_lqr = -acc
+        xd = corner_signal(meas, p, w, j, C_XD)
+        fc = f_lqr if f_lqr * xd > 0.0 else 0.0  # clipped to the dissipative set
+        zh = s[j]
+        v[j], s[j] = track_force(fc, zh, xd, p, _L_DAMPER, p[_L_VMAX], dt)  # (34), observer
+        rec[j] = f_lqr
+        rec[m + j] = fc
+        rec[2 * m + j] = zh
+
+
+def static_shift(vehicle) -> np.ndarray:
+    """``S = -K^-1 L`` (``n x r``): where the road inputs ``d`` hold the car at rest, ``q = S
+    d``. On the quarter car ``S = [1, 1]^T`` (the road lifts the car rigidly)."""
+    _, _, K, _, L = vehicle.matrices()
+    return np.linalg.solve(K, -L)
 
 
 def lqr_gain(car, weights=None) -> np.ndarray:
-    """The LQR gain ``K`` (``f = -K xi``, ``xi = [x1 - d, x2 - d, x1', x2']``) of the linear
-    quarter car (the damper's passive part excluded: the LQR force is the whole damper force)
-    minimising ``int (w_acc x2'')^2 + (w_susp (x2 - x1))^2 + (w_tyre (x1 - d))^2 +
-    (w_force f)^2 dt`` with the road velocity as white noise.
+    """The LQR gain ``K`` (``m x 2n``; damper ``j``'s force ``f_j = -(K xi)_j``, ``xi = [q - S
+    d, q']``, :func:`static_shift`) of the whole linear vehicle (the dampers' passive parts
+    excluded: the LQR force is the whole damper force) minimising ``int sum_j (w_acc a_j)^2 +
+    (w_susp x_j)^2 + (w_tyre (x_wheel,j - (S d)_wheel,j))^2 + (w_force f_j)^2 dt`` over the
+    corners ``j`` (``a_j`` the body point's acceleration above damper ``j``, ``x_j`` its stroke),
+    with the road velocity as white noise. On the quarter car ``xi = [x1 - d, x2 - d, x1',
+    x2']``, and the criterion is ``(w_acc x2'')^2 + (w_susp (x2 - x1))^2 + (w_tyre (x1 - d))^2 +
+    (w_force f)^2``. Returned flat (4 values) for the quarter car.
 
     The weights are those of the H-infinity baseline (:class:`semiactive.control.hinf.HinfWeights`:
     one over the acceptable size of each signal, Bryson's rule), so both designs share one
@@ -345,56 +616,80 @@ def lqr_gain(car, weights=None) -> np.ndarray:
     from semiactive.control.hinf import HinfWeights
 
     w = weights or HinfWeights()
-    _, _, K, _, L = car.matrices()
-    if not np.allclose(K @ np.ones(2) + L[:, 0], 0.0):
-        raise InputError("lqr-clipped needs a car that the road moves rigidly (K 1 + L = 0)")
-    plant = car.state_space()  # states [x1, x2, x1', x2'], inputs [d, f]
+    _, _, _, H, _ = car.matrices()
+    n, m = car.n_dof, car.n_dampers
+    plant = car.state_space()  # states [q, q'], inputs [d, f]
     A = np.asarray(plant.A)
-    B = np.asarray(plant.B)[:, [plant.input_index["f"]]]
-    # performance outputs z = Cz xi + Dz f: body acceleration, suspension and tyre deflection
-    Cz = np.vstack([w.acc * A[3], w.susp * np.array([-1.0, 1.0, 0, 0]),
-                    w.tyre * np.array([1.0, 0, 0, 0])])  # fmt: skip
-    Dz = np.vstack([w.acc * B[3], [[0.0]], [[0.0]]])
+    B = np.asarray(plant.B)[:, [plant.input_index[car.damper_signal("f", j)] for j in range(m)]]
+    body = list(car.body_coordinates)
+    wiring = corner_wiring(car)
+    acc = [sum(H[b, j] * A[n + b] for b in body if H[b, j] != 0.0) for j in range(m)]
+    acc_f = [sum(H[b, j] * B[n + b] for b in body if H[b, j] != 0.0) for j in range(m)]
+    susp = [np.concatenate([H[:, j], np.zeros(n)]) for j in range(m)]
+    tyre = [np.eye(2 * n)[int(wiring.index[j, C_X1, 0])] for j in range(m)]
+    Cz = np.vstack([w.acc * np.vstack(acc), w.susp * np.vstack(susp), w.tyre * np.vstack(tyre)])
+    Dz = np.vstack([w.acc * np.vstack(acc_f), np.zeros((2 * m, m))])
     Q = Cz.T @ Cz
     N = Cz.T @ Dz
-    R = Dz.T @ Dz + w.force**2
+    R = Dz.T @ Dz + w.force**2 * np.eye(m)
     gain, _, _ = control.lqr(A, B, Q, R, N)
-    return np.asarray(gain, dtype=float).reshape(4)
+    gain = np.asarray(gain, dtype=float)
+    return gain.reshape(4) if m == 1 and n == 2 else gain
 
 
 @dataclass(frozen=True, eq=False)
-class LQRClipped(Controller):
-    """Clipped optimal control: the LQR force of the linear quarter car (:func:`lqr_gain`),
-    kept where the damper can produce it (``f x' > 0``) and 0 elsewhere, turned into a voltage
-    by the inverse model (34) with the observer ``z^``.
+class LQRClipped(_Cornered):
+    """Clipped optimal control: the LQR force of the whole linear vehicle (:func:`lqr_gain`),
+    kept at each damper where it can produce it (``f_j x'_j > 0``) and 0 elsewhere, turned into
+    a voltage by the inverse model (34) with that damper's observer ``z^``.
 
     Parameters
     ----------
     K : array_like
-        Gain on ``[x1 - d, x2 - d, x1', x2']`` [N/m, N/m, N s/m, N s/m].
+        Gain (``dampers x 2n``) on ``xi = [q - S d, q']``; on the quarter car 4 values on
+        ``[x1 - d, x2 - d, x1', x2']`` [N/m, N/m, N s/m, N s/m].
     damper : ModifiedLuGre
+    shift : array_like, optional
+        ``S`` (``n x road inputs``, :func:`static_shift`); default ones (a car the road lifts
+        rigidly, as the quarter car).
     """
 
     K: np.ndarray
     damper: LuGreLike
+    shift: np.ndarray | None = None
     name = "lqr-clipped"
-    record_names = ("f_lqr", "f_c", "z_hat")
-    record_units = ("N", "N", "m")
+    record_bases = ("f_lqr", "f_c", "z_hat")
+    record_base_units = ("N", "N", "m")
     kernel = staticmethod(_lqr_kernel)
+
+    def _gain(self) -> np.ndarray:
+        K = np.asarray(self.K, dtype=float)
+        m = self.n_corners
+        if K.size % (2 * m):
+            raise InputError(f"lqr-clipped: K needs 2n values per damper, got {K.shape}")
+        return K.reshape(m, -1)
+
+    def _shift(self) -> np.ndarray:
+        n = self._gain().shape[1] // 2
+        return np.ones((n, 1)) if self.shift is None else np.asarray(self.shift, dtype=float)
 
     @classmethod
     def from_setup(cls, setup):
-        return cls(lqr_gain(setup.vehicle, setup.options.get("weights")), setup.damper)
+        car = setup.vehicle
+        return cls(lqr_gain(car, setup.options.get("weights")), setup.damper,
+                   shift=static_shift(car), wiring=corner_wiring(car))  # fmt: skip
 
     def params(self) -> np.ndarray:
-        return LQR_PARAMS.pack(damper=self.damper.as_array(), v_max=self.damper.v_max,
-                               K=np.asarray(self.K, dtype=float).reshape(4))  # fmt: skip
+        K, S = self._gain(), self._shift()
+        n, r = S.shape
+        if K.shape[1] != 2 * n:
+            raise InputError(f"lqr-clipped: K {K.shape} and the shift {S.shape} disagree")
+        return lqr_layout(self.n_corners, n, r, self.wiring.size).pack(
+            damper=self.damper.as_array(), v_max=self.damper.v_max, n=n, r=r, K=K, S=S,
+            wiring=self.wiring.as_array())  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(1)
-
-    def check_vehicle(self, vehicle) -> None:
-        require_quarter_car(self, vehicle)
+        return np.zeros(self.n_corners)
 
     def to_config(self) -> dict:
-        return {"controller": self.name, "K": [float(x) for x in np.ravel(self.K)]}
+        return {"controller": self.name, "K": np.asarray(self.K, dtype=float).tolist()}

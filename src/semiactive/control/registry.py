@@ -218,7 +218,8 @@ class Registry:
         if vehicles is not None and vehicle_name not in vehicles:
             cars = " or ".join(vehicles)
             raise InputError(f"{self.kind} {name!r} is designed for the {cars} car, not the "
-                             f"{vehicle_name} car (use passive or constant)")  # fmt: skip
+                             f"{vehicle_name} car (semiactive controllers lists the laws for "
+                             "any car)")  # fmt: skip
 
     def build(self, setup: ControllerSetup):
         """Build the controller ``setup.name`` (a registered name or ``"module:Class"``) for
@@ -270,19 +271,22 @@ for _name, _target, _summary, _cars, _tags in (
     ("adaptive-smooth", "semiactive.control.adaptive:AdaptiveController",
      "adaptive-composite with a voltage penalty in (13): no chattering", _Q, _PL),
     ("skyhook-onoff", "semiactive.control.laws:SkyhookOnOff",
-     "two-state skyhook: v_max when x2' x' > 0 (Karnopp et al., 1974)", _Q, _B),
+     "two-state skyhook: v_max when x2' x' > 0 (Karnopp et al., 1974)", None, _B),
     ("skyhook", "semiactive.control.laws:HookController",
-     "continuous skyhook force c_sky x2', inverse model (34)", _Q, _BL),
+     "continuous skyhook force c_sky x2', inverse model (34)", None, _BL),
     ("groundhook", "semiactive.control.laws:HookController",
-     "continuous groundhook force -c_gnd x1', inverse model (34)", _Q, _BL),
+     "continuous groundhook force -c_gnd x1', inverse model (34)", None, _BL),
     ("hybrid", "semiactive.control.laws:HookController",
-     "blend alpha of skyhook and groundhook (Ahmadian et al., 2004)", _Q, _BL),
+     "blend alpha of skyhook and groundhook (Ahmadian et al., 2004)", None, _BL),
     ("add", "semiactive.control.laws:ADD",
-     "acceleration-driven damping: v_max when x2'' x' > 0 (Savaresi et al., 2005)", _Q, _B),
+     "acceleration-driven damping: v_max when x2'' x' > 0 (Savaresi et al., 2005)", None, _B),
     ("sh-add", "semiactive.control.laws:SHADD",
-     "mixed skyhook / ADD switched at alpha (Savaresi and Spelta, 2007)", _Q, _B),
+     "mixed skyhook / ADD switched at alpha (Savaresi and Spelta, 2007)", None, _B),
     ("lqr-clipped", "semiactive.control.laws:LQRClipped",
-     "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", _Q, _BL),
+     "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", None, _BL),
+    ("modal-skyhook", "semiactive.control.laws:ModalSkyhook",
+     "skyhook on heave, pitch and roll, shared out to the dampers by least squares", None,
+     (LUGRE,)),
     (BOUND, "semiactive.control.optimal:optimal_preview_controller",
      "the bound: offline optimal control knowing the whole road (CasADi, IPOPT)", _Q,
      ("bound", LUGRE)),

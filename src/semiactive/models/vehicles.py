@@ -172,6 +172,15 @@ class Vehicle:
         """Static tyre load [N] at each damper's corner (the normaliser of J5 (32))."""
         raise NotImplementedError
 
+    def corner_cars(self) -> tuple[QuarterCar, ...]:
+        """Each damper's corner as a quarter car: its wheel, its tyre, its suspension spring
+        and parasitic damping, and its share of the sprung mass (the static load the body
+        puts on that corner: ``m_body b / (a + b)`` on a front axle, split equally between
+        the two sides of a full car). Anti-roll bars are left out (they act between corners).
+        The per-corner laws' default gains are designed on these
+        (:mod:`semiactive.control.laws`)."""
+        raise NotImplementedError
+
     # -- derived -------------------------------------------------------------------------------
     @property
     def n_dof(self) -> int:
@@ -344,6 +353,9 @@ class QuarterCar(Vehicle):
     def corner_loads(self):
         return np.array([self.weight])
 
+    def corner_cars(self):
+        return (self,)
+
 
 # ---------------------------------------------------------------------------------------------
 FULL_CAR_SOURCE = (
@@ -464,6 +476,11 @@ class HalfCar(Vehicle):
         share = self.m_body * np.array([self.b, self.a]) / (self.a + self.b)
         return GRAVITY * (share + np.array([self.m_front, self.m_rear]))
 
+    def corner_cars(self):
+        front, rear = self.m_body * np.array([self.b, self.a]) / (self.a + self.b)
+        return (QuarterCar(self.m_front, front, self.c_front, self.k_tyre, self.k_front),
+                QuarterCar(self.m_rear, rear, self.c_rear, self.k_tyre, self.k_rear))  # fmt: skip
+
 
 @dataclass(frozen=True)
 class FullCar(Vehicle):
@@ -575,6 +592,12 @@ class FullCar(Vehicle):
         front = 0.5 * self.m_body * self.b / (self.a + self.b) + self.m_front
         rear = 0.5 * self.m_body * self.a / (self.a + self.b) + self.m_rear
         return GRAVITY * np.array([front, front, rear, rear])
+
+    def corner_cars(self):
+        front, rear = 0.5 * self.m_body * np.array([self.b, self.a]) / (self.a + self.b)
+        f = QuarterCar(self.m_front, front, self.c_front, self.k_tyre, self.k_front)
+        r = QuarterCar(self.m_rear, rear, self.c_rear, self.k_tyre, self.k_rear)
+        return (f, f, r, r)
 
 
 VEHICLES: dict[str, type[Vehicle]] = {"quarter": QuarterCar, "half": HalfCar, "full": FullCar}

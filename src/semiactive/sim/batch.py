@@ -49,6 +49,7 @@ from semiactive.control.controllers import (
     ForceTrackingController,
     Passive,
 )
+from semiactive.control.corners import QUARTER_WIRING
 from semiactive.control.laws import ADD as AddLaw
 from semiactive.control.laws import SHADD, HookController, LQRClipped, SkyhookOnOff
 from semiactive.core.errors import InputError, Outcome
@@ -644,6 +645,11 @@ def batch_law(controller) -> dict[str, object]:
                               "Ad": np.zeros((_NH, _NH)), "Bd": np.zeros((_NH, _NY)),
                               "Cd": np.zeros(_NH), "Dd": np.zeros(_NY)}  # fmt: skip
     kind = type(controller)
+    wiring = getattr(controller, "wiring", QUARTER_WIRING)
+    if not wiring.same_as(QUARTER_WIRING):
+        name = getattr(controller, "name", "?")
+        raise InputError(f"the batch engine runs quarter-car controllers, not one built for "
+                         f"the {wiring.vehicle} car ({name!r})")  # fmt: skip
     if kind is Passive:
         return {**law, "controller": CONSTANT}
     if kind is ConstantVoltage:
@@ -651,15 +657,19 @@ def batch_law(controller) -> dict[str, object]:
     two_state = {SkyhookOnOff: SKYHOOK_ONOFF, AddLaw: ADD, SHADD: SH_ADD}
     if kind in two_state:
         return {**law, "controller": two_state[kind], "voltage": controller.v_on,
-                "alpha": getattr(controller, "alpha", 0.0)}  # fmt: skip
+                "alpha": float(getattr(controller, "alpha", 0.0))}  # fmt: skip
     if kind not in (HookController, LQRClipped, ForceTrackingController):
         raise InputError(f"the batch engine does not run {kind.__name__} "
                          f"({getattr(controller, 'name', '?')!r})")  # fmt: skip
     law.update(model=controller.damper.as_array(), model_v_max=controller.damper.v_max)
     if kind is HookController:
-        law.update(controller=HOOK, blend=controller.alpha, c_sky=controller.c_sky,
-                   c_gnd=controller.c_gnd)  # fmt: skip
+        law.update(controller=HOOK, blend=controller.alpha, c_sky=float(controller.c_sky),
+                   c_gnd=float(controller.c_gnd))  # fmt: skip
     elif kind is LQRClipped:
+        shift = controller.shift
+        if shift is not None and not np.allclose(shift, 1.0, rtol=1e-12, atol=0.0):
+            raise InputError("the batch engine runs lqr-clipped on xi = [x1 - d, x2 - d, x1', "
+                             "x2'] (a static shift of ones), not this one's")  # fmt: skip
         law.update(controller=LQR, K=np.asarray(controller.K, dtype=float).reshape(4))
     else:
         Ad = np.atleast_2d(np.asarray(controller.Ad, dtype=float))

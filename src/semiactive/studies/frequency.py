@@ -194,7 +194,9 @@ def build_controller(setup):
     (:class:`~semiactive.control.registry.ControllerSetup`),
     with what a law needs measured measured first: ``sh-add`` on a car or damper other than the
     package's gets its crossing frequency from :func:`shadd_crossing` (about 50 short runs at
-    ``setup.dt``) unless ``alpha`` is among the options."""
+    ``setup.dt``; on a half or full car, on each corner's quarter car,
+    :meth:`~semiactive.models.vehicles.Vehicle.corner_cars`) unless ``alpha`` is among the
+    options."""
     from dataclasses import replace
 
     from semiactive.control.laws import SHADD
@@ -202,6 +204,10 @@ def build_controller(setup):
 
     if (setup.name == "sh-add" and "alpha" not in setup.options
             and not SHADD.default_crossing_applies(setup)):  # fmt: skip
-        f_x = shadd_crossing(setup.vehicle, setup.damper, dt=setup.dt)
-        setup = replace(setup, options={**setup.options, "alpha": 2.0 * np.pi * f_x})
+        crossings: dict = {}  # the full car's two front (and two rear) corners are one car
+        for car in setup.vehicle.corner_cars():
+            if car not in crossings:
+                crossings[car] = 2.0 * np.pi * shadd_crossing(car, setup.damper, dt=setup.dt)
+        alpha = tuple(crossings[car] for car in setup.vehicle.corner_cars())
+        setup = replace(setup, options={**setup.options, "alpha": alpha})
     return CONTROLLERS.build(setup)
