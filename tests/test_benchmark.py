@@ -280,3 +280,48 @@ def test_the_bound_starts_from_passive_and_the_best_causal_law():
     np.testing.assert_array_equal(got["b"], np.full(5, 1.0))
     assert bound_starts(done, volts, "iso-C", 2, {"passive": 0}) == {"passive": 0.0,
                                                                       "half": "half"}  # fmt: skip
+
+
+def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(tmp_path, capsys):
+    """--vehicle half: the laws for any car by default (no quarter-car design, no bound), the
+    seat's a_w of the run written out by hand, the worst wheel's tyre load, pitch columns; and
+    the bound, hinf or --freqs refused with one line."""
+    from semiactive import simulate
+    from semiactive.analysis.metrics import vehicle_indices
+    from semiactive.control.registry import make_controller
+    from semiactive.models.roads import BumpRoad
+    from semiactive.models.vehicles import HalfCar
+    from semiactive.studies.benchmark import BOUND, BenchmarkConfig, default_controllers
+
+    assert BenchmarkConfig(vehicle=HalfCar()).controllers == default_controllers("half")
+    assert "hinf" not in default_controllers("half") and BOUND not in default_controllers("half")
+    assert "modal-skyhook" in default_controllers("half")
+    out = tmp_path / "b"
+    assert main(["benchmark", "--vehicle", "half", "--controllers", "passive,skyhook",
+                 "--roads", "bump", "--duration", "1.0", "--no-step-check",
+                 "--out", str(out)]) == 0  # fmt: skip
+    doc = json.loads((out / "benchmark.json").read_text(), parse_constant=_no_nan)
+    assert doc["config"]["vehicle"]["vehicle"] == "half"
+    sky = doc["results"]["skyhook"]["bump"]
+    res = simulate(BumpRoad(), make_controller("skyhook", vehicle=HalfCar(), dt=DEFAULT_CONTROL_DT),
+                   duration=1.0, dt=DEFAULT_DT, vehicle=HalfCar(),
+                   control_dt=DEFAULT_CONTROL_DT)  # fmt: skip
+    ind = vehicle_indices(res)
+    assert sky["a_w"]["mean"] == pytest.approx(ind["seat_a_w"], rel=1e-9)
+    assert sky["pitch_a_w"]["mean"] == pytest.approx(ind["pitch_a_w"], rel=1e-9)
+    worst = max(ind["tyre_load_front"], ind["tyre_load_rear"])
+    assert sky["tyre_load"]["mean"] == pytest.approx(worst, rel=1e-9)
+    assert sky["tyre_load_rear"]["mean"] == pytest.approx(ind["tyre_load_rear"], rel=1e-9)
+    assert doc["units"]["pitch_a_w"] == "m/s^2" and "roll_a_w" not in doc["units"]
+    md = (out / "ranking.md").read_text()
+    assert "| seat a_w [m/s^2] |" in md and "pitch a_w [m/s^2]" in md
+    capsys.readouterr()
+    for args, msg in (
+        (["--controllers", "passive,hinf"], "designed for the quarter car"),
+        (["--controllers", "passive,optimal-preview"], "quarter car only"),
+        (["--freqs", "4"], "frequency responses are computed on the quarter"),
+    ):
+        assert main(["benchmark", "--vehicle", "half", *args, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert msg in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "x").exists()

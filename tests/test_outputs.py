@@ -771,9 +771,40 @@ def test_signals_name_lines_that_lie_on_each_other():
         sig[veh.damper_signal("f", j)] = 100.0 * rng.normal(size=t.size)
         sig[veh.damper_signal("v", j)] = np.full(t.size, 2.5)
     fig = plot_signals(SimpleNamespace(vehicle=veh, t=t, signals=sig))
-    volts, forces = fig.axes[4], fig.axes[3]
+    panels = {a.get_ylabel(): a for a in fig.axes}
+    volts, forces = panels["voltage [V]"], panels["damper force [N]"]
     assert [ln.get_label() for ln in volts.get_lines()] == ["fl = fr = rl = rr"]
     assert [ln.get_label() for ln in forces.get_lines()] == ["fl", "fr", "rl", "rr"]
     wheels = {ln.get_label(): ln.get_color() for ln in fig.axes[0].get_lines()}
     assert [wheels[f"wheel x_{n}"] for n in ("fl", "fr", "rl", "rr")] == [
         ln.get_color() for ln in forces.get_lines()]  # fmt: skip
+
+
+def test_a_vehicles_signals_show_its_angles_and_seat_with_legends_off_the_data():
+    """Half car: a pitch panel (no roll), the seat point's acceleration ``heave'' + x
+    pitch''`` (the half car has no roll), and every legend right of its panel."""
+    from semiactive.io.plotting import plot_signals
+    from semiactive.models.vehicles import HalfCar
+
+    veh = HalfCar()
+    t = np.linspace(0.0, 1.0, 301)
+    rng = np.random.default_rng(5)
+    sig = {c: 1e-3 * rng.normal(size=t.size) for c in veh.coordinates}
+    sig |= {ri.name: 1e-3 * rng.normal(size=t.size) for ri in veh.road_inputs()}
+    sig |= {f"{veh.coordinates[b]}_ddot": rng.normal(size=t.size) for b in veh.body_coordinates}
+    for j in range(veh.n_dampers):
+        sig[veh.damper_signal("f", j)] = 100.0 * rng.normal(size=t.size)
+        sig[veh.damper_signal("v", j)] = rng.uniform(0, 5, size=t.size)
+    fig = plot_signals(SimpleNamespace(vehicle=veh, t=t, signals=sig), seat=(-0.3, 0.37))
+    panels = {a.get_ylabel(): a for a in fig.axes}
+    (pitch,) = panels["body angle [mrad]"].get_lines()
+    np.testing.assert_allclose(pitch.get_ydata(), 1e3 * sig["pitch"])
+    (seat,) = panels["vertical accel. [m/s$^2$]"].get_lines()
+    np.testing.assert_allclose(seat.get_ydata(), sig["heave_ddot"] - 0.3 * sig["pitch_ddot"])
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    for a in fig.axes:
+        legend = a.get_legend()
+        if legend is not None:
+            assert legend.get_window_extent(renderer).x0 >= a.get_window_extent(renderer).x1

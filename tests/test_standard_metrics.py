@@ -139,3 +139,80 @@ def test_standard_indices_of_a_window():
     assert ind["vdv"] == pytest.approx((np.sum(aw**4) * res.record_dt) ** 0.25, rel=1e-12)
     alone = comfort_indices(res.x2_ddot[m], res.record_dt)["a_w"]
     assert abs(alone / ind["a_w"] - 1) > 1e-3
+
+
+# ISO 2631-1:1997 Table 4 (additional weightings), We (rotational) x 1000 at the nominal
+# one-third-octave band centre frequencies [Hz], 0.1-80 Hz
+WE_TABLE = {0.1: 62.5, 0.125: 97.5, 0.16: 159, 0.2: 245, 0.25: 368, 0.315: 536, 0.4: 723,
+            0.5: 862, 0.63: 939, 0.8: 941, 1: 880, 1.25: 772, 1.6: 632, 2: 512, 2.5: 409,
+            3.15: 323, 4: 253, 5: 202, 6.3: 160, 8: 125, 10: 100, 12.5: 80.1, 16: 62.5,
+            20: 50.0, 25: 39.9, 31.5: 31.6, 40: 24.7, 50: 19.4, 63: 14.8, 80: 10.5}  # fmt: skip
+
+
+def test_we_matches_the_standards_table():
+    from semiactive.analysis.metrics import iso2631_we
+
+    f = np.array(list(WE_TABLE))
+    table = np.array(list(WE_TABLE.values())) / 1000.0
+    ours = np.abs(iso2631_we(f))
+    # three significant digits: within one unit of the last one (the table's nominal band
+    # centres are rounded: 1.25 for 10^0.1, ...)
+    unit = 10.0 ** (np.floor(np.log10(table)) - 2)
+    assert np.all(np.abs(ours - table) <= unit), np.abs(ours - table) / unit
+    assert abs(iso2631_we(0.0)) == 0.0
+    # We is not Wk: a 1 Hz rotation counts almost twice as much as a 1 Hz heave
+    assert abs(iso2631_we(1.0)) > 1.8 * abs(iso2631_wk(1.0))
+
+
+@pytest.mark.parametrize("f_hz", [0.5, 1.0, 6.3])
+def test_we_weighted_sinusoid(f_hz):
+    """RMS of the We-weighted ``A sin(2 pi f t)`` = ``|We(f)| A / sqrt 2`` (closed form)."""
+    from semiactive.analysis.metrics import iso2631_we, we_weighted
+
+    dt, T, amp = 1e-3, 200.0, 2.3
+    t = np.arange(0.0, T, dt)
+    aw = we_weighted(amp * np.sin(2 * np.pi * f_hz * t), dt)
+    assert np.sqrt(np.mean(aw**2)) == pytest.approx(abs(iso2631_we(f_hz)) * amp / math.sqrt(2),
+                                                    rel=5e-3)  # fmt: skip
+
+
+def test_vehicle_indices_by_hand():
+    from semiactive.analysis.metrics import SeatPoint, vehicle_indices, we_weighted
+    from semiactive.models.vehicles import GRAVITY, FullCar
+
+    car = FullCar()
+    roads = [ISO8608Road("C", seed=3), ISO8608Road("C", seed=4)]
+    res = simulate(roads, make_controller("skyhook", vehicle=car), duration=4.0, vehicle=car,
+                   record_dt=1e-3)  # fmt: skip
+    s, dt = res.signals, 1e-3
+    seat = SeatPoint(x=0.5, y=-0.4)  # ahead of the centre of gravity, on the right
+    ind = vehicle_indices(res, 1.0, 4.0, seat=seat)
+    m = (res.t >= 1.0) & (res.t <= 4.0)
+    acc = s["heave_ddot"] + 0.5 * s["pitch_ddot"] - 0.4 * s["roll_ddot"]
+    aw = wk_weighted(acc, dt)[m]
+    assert ind["seat_a_w"] == pytest.approx(np.sqrt(np.mean(aw**2)), rel=1e-12)
+    assert ind["seat_vdv"] == pytest.approx((np.sum(aw**4) * dt) ** 0.25, rel=1e-12)
+    pitch = 0.40 * we_weighted(s["pitch_ddot"], dt)[m]
+    roll = 0.63 * we_weighted(s["roll_ddot"], dt)[m]
+    assert ind["pitch_a_w"] == pytest.approx(np.sqrt(np.mean(pitch**2)), rel=1e-12)
+    assert ind["roll_a_w"] == pytest.approx(np.sqrt(np.mean(roll**2)), rel=1e-12)
+    assert ind["a_v"] == pytest.approx(math.sqrt(ind["seat_a_w"] ** 2 + ind["pitch_a_w"] ** 2
+                                                 + ind["roll_a_w"] ** 2), rel=1e-12)  # fmt: skip
+    assert ind["roll_rms"] == pytest.approx(np.sqrt(np.mean(s["roll"][m] ** 2)), rel=1e-12)
+    # the front-left tyre: k_tyre (x_fl - d_fl) over its static load
+    static = GRAVITY * (0.5 * car.m_body * car.b / (car.a + car.b) + car.m_front)
+    load = car.k_tyre * (s["x_fl"][m] - s["d_fl"][m])
+    assert ind["tyre_load_fl"] == pytest.approx(np.sqrt(np.mean(load**2)) / static, rel=1e-12)
+    # the rear-right stroke: the body point above it minus its wheel
+    y = s["heave"] - car.b * s["pitch"] - car.track_rear / 2 * s["roll"]
+    stroke = y[m] - s["x_rr"][m]
+    assert ind["stroke_peak_rr"] == pytest.approx(np.max(np.abs(stroke)), rel=1e-12)
+    assert ind["stroke_rms_rr"] == pytest.approx(np.sqrt(np.mean(stroke**2)), rel=1e-12)
+    assert ind["power"] == pytest.approx(sum(np.mean(s[f"v_{n}"][m] ** 2) / 5.0
+                                             for n in car.damper_names), rel=1e-12)  # fmt: skip
+    # the quarter car's: the standard indices under other names
+    q = simulate(roads[0], make_controller("skyhook"), duration=4.0, record_dt=1e-3)
+    qi, si = vehicle_indices(q), standard_indices(q)
+    assert (qi["seat_a_w"], qi["tyre_load"], qi["stroke_peak"]) == (
+        si["a_w"], si["tyre_load"], si["susp_peak"])  # fmt: skip
+    assert "pitch_a_w" not in qi

@@ -34,6 +34,16 @@ def test_relative_change_by_hand(coarse, fine, expected):
     assert relative_change(coarse, fine) == pytest.approx(expected, rel=1e-12)
 
 
+def test_a_change_at_the_rounding_level_is_no_change():
+    """A symmetric car's roll on identical tracks is 0 in exact arithmetic: 1e-17 against 3e-17
+    is no step error, while 1e-9 against 1.1e-9 still is."""
+    from semiactive.studies.step_error import ROUNDING_FLOOR
+
+    assert relative_change(1e-17, 3e-17, ROUNDING_FLOOR) == 0.0
+    assert relative_change(1e-9, 1.1e-9, ROUNDING_FLOOR) == pytest.approx(0.1)
+    assert relative_change(1e-17, 3e-17) == pytest.approx(2.0)
+
+
 @pytest.mark.parametrize("pair", [(math.nan, 1.0), (1.0, math.nan), (math.inf, 1.0)])
 def test_an_undefined_index_is_not_a_change(pair):
     assert math.isnan(relative_change(*pair))

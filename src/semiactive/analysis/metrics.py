@@ -29,6 +29,7 @@ NumPy and is the engine's slow twin in the tests.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,10 +40,18 @@ __all__ = [
     "INDEX_NAMES",
     "WK",
     "comfort_indices",
+    "iso2631_we",
     "iso2631_wk",
     "standard_indices",
     "standard_indices_by_window",
     "wk_weighted",
+    "we_weighted",
+    "WE",
+    "ROTATION_FACTORS",
+    "DRIVER_SEAT",
+    "SeatPoint",
+    "vehicle_indices",
+    "vehicle_indices_by_window",
     "UNDEFINED_REASONS",
     "improvement",
     "improvement_table",
@@ -201,27 +210,66 @@ WK = {"f1": 0.4, "f2": 100.0, "f3": 12.5, "f4": 12.5, "Q4": 0.63, "f5": 2.37, "Q
 its analog filter: band limits f1, f2 (second-order Butterworth), acceleration-velocity
 transition f3, f4, Q4, upward step f5, Q5, f6, Q6; gain 1."""
 
+WE = {"f1": 0.4, "f2": 100.0, "f3": 1.0, "f4": 1.0, "Q4": 0.63, "f5": math.inf, "Q5": 1.0,
+      "f6": math.inf, "Q6": 1.0}  # fmt: skip
+"""Parameters [Hz] of the ISO 2631-1 We weighting (rotational whole-body vibration), as ISO
+8041 defines it: the band limits of :data:`WK`, an acceleration-velocity transition at 1 Hz
+(Q4 0.63), no upward step (f5 = f6 = infinity); gain 1."""
+
+ROTATION_FACTORS = {"roll": 0.63, "pitch": 0.40, "yaw": 0.20}
+"""ISO 2631-1 axis multiplying factors ``k`` [m/rad] of rotational vibration on the seat
+surface of a seated person (comfort): ``rx`` (roll) 0.63, ``ry`` (pitch) 0.40, ``rz`` (yaw)
+0.20. A rotational axis's weighted value ``k a_w`` [m/s^2] is then summed with the
+translational ones into the point vibration total value."""
+
+
+def _iso8041_response(f_hz, par: dict[str, float]) -> np.ndarray:
+    """The analog weighting of ISO 8041 with the parameters ``par`` (:data:`WK`, :data:`WE`):
+    ``H(s) = Hh Hl Ht Hs`` with ``Hh = s^2 / (s^2 + sqrt2 w1 s + w1^2)``, ``Hl = w2^2 / (s^2 +
+    sqrt2 w2 s + w2^2)``, ``Ht = (w4^2 / w3) (s + w3) / (s^2 + w4 s / Q4 + w4^2)``, ``Hs = (s^2 +
+    w5 s / Q5 + w5^2) / (s^2 + w6 s / Q6 + w6^2)`` (1 without an upward step), ``w_i = 2 pi
+    f_i``."""
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    w = {k: 2.0 * np.pi * v for k, v in par.items() if k.startswith("f")}
+    hh = s**2 / (s**2 + math.sqrt(2.0) * w["f1"] * s + w["f1"] ** 2)
+    hl = w["f2"] ** 2 / (s**2 + math.sqrt(2.0) * w["f2"] * s + w["f2"] ** 2)
+    ht = (w["f4"] ** 2 / w["f3"]) * (s + w["f3"]) / (s**2 + w["f4"] * s / par["Q4"] + w["f4"] ** 2)
+    if math.isinf(par["f5"]):
+        return hh * hl * ht
+    hs = (s**2 + w["f5"] * s / par["Q5"] + w["f5"] ** 2) / (
+        s**2 + w["f6"] * s / par["Q6"] + w["f6"] ** 2)  # fmt: skip
+    return hh * hl * ht * hs
+
 
 def iso2631_wk(f_hz) -> np.ndarray:
-    """Complex response of the ISO 2631-1 Wk weighting at the frequencies ``f_hz`` [Hz]:
-    ``H(s) = Hh Hl Ht Hs`` with ``Hh = s^2 / (s^2 + sqrt2 w1 s + w1^2)``,
-    ``Hl = w2^2 / (s^2 + sqrt2 w2 s + w2^2)``, ``Ht = (w4^2 / w3) (s + w3) / (s^2 + w4 s / Q4 +
-    w4^2)``, ``Hs = (s^2 + w5 s / Q5 + w5^2) / (s^2 + w6 s / Q6 + w6^2)``, ``w_i = 2 pi f_i``
-    (:data:`WK`).
+    """Complex response of the ISO 2631-1 Wk weighting (vertical) at the frequencies ``f_hz``
+    [Hz]: the analog filter of ISO 8041 with :data:`WK`.
 
     Examples
     --------
     >>> round(float(abs(iso2631_wk(5.0))), 3)   # the standard's table: 1.039
     1.039
     """
-    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-    w = {k: 2.0 * np.pi * v for k, v in WK.items() if k.startswith("f")}
-    hh = s**2 / (s**2 + math.sqrt(2.0) * w["f1"] * s + w["f1"] ** 2)
-    hl = w["f2"] ** 2 / (s**2 + math.sqrt(2.0) * w["f2"] * s + w["f2"] ** 2)
-    ht = (w["f4"] ** 2 / w["f3"]) * (s + w["f3"]) / (s**2 + w["f4"] * s / WK["Q4"] + w["f4"] ** 2)
-    hs = (s**2 + w["f5"] * s / WK["Q5"] + w["f5"] ** 2) / (
-        s**2 + w["f6"] * s / WK["Q6"] + w["f6"] ** 2)  # fmt: skip
-    return hh * hl * ht * hs
+    return _iso8041_response(f_hz, WK)
+
+
+def iso2631_we(f_hz) -> np.ndarray:
+    """Complex response of the ISO 2631-1 We weighting (rotational: pitch, roll, yaw) at the
+    frequencies ``f_hz`` [Hz]: the analog filter of ISO 8041 with :data:`WE`.
+
+    Examples
+    --------
+    >>> round(float(abs(iso2631_we(1.0))), 3)   # the standard's table: 0.880
+    0.88
+    """
+    return _iso8041_response(f_hz, WE)
+
+
+def _weighted(a: np.ndarray, dt: float, response) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    n = a.size
+    spec = np.fft.rfft(a, 2 * n)
+    return np.fft.irfft(spec * response(np.fft.rfftfreq(2 * n, dt)), 2 * n)[:n]
 
 
 def wk_weighted(a: np.ndarray, dt: float) -> np.ndarray:
@@ -231,10 +279,13 @@ def wk_weighted(a: np.ndarray, dt: float) -> np.ndarray:
     length, so the filter starts from rest and the wrap-around of the impulse response's tail,
     which decays with the 0.4 Hz high-pass, stays below the record's end for records of more than
     a few seconds)."""
-    a = np.asarray(a, dtype=float)
-    n = a.size
-    spec = np.fft.rfft(a, 2 * n)
-    return np.fft.irfft(spec * iso2631_wk(np.fft.rfftfreq(2 * n, dt)), 2 * n)[:n]
+    return _weighted(a, dt, iso2631_wk)
+
+
+def we_weighted(alpha: np.ndarray, dt: float) -> np.ndarray:
+    """The We-weighted angular acceleration of the uniformly sampled ``alpha`` [rad/s^2], as
+    :func:`wk_weighted` with :func:`iso2631_we`."""
+    return _weighted(alpha, dt, iso2631_we)
 
 
 def comfort_indices(a: np.ndarray, dt: float) -> dict[str, float]:
@@ -293,6 +344,102 @@ def standard_indices_by_window(
         row["susp_rms"] = float(np.sqrt(np.mean(stroke**2)))
         row["susp_peak"] = float(np.max(np.abs(stroke)))
         row["power"] = float(np.mean(sig["v"][m] ** 2) / r)
+        out[name] = row
+    return out
+
+
+@dataclass(frozen=True)
+class SeatPoint:
+    """Where a passenger sits on the body: ``x`` [m] ahead of the centre of gravity, ``y`` [m]
+    to its left (the quarter car has neither; the half car no ``y``)."""
+
+    x: float = 0.0
+    y: float = 0.0
+
+    def __post_init__(self) -> None:
+        for n in ("x", "y"):
+            v = getattr(self, n)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or abs(v) > 10.0:
+                raise InputError(f"seat {n} = {v!r} m: a finite distance within 10 m of the "
+                                 "centre of gravity")  # fmt: skip
+
+
+DRIVER_SEAT = SeatPoint(x=-0.30, y=0.37)
+"""The default seat of :func:`vehicle_indices`: the driver of a left-hand-drive passenger car,
+0.30 m behind the centre of gravity (1.31 m behind the front axle of the default car, whose
+centre of gravity is 1.011 m behind it) and 0.37 m left of the centre line (half-way to the left
+wheels of its 1.51 m track)."""
+
+
+def vehicle_indices(result, t0: float = -np.inf, t1: float = np.inf,
+                    seat: SeatPoint = DRIVER_SEAT,
+                    resistance: float | None = None) -> dict[str, float]:  # fmt: skip
+    """ISO 2631-1 comfort and road holding of a run of any vehicle over ``t0 <= t <= t1``
+    (from its record, uniformly sampled; each signal weighted from rest, then cut to the
+    window):
+
+    * ``seat_a_w`` [m/s^2], ``seat_vdv`` [m/s^1.75]: the vertical acceleration at ``seat``
+      (``heave'' + x pitch'' + y roll''``; on the quarter car the body's ``x2''``), Wk-weighted;
+    * ``pitch_a_w``, ``roll_a_w`` [m/s^2] and ``pitch_vdv``, ``roll_vdv``: the angular
+      accelerations We-weighted, times the axis factors :data:`ROTATION_FACTORS` (0.40 and
+      0.63 m/rad), where the car has them;
+    * ``a_v`` [m/s^2]: the point vibration total value ``sqrt(sum a_w^2)`` over those axes;
+    * ``pitch_rms``, ``roll_rms`` [rad];
+    * per wheel ``tyre_load_<name>`` [-]: the RMS dynamic tyre load over the static one
+      (:meth:`~semiactive.models.vehicles.Vehicle.corner_loads`);
+    * per damper ``stroke_rms_<name>``, ``stroke_peak_<name>`` [m];
+    * ``power`` [W]: the coils' mean electric power ``sum v^2 / R`` (``R`` default 5 ohm).
+
+    Names on the quarter car have no suffix (``tyre_load``, ``stroke_rms``, ...).
+    """
+    return vehicle_indices_by_window(result, {"window": (t0, t1)}, seat, resistance)["window"]
+
+
+def vehicle_indices_by_window(
+    result, windows: dict[str, tuple[float, float]], seat: SeatPoint = DRIVER_SEAT,
+    resistance: float | None = None,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """:func:`vehicle_indices` of each window ``{name: (t0, t1)}`` [s] of one run."""
+    car = result.vehicle
+    if car is None:
+        raise InputError("vehicle_indices: a simulation result is needed")
+    t = np.asarray(result.t)
+    dt = float(result.record_dt)
+    sig = result.signals
+    r = DEFAULT_RESISTANCE if resistance is None else float(resistance)
+    coords = car.coordinates
+    body = [coords[b] for b in car.body_coordinates]
+    lever = {"pitch": seat.x, "roll": seat.y}
+    seat_acc = sig[f"{body[0]}_ddot"] + sum(lever[b] * sig[f"{b}_ddot"] for b in body[1:])
+    weighted = {"seat": wk_weighted(seat_acc, dt)}
+    for b in body[1:]:
+        weighted[b] = ROTATION_FACTORS[b] * we_weighted(sig[f"{b}_ddot"], dt)
+    _, _, _, H, L = car.matrices()  # stroke x_j = H[:, j]^T q; tyre force -L[w, r] (x_w - d_r)
+    loads = car.corner_loads()
+    inputs = [ri.name for ri in car.road_inputs()]
+    out = {}
+    for name, (t0, t1) in windows.items():
+        m = (t >= t0) & (t <= t1)
+        if m.sum() < 2:
+            raise InputError(f"vehicle_indices: fewer than 2 samples in [{t0}, {t1}] s")
+        row: dict[str, float] = {}
+        for axis, aw in weighted.items():
+            c = _weighted_comfort(aw[m], dt)
+            row[f"{axis}_a_w"], row[f"{axis}_vdv"] = c["a_w"], c["vdv"]
+        row["a_v"] = float(math.sqrt(sum(row[f"{axis}_a_w"] ** 2 for axis in weighted)))
+        for b in body[1:]:
+            row[f"{b}_rms"] = float(np.sqrt(np.mean(sig[b][m] ** 2)))
+        for j, (w, ri) in enumerate(zip(car.wheel_coordinates, car.wheel_inputs, strict=True)):
+            k_tyre = -L[w, ri]
+            load = k_tyre * (sig[coords[w]][m] - sig[inputs[ri]][m])
+            row[car.damper_signal("tyre_load", j)] = float(np.sqrt(np.mean(load**2)) / loads[j])
+        power = 0.0
+        for j in range(car.n_dampers):
+            stroke = sum(H[i, j] * sig[c][m] for i, c in enumerate(coords) if H[i, j] != 0.0)
+            row[car.damper_signal("stroke_rms", j)] = float(np.sqrt(np.mean(stroke**2)))
+            row[car.damper_signal("stroke_peak", j)] = float(np.max(np.abs(stroke)))
+            power += float(np.mean(sig[car.damper_signal("v", j)][m] ** 2) / r)
+        row["power"] = power
         out[name] = row
     return out
 

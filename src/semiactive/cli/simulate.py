@@ -137,13 +137,17 @@ def build(controller: str, car: Any, damper: Any, dt: float, options: dict[str, 
 def write_result(out_dir: str, res: Any, config: dict[str, Any], fmt: str,
                  png: bytes | None) -> None:  # fmt: skip
     """The result folder (time series, metrics.json, config.json, the plot) and its summary."""
-    from semiactive.analysis.metrics import undefined_reason
+    from semiactive.analysis.metrics import undefined_reason, vehicle_indices
     from semiactive.io.files import ResultFolder
 
     metrics = dict(res.indices["all"])
     stages = {k: v for k, v in res.indices.items() if k != "all"}
     if stages:
         metrics["stages"] = stages
+    comfort = None
+    if res.t.size >= 2 and res.record_dt:  # ISO 2631-1 at the seat, in pitch and roll
+        comfort = vehicle_indices(res)
+        metrics["comfort"] = comfort
     name, write_series = timeseries_writer(res, fmt)
     with ResultFolder(out_dir, "simulate", legacy=LEGACY["simulate"]) as folder:
         with folder.file(name) as p:
@@ -153,6 +157,10 @@ def write_result(out_dir: str, res: Any, config: dict[str, Any], fmt: str,
         if png is not None:
             folder.write_bytes("signals.png", png)
     j = "  ".join(f"{k}={v:.4g}" for k, v in metrics.items() if k.startswith("J"))
+    if comfort is not None and res.vehicle.name != "quarter":
+        axes = [a for a in ("seat", "pitch", "roll") if f"{a}_a_w" in comfort]
+        per_axis = "  ".join(f"{a}={comfort[f'{a}_a_w']:.4g}" for a in axes)
+        j += f"\nISO 2631-1 a_w [m/s^2]: {per_axis}  a_v={comfort['a_v']:.4g}"
     written = ", ".join(folder.files)
     click.echo(f"{j}\nwrote {folder.path}/: {written}, manifest.json")
 
@@ -258,7 +266,9 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
     config["damper"] = damper_record(damper, damper_file)
     png = None
     if plot:  # everything is computed before anything is written
+        from semiactive.analysis.metrics import DRIVER_SEAT
         from semiactive.io.plotting import signals_png
 
-        png = signals_png(car, res.t, res.signals, f"{ctrl.name} on {road.name}, {car.name} car")
+        png = signals_png(car, res.t, res.signals, f"{ctrl.name} on {road.name}, {car.name} car",
+                          seat=(DRIVER_SEAT.x, DRIVER_SEAT.y))  # fmt: skip
     write_result(out_dir, res, config, fmt, png)

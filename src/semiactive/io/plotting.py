@@ -67,12 +67,14 @@ def save_figure(fig, path: str | Path) -> None:
     write_bytes_atomic(path, figure_png(fig))
 
 
-def signals_png(vehicle, t, signals: dict, title: str = "") -> bytes:
+def signals_png(vehicle, t, signals: dict, title: str = "",
+                seat: tuple[float, float] | None = None) -> bytes:  # fmt: skip
     """PNG bytes of :func:`plot_signals` from the parts of a result (what the command line
     sends to its plotting process)."""
     from types import SimpleNamespace
 
-    return figure_png(plot_signals(SimpleNamespace(vehicle=vehicle, t=t, signals=signals), title))
+    result = SimpleNamespace(vehicle=vehicle, t=t, signals=signals)
+    return figure_png(plot_signals(result, title, seat=seat))
 
 
 def _merge_identical(series: list[tuple[str, np.ndarray]]) -> list[tuple[list[str], np.ndarray]]:
@@ -99,9 +101,17 @@ def _light(color: str, amount: float = 0.5) -> tuple[float, float, float]:
     return r, g, b
 
 
-def plot_signals(result, title: str = ""):
-    """One simulation of any vehicle: road inputs, wheel and body heave, damper strokes, body
-    acceleration, damper forces and voltages (one line per damper). Returns the figure.
+def _legend_outside(a, **kw) -> None:
+    """The legend to the right of the panel, off the data."""
+    a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0.0, **kw)
+
+
+def plot_signals(result, title: str = "", seat: tuple[float, float] | None = None):
+    """One simulation of any vehicle: road inputs, wheels and body heave; on a half or full car
+    the body's pitch and roll; the vertical acceleration at the seat point ``seat`` = ``(x,
+    y)`` [m] ahead of and left of the centre of gravity (default: the centre of gravity; the
+    quarter car's body); the damper strokes, forces and voltages, one line per corner. Legends
+    sit to the right of the panels. Returns the figure.
 
     Each wheel and its damper have one colour in every panel (with several wheels, the road
     input under a wheel has its colour, lighter; with one, grey); series equal to another are
@@ -113,8 +123,12 @@ def plot_signals(result, title: str = ""):
     q = np.vstack([sig[c] for c in veh.coordinates])
     strokes = H.T @ q
     body = veh.coordinates[veh.body_coordinates[0]]
+    angles = [veh.coordinates[b] for b in veh.body_coordinates[1:]]
     names = [veh.damper_names[j] or "damper" for j in range(veh.n_dampers)]
-    fig, ax = new_figure(5, 1, (9, 10), sharex=True)
+    rows = 6 if angles else 5
+    fig, ax = new_figure(rows, 1, (10, 11.5 if angles else 10), sharex=True)
+    panel = dict(zip(["wheels", *(["angles"] if angles else []), "accel", "stroke", "force",
+                      "voltage"], ax, strict=True))  # fmt: skip
 
     def lines(a, series, colors, prefix="", **kw):
         """Draw ``series`` (label, values), identical ones once; ``colors`` by label."""
@@ -129,32 +143,46 @@ def plot_signals(result, title: str = ""):
     for k, ri in enumerate(roads):  # one wheel: grey; else its first wheel's colour, lighter
         on = [w for w, i in zip(wheels, veh.wheel_inputs, strict=True) if i == k]
         road_color[ri.name] = _light(wheel_color[on[0]]) if on and len(wheels) > 1 else "0.6"
-    lines(ax[0], [(ri.name, 1e3 * sig[ri.name]) for ri in roads], road_color, "road ", lw=0.8)
-    lines(ax[0], [(w, 1e3 * sig[w]) for w in wheels], wheel_color, "wheel ", lw=0.8)
-    lines(ax[0], [(body, 1e3 * sig[body])], {body: "k"}, "body ", lw=1.0)
-    ax[0].set_ylabel("displacement [mm]")
-    ax[0].legend(loc="upper right", fontsize=7, ncol=2)
+    a = panel["wheels"]
+    lines(a, [(ri.name, 1e3 * sig[ri.name]) for ri in roads], road_color, "road ", lw=0.8)
+    lines(a, [(w, 1e3 * sig[w]) for w in wheels], wheel_color, "wheel ", lw=0.8)
+    lines(a, [(body, 1e3 * sig[body])], {body: "k"}, "body ", lw=1.0)
+    a.set_ylabel("displacement [mm]")
+    _legend_outside(a, ncol=2 if len(wheels) > 2 else 1, columnspacing=0.8, handlelength=1.2)
+    if angles:
+        a = panel["angles"]
+        for k, name in enumerate(angles):
+            a.plot(*envelope(t, 1e3 * sig[name]), lw=0.8, color=("k", "0.5")[k % 2], label=name)
+        a.set_ylabel("body angle [mrad]")
+        _legend_outside(a)
+    a = panel["accel"]
+    x, y = (0.0, 0.0) if seat is None else seat
+    lever = {"pitch": x, "roll": y}
+    acc = sig[f"{body}_ddot"] + sum(lever.get(n, 0.0) * sig[f"{n}_ddot"] for n in angles)
+    where = f"seat at\nx = {x:+.2f} m\ny = {y:+.2f} m" if angles else f"body {body}"
+    a.plot(*envelope(t, acc), lw=0.6, color="k", label=where)
+    a.set_ylabel("vertical accel. [m/s$^2$]")
+    _legend_outside(a)
     damper_color = {n: f"C{j % 10}" for j, n in enumerate(names)}
-    lines(ax[1], [(n, 1e3 * strokes[j]) for j, n in enumerate(names)], damper_color, lw=0.8)
-    lines(ax[3], [(n, sig[veh.damper_signal("f", j)]) for j, n in enumerate(names)],
+    lines(panel["stroke"], [(n, 1e3 * strokes[j]) for j, n in enumerate(names)], damper_color,
+          lw=0.8)  # fmt: skip
+    lines(panel["force"], [(n, sig[veh.damper_signal("f", j)]) for j, n in enumerate(names)],
           damper_color, lw=0.6)  # fmt: skip
-    lines(ax[4], [(n, sig[veh.damper_signal("v", j)]) for j, n in enumerate(names)],
+    lines(panel["voltage"], [(n, sig[veh.damper_signal("v", j)]) for j, n in enumerate(names)],
           damper_color, lw=0.8)  # fmt: skip
-    ax[1].set_ylabel("damper stroke [mm]")
-    ax[2].plot(*envelope(t, sig[f"{body}_ddot"]), lw=0.6, color="k")
-    ax[2].set_ylabel(f"body {body} accel. [m/s$^2$]")
-    ax[3].set_ylabel("damper force [N]")
-    ax[4].set_ylabel("voltage [V]")
-    ax[4].set_xlabel("time [s]")
+    panel["stroke"].set_ylabel("damper stroke [mm]")
+    panel["force"].set_ylabel("damper force [N]")
+    panel["voltage"].set_ylabel("voltage [V]")
+    panel["voltage"].set_xlabel("time [s]")
     if len(names) > 1:
-        for a in (ax[1], ax[3], ax[4]):
-            a.legend(loc="upper right", fontsize=7, ncol=len(names))
+        for key in ("stroke", "force", "voltage"):
+            _legend_outside(panel[key])
     for a in ax:
         a.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
     fig.subplots_adjust(
-        left=0.09, right=0.98, bottom=0.05, top=0.95 if title else 0.98, hspace=0.12
+        left=0.08, right=0.78, bottom=0.05, top=0.95 if title else 0.98, hspace=0.12
     )  # fixed margins: tight_layout would draw it all twice
     return fig
 

@@ -35,6 +35,7 @@ import numpy as np
 from semiactive.control.registry import BOUND, CONTROLLERS, ControllerSetup, check_damper_for
 from semiactive.core.errors import InputError, SimulationError, check_positive
 from semiactive.models.dampers import DamperModel
+from semiactive.models.vehicles import Vehicle
 from semiactive.studies.frequency import ROAD_VELOCITY, build_controller
 from semiactive.studies.scaffold import (
     Failure,
@@ -60,9 +61,11 @@ __all__ = [
     "DEFAULT_BOUND_ROADS",
     "DEFAULT_ROADS",
     "INDEX_UNITS",
+    "VEHICLE_UNITS",
     "BenchmarkConfig",
     "BenchmarkResults",
     "default_controllers",
+    "index_units",
     "run_benchmark",
     "undefined_reason",
 ]
@@ -94,11 +97,41 @@ largest error measured (0.15 % on 1 s of ISO B at dt = 1e-4 s; 0.10 % on 0.8 s o
 0.018 % or less on the default roads)."""
 
 
-def default_controllers() -> tuple[str, ...]:
-    """Passive, the standard laws, the paper's other controllers and the bound."""
+def default_controllers(vehicle: str = "quarter") -> tuple[str, ...]:
+    """Passive, the standard laws, the paper's other controllers and the bound; on a half or
+    full car, passive, the standard laws and every other law of the registry for any car
+    (``modal-skyhook``)."""
     names = ["passive", *CONTROLLERS.names(tag="benchmark")]
+    if vehicle != "quarter":
+        names += [e.name for e in CONTROLLERS if e.vehicles is None and e.name not in names
+                  and e.name != "constant"]  # fmt: skip
+        return tuple(names)
     names += [n for n in CONTROLLERS.names(tag="paper") if n not in names]
     return (*names, BOUND)
+
+
+VEHICLE_UNITS = {"pitch_a_w": "m/s^2", "roll_a_w": "m/s^2", "a_v": "m/s^2", "pitch_rms": "rad",
+                 "roll_rms": "rad"}  # fmt: skip
+"""The indices a half or full car adds (:func:`~semiactive.analysis.metrics.vehicle_indices`),
+besides per wheel ``tyre_load_<wheel>`` [-] and per damper ``stroke_rms_<damper>``,
+``stroke_peak_<damper>`` [m]."""
+
+
+def index_units(vehicle) -> dict[str, str]:
+    """Every index of the benchmark of ``vehicle`` and its unit. On a half or full car ``a_w``
+    and ``vdv`` are the driver's seat's, ``tyre_load`` the largest of the wheels', ``susp_rms``
+    and ``susp_peak`` the largest of the dampers' and ``power`` that of every coil; the
+    per-axis, per-wheel and per-damper values follow."""
+    if vehicle.name == "quarter":
+        return dict(INDEX_UNITS)
+    body = {vehicle.coordinates[b] for b in vehicle.body_coordinates}
+    out = dict(INDEX_UNITS)
+    out.pop("bound_cost")
+    out.update({k: u for k, u in VEHICLE_UNITS.items() if k.split("_")[0] in body | {"a"}})
+    out.update({vehicle.damper_signal("tyre_load", j): "-" for j in range(vehicle.n_dampers)})
+    for base in ("stroke_rms", "stroke_peak"):
+        out.update({vehicle.damper_signal(base, j): "m" for j in range(vehicle.n_dampers)})
+    return out
 
 
 def _road_names(spec: str) -> tuple[str, ...]:
@@ -129,7 +162,8 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
     Attributes
     ----------
     controllers : tuple of str
-        Registry names or ``module:Class``; ``optimal-preview`` is the bound.
+        Registry names or ``module:Class``; ``optimal-preview`` is the bound [default:
+        :func:`default_controllers` of the car].
     roads : tuple of str
         From :data:`ROADS`.
     seeds : int
@@ -151,6 +185,10 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
         one].
     damper_file : str, optional
         The parameter file ``damper`` was read from (recorded in :meth:`to_dict`).
+    vehicle : Vehicle, optional
+        The car of every run [default: the quarter car]. On a half or full car the bound and
+        the frequency responses are not computed yet (``n_freqs`` 0; the default controllers
+        leave out the quarter-car designs).
     """
 
     controllers: tuple[str, ...] = field(default_factory=default_controllers)
@@ -164,15 +202,36 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     damper: DamperModel | None = None
     damper_file: str | None = None
-    RECORDED: ClassVar[tuple[str, ...]] = ("controllers", "roads", "seeds", "duration", "dt",
-                                           *LoopSettings.LOOP_FIELDS, "bound_roads", "n_freqs",
-                                           "damper")  # fmt: skip
+    vehicle: Vehicle | None = None
+    n_freqs_given: bool = field(default=False, repr=False)
+    RECORDED: ClassVar[tuple[str, ...]] = ("vehicle", "controllers", "roads", "seeds",
+                                           "duration", "dt", *LoopSettings.LOOP_FIELDS,
+                                           "bound_roads", "n_freqs", "damper")  # fmt: skip
 
     def __post_init__(self) -> None:
         from semiactive.models.dampers import default_damper
+        from semiactive.models.vehicles import QuarterCar, Vehicle
 
         if self.damper is None:
             self._set("damper", default_damper())
+        if self.vehicle is None:
+            self._set("vehicle", QuarterCar())
+        if not isinstance(self.vehicle, Vehicle):
+            raise InputError(f"benchmark: vehicle must be a Vehicle, got {self.vehicle!r}")
+        quarter = self.car.name == "quarter"
+        if not quarter and tuple(self.controllers) == default_controllers():
+            self._set("controllers", default_controllers(self.car.name))  # the car's defaults
+        if not quarter and (BOUND in self.controllers or self.bound_roads):
+            raise InputError(f"benchmark: the bound {BOUND} is computed on the quarter car "
+                             f"only, not the {self.car.name} car")  # fmt: skip
+        if not quarter:
+            self._set("bound_roads", ())
+        if not quarter and self.n_freqs:
+            if self.n_freqs_given:
+                raise InputError("benchmark: the frequency responses are computed on the "
+                                 f"quarter car only, not the {self.car.name} car (give --freqs "
+                                 "0)")  # fmt: skip
+            self._set("n_freqs", 0)
         check_controllers(self.controllers, CONTROLLER_MESSAGES)
         roads = check_names([_canonical_road(r) for r in self.roads], ROAD_MESSAGES)
         self._set("roads", roads)
@@ -204,6 +263,17 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
             check_replay_step(DEFAULT_INTERVAL, self.dt)
         check_timeline(self.roads, self.duration, self.dt)
         self.check_loop(min(_duration(self, r) for r in self.roads))
+
+    @property
+    def car(self) -> Vehicle:
+        """The car of every run (the quarter car filled in)."""
+        assert self.vehicle is not None  # (__post_init__ sets it)
+        return self.vehicle
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        out["vehicle"] = {"vehicle": self.car.name, **self.car.to_dict()}
+        return out
 
     @property
     def model(self) -> DamperModel:
@@ -271,8 +341,9 @@ class BenchmarkResults:
         for ctrl, by_road in self.runs.items():
             for road, rows in by_road.items():
                 cell = out.setdefault(ctrl, {}).setdefault(road, {})
-                keys = [k for k in INDEX_UNITS if any(k in r for r in rows)] if rows else []
-                for k in keys or [k for k in INDEX_UNITS if k != "bound_cost"]:
+                units = index_units(self.config.car)
+                keys = [k for k in units if any(k in r for r in rows)] if rows else []
+                for k in keys or [k for k in units if k != "bound_cost"]:
                     vals = np.array([r[k] for r in rows if k in r], dtype=float)
                     n = int(vals.size)
                     mean = float(np.mean(vals)) if n else math.nan
@@ -317,7 +388,7 @@ class BenchmarkResults:
         return {
             "schema": "semiactive-benchmark/1",
             "config": self.config.to_dict(),
-            "units": dict(INDEX_UNITS),
+            "units": index_units(self.config.car),
             "results": self.summary(),
             "failures": self.failures,
             "bound": {
@@ -352,7 +423,7 @@ def _duration(cfg: BenchmarkConfig, spec: str) -> float:
 
 def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[str, float]]:
     """Index dicts per reported road name of one run (with the road's ``seed``)."""
-    from semiactive.analysis.metrics import standard_indices_by_window
+    from semiactive.analysis.metrics import standard_indices_by_window, vehicle_indices_by_window
     from semiactive.control.optimal import bound_cost
 
     windows = (
@@ -360,7 +431,11 @@ def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[st
         if spec == "paper"
         else {spec: (0.0, float(result.t[-1]))}
     )
-    out = standard_indices_by_window(result, windows)
+    if result.vehicle.name == "quarter":
+        out = standard_indices_by_window(result, windows)
+    else:
+        out = {name: _vehicle_row(result.vehicle, row)
+               for name, row in vehicle_indices_by_window(result, windows).items()}  # fmt: skip
     cost = bound_cost(result) if with_cost else math.nan  # of the whole run: one per run
     for name, row in out.items():
         row["seed"] = seed
@@ -368,6 +443,21 @@ def _indices(result, spec: str, seed: int, with_cost: bool) -> dict[str, dict[st
                                          "all"]["J4"])  # fmt: skip
         if with_cost:
             row["bound_cost"] = cost
+    return out
+
+
+def _vehicle_row(car, row: dict[str, float]) -> dict[str, float]:
+    """A half or full car's :func:`~semiactive.analysis.metrics.vehicle_indices` under the
+    benchmark's names (:func:`index_units`): the seat's ``a_w`` and ``vdv``, the worst wheel's
+    tyre load, the worst damper's strokes, every coil's power, then each axis, wheel and
+    damper."""
+    m = range(car.n_dampers)
+    out = {"a_w": row["seat_a_w"], "vdv": row["seat_vdv"],
+           "tyre_load": max(row[car.damper_signal("tyre_load", j)] for j in m),
+           "susp_rms": max(row[car.damper_signal("stroke_rms", j)] for j in m),
+           "susp_peak": max(row[car.damper_signal("stroke_peak", j)] for j in m),
+           "power": row["power"]}  # fmt: skip
+    out.update({k: v for k, v in row.items() if k in index_units(car) and k not in out})
     return out
 
 
@@ -394,12 +484,11 @@ def run_benchmark(cfg: BenchmarkConfig | None = None,
     that road's statistics; a failed bound solve likewise (``failures["optimal-preview"]``).
     """
     from semiactive.control.controllers import ConstantVoltage
-    from semiactive.models.vehicles import QuarterCar
 
     cfg = BenchmarkConfig() if cfg is None else cfg
     say = progress or (lambda _msg: None)
     start = time.perf_counter()
-    car, res = QuarterCar(), BenchmarkResults(cfg)
+    car, res = cfg.car, BenchmarkResults(cfg)
     with _bound_solves(cfg, say) as (submit, solves):
         built = {
             name: build_controller(ControllerSetup(name, car, cfg.model, cfg.control_period))

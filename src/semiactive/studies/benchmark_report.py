@@ -13,7 +13,7 @@ from matplotlib.lines import Line2D
 from semiactive.ident.rigdata import DEFAULT_RESISTANCE
 from semiactive.io.html import figures, markdown_html, page, table
 from semiactive.io.plotting import figure_png
-from semiactive.studies.benchmark import BOUND, BenchmarkResults
+from semiactive.studies.benchmark import BOUND, BenchmarkResults, index_units
 from semiactive.studies.frequency import ROAD_VELOCITY
 from semiactive.studies.step_error import STEP_MARK
 
@@ -33,7 +33,27 @@ __all__ = [
 COLUMNS = (("a_w", "a_w [m/s^2]", 3), ("vdv", "VDV [m/s^1.75]", 3), ("J4", "rms x2'' [m/s^2]", 3),
            ("tyre_load", "tyre load / static", 3), ("susp_rms", "susp. rms [mm]", 2),
            ("susp_peak", "susp. peak [mm]", 2), ("power", "power [W]", 2))  # fmt: skip
+VEHICLE_COLUMNS = (("pitch_a_w", "pitch a_w [m/s^2]", 3), ("roll_a_w", "roll a_w [m/s^2]", 3),
+                   ("a_v", "a_v [m/s^2]", 3))  # fmt: skip
+"""The half and full car's further columns: the weighted pitch and roll (with their axis
+factors) and the point vibration total value."""
 _MM = {"susp_rms", "susp_peak"}
+
+
+def columns(results: BenchmarkResults) -> tuple[tuple[str, str, int], ...]:
+    """The ranking's columns for the benchmark's car: on a half or full car ``a_w`` and VDV
+    are the driver's seat's, the tyre load and the strokes the worst corner's."""
+    if results.config.car.name == "quarter":
+        return COLUMNS
+    units = index_units(results.config.car)
+    seat = (("a_w", "seat a_w [m/s^2]", 3), ("vdv", "seat VDV [m/s^1.75]", 3),
+            ("J4", "rms heave'' [m/s^2]", 3))  # fmt: skip
+    worst = (("tyre_load", "worst tyre load / static", 3),
+             ("susp_rms", "worst stroke rms [mm]", 2), ("susp_peak", "worst stroke peak [mm]", 2),
+             ("power", "power [W]", 2))  # fmt: skip
+    return (*seat, *(c for c in VEHICLE_COLUMNS if c[0] in units), *worst)
+
+
 STYLE = """td:nth-child(2), th:nth-child(2) { text-align: left; }
 table.config td, table.config th { text-align: left; }"""
 """The page's own style rules (the ranking's controller column, the configuration table)."""
@@ -72,7 +92,8 @@ def ranking_markdown(results: BenchmarkResults) -> str:
         n = max((summ[c][road]["a_w"]["n"] for c, _, _ in ranked), default=0)
         head = f"### {road}" + (f" ({n} seeds, mean ± std)" if n > 1 else "")
         out.append(head + "\n")
-        cols = [t for _, t, _ in COLUMNS]
+        shown = columns(results)
+        cols = [t for _, t, _ in shown]
         # "above the bound": the mean over the seeds of a_w / the bound's a_w - 1
         with_bound = bound is not None and not math.isnan(bound["mean"])
         if with_bound:
@@ -80,7 +101,7 @@ def ranking_markdown(results: BenchmarkResults) -> str:
         out.append("| rank | controller | " + " | ".join(cols) + " |")
         out.append("|---" * (len(cols) + 2) + "|")
         for i, (ctrl, _, _) in enumerate(ranked, 1):
-            cells = [_cell(summ[ctrl][road].get(k), k, d) for k, _, d in COLUMNS]
+            cells = [_cell(summ[ctrl][road].get(k), k, d) for k, _, d in shown]
             if with_bound:
                 above = results.above_bound(ctrl, road)  # per seed, on common seeds
                 gap = "the bound" if ctrl == BOUND else (
@@ -463,8 +484,11 @@ def _plane(results: BenchmarkResults) -> Figure:
         if curve:
             points += [(x, y, _CURVE_MS) for x, y in zip(*curve, strict=True)]
         ax.set_title(road)
-        ax.set_xlabel("RMS dynamic tyre load / static load [-]")
-        ax.set_ylabel("a_w (ISO 2631-1) [m/s$^2$]")
+        quarter = results.config.car.name == "quarter"
+        ax.set_xlabel("RMS dynamic tyre load / static load [-]" if quarter else
+                      "worst wheel's RMS dynamic tyre load / static load [-]")  # fmt: skip
+        ax.set_ylabel("a_w (ISO 2631-1) [m/s$^2$]" if quarter else
+                      "driver's seat a_w (ISO 2631-1) [m/s$^2$]")  # fmt: skip
         ax.grid(alpha=0.3)
         panels.append((ax, marks, curve, points, labelled))
     for ax in axes[len(roads) :]:
@@ -558,13 +582,16 @@ def benchmark_captions(results: BenchmarkResults) -> dict[str, str]:
     bound = (" The gold star: the bound (optimal-preview), where it is computed."
              if BOUND in results.runs else "")  # fmt: skip
     bump = "; the bump is deterministic: one run" if "bump" in results.config.roads else ""
+    quarter = results.config.car.name == "quarter"
+    where = "body" if quarter else "vertical driver's seat"
+    wheel = "" if quarter else " of the worst wheel"
     per = (f"on sinusoidal roads of road-velocity amplitude {ROAD_VELOCITY:g} m/s, against the "
            "road frequency [Hz] (log-log), one panel per controller (blue) with passive (grey, "
            "dashed)")  # fmt: skip
     return {
         "plane.png": "Comfort against road holding, one panel per road: the ISO 2631-1 "
-        "frequency-weighted RMS body acceleration a_w [m/s^2] against the RMS dynamic tyre "
-        f"load over the static load [-] of every controller ({over}{bump}). Lower left is "
+        f"frequency-weighted RMS {where} acceleration a_w [m/s^2] against the RMS dynamic tyre "
+        f"load over the static load [-]{wheel} of every controller ({over}{bump}). Lower left is "
         f"better; each law has its own colour and marker (legend).{curve}{bound} Where "
         "markers would overlap, an inset enlarges the framed region (several insets: named "
         "a, b, c with their frames).",
@@ -619,11 +646,18 @@ def benchmark_html(results: BenchmarkResults, md: str, figs: dict[str, bytes]) -
     captions = benchmark_captions(results)
     fails = "".join(f"<li>{html.escape(c)} on {html.escape(r)}: {html.escape('; '.join(v))}</li>"
                     for c, by in results.failures.items() for r, v in by.items())  # fmt: skip
+    car = results.config.car.name
+    if car == "quarter":
+        what = ("ISO 2631-1 a_w and VDV of the body acceleration, RMS dynamic tyre load over the "
+                "static load, suspension deflection")  # fmt: skip
+    else:
+        what = ("ISO 2631-1 a_w and VDV of the vertical acceleration at the driver's seat, pitch "
+                "and roll a_w (We, axis factors 0.40 and 0.63 m/rad) and the point vibration "
+                "total value a_v; the largest RMS dynamic tyre load over the static load of the "
+                "wheels and the largest suspension deflection of the dampers")  # fmt: skip
     intro = (
-        "<p>Quarter car and identified MR damper (the defaults); ISO 2631-1 a_w and VDV of the "
-        f"""body
-acceleration, RMS dynamic tyre load over the static load, suspension deflection, coil power
-v^2/R ({DEFAULT_RESISTANCE:g} ohm). The run took {results.seconds:.0f} s.</p>"""
+        f"<p>{car.capitalize()} car and the identified MR damper; {what}, coil power "
+        f"v^2/R ({DEFAULT_RESISTANCE:g} ohm). The run took {results.seconds:.0f} s.</p>"
     )
     return page("semiactive: benchmark", "Semi-active control laws against the optimal bound", [
         intro, "<h2>Configuration</h2>", config_table_html(results),

@@ -7,6 +7,9 @@ largest relative change over the runs repeated::
 
     change = |I(dt / 2) - I(dt)| / |I(dt)|        (0 where both are 0, inf where only I(dt) is)
 
+(0 where the two differ by :data:`ROUNDING_FLOOR`, 1e-12 in SI units, or less: the rounding of
+an index that is zero in exact arithmetic).
+
 A change above the tolerance (:data:`STEP_TOLERANCE`, 0.5 %) flags that index in the study's
 tables, report and JSON: its digits beyond that are the step's as much as the car's and the
 law's. An index that is undefined (NaN) in either run is not compared. Halving the step is
@@ -36,6 +39,10 @@ T = TypeVar("T")
 
 STEP_TOLERANCE = 0.005
 """Relative change of an index, integration step halved, above which it is flagged."""
+ROUNDING_FLOOR = 1e-12
+"""[SI units] A change smaller than this is no change (0): an index that is zero in exact
+arithmetic (a symmetric car's roll on identical tracks, 1e-17 rad/s^2) moves by its rounding,
+which is no step error. No index the studies report is meaningful at this size."""
 STEP_MARK = "†"
 """What follows a flagged index in the studies' tables and reports."""
 
@@ -100,12 +107,12 @@ class LoopSettings:
         return {"dt": dt, "control_dt": self.control_dt, "delay": self.delay}
 
 
-def relative_change(coarse: float, fine: float) -> float:
-    """``|fine - coarse| / |coarse|``: 0 where both are equal (0 included), ``inf`` where only
-    ``coarse`` is 0, NaN where either is not finite."""
+def relative_change(coarse: float, fine: float, floor: float = 0.0) -> float:
+    """``|fine - coarse| / |coarse|``: 0 where they differ by ``floor`` or less (equal ones, 0
+    included), ``inf`` where only ``coarse`` is 0, NaN where either is not finite."""
     if not (math.isfinite(coarse) and math.isfinite(fine)):
         return math.nan
-    if fine == coarse:
+    if abs(fine - coarse) <= floor:
         return 0.0
     if coarse == 0.0:
         return math.inf
@@ -148,7 +155,7 @@ class StepError:
         for group, row in coarse.items():
             cell = by_group.setdefault(group, {})
             for index, value in row.items():
-                c = relative_change(float(value), float(fine[group][index]))
+                c = relative_change(float(value), float(fine[group][index]), ROUNDING_FLOOR)
                 if not math.isnan(c) and not cell.get(index, -1.0) >= c:
                     cell[index] = c
 
