@@ -754,6 +754,18 @@ def test_paper_figures_label_every_axis_and_keep_every_estimate_visible():
                 assert a.get_ylabel() == f"{shown} / true [-]"
 
 
+def _random_signals(veh, t, rng, voltage):
+    """A result's signals for ``veh``: random positions, roads, accelerations and forces, and
+    ``voltage(rng)`` per damper."""
+    sig = {c: 1e-3 * rng.normal(size=t.size) for c in veh.coordinates}
+    sig |= {ri.name: 1e-3 * rng.normal(size=t.size) for ri in veh.road_inputs()}
+    sig |= {f"{veh.coordinates[b]}_ddot": rng.normal(size=t.size) for b in veh.body_coordinates}
+    for j in range(veh.n_dampers):
+        sig[veh.damper_signal("f", j)] = 100.0 * rng.normal(size=t.size)
+        sig[veh.damper_signal("v", j)] = voltage(rng)
+    return sig
+
+
 def test_signals_name_lines_that_lie_on_each_other():
     """The full car at constant voltage: the four voltages are one line named 'fl = fr = rl
     = rr' (the old plot drew four and showed the last); distinct forces stay four lines, in
@@ -763,13 +775,7 @@ def test_signals_name_lines_that_lie_on_each_other():
 
     veh = FullCar()
     t = np.linspace(0.0, 1.0, 501)
-    rng = np.random.default_rng(2)
-    sig = {c: 1e-3 * rng.normal(size=t.size) for c in veh.coordinates}
-    sig |= {ri.name: 1e-3 * rng.normal(size=t.size) for ri in veh.road_inputs()}
-    sig |= {f"{veh.coordinates[b]}_ddot": rng.normal(size=t.size) for b in veh.body_coordinates}
-    for j in range(veh.n_dampers):
-        sig[veh.damper_signal("f", j)] = 100.0 * rng.normal(size=t.size)
-        sig[veh.damper_signal("v", j)] = np.full(t.size, 2.5)
+    sig = _random_signals(veh, t, np.random.default_rng(2), lambda rng: np.full(t.size, 2.5))
     fig = plot_signals(SimpleNamespace(vehicle=veh, t=t, signals=sig))
     panels = {a.get_ylabel(): a for a in fig.axes}
     volts, forces = panels["voltage [V]"], panels["damper force [N]"]
@@ -788,13 +794,8 @@ def test_a_vehicles_signals_show_its_angles_and_seat_with_legends_off_the_data()
 
     veh = HalfCar()
     t = np.linspace(0.0, 1.0, 301)
-    rng = np.random.default_rng(5)
-    sig = {c: 1e-3 * rng.normal(size=t.size) for c in veh.coordinates}
-    sig |= {ri.name: 1e-3 * rng.normal(size=t.size) for ri in veh.road_inputs()}
-    sig |= {f"{veh.coordinates[b]}_ddot": rng.normal(size=t.size) for b in veh.body_coordinates}
-    for j in range(veh.n_dampers):
-        sig[veh.damper_signal("f", j)] = 100.0 * rng.normal(size=t.size)
-        sig[veh.damper_signal("v", j)] = rng.uniform(0, 5, size=t.size)
+    sig = _random_signals(veh, t, np.random.default_rng(5),
+                          lambda rng: rng.uniform(0, 5, size=t.size))  # fmt: skip
     fig = plot_signals(SimpleNamespace(vehicle=veh, t=t, signals=sig), seat=(-0.3, 0.37))
     panels = {a.get_ylabel(): a for a in fig.axes}
     (pitch,) = panels["body angle [mrad]"].get_lines()

@@ -20,16 +20,22 @@ WK_TABLE = {0.1: 31.2, 0.125: 48.6, 0.16: 79.0, 0.2: 121, 0.25: 182, 0.315: 263,
             125: 54.0, 160: 28.5}  # fmt: skip
 
 
+def _units_off_the_table(response, table: dict) -> np.ndarray:
+    """How far ``|response(f)|`` is from a table of weighting factors x 1000, in units of the
+    table's last (third significant) digit."""
+    f = np.array(list(table))
+    values = np.array(list(table.values())) / 1000.0
+    unit = 10.0 ** (np.floor(np.log10(values)) - 2)
+    return np.abs(np.abs(response(f)) - values) / unit
+
+
 def test_wk_matches_the_standards_table():
-    f = np.array(list(WK_TABLE))
-    table = np.array(list(WK_TABLE.values())) / 1000.0
-    ours = np.abs(iso2631_wk(f))
     # the table has three significant digits; ours is within one unit of the last digit
     # everywhere (within half a unit except at 1.25 Hz, 484.5 for 484, and 16 Hz, 768.7 for 768:
     # at most 0.09 %, the table's own rounding)
-    unit = 10.0 ** (np.floor(np.log10(table)) - 2)
-    assert np.all(np.abs(ours - table) <= unit), np.abs(ours - table) / unit
-    assert np.sum(np.abs(ours - table) > 0.5 * unit) <= 2
+    off = _units_off_the_table(iso2631_wk, WK_TABLE)
+    assert np.all(off <= 1.0), off
+    assert np.sum(off > 0.5) <= 2
     assert abs(iso2631_wk(0.0)) == 0.0  # the band limit removes the mean
 
 
@@ -152,13 +158,10 @@ WE_TABLE = {0.1: 62.5, 0.125: 97.5, 0.16: 159, 0.2: 245, 0.25: 368, 0.315: 536, 
 def test_we_matches_the_standards_table():
     from semiactive.analysis.metrics import iso2631_we
 
-    f = np.array(list(WE_TABLE))
-    table = np.array(list(WE_TABLE.values())) / 1000.0
-    ours = np.abs(iso2631_we(f))
     # three significant digits: within one unit of the last one (the table's nominal band
     # centres are rounded: 1.25 for 10^0.1, ...)
-    unit = 10.0 ** (np.floor(np.log10(table)) - 2)
-    assert np.all(np.abs(ours - table) <= unit), np.abs(ours - table) / unit
+    off = _units_off_the_table(iso2631_we, WE_TABLE)
+    assert np.all(off <= 1.0), off
     assert abs(iso2631_we(0.0)) == 0.0
     # We is not Wk: a 1 Hz rotation counts almost twice as much as a 1 Hz heave
     assert abs(iso2631_we(1.0)) > 1.8 * abs(iso2631_wk(1.0))
