@@ -284,8 +284,8 @@ def test_the_bound_starts_from_passive_and_the_best_causal_law():
 
 def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(tmp_path, capsys):
     """--vehicle half: the laws for any car by default (no quarter-car design, no bound), the
-    seat's a_w of the run written out by hand, the worst wheel's tyre load, pitch columns; and
-    the bound, hinf or --freqs refused with one line."""
+    seat's a_w of the run written out by hand, the worst wheel's tyre load, pitch columns, the
+    pitch frequency response; and the bound or hinf refused with one line."""
     from semiactive import simulate
     from semiactive.analysis.metrics import vehicle_indices
     from semiactive.control.registry import make_controller
@@ -298,7 +298,7 @@ def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(t
     assert "modal-skyhook" in default_controllers("half")
     out = tmp_path / "b"
     assert main(["benchmark", "--vehicle", "half", "--controllers", "passive,skyhook",
-                 "--roads", "bump", "--duration", "1.0", "--no-step-check",
+                 "--roads", "bump", "--duration", "1.0", "--no-step-check", "--freqs", "2",
                  "--out", str(out)]) == 0  # fmt: skip
     doc = json.loads((out / "benchmark.json").read_text(), parse_constant=_no_nan)
     assert doc["config"]["vehicle"]["vehicle"] == "half"
@@ -316,10 +316,13 @@ def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(t
     md = (out / "ranking.md").read_text()
     assert "| seat a_w [m/s^2] |" in md and "pitch a_w [m/s^2]" in md
     capsys.readouterr()
+    fr = doc["frequency_response"]["controllers"]["skyhook"]
+    assert {"acc", "tyre", "pitch", "tyre_front", "tyre_rear"} <= set(fr) and "roll" not in fr
+    assert fr["tyre"] == np.maximum(fr["tyre_front"], fr["tyre_rear"]).tolist()
+    assert (out / "frequency_pitch.png").exists() and not (out / "frequency_roll.png").exists()
     for args, msg in (
         (["--controllers", "passive,hinf"], "designed for the quarter car"),
         (["--controllers", "passive,optimal-preview"], "quarter car only"),
-        (["--freqs", "4"], "frequency responses are computed on the quarter"),
     ):
         assert main(["benchmark", "--vehicle", "half", *args, "--out", str(tmp_path / "x")]) == 2
         err = capsys.readouterr().err.strip()

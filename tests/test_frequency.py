@@ -123,3 +123,57 @@ def test_band_indices_keep_only_the_band():
         {"comfort": 1.0, "road_holding": 1.0}, rel=1e-12
     )
     assert band_indices(resp, passive)["road_holding"] != pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("name", ["half", "full"])
+def test_a_linear_vehicles_gains_are_its_transfer_functions_with_the_wheelbase_delay(name):
+    """Linear dampers: the seat's, pitch's, roll's and each tyre's gains are the moduli of the
+    car's transfer functions (python-control, from the matrices of (1) by hand), the rear
+    inputs delayed by wheelbase / speed (and the right track in antiphase for roll)."""
+    import control
+
+    from semiactive import LinearDamper
+    from semiactive.analysis.metrics import DRIVER_SEAT
+    from semiactive.models.vehicles import GRAVITY, make_vehicle
+
+    car, c = make_vehicle(name), 1500.0
+    f = np.array([0.8, 1.5, 4.0, 11.0])
+    fr = frequency_response(make_controller("passive", vehicle=car), f, vehicle=car,
+                            damper=LinearDamper(c))  # fmt: skip
+    M, C, K, H, L = car.matrices()
+    n = car.n_dof
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ (C + c * H @ H.T)]])
+    B = np.vstack([np.zeros((n, L.shape[1])), -Minv @ L])
+    seat = np.zeros(n)
+    seat[0], seat[1] = 1.0, DRIVER_SEAT.x
+    if name == "full":
+        seat[2] = DRIVER_SEAT.y
+    rows = [seat @ A[n:], A[n + 1]] + ([A[n + 2]] if name == "full" else [])
+    feed = [seat @ B[n:], B[n + 1]] + ([B[n + 2]] if name == "full" else [])
+    sys_ = control.ss(A, B, np.vstack(rows), np.vstack(feed))
+    resp = sys_(2j * np.pi * f)  # (outputs, inputs, freqs)
+    delay = np.exp(-2j * np.pi * f * (car.a + car.b) / car.speed)
+    # heave run: every wheel the same sine, the rear ones later
+    front = [0] if name == "half" else [0, 1]
+    rear = [1] if name == "half" else [2, 3]
+    g = sum(resp[:, i] for i in front) + sum(resp[:, i] for i in rear) * delay
+    np.testing.assert_allclose(fr.acc, np.abs(g[0]), rtol=2e-3)
+    np.testing.assert_allclose(fr.channels["pitch"], np.abs(g[1]), rtol=2e-3)
+    # the front-left (or front) tyre: k_tyre (x_wheel - d) over its static load
+    w = car.wheel_coordinates[0]
+    x_w = np.linalg.solve(2j * np.pi * f[:, None, None] * np.eye(2 * n) - A, B)  # (f, 2n, in)
+    ins = np.array([1.0 if i in front else 0.0 for i in range(L.shape[1])])
+    rear_ins = np.array([1.0 if i in rear else 0.0 for i in range(L.shape[1])])
+    xw = x_w[:, w] @ ins + (x_w[:, w] @ rear_ins) * delay
+    static = car.corner_loads()[0]
+    tyre = car.k_tyre * np.abs(xw - 1.0) / static
+    np.testing.assert_allclose(fr.channels[car.damper_signal("tyre", 0)], tyre, rtol=2e-3)
+    share = car.m_body * car.b / (car.a + car.b) / (2 if name == "full" else 1)
+    assert static == pytest.approx(GRAVITY * (share + car.m_front))
+    if name == "full":  # roll run: the right track half a period behind the left
+        side = np.array([1.0, -1.0, 1.0, -1.0])
+        gr = (resp[:, 0] * side[0] + resp[:, 1] * side[1]
+              + (resp[:, 2] * side[2] + resp[:, 3] * side[3]) * delay)  # fmt: skip
+        np.testing.assert_allclose(fr.channels["roll"], np.abs(gr[2]), rtol=2e-3)
+        np.testing.assert_allclose(fr.channels["seat_roll"], np.abs(gr[0]), rtol=2e-3)

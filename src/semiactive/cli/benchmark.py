@@ -34,13 +34,12 @@ from semiactive.control.registry import BOUND
               help="Seeds 0..N-1 of the random roads (mean and std over them).")  # fmt: skip
 @click.option("--duration", type=float, default=2.0, show_default=True,
               help="[s] of the ISO roads and the bump (the paper road runs 22 s).")  # fmt: skip
-@click.option("--freqs", "n_freqs", type=int, default=None,
-              help="Frequencies of the frequency responses over 0.5-25 Hz (0: none) [default: "
-              "16; quarter car only].")  # fmt: skip
+@click.option("--freqs", "n_freqs", type=int, default=16, show_default=True,
+              help="Frequencies of the frequency responses over 0.5-25 Hz (0: none).")  # fmt: skip
 @click.option("--vehicle", "vehicle_name", type=click.Choice(["quarter", "half", "full"]),
               default="quarter", show_default=True,
-              help="The car of every run (half, full: the laws for any car, vehicle metrics; no "
-              "bound or frequency responses yet).")  # fmt: skip
+              help="The car of every run (half, full: the laws for any car, ranked at the "
+              "driver's seat; no bound yet).")  # fmt: skip
 @loop_options("2.5e-5 with --control-dt 1e-4")
 @click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
               help="The " + DAMPER_HELP)  # fmt: skip
@@ -67,10 +66,8 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, vehicle_name,
     from semiactive.models.vehicles import make_vehicle
     from semiactive.studies.benchmark import BenchmarkConfig, run_benchmark, undefined_reason
 
-    if n_freqs is not None:
-        over.update(n_freqs=n_freqs, n_freqs_given=True)
-    cfg = BenchmarkConfig(seeds=seeds, duration=duration, vehicle=make_vehicle(vehicle_name),
-                          **over)  # fmt: skip
+    cfg = BenchmarkConfig(seeds=seeds, duration=duration, n_freqs=n_freqs,
+                          vehicle=make_vehicle(vehicle_name), **over)  # fmt: skip
     if BOUND in cfg.controllers and cfg.bound_roads:
         from semiactive.control.optimal import require_casadi
 

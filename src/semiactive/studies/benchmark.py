@@ -186,9 +186,10 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
     damper_file : str, optional
         The parameter file ``damper`` was read from (recorded in :meth:`to_dict`).
     vehicle : Vehicle, optional
-        The car of every run [default: the quarter car]. On a half or full car the bound and
-        the frequency responses are not computed yet (``n_freqs`` 0; the default controllers
-        leave out the quarter-car designs).
+        The car of every run [default: the quarter car]. On a half or full car the bound is
+        not computed yet and the default controllers leave out the quarter-car designs; the
+        frequency responses are the seat's, the worst wheel's, heave, pitch and (full car)
+        roll (:func:`~semiactive.studies.frequency.frequency_response`).
     """
 
     controllers: tuple[str, ...] = field(default_factory=default_controllers)
@@ -203,7 +204,6 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
     damper: DamperModel | None = None
     damper_file: str | None = None
     vehicle: Vehicle | None = None
-    n_freqs_given: bool = field(default=False, repr=False)
     RECORDED: ClassVar[tuple[str, ...]] = ("vehicle", "controllers", "roads", "seeds",
                                            "duration", "dt", *LoopSettings.LOOP_FIELDS,
                                            "bound_roads", "n_freqs", "damper")  # fmt: skip
@@ -226,12 +226,6 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
                              f"only, not the {self.car.name} car")  # fmt: skip
         if not quarter:
             self._set("bound_roads", ())
-        if not quarter and self.n_freqs:
-            if self.n_freqs_given:
-                raise InputError("benchmark: the frequency responses are computed on the "
-                                 f"quarter car only, not the {self.car.name} car (give --freqs "
-                                 "0)")  # fmt: skip
-            self._set("n_freqs", 0)
         check_controllers(self.controllers, CONTROLLER_MESSAGES)
         roads = check_names([_canonical_road(r) for r in self.roads], ROAD_MESSAGES)
         self._set("roads", roads)
@@ -380,7 +374,8 @@ class BenchmarkResults:
         bound = [{"road": r, "seed": s, **v} for (r, s), v in sorted(self.bound.items())]
         bound_roads = (self.config.bound_roads or ()) if BOUND in self.config.controllers else ()
         freq = {c: {"f": fr.f.tolist(), "amplitude": fr.amplitude.tolist(),
-                    "acc": fr.acc.tolist(), "tyre": fr.tyre.tolist()}
+                    "acc": fr.acc.tolist(), "tyre": fr.tyre.tolist(),
+                    **{k: g.tolist() for k, g in fr.channels.items()}}
                 for c, fr in self.frequency.items()}  # fmt: skip
         curve = {road: {f"{v:g}": {"a_w": [p[0] for p in pts], "tyre_load": [p[1] for p in pts]}
                         for v, pts in by_v.items()}

@@ -138,8 +138,10 @@ def ranking_markdown(results: BenchmarkResults) -> str:
         out += [step_markdown(results.step), ""]
     if results.band:
         out.append("### Frequency domain (0.5-25 Hz, over passive; below 1 = better)\n")
-        out.append("| controller | comfort (Wk-weighted body acceleration) | road holding "
-                   "(tyre load) |")  # fmt: skip
+        seat = cfg.car.name != "quarter"
+        what, worst = ("seat", "worst ") if seat else ("body", "")
+        out.append(f"| controller | comfort (Wk-weighted {what} acceleration) | road holding "
+                   f"({worst}tyre load) |")  # fmt: skip
         out.append("|---|---|---|")
         for ctrl, b in sorted(results.band.items(), key=lambda kv: kv[1]["comfort"]):
             out.append(f"| {ctrl} | {b['comfort']:.3f} | {b['road_holding']:.3f} |")
@@ -521,6 +523,10 @@ def _plane(results: BenchmarkResults) -> Figure:
     return fig
 
 
+def _gain(fr, key: str) -> np.ndarray:
+    return fr.channels[key] if key in fr.channels else getattr(fr, key)
+
+
 def _frequency(results: BenchmarkResults, key: str, label: str) -> Figure:
     """The gains of each controller against passive, one panel per controller (shared axes:
     the lowest panel of each column carries the frequency axis)."""
@@ -533,12 +539,11 @@ def _frequency(results: BenchmarkResults, key: str, label: str) -> Figure:
     ref = results.frequency.get("passive")
     for i, (ax, name) in enumerate(zip(axes, names, strict=False)):
         fr = results.frequency[name]
-        ax.loglog(fr.f, getattr(fr, key), color="C0", lw=1.8, label=name)
+        ax.loglog(fr.f, _gain(fr, key), color="C0", lw=1.8, label=name)
         if ref is not None:  # dashed on top: visible also where the law's gain is passive's
-            ax.loglog(ref.f, getattr(ref, key), "--", color="0.4", lw=1.0, label="passive")
+            ax.loglog(ref.f, _gain(ref, key), "--", color="0.4", lw=1.0, label="passive")
         ax.set_title(name, fontsize=9)
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, loc="lower right")  # the gains rise from low frequencies
         if i % cols == 0:
             ax.set_ylabel(label, fontsize=8)
         if i + cols >= len(names):  # the lowest panel of its column: sharex hid its ticks
@@ -546,24 +551,47 @@ def _frequency(results: BenchmarkResults, key: str, label: str) -> Figure:
             ax.set_xlabel("road frequency [Hz]", fontsize=8)
     for ax in axes[len(names) :]:
         ax.set_visible(False)
-    what = "body acceleration" if key == "acc" else "dynamic tyre load"
-    fig.suptitle(f"Steady-state gain of {what} on sinusoidal roads (road velocity amplitude "
-                 f"{ROAD_VELOCITY:g} m/s), each controller against passive")  # fmt: skip
+    from matplotlib.lines import Line2D
+
+    key_lines = [Line2D([], [], color="C0", lw=1.8, label="the controller of the panel")]
+    if ref is not None:
+        key_lines.append(Line2D([], [], ls="--", color="0.4", lw=1.0, label="passive"))
+    fig.legend(handles=key_lines, loc="outside lower center", ncol=2, fontsize=8)  # off the data
+    quarter = results.config.car.name == "quarter"
+    what = FREQUENCY_WHAT[key] if quarter or key not in _VEHICLE_WHAT else _VEHICLE_WHAT[key]
+    roads = "" if quarter else ("\nthe rear wheels wheelbase / speed later" + (
+        ", the right track half a period behind the left" if key in ("roll", "seat_roll")
+        else ""))  # fmt: skip
+    fig.suptitle(f"Steady-state gain of {what}, each controller against passive\non sinusoidal "
+                 f"roads of road-velocity amplitude {ROAD_VELOCITY:g} m/s{roads}",
+                 fontsize=10)  # fmt: skip
     return fig
 
 
 FREQUENCY_LABELS = {"acc": "RMS x2'' / RMS d [1/s$^2$]",
-                    "tyre": "RMS tyre load / static, per m of road [1/m]"}  # fmt: skip
+                    "tyre": "RMS tyre load / static, per m of road [1/m]",
+                    "pitch": "RMS pitch'' / RMS d [rad/(s$^2$ m)]",
+                    "roll": "RMS roll'' / RMS d [rad/(s$^2$ m)]"}  # fmt: skip
 """The y label of each frequency-response figure (the gains of
 :class:`~semiactive.studies.frequency.FrequencyResponse`)."""
+FREQUENCY_WHAT = {"acc": "body acceleration", "tyre": "dynamic tyre load",
+                  "pitch": "pitch acceleration", "roll": "roll acceleration"}  # fmt: skip
+_VEHICLE_WHAT = {"acc": "the driver's seat's vertical acceleration",
+                 "tyre": "the worst wheel's dynamic tyre load"}  # fmt: skip
+_VEHICLE_LABELS = {"acc": "RMS seat accel. / RMS d [1/s$^2$]",
+                   "tyre": "worst RMS tyre load / static per m [1/m]"}  # fmt: skip
 
 
 def benchmark_figure_objects(results: BenchmarkResults) -> dict[str, Figure]:
     """``{file name: figure}``: the plane and, if measured, the frequency responses."""
     figs = {"plane.png": _plane(results)}
     if results.frequency:
-        figs["frequency_acc.png"] = _frequency(results, "acc", FREQUENCY_LABELS["acc"])
-        figs["frequency_tyre.png"] = _frequency(results, "tyre", FREQUENCY_LABELS["tyre"])
+        quarter = results.config.car.name == "quarter"
+        labels = FREQUENCY_LABELS if quarter else {**FREQUENCY_LABELS, **_VEHICLE_LABELS}
+        keys = ["acc", "tyre"] + [k for k in ("pitch", "roll") if any(
+            k in fr.channels for fr in results.frequency.values())]  # fmt: skip
+        for key in keys:
+            figs[f"frequency_{key}.png"] = _frequency(results, key, labels[key])
     return figs
 
 
@@ -595,10 +623,14 @@ def benchmark_captions(results: BenchmarkResults) -> dict[str, str]:
         f"better; each law has its own colour and marker (legend).{curve}{bound} Where "
         "markers would overlap, an inset enlarges the framed region (several insets: named "
         "a, b, c with their frames).",
-        "frequency_acc.png": "Steady-state gain of the body acceleration, RMS x2'' / RMS d "
-        f"[1/s^2] (d: the road displacement), {per}.",
+        "frequency_acc.png": f"Steady-state gain of the {where} acceleration, RMS "
+        f"{'x2' if quarter else 'seat'}'' / RMS d [1/s^2] (d: the road displacement), {per}.",
         "frequency_tyre.png": "Steady-state gain of the dynamic tyre load, its RMS over the "
-        f"static load per metre of road displacement [1/m], {per}.",
+        f"static load per metre of road displacement [1/m]{wheel}, {per}.",
+        "frequency_pitch.png": "Steady-state gain of the pitch acceleration, RMS pitch'' / "
+        f"RMS d [rad/(s^2 m)] (the rear wheels meet the road wheelbase / speed later), {per}.",
+        "frequency_roll.png": "Steady-state gain of the roll acceleration, RMS roll'' / RMS d "
+        f"[rad/(s^2 m)] (the right track half a period behind the left), {per}.",
     }
 
 

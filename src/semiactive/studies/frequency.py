@@ -8,18 +8,26 @@ amplitude ``A(f) = ROAD_VELOCITY / (2 pi f)``: the amplitude an ISO 8608 road (d
 PSD falling as ``n^-2``) gives every frequency alike, from 6.4 mm at 0.5 Hz to 0.13 mm at 25 Hz.
 The gain is the RMS of the output over the RMS of the road displacement, taken over whole
 periods after a settling time: for a linear car it is the modulus of the transfer function.
+
+On a half or full car (:func:`frequency_response` with ``vehicle``) the road is the same sine
+under every wheel, the rear ones ``wheelbase / speed`` later (heave and pitch, as a car meets
+a corrugated road); ``acc`` is the vertical acceleration at the driver's seat
+(:data:`~semiactive.analysis.metrics.DRIVER_SEAT`), ``tyre`` the worst wheel's, and
+``channels`` adds the heave, pitch and each wheel's gains. The full car also runs with its
+right track half a period behind its left (roll): ``roll`` and ``seat_roll``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from semiactive.core.errors import InputError, check_positive
 
 __all__ = [
+    "CHANNEL_UNITS",
     "ROAD_VELOCITY",
     "FrequencyResponse",
     "band_indices",
@@ -63,20 +71,78 @@ class FrequencyResponse:
     amplitude: np.ndarray
     acc: np.ndarray
     tyre: np.ndarray
+    channels: dict[str, np.ndarray] = field(default_factory=dict)
+    """On a half or full car: ``heave`` [1/s^2] and ``pitch`` [rad/s^2 per m] gains, per wheel
+    ``tyre_<wheel>`` [1/m]; on the full car, with the tracks in antiphase, ``roll`` [rad/s^2
+    per m] and ``seat_roll`` [1/s^2]."""
+
+
+CHANNEL_UNITS = {"acc": "1/s^2", "tyre": "1/m", "heave": "1/s^2", "pitch": "rad/(s^2 m)",
+                 "roll": "rad/(s^2 m)", "seat_roll": "1/s^2"}  # fmt: skip
+"""Units of the gains (``tyre_<wheel>``: 1/m)."""
+
+
+def _vehicle_gains(controller, f, amp, car, damper, dt, control_dt, delay) -> FrequencyResponse:
+    """:func:`frequency_response` of a half or full car (see the module docstring)."""
+    from semiactive.analysis.metrics import DRIVER_SEAT
+    from semiactive.models.roads import SineRoad
+    from semiactive.sim.engine import simulate
+
+    _, _, _, _, L = car.matrices()
+    loads = car.corner_loads()
+    names = [ri.name for ri in car.road_inputs()]
+    body = [car.coordinates[b] for b in car.body_coordinates]
+    lever = {"pitch": DRIVER_SEAT.x, "roll": DRIVER_SEAT.y}
+    modes = [("heave", 0.0)] + ([("roll", 0.5)] if "roll" in body else [])
+    out: dict[str, np.ndarray] = {}
+    for i, (fi, ai) in enumerate(zip(f, amp, strict=True)):
+        period = 1.0 / fi
+        settle = max(SETTLE_SECONDS, 3.0 * period)
+        span = max(MEASURE_PERIODS, math.ceil(0.5 / period)) * period
+        for mode, lag in modes:  # the right track `lag` periods behind the left
+            left = SineRoad(amplitude=float(ai), frequency=float(fi))
+            right = SineRoad(amplitude=float(ai), frequency=float(fi), t_start=lag * period)
+            roads = [left, right][: car.n_tracks]
+            res = simulate(roads, controller, duration=settle + span, dt=dt, vehicle=car,
+                           damper=damper, control_dt=control_dt, delay=delay)  # fmt: skip
+            m = res.t >= res.t[-1] - span + 0.5 * dt
+            sig = res.signals
+            rms_d = math.sqrt(float(np.mean(sig[names[0]][m] ** 2)))
+
+            def gain(y, m=m, rms_d=rms_d):
+                return math.sqrt(float(np.mean(y[m] ** 2))) / rms_d
+
+            seat = sig[f"{body[0]}_ddot"] + sum(lever[b] * sig[f"{b}_ddot"] for b in body[1:])
+            rows = {"acc" if mode == "heave" else "seat_roll": gain(seat)}
+            if mode == "heave":
+                rows |= {b: gain(sig[f"{b}_ddot"]) for b in body if b != "roll"}
+                for j, (w, r) in enumerate(zip(car.wheel_coordinates, car.wheel_inputs,
+                                               strict=True)):  # fmt: skip
+                    load = -L[w, r] * (sig[car.coordinates[w]] - sig[names[r]]) / loads[j]
+                    rows[car.damper_signal("tyre", j)] = gain(load)
+                rows["tyre"] = max(rows[car.damper_signal("tyre", j)]
+                                   for j in range(car.n_dampers))  # fmt: skip
+            else:
+                rows["roll"] = gain(sig["roll_ddot"])
+            for k, g in rows.items():
+                out.setdefault(k, np.empty(f.size))[i] = g
+    acc, tyre = out.pop("acc"), out.pop("tyre")
+    return FrequencyResponse(f, amp, acc, tyre, out)
 
 
 def frequency_response(controller, freqs=None, *, vehicle=None, damper=None, dt: float = 1e-4,
                        road_velocity: float = ROAD_VELOCITY, control_dt: float | None = None,
                        delay: float = 0.0) -> FrequencyResponse:  # fmt: skip
-    """The gains of ``controller`` on the quarter car at each of ``freqs`` [Hz] (default
-    :func:`default_frequencies`), each from its own run from rest (see the module docstring),
-    at the step ``dt`` [s] and with the control loop ``control_dt``, ``delay`` [s] of
+    """The gains of ``controller`` on ``vehicle`` (default: the quarter car) at each of
+    ``freqs`` [Hz] (default :func:`default_frequencies`), each from its own run from rest (see
+    the module docstring; a full car runs twice, heave and roll), at the step ``dt`` [s] and
+    with the control loop ``control_dt``, ``delay`` [s] of
     :func:`~semiactive.sim.engine.simulate`.
 
     Raises
     ------
     InputError
-        Bad frequencies, a vehicle that is not a quarter car.
+        Bad frequencies.
     SimulationError
         A run failed.
     """
@@ -85,13 +151,13 @@ def frequency_response(controller, freqs=None, *, vehicle=None, damper=None, dt:
     from semiactive.sim.engine import simulate
 
     car = QuarterCar() if vehicle is None else vehicle
-    if car.name != "quarter":
-        raise InputError("frequency_response: the quarter car is needed")
     check_positive("road_velocity", road_velocity)
     f = default_frequencies() if freqs is None else np.asarray(freqs, dtype=float)
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise InputError("frequencies must be a non-empty list of positive numbers [Hz]")
     amp = road_velocity / (2.0 * math.pi * f)
+    if car.name != "quarter":
+        return _vehicle_gains(controller, f, amp, car, damper, dt, control_dt, delay)
     acc, tyre = np.empty(f.size), np.empty(f.size)
     for i, (fi, ai) in enumerate(zip(f, amp, strict=True)):
         period = 1.0 / fi
