@@ -89,14 +89,22 @@ class CornerWiring:
     @property
     def size(self) -> int:
         """Length of :meth:`as_array`."""
-        return 2 + 2 * self.index.size
+        return 3 + 2 * self.index.size
+
+    @property
+    def identity(self) -> bool:
+        """Whether channel ``c`` of the one corner is measurement ``c`` itself (the quarter
+        car's wiring)."""
+        m, n_ch, terms = self.index.shape
+        return (m == 1 and terms == 1 and bool(np.all(self.coef == 1.0))
+                and bool(np.array_equal(self.index.ravel(), np.arange(n_ch))))  # fmt: skip
 
     def as_array(self) -> np.ndarray:
-        """``[corners, terms, index (corners x channels x terms), coef (same)]``, the block
-        :func:`corner_signal` reads."""
+        """``[corners, terms, identity, index (corners x channels x terms), coef (same)]``,
+        the block :func:`corner_signal` reads (``identity``: 1.0 if :attr:`identity`)."""
         m, _, terms = self.index.shape
-        return np.concatenate([[float(m), float(terms)], self.index.ravel().astype(float),
-                               self.coef.ravel()])  # fmt: skip
+        head = [float(m), float(terms), 1.0 if self.identity else 0.0]
+        return np.concatenate([head, self.index.ravel().astype(float), self.coef.ravel()])
 
     def signal_names(self, bases: tuple[str, ...]) -> tuple[str, ...]:
         """Per-corner names of recorded signals: ``base`` on the quarter car, else
@@ -178,9 +186,12 @@ def corner_wiring(vehicle) -> CornerWiring:
 def corner_signal(meas, p, off, j, c):
     """Channel ``c`` of corner ``j`` (:data:`CORNER_MEAS`), from the wiring packed at
     ``p[off:]`` (:meth:`CornerWiring.as_array`). A one-term channel returns ``1.0 * meas[i]``:
-    the element itself, bit for bit."""
+    the element itself, bit for bit; the quarter car's wiring reads ``meas[c]`` directly (one
+    load where the others take a chain of three: 5-11 % of a quarter-car step)."""
+    if p[off + 2] == 1.0:
+        return meas[c]
     m, terms = int(p[off]), int(p[off + 1])
-    base = off + 2 + (j * N_CHANNELS + c) * terms
+    base = off + 3 + (j * N_CHANNELS + c) * terms
     cb = base + m * N_CHANNELS * terms
     acc = p[cb] * meas[int(p[base])]
     for t in range(1, terms):
