@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from dataclasses import replace
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from semiactive.cli.main import main
 from semiactive.control.controllers import Passive
 from semiactive.control.laws import ADD, SHADD, SkyhookOnOff
 from semiactive.control.registry import make_controller
+from semiactive.core.errors import InputError
 from semiactive.studies.sweep import Study, run_sweep
 from semiactive.studies.sweep_report import summarize
 
@@ -151,6 +153,32 @@ def test_the_batch_rows_equal_the_engine_on_the_drawn_vehicles(tmp_path):
             for j in INDEX_NAMES:
                 assert cols[f"{w}.{j}"][row] == pytest.approx(ref.indices[w][j], rel=1e-10,
                                                               abs=1e-14), (row, w, j)  # fmt: skip
+
+
+def test_a_half_car_study_drives_each_drawn_car_with_laws_built_for_the_nominal_one(tmp_path):
+    """vehicle = "half": its parameters in [vary], every row what simulate gives on the drawn
+    half car with the controller built for the nominal one (through simulate: the batch engine
+    is the quarter car's); a quarter-car design or a quarter-car parameter is refused."""
+    from semiactive.models.vehicles import HalfCar
+
+    text = ('[sweep]\ncontrollers = ["passive", "skyhook"]\nroad = "iso-C"\nduration = 1.0\n'
+            'runs = 2\nchunk = 2\nvehicle = "half"\n[vary]\nm_body = { uniform = [600.0, 800.0] }'
+            '\n')  # fmt: skip
+    study = Study.from_dict(tomllib.loads(text))
+    run_sweep(study, tmp_path / "out", scheduler="inline")
+    cols = _table(tmp_path / "out").to_pydict()
+    for row in range(4):
+        assert cols["status"][row] == "ok"
+        car = HalfCar(m_body=cols["m_body"][row])
+        ctrl = make_controller(cols["controller"][row], vehicle=HalfCar())  # the nominal car's
+        ref = simulate(study.make_road(0), ctrl, duration=1.0, dt=study.dt, vehicle=car)
+        for j in INDEX_NAMES:
+            assert cols[f"all.{j}"][row] == pytest.approx(ref.indices["all"][j], rel=1e-12), j
+    assert cols["all.J4"][0] != cols["all.J4"][1]  # the drawn cars differ
+    with pytest.raises(InputError, match="designed for the quarter car, not the half car"):
+        Study.from_dict(tomllib.loads(text.replace('"skyhook"', '"hinf"')))
+    with pytest.raises(InputError, match="m2: unknown parameter"):
+        Study.from_dict(tomllib.loads(text.replace("m_body =", "m2 =")))
 
 
 SWEEP_HERE = """

@@ -105,6 +105,7 @@ SWEEP_KEYS: dict[str, Key] = {
     "chunk": Key(_whole(1), "an integer >= 1", int),
     "voltage": Key(_number, "a number", _voltage),
     "damper": Key(lambda v: isinstance(v, str) and bool(v), "a parameter file's path"),
+    "vehicle": Key(lambda v: v in ("quarter", "half", "full"), '"quarter", "half" or "full"'),
 }  # fmt: skip
 """The keys of ``[sweep]``, in the order they are checked."""
 REQUIRED_KEYS = tuple(k for k, key in SWEEP_KEYS.items() if key.required)
@@ -192,6 +193,10 @@ class Study(LoopSettings):
         The nominal damper, as :func:`~semiactive.models.dampers.damper_record` records it (its
         file,
         model and parameters); default: the package's damper.
+    vehicle : str
+        ``quarter``, ``half`` or ``full``: the nominal car (its defaults), whose parameters
+        ``[vary]`` may draw. A half or full car runs through :func:`semiactive.simulate` (the
+        batch engine is the quarter car's).
     """
 
     controllers: tuple[str, ...] = ("passive", "skyhook-onoff")
@@ -205,6 +210,7 @@ class Study(LoopSettings):
     voltage: float = 2.5
     vary: dict[str, tuple[str, float, float]] = field(default_factory=dict)
     damper: dict | None = None
+    vehicle: str = "quarter"
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Study:
@@ -240,9 +246,10 @@ class Study(LoopSettings):
             check_damper_for(nominal, kw.get("controllers", cls.controllers), f"{label}: {file}")
             kw["damper"] = damper_record(nominal, file)
         from semiactive.models.parameters import parameter_names
-        from semiactive.models.vehicles import QuarterCar
+        from semiactive.models.vehicles import VEHICLES
 
-        known = [n for names in parameter_names(QuarterCar, nominal) for n in names]
+        car = VEHICLES[kw.get("vehicle", cls.vehicle)]
+        known = [n for names in parameter_names(car, nominal) for n in names]
         kw["vary"] = {}
         for name, spec in vary.items():
             if name not in known:
@@ -265,6 +272,13 @@ class Study(LoopSettings):
             self.check_loop(self.duration)
         except InputError as exc:
             raise InputError(f"[sweep] {exc}") from None
+        from semiactive.control.registry import CONTROLLERS
+
+        for name in self.controllers:
+            try:
+                CONTROLLERS.check_vehicle(name, self.nominal_car())
+            except InputError as exc:
+                raise InputError(f"[sweep] controllers: {exc}") from None
         v_max = self.nominal_damper().v_max
         if "constant" in self.controllers and not 0.0 <= self.voltage <= v_max:
             raise InputError(f"[sweep] voltage: {self.voltage:g} V of the constant controller is "
@@ -280,6 +294,12 @@ class Study(LoopSettings):
         except InputError as exc:
             raise InputError(f"[sweep] road: {exc}") from None
 
+    def nominal_car(self):
+        """The car the controllers are built for and the draws start from (its defaults)."""
+        from semiactive.models.vehicles import make_vehicle
+
+        return make_vehicle(self.vehicle)
+
     def nominal_damper(self):
         """The damper the controllers are built for and the draws start from."""
         from semiactive.models.dampers import damper_from_record, default_damper
@@ -294,6 +314,8 @@ class Study(LoopSettings):
         d["vary"] = {k: list(v) for k, v in self.vary.items()}
         if self.damper is None:  # the package's damper (and the study's fingerprint as before)
             del d["damper"]
+        if self.vehicle == "quarter":  # the same: as before
+            del d["vehicle"]
         for key, default in (
             ("control_dt", None),
             ("delay", 0.0),

@@ -21,6 +21,7 @@ other keys have the defaults shown::
     voltage = 2.5           # [V], for "constant"
     damper = "params.toml"  # a damper parameter file, any model (semiactive identify --out),
                             # relative to this file [default: the package's identified damper]
+    vehicle = "quarter"     # or "half", "full": the nominal car, whose parameters [vary] draws
 
     [vary]
     m2 = { uniform = [250.0, 450.0] }         # low, high
@@ -36,8 +37,8 @@ drives the drawn one: a robustness study, not a redesign per vehicle.
 Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A chunk of
 every standard law, ``hinf`` and ``hinf-offset`` (:data:`BATCH_CONTROLLERS`; not the adaptive
 controllers, not the bound) on the quarter car with a lag-free LuGre damper goes through the
-batch engine (:mod:`semiactive.sim.batch`); any other controller through
-:func:`semiactive.simulate`, run by run. Both give the same indices (tested). Chunks run on an
+batch engine (:mod:`semiactive.sim.batch`); any other controller, and every controller on a
+half or full car, through :func:`semiactive.simulate`, run by run. Both give the same indices (tested). Chunks run on an
 embedded Dask ``LocalCluster`` (one single-threaded worker process per core), on an existing
 cluster (``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The
 table does not depend on which.
@@ -134,14 +135,12 @@ def _road_samples(study: Study, realisation: int) -> np.ndarray:
     return _ROAD_CACHE[key]
 
 
-def _plants(draws: dict[str, np.ndarray], lo: int, hi: int, base):
+def _plants(draws: dict[str, np.ndarray], lo: int, hi: int, car, base):
     """``[(car, damper) or InputError]`` for runs ``lo .. hi - 1`` of the study's ``draws``
-    (the damper parameters drawn in place of the nominal damper ``base``'s)."""
+    (the parameters drawn in place of the nominal ``car``'s and damper ``base``'s)."""
     from semiactive.models.parameters import with_plant_parameters
-    from semiactive.models.vehicles import QuarterCar
 
-    car = QuarterCar()
-    out: list[tuple[QuarterCar, Any] | InputError] = []
+    out: list[tuple[Any, Any] | InputError] = []
     for i in range(lo, hi):
         try:
             out.append(with_plant_parameters(car, base, {k: v[i] for k, v in draws.items()},
@@ -162,7 +161,6 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     in lower case) and ``reason`` says why in one line; a failed run's indices are NaN."""
     from semiactive.control.registry import ControllerSetup
     from semiactive.models.dampers import ModifiedLuGre
-    from semiactive.models.vehicles import QuarterCar
     from semiactive.sim.batch import run_batch, run_row, runs_in_batch
     from semiactive.sim.engine import simulate, step_is_stable
     from semiactive.sim.timegrid import control_steps
@@ -174,8 +172,8 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     reason = [""] * (hi - lo)
     indices = np.full((hi - lo, nw, len(INDEX_NAMES)), np.nan)
     draws = study.draws()
-    nominal_car, nominal_damper = QuarterCar(), study.nominal_damper()
-    plants = _plants(draws, lo, hi, nominal_damper)
+    nominal_car, nominal_damper = study.nominal_car(), study.nominal_damper()
+    plants = _plants(draws, lo, hi, nominal_car, nominal_damper)
     for r, p in enumerate(plants):
         if isinstance(p, InputError):
             status[r], reason[r] = "invalid", str(p)
@@ -200,7 +198,8 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     # a registry law the batch engine runs (a builder of one's own may design per road) and a
     # damper model it knows
     batchable = (
-        controller in BATCH_CONTROLLERS
+        nominal_car.name == "quarter"
+        and controller in BATCH_CONTROLLERS
         and runs_in_batch(law)
         and all(type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo)
     )
