@@ -302,3 +302,52 @@ def test_every_car_law_is_listed_for_any_car_and_others_refuse_with_one_line():
         simulate(ISO8608Road(), sky, duration=0.1, vehicle=FullCar())
     # another half car: its sensors are where the design put them (a mismatch study's case)
     sky.check_vehicle(HalfCar(m_body=700.0, a=1.2))
+
+
+def test_the_full_car_lqr_force_is_minus_k_xi_at_each_damper():
+    """The kernel's LQR force per damper against NumPy's ``-K [q - S d, q']`` on random
+    measurements (S = -K^-1 L solved here), and the dissipative clip per damper."""
+    car = FullCar()
+    ctrl = make_controller("lqr-clipped", vehicle=car)
+    lay = car.measurement_layout()
+    meas = np.random.default_rng(9).normal(size=lay.size) * 1e-2
+    _, _, K, _, L = car.matrices()
+    S = np.linalg.solve(K, -L)
+    q, qd, d = meas[lay.slice("q")], meas[lay.slice("q_dot")], meas[lay.slice("d")]
+    f = -np.asarray(ctrl.K) @ np.concatenate([q - S @ d, qd])
+    _, rec = _step(ctrl, meas)
+    np.testing.assert_allclose(rec[:4], f, rtol=1e-12)
+    xd = meas[lay.slice("stroke_dot")]
+    np.testing.assert_allclose(rec[4:8], np.where(f * xd > 0, f, 0.0), rtol=1e-12)
+    assert 0 < np.count_nonzero(rec[4:8]) < 4
+
+
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [(lambda: make_controller("modal-skyhook", vehicle=HalfCar(), c_roll=1.0),
+      "the half car has no roll"),
+     (lambda: make_controller("hybrid", vehicle=HalfCar(), c_sky=np.ones((2, 2))),
+      r"c_sky: one value or one per corner \(2\), got shape \(2, 2\)"),
+     (lambda: make_controller("hybrid", vehicle=HalfCar(), alpha=(0.1, 0.2)),
+      r"alpha must be a number in \[0, 1\]"),
+     (lambda: make_controller("skyhook", vehicle=FullCar(), c_gnd=(1.0, 2.0, 3.0)),
+      r"c_gnd: one value or one per corner \(4\)")],
+)  # fmt: skip
+def test_bad_per_corner_options_are_one_line(build, message):
+    with pytest.raises(InputError, match=message) as exc:
+        build()
+    assert "\n" not in str(exc.value)
+
+
+def test_an_lqr_built_by_hand_must_fit_its_car():
+    from semiactive.control.laws import LQRClipped, static_shift
+    from semiactive.models.dampers import default_damper
+
+    car, damper = HalfCar(), default_damper()
+    wiring = corner_wiring(car)
+    with pytest.raises(InputError, match="needs its static shift"):
+        LQRClipped(lqr_gain(car), damper, wiring=wiring).params()
+    with pytest.raises(InputError, match=r"needs K of 2 x 8"):
+        LQRClipped(lqr_gain(QuarterCar()), damper, shift=static_shift(car), wiring=wiring).params()
+    with pytest.raises(InputError, match=r"static shift of the half car is 4 x 2"):
+        LQRClipped(lqr_gain(car), damper, shift=np.ones((4, 1)), wiring=wiring).params()

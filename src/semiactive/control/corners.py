@@ -65,7 +65,8 @@ class CornerWiring:
     Attributes
     ----------
     vehicle : str
-        The vehicle's name (``quarter``, ``half``, ``full``).
+        The vehicle's name (``quarter``, ``half``, ``full``); ``n_dof`` and ``n_roads`` its
+        coordinates and road inputs.
     damper_names : tuple of str
         One per corner (``("",)`` for the quarter car).
     n_meas : int
@@ -80,6 +81,10 @@ class CornerWiring:
     n_meas: int
     index: np.ndarray
     coef: np.ndarray
+    n_dof: int = 2
+    """Coordinates of the car (its measurements begin with ``q``, ``q'``, then the roads)."""
+    n_roads: int = 1
+    """Road inputs of the car."""
 
     @property
     def n_corners(self) -> int:
@@ -179,7 +184,8 @@ def corner_wiring(vehicle) -> CornerWiring:
         put(j, C_X, [(lay.offset("stroke") + j, 1.0)])
         put(j, C_XD, [(lay.offset("stroke_dot") + j, 1.0)])
         put(j, C_F, [(lay.offset("f_meas") + j, 1.0)])
-    return CornerWiring(vehicle.name, tuple(vehicle.damper_names), lay.size, index, coef)
+    return CornerWiring(vehicle.name, tuple(vehicle.damper_names), lay.size, index, coef,
+                        vehicle.n_dof, len(vehicle.road_inputs()))  # fmt: skip
 
 
 @njit(inline="always", error_model="numpy")

@@ -110,9 +110,12 @@ def critical_gains(car, zeta: float = HOOK_ZETA) -> tuple[float, float]:
 # -- corners: every law drives each damper from its own corner's measurements ----------------
 def _per_corner(name: str, value, m: int, check=check_nonnegative) -> tuple[float, ...]:
     """``value`` (a number, or one per corner) as one float per corner, each checked."""
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: numbers, got {type(value).__name__}") from None
     if arr.ndim != 1 or arr.size not in (1, m):
-        raise InputError(f"{name}: one value or one per corner ({m}), got {value!r}")
+        raise InputError(f"{name}: one value or one per corner ({m}), got shape {arr.shape}")
     return tuple(check(name, float(x)) for x in np.broadcast_to(arr, (m,)))
 
 
@@ -377,8 +380,10 @@ class HookController(_Cornered):
     kernel = staticmethod(_hook_kernel)
 
     def __post_init__(self) -> None:
-        if not 0.0 <= float(self.alpha) <= 1.0:
-            raise InputError(f"alpha must be in [0, 1], got {self.alpha!r}")
+        alpha = self.alpha
+        if not isinstance(alpha, int | float) or isinstance(alpha, bool) or not 0.0 <= alpha <= 1.0:
+            raise InputError(f"alpha must be a number in [0, 1], got {alpha!r}"[:120])
+        object.__setattr__(self, "alpha", float(alpha))
         for n in ("c_sky", "c_gnd"):
             gains = _per_corner(n, getattr(self, n), self.n_corners)
             object.__setattr__(self, n, gains[0] if len(set(gains)) == 1 else gains)
@@ -390,7 +395,7 @@ class HookController(_Cornered):
         # by name: skyhook 1, groundhook 0, hybrid 0.5; as module:Class, the class default (1)
         alpha = {"skyhook": 1.0, "groundhook": 0.0, "hybrid": 0.5}.get(setup.name, cls.alpha)
         o = setup.options
-        return cls(setup.damper, alpha=float(o.get("alpha", alpha)),
+        return cls(setup.damper, alpha=o.get("alpha", alpha),
                    c_sky=o.get("c_sky", c_sky), c_gnd=o.get("c_gnd", c_gnd),
                    name=setup.name if ":" not in setup.name else cls.name,
                    wiring=corner_wiring(setup.vehicle))  # fmt: skip
@@ -525,7 +530,12 @@ class ModalSkyhook(_Cornered):
         _, _, _, H, _ = vehicle.matrices()
         body = list(vehicle.body_coordinates)
         gains = list(modal_gains(vehicle))
-        for i, mode in enumerate(MODAL_NAMES[: len(body)]):
+        modes = MODAL_NAMES[: len(body)]
+        for other in MODAL_NAMES[len(body) :]:
+            if f"c_{other}" in setup.options:
+                raise InputError(f"modal-skyhook: the {vehicle.name} car has no {other} (its "
+                                 f"body moves in {', '.join(modes)})")  # fmt: skip
+        for i, mode in enumerate(modes):
             gains[i] = float(setup.options.get(f"c_{mode}", gains[i]))
         q_dot = vehicle.measurement_layout().offset("q_dot")
         return cls(setup.damper, gains=tuple(gains), distribution=least_squares_share(H[body, :]),
@@ -601,11 +611,15 @@ def lqr_gain(car, weights=None) -> np.ndarray:
     """The LQR gain ``K`` (``m x 2n``; damper ``j``'s force ``f_j = -(K xi)_j``, ``xi = [q - S
     d, q']``, :func:`static_shift`) of the whole linear vehicle (the dampers' passive parts
     excluded: the LQR force is the whole damper force) minimising ``int sum_j (w_acc a_j)^2 +
-    (w_susp x_j)^2 + (w_tyre (x_wheel,j - (S d)_wheel,j))^2 + (w_force f_j)^2 dt`` over the
-    corners ``j`` (``a_j`` the body point's acceleration above damper ``j``, ``x_j`` its stroke),
-    with the road velocity as white noise. On the quarter car ``xi = [x1 - d, x2 - d, x1',
-    x2']``, and the criterion is ``(w_acc x2'')^2 + (w_susp (x2 - x1))^2 + (w_tyre (x1 - d))^2 +
-    (w_force f)^2``. Returned flat (4 values) for the quarter car.
+    (w_susp H_j^T xi)^2 + (w_tyre xi_wheel,j)^2 + (w_force f_j)^2 dt`` over the corners ``j``
+    (``a_j`` the body point's acceleration above damper ``j``), with the road velocity as white
+    noise. The stroke and tyre terms are measured from where the road holds the car at rest
+    (``H_j^T xi = x_j - H_j^T S d``, ``xi_wheel = x_wheel - (S d)_wheel``), since ``d`` is not a
+    state: on the quarter and the half car these are the stroke and the tyre deflection
+    themselves (``H^T S = 0``, ``(S d)_wheel = d_wheel``); on the full car a road that warps it
+    (a static stroke up to 0.21 of the road) is not penalised. On the quarter car ``xi = [x1 -
+    d, x2 - d, x1', x2']``, and the criterion is ``(w_acc x2'')^2 + (w_susp (x2 - x1))^2 +
+    (w_tyre (x1 - d))^2 + (w_force f)^2``. Returned flat (4 values) for the quarter car.
 
     The weights are those of the H-infinity baseline (:class:`semiactive.control.hinf.HinfWeights`:
     one over the acceptable size of each signal, Bryson's rule), so both designs share one
@@ -670,8 +684,17 @@ class LQRClipped(_Cornered):
         return K.reshape(m, -1)
 
     def _shift(self) -> np.ndarray:
-        n = self._gain().shape[1] // 2
-        return np.ones((n, 1)) if self.shift is None else np.asarray(self.shift, dtype=float)
+        w = self.wiring
+        if self.shift is None:
+            if w.vehicle != "quarter":
+                raise InputError(f"lqr-clipped on the {w.vehicle} car needs its static shift "
+                                 "(shift=laws.static_shift(car))")  # fmt: skip
+            return np.ones((w.n_dof, w.n_roads))
+        S = np.asarray(self.shift, dtype=float)
+        if S.shape != (w.n_dof, w.n_roads):
+            raise InputError(f"lqr-clipped: the static shift of the {w.vehicle} car is "
+                             f"{w.n_dof} x {w.n_roads}, got {S.shape}")  # fmt: skip
+        return S
 
     @classmethod
     def from_setup(cls, setup):
@@ -682,8 +705,10 @@ class LQRClipped(_Cornered):
     def params(self) -> np.ndarray:
         K, S = self._gain(), self._shift()
         n, r = S.shape
-        if K.shape[1] != 2 * n:
-            raise InputError(f"lqr-clipped: K {K.shape} and the shift {S.shape} disagree")
+        if K.shape != (self.n_corners, 2 * n):
+            raise InputError(f"lqr-clipped: the {self.wiring.vehicle} car needs K of "
+                             f"{self.n_corners} x {2 * n} (dampers x 2 coordinates), got "
+                             f"{np.asarray(self.K).shape}")  # fmt: skip
         return lqr_layout(self.n_corners, n, r, self.wiring.size).pack(
             damper=self.damper.as_array(), v_max=self.damper.v_max, n=n, r=r, K=K, S=S,
             wiring=self.wiring.as_array())  # fmt: skip
@@ -692,4 +717,7 @@ class LQRClipped(_Cornered):
         return np.zeros(self.n_corners)
 
     def to_config(self) -> dict:
-        return {"controller": self.name, "K": np.asarray(self.K, dtype=float).tolist()}
+        cfg = {"controller": self.name, "K": np.asarray(self.K, dtype=float).tolist()}
+        if self.shift is not None:
+            cfg["shift"] = np.asarray(self.shift, dtype=float).tolist()
+        return cfg

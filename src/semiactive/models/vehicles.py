@@ -179,7 +179,10 @@ class Vehicle:
         the two sides of a full car). Anti-roll bars are left out (they act between corners).
         The per-corner laws' default gains are designed on these
         (:mod:`semiactive.control.laws`)."""
-        raise NotImplementedError
+        raise InputError(
+            f"the {self.name} car defines no corner_cars(): the per-corner laws "
+            "design their gains on them (define it, or use passive or constant)"
+        )
 
     # -- derived -------------------------------------------------------------------------------
     @property

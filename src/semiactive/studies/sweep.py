@@ -38,10 +38,10 @@ Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A
 every standard law, ``hinf`` and ``hinf-offset`` (:data:`BATCH_CONTROLLERS`; not the adaptive
 controllers, not the bound) on the quarter car with a lag-free LuGre damper goes through the
 batch engine (:mod:`semiactive.sim.batch`); any other controller, and every controller on a
-half or full car, through :func:`semiactive.simulate`, run by run. Both give the same indices (tested). Chunks run on an
-embedded Dask ``LocalCluster`` (one single-threaded worker process per core), on an existing
-cluster (``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The
-table does not depend on which.
+half or full car, through :func:`semiactive.simulate`, run by run. Both give the same indices
+(tested). Chunks run on an embedded Dask ``LocalCluster`` (one single-threaded worker process
+per core), on an existing cluster (``scheduler="tcp://HOST:PORT"``), or in this process
+(``scheduler="inline"``). The table does not depend on which.
 
 The step check (:mod:`semiactive.studies.step_error`): once every chunk is in, the first
 :data:`STEP_RUNS` vehicles of every controller run again at ``dt / 2`` with the same control
