@@ -278,6 +278,7 @@ def test_a_symmetric_full_car_on_identical_tracks_does_not_roll(name):
     _no_roll(name)
 
 
+@pytest.mark.slow  # a compilation of its own (the quick suite runs modal-skyhook on the full car)
 def test_modal_skyhook_on_the_quarter_car_is_skyhook():
     """The same forces to the rounding of the engine's fast-math (skyhook's ``alpha sky + (1 -
     alpha) gnd`` may be reassociated: 1e-15 of f_c, 3e-13 of v measured over 2 s)."""

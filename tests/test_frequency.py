@@ -125,7 +125,7 @@ def test_band_indices_keep_only_the_band():
     assert band_indices(resp, passive)["road_holding"] != pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("name", ["half", "full"])
+@pytest.mark.parametrize("name", ["half", pytest.param("full", marks=pytest.mark.slow)])
 def test_a_linear_vehicles_gains_are_its_transfer_functions_with_the_wheelbase_delay(name):
     """Linear dampers: the seat's, pitch's, roll's and each tyre's gains are the moduli of the
     car's transfer functions (python-control, from the matrices of (1) by hand), the rear
