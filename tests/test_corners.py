@@ -229,53 +229,74 @@ class Delayed(Road):
         return {"road": self.name}
 
 
-def _decoupled_half_car_matches_its_quarter_cars(name, duration):
+def _decoupled_half_car_against_its_quarter_cars(name, duration):
+    """Per axle, how far the decoupled half car is from that axle's quarter car: the largest
+    difference of the body point, the wheel and the damper force, each over its size, and of
+    the voltage [V] once the road has reached the axle (before, the rear moves at the rounding
+    level, 1e-21 m/s, and that sign decides a two-state law); and whether the damper worked."""
     half = HalfCar()
     car = HalfCar(i_pitch=half.m_body * half.a * half.b)
     road = ISO8608Road(road_class="C", seed=11)
     res = simulate(road, _build(name, car), duration=duration, vehicle=car, record_dt=1e-3)
     s = res.all_signals()
     roads = (road, Delayed(road, car.road_inputs()[1].delay))
+    moving = s["t"] > car.road_inputs()[1].delay + 0.01
+    out = {}
     for axle, quarter, r in zip(("front", "rear"), car.corner_cars(), roads, strict=True):
         q = simulate(r, _build(name, quarter), duration=duration, vehicle=quarter,
                      record_dt=1e-3).all_signals()  # fmt: skip
-        # the body point above the axle, its wheel, its damper's force
-        y = s["heave"] + (car.a if axle == "front" else -car.b) * s["pitch"]
-        for ours, theirs in ((y, q["x2"]), (s[f"x_{axle}"], q["x1"]), (s[f"f_{axle}"], q["f"])):
-            np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-6 * np.max(np.abs(theirs)))
-        # the law's voltages: the same once the road has reached the axle (before, the rear
-        # moves at the rounding level, 1e-21 m/s, and that sign decides a two-state law)
-        moving = s["t"] > car.road_inputs()[1].delay + 0.01
-        np.testing.assert_allclose(s[f"v_{axle}"][moving], q["v"][moving], rtol=0, atol=1e-9)
+        y = s["heave"] + (car.a if axle == "front" else -car.b) * s["pitch"]  # the body point
+        pairs = {"x2": (y, q["x2"]), "x1": (s[f"x_{axle}"], q["x1"]), "f": (s[f"f_{axle}"], q["f"])}
+        out[axle] = {
+            k: float(np.max(np.abs(a - b)) / np.max(np.abs(b))) for k, (a, b) in pairs.items()
+        }
+        out[axle]["v"] = float(np.max(np.abs(s[f"v_{axle}"][moving] - q["v"][moving])))
+        out[axle]["v_max"] = float(np.max(q["v"]))
+    return out
+
+
+def _assert_two_quarter_cars(gaps) -> None:
+    for axle, gap in gaps.items():
+        assert gap["v_max"] > 0.0, axle  # the law commanded something
+        assert max(gap["x2"], gap["x1"], gap["f"]) <= 1e-6, (axle, gap)
+        assert gap["v"] <= 1e-9, (axle, gap)
 
 
 def test_a_decoupled_half_car_is_two_quarter_cars_under_two_state_skyhook():
-    _decoupled_half_car_matches_its_quarter_cars("skyhook-onoff", 1.0)
+    gaps = _decoupled_half_car_against_its_quarter_cars("skyhook-onoff", 1.0)
+    _assert_two_quarter_cars(gaps)
+    assert set(gaps) == {"front", "rear"}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in PER_CORNER if n != "skyhook-onoff"])
 def test_a_decoupled_half_car_is_two_quarter_cars(name):
-    _decoupled_half_car_matches_its_quarter_cars(name, 1.0)
+    gaps = _decoupled_half_car_against_its_quarter_cars(name, 1.0)
+    _assert_two_quarter_cars(gaps)
+    assert set(gaps) == {"front", "rear"}
 
 
-def _no_roll(name):
+def _roll_and_pitch(name) -> tuple[float, float]:
+    """The largest |roll| and |pitch| [rad] of a symmetric full car on identical tracks."""
     car = FullCar()
     road = ISO8608Road(road_class="C", seed=5)
     s = simulate([road, road], _build(name, car), duration=1.0, vehicle=car,
                  record_dt=1e-3).all_signals()  # fmt: skip
-    assert np.max(np.abs(s["pitch"])) > 1e-3  # it moves
-    assert np.max(np.abs(s["roll"])) < 1e-7 * np.max(np.abs(s["pitch"]))
+    return float(np.max(np.abs(s["roll"]))), float(np.max(np.abs(s["pitch"])))
 
 
 def test_a_symmetric_full_car_on_identical_tracks_does_not_roll_under_modal_skyhook():
-    _no_roll("modal-skyhook")
+    roll, pitch = _roll_and_pitch("modal-skyhook")
+    assert pitch > 1e-3  # it moves
+    assert roll < 1e-7 * pitch
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in EVERY_CAR if n != "modal-skyhook"])
 def test_a_symmetric_full_car_on_identical_tracks_does_not_roll(name):
-    _no_roll(name)
+    roll, pitch = _roll_and_pitch(name)
+    assert pitch > 1e-3  # it moves
+    assert roll < 1e-7 * pitch
 
 
 @pytest.mark.slow  # a compilation of its own (the quick suite runs modal-skyhook on the full car)

@@ -50,6 +50,8 @@ __all__ = [
     "ROTATION_FACTORS",
     "DRIVER_SEAT",
     "SeatPoint",
+    "seat_acceleration",
+    "tyre_loads",
     "vehicle_indices",
     "vehicle_indices_by_window",
     "UNDEFINED_REASONS",
@@ -371,6 +373,27 @@ centre of gravity is 1.011 m behind it) and 0.37 m left of the centre line (half
 wheels of its 1.51 m track)."""
 
 
+def seat_acceleration(vehicle, signals, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
+    """The vertical acceleration [m/s^2] at ``seat`` on the body: ``heave'' + x pitch'' + y
+    roll''`` (the body coordinates the car has; the quarter car's ``x2''``), from a result's
+    ``signals``."""
+    body = [vehicle.coordinates[b] for b in vehicle.body_coordinates]
+    lever = {"pitch": seat.x, "roll": seat.y}
+    return signals[f"{body[0]}_ddot"] + sum(lever[b] * signals[f"{b}_ddot"] for b in body[1:])
+
+
+def tyre_loads(vehicle, signals) -> list[np.ndarray]:
+    """Each wheel's dynamic tyre load over its static load [-], ``k_tyre (x_wheel - d) / w_j``
+    (``k_tyre = -L[w, r]``, ``w_j`` :meth:`~semiactive.models.vehicles.Vehicle.corner_loads`),
+    from a result's ``signals``, in the order of the dampers."""
+    _, _, _, _, L = vehicle.matrices()
+    loads = vehicle.corner_loads()
+    roads = [ri.name for ri in vehicle.road_inputs()]
+    return [-L[w, r] * (signals[vehicle.coordinates[w]] - signals[roads[r]]) / loads[j]
+            for j, (w, r) in enumerate(zip(vehicle.wheel_coordinates, vehicle.wheel_inputs,
+                                           strict=True))]  # fmt: skip
+
+
 def vehicle_indices(result, t0: float = -np.inf, t1: float = np.inf,
                     seat: SeatPoint = DRIVER_SEAT,
                     resistance: float | None = None) -> dict[str, float]:  # fmt: skip
@@ -409,14 +432,11 @@ def vehicle_indices_by_window(
     r = DEFAULT_RESISTANCE if resistance is None else float(resistance)
     coords = car.coordinates
     body = [coords[b] for b in car.body_coordinates]
-    lever = {"pitch": seat.x, "roll": seat.y}
-    seat_acc = sig[f"{body[0]}_ddot"] + sum(lever[b] * sig[f"{b}_ddot"] for b in body[1:])
-    weighted = {"seat": wk_weighted(seat_acc, dt)}
+    weighted = {"seat": wk_weighted(seat_acceleration(car, sig, seat), dt)}
     for b in body[1:]:
         weighted[b] = ROTATION_FACTORS[b] * we_weighted(sig[f"{b}_ddot"], dt)
-    _, _, _, H, L = car.matrices()  # stroke x_j = H[:, j]^T q; tyre force -L[w, r] (x_w - d_r)
-    loads = car.corner_loads()
-    inputs = [ri.name for ri in car.road_inputs()]
+    _, _, _, H, _ = car.matrices()  # damper j's stroke x_j = H[:, j]^T q
+    tyres = tyre_loads(car, sig)
     out = {}
     for name, (t0, t1) in windows.items():
         m = (t >= t0) & (t <= t1)
@@ -429,10 +449,8 @@ def vehicle_indices_by_window(
         row["a_v"] = float(math.sqrt(sum(row[f"{axis}_a_w"] ** 2 for axis in weighted)))
         for b in body[1:]:
             row[f"{b}_rms"] = float(np.sqrt(np.mean(sig[b][m] ** 2)))
-        for j, (w, ri) in enumerate(zip(car.wheel_coordinates, car.wheel_inputs, strict=True)):
-            k_tyre = -L[w, ri]
-            load = k_tyre * (sig[coords[w]][m] - sig[inputs[ri]][m])
-            row[car.damper_signal("tyre_load", j)] = float(np.sqrt(np.mean(load**2)) / loads[j])
+        for j, load in enumerate(tyres):
+            row[car.damper_signal("tyre_load", j)] = float(np.sqrt(np.mean(load[m] ** 2)))
         power = 0.0
         for j in range(car.n_dampers):
             stroke = sum(H[i, j] * sig[c][m] for i, c in enumerate(coords) if H[i, j] != 0.0)

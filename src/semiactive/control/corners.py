@@ -30,7 +30,18 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from semiactive.control.controllers import QUARTER_MEAS
+from semiactive.control.controllers import (
+    M_A2,
+    M_D,
+    M_F,
+    M_X,
+    M_X1,
+    M_X1D,
+    M_X2,
+    M_X2D,
+    M_XD,
+    QUARTER_MEAS,
+)
 from semiactive.core.errors import InputError
 
 __all__ = [
@@ -54,8 +65,19 @@ CORNER_MEAS = QUARTER_MEAS
 """The channels of one corner's view: those of the quarter car's measurements (m, m, m/s, m/s,
 m, m, m/s, N, m/s^2)."""
 N_CHANNELS = CORNER_MEAS.size
-C_X1, C_X2, C_X1D, C_X2D, C_D, C_X, C_XD, C_F, C_A2 = range(N_CHANNELS)
-"""The channel numbers, in the order of :data:`CORNER_MEAS`."""
+C_X1, C_X2, C_X1D, C_X2D, C_D, C_X, C_XD, C_F, C_A2 = (
+    M_X1,
+    M_X2,
+    M_X1D,
+    M_X2D,
+    M_D,
+    M_X,
+    M_XD,
+    M_F,
+    M_A2,
+)
+"""The channel numbers: the offsets of :data:`CORNER_MEAS` (so that the quarter car's channel
+``c`` is its measurement ``c``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,14 +139,12 @@ class CornerWiring:
         return tuple(f"{b}_{n}" if n else b for b in bases for n in self.damper_names)
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, CornerWiring) and self.same_as(other)
+        """Whether two wirings read the same measurements the same way."""
+        return (isinstance(other, CornerWiring) and self.fits(other)
+                and bool(np.array_equal(self.coef, other.coef)))  # fmt: skip
 
     def __hash__(self) -> int:
         return hash((self.vehicle, self.n_meas, self.index.tobytes(), self.coef.tobytes()))
-
-    def same_as(self, other: CornerWiring) -> bool:
-        """Whether two wirings read the same measurements the same way."""
-        return self.fits(other) and bool(np.array_equal(self.coef, other.coef))
 
     def fits(self, other: CornerWiring) -> bool:
         """Whether two wirings read the same measurements (perhaps with other coefficients: the

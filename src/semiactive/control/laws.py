@@ -119,6 +119,23 @@ def _per_corner(name: str, value, m: int, check=check_nonnegative) -> tuple[floa
     return tuple(check(name, float(x)) for x in np.broadcast_to(arr, (m,)))
 
 
+def _set_per_corner(law, name: str, check=check_nonnegative) -> None:
+    """Check the field ``name`` of ``law`` (:func:`_per_corner`) and keep it as one number when
+    every corner has the same (as the quarter car's laws always did), else one per corner."""
+    values = _per_corner(name, getattr(law, name), law.n_corners, check)
+    object.__setattr__(law, name, values[0] if len(set(values)) == 1 else values)
+
+
+def _spread(value, m: int) -> np.ndarray:
+    """A field kept by :func:`_set_per_corner` as one value per corner."""
+    return np.broadcast_to(np.asarray(value, dtype=float), (m,))
+
+
+def _plain(value) -> float | list[float]:
+    """A field kept by :func:`_set_per_corner` as JSON: the number, or the list per corner."""
+    return value if isinstance(value, float) else list(value)
+
+
 @dataclass(frozen=True, eq=False)
 class _Cornered(Controller):
     """Common part of the per-corner laws: the corners they are wired to (default: the quarter
@@ -219,8 +236,8 @@ class _TwoState(_Cornered):
         return cls(v_on=float(setup.options.get("v_on", setup.damper.v_max)),
                    wiring=corner_wiring(setup.vehicle))  # fmt: skip
 
-    def _alpha(self) -> tuple[float, ...]:
-        return (0.0,) * self.n_corners
+    def _alpha(self) -> np.ndarray:
+        return np.zeros(self.n_corners)
 
     def params(self) -> np.ndarray:
         lay = two_state_layout(self.n_corners, self.wiring.size)
@@ -278,8 +295,7 @@ class SHADD(_TwoState):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        alpha = _per_corner("alpha", self.alpha, self.n_corners, check_positive)
-        object.__setattr__(self, "alpha", alpha[0] if len(set(alpha)) == 1 else alpha)
+        _set_per_corner(self, "alpha", check_positive)
 
     @classmethod
     def from_setup(cls, setup):
@@ -304,12 +320,11 @@ class SHADD(_TwoState):
 
         return setup.vehicle == QuarterCar() and setup.damper == default_damper()
 
-    def _alpha(self) -> tuple[float, ...]:
-        return _per_corner("alpha", self.alpha, self.n_corners, check_positive)
+    def _alpha(self) -> np.ndarray:
+        return _spread(self.alpha, self.n_corners)
 
     def to_config(self) -> dict:
-        alpha = self.alpha if isinstance(self.alpha, float) else list(self.alpha)
-        return {"controller": self.name, "v_on": self.v_on, "alpha": alpha}
+        return {"controller": self.name, "v_on": self.v_on, "alpha": _plain(self.alpha)}
 
 
 # -- force laws: a wanted force, the inverse model (34) and the observer (17) -------------------
@@ -385,8 +400,7 @@ class HookController(_Cornered):
             raise InputError(f"alpha must be a number in [0, 1], got {alpha!r}"[:120])
         object.__setattr__(self, "alpha", float(alpha))
         for n in ("c_sky", "c_gnd"):
-            gains = _per_corner(n, getattr(self, n), self.n_corners)
-            object.__setattr__(self, n, gains[0] if len(set(gains)) == 1 else gains)
+            _set_per_corner(self, n)
 
     @classmethod
     def from_setup(cls, setup):
@@ -404,18 +418,15 @@ class HookController(_Cornered):
         m = self.n_corners
         return hook_layout(m, self.wiring.size).pack(
             damper=self.damper.as_array(), v_max=self.damper.v_max, alpha=self.alpha,
-            c_sky=_per_corner("c_sky", self.c_sky, m), c_gnd=_per_corner("c_gnd", self.c_gnd, m),
+            c_sky=_spread(self.c_sky, m), c_gnd=_spread(self.c_gnd, m),
             wiring=self.wiring.as_array())  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(self.n_corners)
 
     def to_config(self) -> dict:
-        def plain(x):
-            return x if isinstance(x, float) else list(x)
-
-        return {"controller": self.name, "alpha": self.alpha, "c_sky": plain(self.c_sky),
-                "c_gnd": plain(self.c_gnd)}  # fmt: skip
+        return {"controller": self.name, "alpha": self.alpha, "c_sky": _plain(self.c_sky),
+                "c_gnd": _plain(self.c_gnd)}  # fmt: skip
 
 
 # -- modal skyhook: sky-hook forces on the body's heave, pitch and roll ------------------------

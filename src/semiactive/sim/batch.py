@@ -646,7 +646,7 @@ def batch_law(controller) -> dict[str, object]:
                               "Cd": np.zeros(_NH), "Dd": np.zeros(_NY)}  # fmt: skip
     kind = type(controller)
     wiring = getattr(controller, "wiring", QUARTER_WIRING)
-    if not wiring.same_as(QUARTER_WIRING):
+    if wiring != QUARTER_WIRING:
         name = getattr(controller, "name", "?")
         raise InputError(f"the batch engine runs quarter-car controllers, not one built for "
                          f"the {wiring.vehicle} car ({name!r})")  # fmt: skip

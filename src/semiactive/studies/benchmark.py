@@ -452,7 +452,8 @@ def _vehicle_row(car, row: dict[str, float]) -> dict[str, float]:
            "susp_rms": max(row[car.damper_signal("stroke_rms", j)] for j in m),
            "susp_peak": max(row[car.damper_signal("stroke_peak", j)] for j in m),
            "power": row["power"]}  # fmt: skip
-    out.update({k: v for k, v in row.items() if k in index_units(car) and k not in out})
+    units = index_units(car)
+    out.update({k: v for k, v in row.items() if k in units and k not in out})
     return out
 
 

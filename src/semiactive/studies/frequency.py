@@ -82,23 +82,27 @@ CHANNEL_UNITS = {"acc": "1/s^2", "tyre": "1/m", "heave": "1/s^2", "pitch": "rad/
 """Units of the gains (``tyre_<wheel>``: 1/m)."""
 
 
+def _settle_and_span(period: float) -> tuple[float, float]:
+    """[s] The time left out before the gains are measured (:data:`SETTLE_SECONDS`, at least 3
+    periods) and the whole periods they are measured over (:data:`MEASURE_PERIODS`, at least
+    0.5 s), for a sine of ``period`` [s]."""
+    return (max(SETTLE_SECONDS, 3.0 * period),
+            max(MEASURE_PERIODS, math.ceil(0.5 / period)) * period)  # fmt: skip
+
+
 def _vehicle_gains(controller, f, amp, car, damper, dt, control_dt, delay) -> FrequencyResponse:
     """:func:`frequency_response` of a half or full car (see the module docstring)."""
-    from semiactive.analysis.metrics import DRIVER_SEAT
+    from semiactive.analysis.metrics import seat_acceleration, tyre_loads
     from semiactive.models.roads import SineRoad
     from semiactive.sim.engine import simulate
 
-    _, _, _, _, L = car.matrices()
-    loads = car.corner_loads()
     names = [ri.name for ri in car.road_inputs()]
     body = [car.coordinates[b] for b in car.body_coordinates]
-    lever = {"pitch": DRIVER_SEAT.x, "roll": DRIVER_SEAT.y}
     modes = [("heave", 0.0)] + ([("roll", 0.5)] if "roll" in body else [])
     out: dict[str, np.ndarray] = {}
     for i, (fi, ai) in enumerate(zip(f, amp, strict=True)):
         period = 1.0 / fi
-        settle = max(SETTLE_SECONDS, 3.0 * period)
-        span = max(MEASURE_PERIODS, math.ceil(0.5 / period)) * period
+        settle, span = _settle_and_span(period)
         for mode, lag in modes:  # the right track `lag` periods behind the left
             left = SineRoad(amplitude=float(ai), frequency=float(fi))
             right = SineRoad(amplitude=float(ai), frequency=float(fi), t_start=lag * period)
@@ -112,13 +116,10 @@ def _vehicle_gains(controller, f, amp, car, damper, dt, control_dt, delay) -> Fr
             def gain(y, m=m, rms_d=rms_d):
                 return math.sqrt(float(np.mean(y[m] ** 2))) / rms_d
 
-            seat = sig[f"{body[0]}_ddot"] + sum(lever[b] * sig[f"{b}_ddot"] for b in body[1:])
-            rows = {"acc" if mode == "heave" else "seat_roll": gain(seat)}
+            rows = {"acc" if mode == "heave" else "seat_roll": gain(seat_acceleration(car, sig))}
             if mode == "heave":
                 rows |= {b: gain(sig[f"{b}_ddot"]) for b in body if b != "roll"}
-                for j, (w, r) in enumerate(zip(car.wheel_coordinates, car.wheel_inputs,
-                                               strict=True)):  # fmt: skip
-                    load = -L[w, r] * (sig[car.coordinates[w]] - sig[names[r]]) / loads[j]
+                for j, load in enumerate(tyre_loads(car, sig)):
                     rows[car.damper_signal("tyre", j)] = gain(load)
                 rows["tyre"] = max(rows[car.damper_signal("tyre", j)]
                                    for j in range(car.n_dampers))  # fmt: skip
@@ -161,8 +162,7 @@ def frequency_response(controller, freqs=None, *, vehicle=None, damper=None, dt:
     acc, tyre = np.empty(f.size), np.empty(f.size)
     for i, (fi, ai) in enumerate(zip(f, amp, strict=True)):
         period = 1.0 / fi
-        settle = max(SETTLE_SECONDS, 3.0 * period)
-        span = max(MEASURE_PERIODS, math.ceil(0.5 / period)) * period
+        settle, span = _settle_and_span(period)
         res = simulate(SineRoad(amplitude=float(ai), frequency=float(fi)), controller,
                        duration=settle + span, dt=dt, vehicle=car, damper=damper,
                        control_dt=control_dt, delay=delay)  # fmt: skip
