@@ -33,7 +33,7 @@ def _one_dof_rates(state, true, ctrl):
     s[STATE.slice("z_hat")] = zh
     s[STATE.slice("zeta")] = (z1, z2, z3)
     meas = QUARTER_MEAS.pack(x1=0.0, x2=x, x1_dot=0.0, x2_dot=xd, d=0.0, stroke=x,
-                             stroke_dot=xd, f_meas=0.0, x2_ddot=0.0)  # fmt: skip
+                             stroke_dot=xd, f_meas=0.0, x2_ddot=0.0, x1_ddot=0.0)  # fmt: skip
     v, v_cmd, beta, htr, dest, u1, u2, u3 = adaptive_law(meas, p, s, False)
     m, c, k = true["m2"], true["c"], true["k2"]
     th11, th12, th13, th21, th22 = (true[n] for n in ESTIMATE_NAMES[5:])

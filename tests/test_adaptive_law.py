@@ -47,7 +47,7 @@ def _pack(state):
     meas = QUARTER_MEAS.pack(x1=state["x1"], x2=state["x2"], x1_dot=state["x1d"],
                              x2_dot=state["x2d"], d=state["d"], stroke=state["x2"] - state["x1"],
                              stroke_dot=state["x2d"] - state["x1d"], f_meas=0.0,
-                             x2_ddot=0.0)  # fmt: skip
+                             x2_ddot=0.0, x1_ddot=0.0)  # fmt: skip
     return meas, s, est
 
 
@@ -162,7 +162,8 @@ def test_projection_clips_every_estimate_to_half_and_twice_its_initial_value(fac
     adaptive-body, without projection, keeps
     them near where they were."""
     meas = QUARTER_MEAS.pack(x1=0.001, x2=0.002, x1_dot=0.05, x2_dot=-0.02, d=0.0005,
-                             stroke=0.001, stroke_dot=-0.07, f_meas=120.0, x2_ddot=0.3)  # fmt: skip
+                             stroke=0.001, stroke_dot=-0.07, f_meas=120.0, x2_ddot=0.3,
+                             x1_ddot=0.0)  # fmt: skip
     for name, projected in (("adaptive-composite", True), ("adaptive-body", False)):
         ctrl = AdaptiveController.variant(name, CAR, DAMPER)
         init = ctrl.initial_estimates()
@@ -183,7 +184,8 @@ def test_the_filters_24_integrate_their_inputs_exactly_over_a_step():
     zeta_i(dt) = zeta_i e^(-lam dt) + u_i (1 - e^(-lam dt)) / lam, lam = a0 |x'|."""
     x2, x2d, x1d, dt = 0.01, 0.1, -0.05, 1e-4  # a state where v = v_max
     meas = QUARTER_MEAS.pack(x1=0.001, x2=x2, x1_dot=x1d, x2_dot=x2d, d=0.0005, stroke=0.001,
-                             stroke_dot=x2d - x1d, f_meas=0.0, x2_ddot=0.0)  # fmt: skip
+                             stroke_dot=x2d - x1d, f_meas=0.0, x2_ddot=0.0,
+                             x1_ddot=0.0)  # fmt: skip
     ctrl = AdaptiveController.variant("adaptive-body", CAR, DAMPER)
     s = ctrl.initial_state()
     zeta0 = np.array([2e-4, -3e-4, 5e-4])

@@ -283,9 +283,10 @@ def test_the_bound_starts_from_passive_and_the_best_causal_law():
 
 
 def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(tmp_path, capsys):
-    """--vehicle half: the laws for any car by default (no quarter-car design, no bound), the
-    seat's a_w of the run written out by hand, the worst wheel's tyre load, pitch columns, the
-    pitch frequency response; and the bound or hinf refused with one line."""
+    """--vehicle half: the laws for any car and the bound by default (no quarter-car design;
+    on the full car no bound), the seat's a_w and a_v of the run written out by hand, the worst
+    wheel's tyre load, pitch columns, the pitch frequency response; and hinf refused with one
+    line."""
     from semiactive import simulate
     from semiactive.analysis.metrics import vehicle_indices
     from semiactive.control.registry import make_controller
@@ -294,7 +295,8 @@ def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(t
     from semiactive.studies.benchmark import BOUND, BenchmarkConfig, default_controllers
 
     assert BenchmarkConfig(vehicle=HalfCar()).controllers == default_controllers("half")
-    assert "hinf" not in default_controllers("half") and BOUND not in default_controllers("half")
+    assert "hinf" not in default_controllers("half") and BOUND in default_controllers("half")
+    assert BOUND not in default_controllers("full")
     assert "modal-skyhook" in default_controllers("half")
     out = tmp_path / "b"
     assert main(["benchmark", "--vehicle", "half", "--controllers", "passive,skyhook",
@@ -309,6 +311,8 @@ def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(t
     ind = vehicle_indices(res)
     assert sky["a_w"]["mean"] == pytest.approx(ind["seat_a_w"], rel=1e-9)
     assert sky["pitch_a_w"]["mean"] == pytest.approx(ind["pitch_a_w"], rel=1e-9)
+    a_v = math.hypot(ind["seat_a_w"], ind["pitch_a_w"])  # ISO 2631-1: the root sum of squares
+    assert sky["a_v"]["mean"] == pytest.approx(a_v, rel=1e-9)
     worst = max(ind["tyre_load_front"], ind["tyre_load_rear"])
     assert sky["tyre_load"]["mean"] == pytest.approx(worst, rel=1e-9)
     assert sky["tyre_load_rear"]["mean"] == pytest.approx(ind["tyre_load_rear"], rel=1e-9)
@@ -320,10 +324,7 @@ def test_a_half_car_benchmark_ranks_by_the_seats_a_w_with_each_axis_and_corner(t
     assert {"acc", "tyre", "pitch", "tyre_front", "tyre_rear"} <= set(fr) and "roll" not in fr
     assert fr["tyre"] == np.maximum(fr["tyre_front"], fr["tyre_rear"]).tolist()
     assert (out / "frequency_pitch.png").exists() and not (out / "frequency_roll.png").exists()
-    for args, msg in (
-        (["--controllers", "passive,hinf"], "designed for the quarter car"),
-        (["--controllers", "passive,optimal-preview"], "quarter car only"),
-    ):
+    for args, msg in ((["--controllers", "passive,hinf"], "designed for the quarter car"),):
         assert main(["benchmark", "--vehicle", "half", *args, "--out", str(tmp_path / "x")]) == 2
         err = capsys.readouterr().err.strip()
         assert msg in err and len(err.splitlines()) == 1, err

@@ -47,7 +47,7 @@ def _corner_points(car):
             "x2": body, "x2_dot": {f"{b}_dot": c for b, c in body.items()},
             "x2_ddot": {f"{b}_ddot": c for b, c in body.items()},
             "stroke": {f"stroke{suffix}": 1.0}, "stroke_dot": {f"stroke_dot{suffix}": 1.0},
-            "f_meas": {f"f_meas{suffix}": 1.0},
+            "f_meas": {f"f_meas{suffix}": 1.0}, "x1_ddot": {f"{wheel}_ddot": 1.0},
         })  # fmt: skip
     return out
 

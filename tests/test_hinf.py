@@ -459,6 +459,7 @@ def test_clipped_controller_kernel_steps_its_state_space_and_observer_by_hand():
         stroke_dot=0.02,
         f_meas=0.0,
         x2_ddot=0.0,
+        x1_ddot=0.0,
     )
     s = np.concatenate([x, [z0], np.zeros(2)])
     v, rec = np.zeros(1), np.zeros(2)

@@ -23,7 +23,7 @@ LAWS = ("skyhook-onoff", "skyhook", "groundhook", "hybrid", "add", "sh-add", "lq
 
 def meas(x1=0.0, x2=0.0, x1d=0.0, x2d=0.0, d=0.0, a2=0.0):
     return QUARTER_MEAS.pack(x1=x1, x2=x2, x1_dot=x1d, x2_dot=x2d, d=d, stroke=x2 - x1,
-                             stroke_dot=x2d - x1d, f_meas=0.0, x2_ddot=a2)  # fmt: skip
+                             stroke_dot=x2d - x1d, f_meas=0.0, x2_ddot=a2, x1_ddot=0.0)  # fmt: skip
 
 
 def step(ctrl, m, s=None, dt=1e-4):

@@ -72,8 +72,8 @@ def test_bound_replayed_in_the_engine_reproduces_its_cost(bound):
     # the voltage of interval i at every one of its 20 steps: the first and the last
     v = res.signals["v"][:-1]  # (the last sample starts no step)
     n = v.size // 20
-    np.testing.assert_array_equal(v[::20][:n], bound.v[:n])
-    np.testing.assert_array_equal(v[19::20][:n], bound.v[:n])
+    np.testing.assert_array_equal(v[::20][:n], bound.v[:n, 0])
+    np.testing.assert_array_equal(v[19::20][:n], bound.v[:n, 0])
 
 
 @pytest.mark.slow
@@ -312,10 +312,10 @@ def test_every_start_is_solved_and_the_best_kept(monkeypatch):
 
     real = opt._solve_window
 
-    def fail_from_half(ca, F, x0, d_half, v_max, v_guess, *args):
+    def fail_from_half(ca, F, x0, d_half, box, v_guess, *args):
         if np.all(v_guess == 2.5):
             raise SimulationError(Outcome.SOLVER_FAILED, "IPOPT stopped with Test_Failure")
-        return real(ca, F, x0, d_half, v_max, v_guess, *args)
+        return real(ca, F, x0, d_half, box, v_guess, *args)
 
     monkeypatch.setattr(opt, "_solve_window", fail_from_half)
     one = optimal_preview(road, T, starts=starts)
@@ -330,8 +330,8 @@ def test_every_start_is_solved_and_the_best_kept(monkeypatch):
 @pytest.mark.parametrize(
     "starts, needle",
     [({}, "at least one start"), ({"x": "all"}, "must be a voltage, 'half'"),
-     ({"x": np.zeros(3)}, "must be a voltage or 50 voltages"),
-     ({"x": np.full(50, np.nan)}, "must be a voltage or 50 voltages")],
+     ({"x": np.zeros(3)}, "must be a voltage, 50 finite voltages"),
+     ({"x": np.full(50, np.nan)}, "must be a voltage, 50 finite voltages")],
 )  # fmt: skip
 def test_bad_starts(starts, needle):
     with pytest.raises(InputError, match=needle):  # 0.1 s: 50 intervals of 2 ms

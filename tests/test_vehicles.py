@@ -381,7 +381,8 @@ def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
     documented layout: q, q', the road inputs, per damper its stroke and rod velocity (written
     out here from the geometry: heave + a pitch - x_front and so on), the load cell's force,
     then the body accelerations. Passive dampers, so the force and accelerations read at t_k
-    (previous voltage) are those recorded (new voltage)."""
+    (previous voltage) are those recorded (new voltage), then the wheels' accelerations (from
+    (1) in NumPy on the recorded signals)."""
     from semiactive.control.controllers import QUARTER_MEAS
 
     roads = [sines(4, amp=0.01), sines(7, amp=0.01)][: vehicle.n_tracks]  # two tracks: rolls
@@ -391,9 +392,10 @@ def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
         strokes = [sig["x2"] - sig["x1"]]
         rates = [sig["x2_dot"] - sig["x1_dot"]]
         forces, roads, acc = [sig["f"]], [sig["d"]], [sig["x2_ddot"]]
-        assert [QUARTER_MEAS.offset(n) for n in QUARTER_MEAS.sizes] == list(range(9))
+        assert [QUARTER_MEAS.offset(n) for n in QUARTER_MEAS.sizes] == list(range(10))
         assert list(QUARTER_MEAS.sizes) == ["x1", "x2", "x1_dot", "x2_dot", "d", "stroke",
-                                            "stroke_dot", "f_meas", "x2_ddot"]  # fmt: skip
+                                            "stroke_dot", "f_meas", "x2_ddot",
+                                            "x1_ddot"]  # fmt: skip
     else:
         if vehicle.name == "half":
             a, b = vehicle.a, vehicle.b
@@ -412,20 +414,32 @@ def test_the_measurement_vector_is_laid_out_as_documented(vehicle):
         roads = [sig[f"d_{c}"] for c in corners]
         body_names = ("heave", "pitch", "roll")[: 2 if vehicle.name == "half" else 3]
         acc = [sig[f"{c}_ddot"] for c in body_names]
+    # the wheels' accelerations from (1) in NumPy, on the recorded state, forces and road
+    M, C, K, H, L = vehicle.matrices()
+    q = np.array([sig[c] for c in vehicle.coordinates])
+    qd = np.array([sig[f"{c}_dot"] for c in vehicle.coordinates])
+    d = np.array([sig[ri.name] for ri in vehicle.road_inputs()])
+    qdd = np.linalg.solve(M, -C @ qd - K @ q - H @ np.array(forces) - L @ d)
+    wheel_acc = [qdd[w] for w in vehicle.wheel_coordinates]
     want = ([sig[c] for c in vehicle.coordinates] + [sig[f"{c}_dot"] for c in vehicle.coordinates]
-            + roads + strokes + rates + forces + acc)  # fmt: skip
+            + roads + strokes + rates + forces + acc + wheel_acc)  # fmt: skip
     assert len(want) == len(res.record)
-    # the documented layout and names say the same: q, q', d, stroke, stroke_dot, f_meas, q''
+    # the documented layout and names say the same: q, q', d, stroke, stroke_dot, f_meas, the
+    # body's q'', the wheels' q''
     n, r, m = vehicle.n_dof, len(roads), vehicle.n_dampers
+    nb = len(vehicle.body_coordinates)
     layout, names = vehicle.measurement_layout(), vehicle.measurement_names()
     firsts = {"q": 0, "q_dot": n, "d": 2 * n, "stroke": 2 * n + r, "stroke_dot": 2 * n + r + m,
-              "f_meas": 2 * n + r + 2 * m, "body_ddot": 2 * n + r + 3 * m}  # fmt: skip
+              "f_meas": 2 * n + r + 2 * m, "body_ddot": 2 * n + r + 3 * m,
+              "wheel_ddot": 2 * n + r + 3 * m + nb}  # fmt: skip
     assert {k: layout.offset(k) for k in firsts} == firsts and layout.size == len(want)
     suffix = "" if vehicle.name == "quarter" else "_" + vehicle.damper_names[0]
     for k in ("stroke", "stroke_dot", "f_meas"):
         assert names[firsts[k]] == k + suffix
     assert names[firsts["d"]] == ("d" if vehicle.name == "quarter" else "d" + suffix)
     assert names[firsts["body_ddot"]] == vehicle.coordinates[vehicle.body_coordinates[0]] + "_ddot"
+    first_wheel = vehicle.coordinates[vehicle.wheel_coordinates[0]]
+    assert names[firsts["wheel_ddot"]] == first_wheel + "_ddot"
     for i, w in enumerate(want):
         got = res.record[f"m{i}"]
         np.testing.assert_allclose(got, w, rtol=1e-9, atol=1e-12 * np.max(np.abs(w)),

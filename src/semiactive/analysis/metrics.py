@@ -51,6 +51,7 @@ __all__ = [
     "DRIVER_SEAT",
     "SeatPoint",
     "seat_acceleration",
+    "seat_row",
     "tyre_loads",
     "vehicle_indices",
     "vehicle_indices_by_window",
@@ -373,13 +374,26 @@ centre of gravity is 1.011 m behind it) and 0.37 m left of the centre line (half
 wheels of its 1.51 m track)."""
 
 
-def seat_acceleration(vehicle, signals, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
-    """The vertical acceleration [m/s^2] at ``seat`` on the body: ``heave'' + x pitch'' + y
-    roll''`` (the body coordinates the car has; the quarter car's ``x2''``), from a result's
-    ``signals``."""
-    body = [vehicle.coordinates[b] for b in vehicle.body_coordinates]
+def seat_row(vehicle, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
+    """The seat's vertical motion as a row over the coordinates ``q``: ``heave + x pitch + y
+    roll`` (1 on the heave, ``seat.x`` on the pitch, ``seat.y`` on the roll, of the body
+    coordinates the car has; the quarter car's ``x2``)."""
     lever = {"pitch": seat.x, "roll": seat.y}
-    return signals[f"{body[0]}_ddot"] + sum(lever[b] * signals[f"{b}_ddot"] for b in body[1:])
+    row = np.zeros(vehicle.n_dof)
+    body = vehicle.body_coordinates
+    row[body[0]] = 1.0
+    for b in body[1:]:
+        row[b] = lever[vehicle.coordinates[b]]
+    return row
+
+
+def seat_acceleration(vehicle, signals, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
+    """The vertical acceleration [m/s^2] at ``seat`` on the body (:func:`seat_row` times the
+    body's accelerations), from a result's ``signals``."""
+    row = seat_row(vehicle, seat)
+    body = vehicle.body_coordinates
+    acc = signals[f"{vehicle.coordinates[body[0]]}_ddot"] * row[body[0]]
+    return acc + sum(row[b] * signals[f"{vehicle.coordinates[b]}_ddot"] for b in body[1:])
 
 
 def tyre_loads(vehicle, signals) -> list[np.ndarray]:

@@ -85,7 +85,9 @@ def benchmark(names, roads, bound_roads, seeds, duration, n_freqs, vehicle_name,
     page = benchmark_html(results, md, figs)
     with ResultFolder(out_dir, "benchmark", legacy=LEGACY["benchmark"]) as folder:
         folder.write_json("benchmark.json", results.to_json(), undefined_reason)
-        folder.write_text("ranking.md", "# Benchmark: ranking by ISO 2631-1 a_w\n\n" + md + "\n")
+        folder.write_text(
+            "ranking.md", f"# Benchmark: ranking by ISO 2631-1 {cfg.comfort}\n\n" + md + "\n"
+        )
         folder.write_text("report.html", page)
         for name, png in figs.items():
             folder.write_bytes(name, png)

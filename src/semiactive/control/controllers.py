@@ -65,14 +65,14 @@ __all__ = [
 ]
 
 QUARTER_MEAS = Layout(x1=1, x2=1, x1_dot=1, x2_dot=1, d=1, stroke=1, stroke_dot=1, f_meas=1,
-                      x2_ddot=1)  # fmt: skip
-"""The quarter car's measurement vector (m, m, m/s, m/s, m, m, m/s, N, m/s^2): the paper's five
-known signals, the damper's stroke ``x2 - x1`` and rod velocity, the load cell's force reading
-(for controllers that use a force sensor) and the body accelerometer's reading ``x2''``; the
-last two are what the sensors read at ``t_k``, while the previous voltage still acts. The same
-as ``QuarterCar().measurement_layout()``."""
-M_X1, M_X2, M_X1D, M_X2D, M_D, M_X, M_XD, M_F, M_A2 = (QUARTER_MEAS.offset(n) for n in
-                                                      QUARTER_MEAS.sizes)  # fmt: skip
+                      x2_ddot=1, x1_ddot=1)  # fmt: skip
+"""The quarter car's measurement vector (m, m, m/s, m/s, m, m, m/s, N, m/s^2, m/s^2): the
+paper's five known signals, the damper's stroke ``x2 - x1`` and rod velocity, the load cell's
+force reading (for controllers that use a force sensor) and the body and wheel accelerometers'
+readings ``x2''``, ``x1''``; the last three are what the sensors read at ``t_k``, while the
+previous voltage still acts. The same as ``QuarterCar().measurement_layout()``."""
+M_X1, M_X2, M_X1D, M_X2D, M_D, M_X, M_XD, M_F, M_A2, M_A1 = (QUARTER_MEAS.offset(n) for n in
+                                                            QUARTER_MEAS.sizes)  # fmt: skip
 
 
 _KERNELS: dict[type, object] = {}

@@ -14,7 +14,8 @@ A corner's view is :data:`CORNER_MEAS`, the quarter car's measurement layout
   (heave ``+ s`` pitch ``+ y`` roll, with ``s`` ahead of and ``y`` left of the centre of gravity)
   and its velocity and acceleration (an accelerometer on the body at the corner);
 * ``d``: the road under its wheel;
-* ``stroke``, ``stroke_dot``, ``f_meas``: its damper's stroke, rod velocity and load cell.
+* ``stroke``, ``stroke_dot``, ``f_meas``: its damper's stroke, rod velocity and load cell;
+* ``x1_ddot``: an accelerometer on its wheel.
 
 Each channel is a short sum ``sum_t coef[t] meas[index[t]]`` (one term for a wheel, a road or a
 damper signal; one per body coordinate for a body point), packed by :meth:`CornerWiring.as_array`
@@ -31,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from semiactive.control.controllers import (
+    M_A1,
     M_A2,
     M_D,
     M_F,
@@ -55,6 +57,7 @@ __all__ = [
     "C_XD",
     "C_F",
     "C_A2",
+    "C_A1",
     "QUARTER_WIRING",
     "CornerWiring",
     "corner_signal",
@@ -63,9 +66,9 @@ __all__ = [
 
 CORNER_MEAS = QUARTER_MEAS
 """The channels of one corner's view: those of the quarter car's measurements (m, m, m/s, m/s,
-m, m, m/s, N, m/s^2)."""
+m, m, m/s, N, m/s^2, m/s^2)."""
 N_CHANNELS = CORNER_MEAS.size
-C_X1, C_X2, C_X1D, C_X2D, C_D, C_X, C_XD, C_F, C_A2 = (
+C_X1, C_X2, C_X1D, C_X2D, C_D, C_X, C_XD, C_F, C_A2, C_A1 = (
     M_X1,
     M_X2,
     M_X1D,
@@ -75,6 +78,7 @@ C_X1, C_X2, C_X1D, C_X2D, C_D, C_X, C_XD, C_F, C_A2 = (
     M_XD,
     M_F,
     M_A2,
+    M_A1,
 )
 """The channel numbers: the offsets of :data:`CORNER_MEAS` (so that the quarter car's channel
 ``c`` is its measurement ``c``)."""
@@ -125,6 +129,11 @@ class CornerWiring:
         m, n_ch, terms = self.index.shape
         return (m == 1 and terms == 1 and bool(np.all(self.coef == 1.0))
                 and bool(np.array_equal(self.index.ravel(), np.arange(n_ch))))  # fmt: skip
+
+    def roads(self) -> np.ndarray:
+        """The road input under each corner's wheel (the index of its ``d`` channel among
+        the car's road inputs)."""
+        return self.index[:, C_D, 0] - 2 * self.n_dof
 
     def as_array(self) -> np.ndarray:
         """``[corners, terms, identity, index (corners x channels x terms), coef (same)]``,
@@ -204,6 +213,7 @@ def corner_wiring(vehicle) -> CornerWiring:
         put(j, C_X, [(lay.offset("stroke") + j, 1.0)])
         put(j, C_XD, [(lay.offset("stroke_dot") + j, 1.0)])
         put(j, C_F, [(lay.offset("f_meas") + j, 1.0)])
+        put(j, C_A1, [(lay.offset("wheel_ddot") + wheels[0], 1.0)])
     return CornerWiring(vehicle.name, tuple(vehicle.damper_names), lay.size, index, coef,
                         vehicle.n_dof, len(vehicle.road_inputs()))  # fmt: skip
 

@@ -70,6 +70,7 @@ from semiactive.models.vehicles import QuarterCar
 
 __all__ = [
     "ADD",
+    "CorneredLaw",
     "HOOK_PARAMS",
     "HookController",
     "LQRClipped",
@@ -80,6 +81,8 @@ __all__ = [
     "SkyhookOnOff",
     "critical_gains",
     "hook_layout",
+    "LQRDesign",
+    "lqr_design",
     "lqr_gain",
     "least_squares_share",
     "lqr_layout",
@@ -137,7 +140,7 @@ def _plain(value) -> float | list[float]:
 
 
 @dataclass(frozen=True, eq=False)
-class _Cornered(Controller):
+class CorneredLaw(Controller):
     """Common part of the per-corner laws: the corners they are wired to (default: the quarter
     car's), the check that they drive that car, and per-corner record names."""
 
@@ -220,7 +223,7 @@ def _sh_add_kernel(k, t, dt, meas, p, s, v, rec):
 
 
 @dataclass(frozen=True)
-class _TwoState(_Cornered):
+class _TwoState(CorneredLaw):
     """Common part of the two-state laws: ``v_on`` or 0 on each damper."""
 
     v_on: float = 5.0
@@ -364,7 +367,7 @@ def _hook_kernel(k, t, dt, meas, p, s, v, rec):
 
 
 @dataclass(frozen=True, eq=False)
-class HookController(_Cornered):
+class HookController(CorneredLaw):
     """Continuous skyhook, groundhook or their hybrid: the wanted damper force
     ``f_c = alpha c_sky x2' [x2' x' > 0] - (1 - alpha) c_gnd x1' [-x1' x' > 0]`` (each hook's
     force only where the damper can produce it), turned into a voltage by the inverse model (34)
@@ -494,7 +497,7 @@ def modal_gains(vehicle, zeta: float = HOOK_ZETA) -> tuple[float, ...]:
 
 
 @dataclass(frozen=True, eq=False)
-class ModalSkyhook(_Cornered):
+class ModalSkyhook(CorneredLaw):
     """Modal skyhook: the body forces ``-c_b q_b'`` on heave, pitch and roll (each body
     coordinate's own velocity), shared out to the dampers by least squares (``f = P C
     q_body'``, ``P`` the pseudo-inverse of ``H_body``, the dampers' action on the body:
@@ -618,10 +621,11 @@ def static_shift(vehicle) -> np.ndarray:
     return np.linalg.solve(K, -L)
 
 
-def lqr_gain(car, weights=None) -> np.ndarray:
-    """The LQR gain ``K`` (``m x 2n``; damper ``j``'s force ``f_j = -(K xi)_j``, ``xi = [q - S
-    d, q']``, :func:`static_shift`) of the whole linear vehicle (the dampers' passive parts
-    excluded: the LQR force is the whole damper force) minimising ``int sum_j (w_acc a_j)^2 +
+def lqr_design(car, weights=None) -> LQRDesign:
+    """The LQR (:class:`LQRDesign`) with the gain ``K`` (``m x 2n``; damper ``j``'s force
+    ``f_j = -(K xi)_j``, ``xi = [q - S d, q']``, :func:`static_shift`) of the whole linear
+    vehicle (the dampers' passive parts excluded: the LQR force is the whole damper force)
+    minimising ``int sum_j (w_acc a_j)^2 +
     (w_susp H_j^T xi)^2 + (w_tyre xi_wheel,j)^2 + (w_force f_j)^2 dt`` over the corners ``j``
     (``a_j`` the body point's acceleration above damper ``j``), with the road velocity as white
     noise. The stroke and tyre terms are measured from where the road holds the car at rest
@@ -630,7 +634,7 @@ def lqr_gain(car, weights=None) -> np.ndarray:
     themselves (``H^T S = 0``, ``(S d)_wheel = d_wheel``); on the full car a road that warps it
     (a static stroke up to 0.21 of the road) is not penalised. On the quarter car ``xi = [x1 -
     d, x2 - d, x1', x2']``, and the criterion is ``(w_acc x2'')^2 + (w_susp (x2 - x1))^2 +
-    (w_tyre (x1 - d))^2 + (w_force f)^2``. Returned flat (4 values) for the quarter car.
+    (w_tyre (x1 - d))^2 + (w_force f)^2``.
 
     The weights are those of the H-infinity baseline (:class:`semiactive.control.hinf.HinfWeights`:
     one over the acceptable size of each signal, Bryson's rule), so both designs share one
@@ -657,13 +661,35 @@ def lqr_gain(car, weights=None) -> np.ndarray:
     Q = Cz.T @ Cz
     N = Cz.T @ Dz
     R = Dz.T @ Dz + w.force**2 * np.eye(m)
-    gain, _, _ = control.lqr(A, B, Q, R, N)
-    gain = np.asarray(gain, dtype=float)
-    return gain.reshape(4) if m == 1 and n == 2 else gain
+    gain, riccati, _ = control.lqr(A, B, Q, R, N)
+    return LQRDesign(np.asarray(gain, dtype=float), np.asarray(riccati, dtype=float), A, B, Q,
+                     N, R)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class LQRDesign:
+    """The LQR of :func:`lqr_design` on ``xi = [q - S d, q']``, ``xi' = A xi + B f - [S; 0]
+    d'``: the gain ``K`` (``m x 2n``, ``f = -K xi``), the Riccati solution ``P`` (``2n x 2n``),
+    ``A`` (``2n x 2n``), ``B`` (``2n x m``, per newton of each damper's force) and the
+    weights of its criterion ``int xi^T Q xi + 2 xi^T N f + f^T R f dt``."""
+
+    K: np.ndarray
+    P: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    N: np.ndarray
+    R: np.ndarray
+
+
+def lqr_gain(car, weights=None) -> np.ndarray:
+    """The gain ``K`` of :func:`lqr_design` (returned flat, 4 values, for the quarter car)."""
+    K = lqr_design(car, weights).K
+    return K.reshape(4) if K.shape == (1, 4) else K
 
 
 @dataclass(frozen=True, eq=False)
-class LQRClipped(_Cornered):
+class LQRClipped(CorneredLaw):
     """Clipped optimal control: the LQR force of the whole linear vehicle (:func:`lqr_gain`),
     kept at each damper where it can produce it (``f_j x'_j > 0``) and 0 elsewhere, turned into
     a voltage by the inverse model (34) with that damper's observer ``z^``.

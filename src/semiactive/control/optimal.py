@@ -1,24 +1,33 @@
-"""The bound: offline optimal control of the semi-active quarter car with full knowledge of the
-road (the "optimal predictive control" of Savaresi et al., 2010, against which skyhook and ADD
-are measured), the reference for the best semi-active comfort. It is an empirical bound: IPOPT
+"""The bound: offline optimal control of the semi-active car with full knowledge of the road
+(the "optimal predictive control" of Savaresi et al., 2010, against which skyhook and ADD are
+measured), the reference for the best semi-active comfort. It is an empirical bound: IPOPT
 finds a local optimum of a discretised problem (a 2 ms hold, receding windows), so it is a
 feasible voltage history that is checked, road by road, to lie below every causal controller
 compared with it, not a proof that none can do better.
 
-The problem, over a road ``d(t)`` known in advance on ``[0, T]``:
+The problem, over a road ``d(t)`` known in advance on ``[0, T]`` (every wheel's, the rear
+ones ``wheelbase / speed`` later):
 
 .. math::
 
-    \\min_{0 \\le v(t) \\le v_{max}} \\; J = \\frac{1}{T} \\int_0^T \\Big( a(t)^2
-        + \\rho \\, \\big(g \\, \\tfrac{k_1 (x_1 - d)}{(m_1 + m_2) g}\\big)^2 \\Big) dt
+    \\min_{0 \\le v_j(t) \\le v_{max}} \\; J = \\frac{1}{T} \\int_0^T \\Big( a(t)^2
+        + \\sum_b \\big(k_b \\, \\alpha_b(t)\\big)^2
+        + \\frac{\\rho}{n_w} \\sum_w \\big(g \\, \\tfrac{k_t (x_w - d_w)}{W_w}\\big)^2 \\Big) dt
 
-subject to the quarter car (1) and the modified LuGre damper (2)-(3), where ``a`` is the body
-acceleration ``x2''``, Wk-weighted (ISO 2631-1, :func:`~semiactive.analysis.metrics.iso2631_wk`)
-when
-``wk=True``; ``rho`` weighs road holding (the dynamic tyre load over the static load, times
-``g`` so that both terms are accelerations). With ``wk=True, rho=0`` (the default)
-``sqrt(J)`` is the ISO ``a_w`` of the run, so the bound is directly the best ``a_w`` any
-semi-active law can reach; with ``wk=False`` it is the literal ``integral of x2''^2``.
+subject to the vehicle (1) and one modified LuGre damper (2)-(3) per corner, where ``a`` is
+the vertical acceleration at the seat (:func:`~semiactive.analysis.metrics.seat_row`; the
+quarter car's body ``x2''``), Wk-weighted (ISO 2631-1,
+:func:`~semiactive.analysis.metrics.iso2631_wk`) when ``wk=True``; ``alpha_b`` the body's
+pitch and roll accelerations, We-weighted, times their axis factors ``k_b`` (0.40 and 0.63
+m/rad, :func:`scored_rotations`; the quarter car has none; ``rotations=False`` leaves them
+out); ``rho`` weighs road holding (each wheel's dynamic tyre load over its static load ``W_w``,
+times ``g`` so that every term is an acceleration). With ``wk=True, rho=0`` (the default)
+``sqrt(J)`` is the ISO ``a_w`` of the quarter car's run and the point vibration total value
+``a_v`` at the seat of a half or full car's, so the bound is directly the best comfort any
+semi-active law can reach; with ``wk=False`` it is the literal ``integral of a^2``. Scored at
+the seat alone, the half car's bound buys seat comfort with pitch: on 2 s of ISO C (seed 7)
+its seat ``a_w`` is 26 % below passive's with 2.6 times passive's pitch ``a_w``; with the
+rotations, 25 % below with 2.2 times (its ``a_v`` 22 % below).
 
 Transcription (CasADi, IPOPT): a direct method by single shooting. The voltage is held over
 control intervals of ``interval`` seconds (a whole number of engine steps, so the engine can
@@ -26,9 +35,10 @@ replay it); each interval is integrated by ``substeps`` steps of the engine's sc
 splitting: ``z`` half a step by the exact solution of (3) with the rod velocity held, the car
 and the Wk filter a full step by classical RK4 with ``z`` frozen, ``z`` the other half step),
 with the road sampled at the half steps as the engine does, so the model is stable for any
-rod velocity. The state is ``[x1, x2, x1', x2',
-z]`` and, with ``wk=True``, the eight states of the Wk filter driven by ``x2''``. The voltages
-are the only variables; the cost and its gradient (reverse-mode AD) come from the model run
+rod velocity. The state is :func:`bound_state_layout`: ``[q, q', z]`` (one ``z`` per damper)
+and, with ``wk=True``, the eight states of the Wk filter driven by the seat's acceleration and
+six of a We filter per scored rotation. The voltages (one per damper and interval) are the
+only variables; the cost and its gradient (reverse-mode AD) come from the model run
 forward, and IPOPT works with a limited-memory Hessian inside the box ``[0, v_max]``. The car is
 stable, so single shooting is well conditioned over windows of seconds; on 1 s of ISO C it
 reached the optimum of multiple shooting (13 states per interval as variables, exact Hessian)
@@ -75,7 +85,19 @@ from typing import Any
 
 import numpy as np
 
-from semiactive.control.controllers import Controller, controller_kernel, require_quarter_car
+from semiactive.analysis.metrics import (
+    DRIVER_SEAT,
+    ROTATION_FACTORS,
+    WE,
+    WK,
+    SeatPoint,
+    seat_acceleration,
+    seat_row,
+    tyre_loads,
+    we_weighted,
+    wk_weighted,
+)
+from semiactive.control.controllers import Controller, controller_kernel
 from semiactive.core.errors import (
     InputError,
     Outcome,
@@ -83,7 +105,9 @@ from semiactive.core.errors import (
     check_nonnegative,
     check_positive,
 )
+from semiactive.core.layout import Layout
 from semiactive.models.damper_formulas import lugre_force, z_relax_to
+from semiactive.models.vehicles import GRAVITY
 
 __all__ = [
     "ABS_SMOOTHING",
@@ -91,11 +115,15 @@ __all__ = [
     "VoltageSchedule",
     "bound_cost",
     "bound_horizon",
+    "bound_state_layout",
     "check_replay_step",
     "optimal_preview",
     "optimal_preview_controller",
     "require_casadi",
     "voltage_per_interval",
+    "scored_rotations",
+    "we_state_space",
+    "weighting_state_space",
     "wk_state_space",
 ]
 
@@ -132,22 +160,27 @@ DEFAULT_INTERVAL = 2e-3
 1e-4 s)."""
 
 
-def wk_state_space() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A state-space realisation ``(A, B, C, D)`` of the ISO 2631-1 Wk weighting (eight states,
-    the product of the four second-order sections of
-    :func:`~semiactive.analysis.metrics.iso2631_wk`)."""
+StateSpace = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""``(A, B, C, D)`` of a single-input, single-output linear filter."""
+
+
+def weighting_state_space(par: Mapping[str, float]) -> StateSpace:
+    """A state-space realisation ``(A, B, C, D)`` of the ISO 8041 analog weighting with the
+    parameters ``par`` (:data:`~semiactive.analysis.metrics.WK`, :data:`~semiactive.analysis.
+    metrics.WE`): the product of its second-order sections (band limits, acceleration-velocity
+    transition, upward step where ``f5`` is finite), two states each."""
     from scipy.signal import tf2ss
 
-    from semiactive.analysis.metrics import WK
-
-    w = {k: 2.0 * math.pi * v for k, v in WK.items() if k.startswith("f")}
+    w = {k: 2.0 * math.pi * v for k, v in par.items() if k.startswith("f")}
     r2 = math.sqrt(2.0)
     sections = [  # (numerator, denominator) in s, highest power first
         ([1.0, 0.0, 0.0], [1.0, r2 * w["f1"], w["f1"] ** 2]),
         ([w["f2"] ** 2], [1.0, r2 * w["f2"], w["f2"] ** 2]),
-        ([w["f4"] ** 2 / w["f3"], w["f4"] ** 2], [1.0, w["f4"] / WK["Q4"], w["f4"] ** 2]),
-        ([1.0, w["f5"] / WK["Q5"], w["f5"] ** 2], [1.0, w["f6"] / WK["Q6"], w["f6"] ** 2]),
+        ([w["f4"] ** 2 / w["f3"], w["f4"] ** 2], [1.0, w["f4"] / par["Q4"], w["f4"] ** 2]),
     ]
+    if math.isfinite(par["f5"]):
+        sections.append(([1.0, w["f5"] / par["Q5"], w["f5"] ** 2],
+                         [1.0, w["f6"] / par["Q6"], w["f6"] ** 2]))  # fmt: skip
     # cascade: x' = A x + B u, y = C x + D u, section by section
     A = np.zeros((0, 0))
     B = np.zeros((0, 1))
@@ -167,14 +200,36 @@ def wk_state_space() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return A, B, C, D
 
 
+def wk_state_space() -> StateSpace:
+    """A state-space realisation ``(A, B, C, D)`` of the ISO 2631-1 Wk weighting (eight states,
+    the product of the four second-order sections of
+    :func:`~semiactive.analysis.metrics.iso2631_wk`)."""
+    return weighting_state_space(WK)
+
+
+def we_state_space() -> StateSpace:
+    """A state-space realisation ``(A, B, C, D)`` of the ISO 2631-1 We weighting (six states:
+    :func:`~semiactive.analysis.metrics.iso2631_we`)."""
+    return weighting_state_space(WE)
+
+
+def scored_rotations(car, rotations: bool = True) -> tuple[tuple[int, float], ...]:
+    """The body's rotations the bound scores besides the seat's vertical acceleration:
+    ``(coordinate, axis factor [m/rad])`` of each of ``car``'s pitch and roll
+    (:data:`~semiactive.analysis.metrics.ROTATION_FACTORS`); none with ``rotations=False``."""
+    if not rotations:
+        return ()
+    return tuple((b, ROTATION_FACTORS[car.coordinates[b]]) for b in car.body_coordinates[1:])
+
+
 @dataclass(frozen=True)
 class BoundResult:
     """The optimal voltage history and what it costs.
 
     Attributes
     ----------
-    v : ndarray
-        Voltage [V] held over each control interval.
+    v : ndarray, shape (intervals, dampers)
+        Voltage [V] of each damper held over each control interval.
     interval : float
         Control interval [s].
     cost : float
@@ -209,41 +264,56 @@ class BoundResult:
     statuses: tuple[str, ...] = ()
     starts: tuple[str, ...] = ()
     window_log: tuple[dict, ...] = ()
+    dampers: tuple[str, ...] = ("",)
+    """The names of the dampers (the columns of ``v``)."""
+    rotations: bool = True
+    """Whether the body's pitch and roll were scored (:func:`scored_rotations`)."""
+    fixed: tuple[str, ...] = ()
+    """The dampers whose voltages were given, not optimised."""
 
     def controller(self) -> VoltageSchedule:
         """The controller that replays this voltage history in the engine."""
-        return VoltageSchedule(tuple(float(x) for x in self.v), self.interval)
+        return VoltageSchedule(tuple(float(x) for x in np.ravel(self.v)), self.interval,
+                               self.dampers)  # fmt: skip
 
 
 def bound_cost(result, *, wk: bool = True, rho: float = 0.0, t0: float = 0.0,
-               t1: float = math.inf) -> float:  # fmt: skip
+               t1: float = math.inf, seat: SeatPoint = DRIVER_SEAT,
+               rotations: bool = True) -> float:  # fmt: skip
     """``sqrt(J)`` [m/s^2] of an engine run (the objective of the module docstring) over ``t0 <=
-    t <= t1``, so that any controller is scored exactly as the bound is. The Wk filter starts at
-    rest at the start of the record."""
-    from semiactive.analysis.metrics import wk_weighted
-
+    t <= t1``, so that any controller is scored exactly as the bound is: the acceleration at
+    ``seat`` (the quarter car's ``x2''``), Wk-weighted with ``wk``, with ``rotations`` the
+    body's pitch and roll accelerations We-weighted times their axis factors, each weighted
+    from rest at the start of the record; plus ``rho`` times the mean over the wheels of ``(g
+    tyre load / static load)^2``."""
     car = result.vehicle
     sig = result.signals
-    a = np.asarray(sig["x2_ddot"], dtype=float)
-    if wk:
-        a = wk_weighted(a, float(result.record_dt))
+    dt = float(result.record_dt)
+    a = seat_acceleration(car, sig, seat)
+    density = (wk_weighted(a, dt) if wk else a) ** 2
+    for b, factor in scored_rotations(car, rotations):
+        alpha = sig[f"{car.coordinates[b]}_ddot"]
+        density = density + (factor * (we_weighted(alpha, dt) if wk else alpha)) ** 2
     t = np.asarray(result.t)
     m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-    load = car.k1 * (sig["x1"][m] - sig["d"][m]) / (car.m1 + car.m2)
-    return math.sqrt(float(np.mean(a[m] ** 2 + rho * load**2)))
+    load = np.mean([(GRAVITY * x[m]) ** 2 for x in tyre_loads(car, sig)], axis=0)
+    return math.sqrt(float(np.mean(density[m] + rho * load)))
 
 
 # -- the replay controller --------------------------------------------------------------------
 @controller_kernel
 def _schedule_kernel(k, t, dt, meas, p, s, v, rec):
-    """p = [interval, v_0, v_1, ...]: the value of the interval that holds ``t_k``; the last
-    value is held after the end. Records ``v_plan``."""
-    n = p.shape[0] - 1
+    """p = [interval, v_0 of every damper, v_1 of every damper, ...]: the voltages of the
+    interval that holds ``t_k``; the last ones are held after the end. Records ``v_plan`` per
+    damper."""
+    m = v.shape[0]
+    n = (p.shape[0] - 1) // m
     i = int(math.floor(k * dt / p[0] + 1e-9))
     if i > n - 1:
         i = n - 1
-    v[0] = p[1 + i]
-    rec[0] = p[1 + i]
+    for j in range(m):
+        v[j] = p[1 + i * m + j]
+        rec[j] = v[j]
 
 
 @dataclass(frozen=True)
@@ -254,32 +324,53 @@ class VoltageSchedule(Controller):
     Parameters
     ----------
     values : tuple of float
-        Voltages [V], one per interval; the last is held after the end.
+        Voltages [V], one per interval and damper (interval by interval: every damper's
+        voltage of the first interval, then of the second, ...); the last ones are held after
+        the end.
     interval : float
         Interval [s]; a whole number of engine steps for an exact replay.
+    dampers : tuple of str
+        The names of the dampers driven (:attr:`~semiactive.models.vehicles.Vehicle.
+        damper_names`; default the quarter car's single damper).
     """
 
     values: tuple[float, ...]
     interval: float
+    dampers: tuple[str, ...] = ("",)
     name = "optimal-preview"
     kernel = staticmethod(_schedule_kernel)
-    record_names = ("v_plan",)
-    record_units = ("V",)
+
+    @property
+    def record_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        """``v_plan`` per damper (``v_plan_front``, ...; ``v_plan`` on the quarter car)."""
+        return tuple(f"v_plan_{d}" if d else "v_plan" for d in self.dampers)
+
+    @property
+    def record_units(self) -> tuple[str, ...]:  # type: ignore[override]
+        return ("V",) * len(self.dampers)
 
     def __post_init__(self) -> None:
         check_positive("interval", self.interval)
+        object.__setattr__(self, "dampers", tuple(self.dampers))
         vals = np.asarray(self.values, dtype=float)
-        if vals.ndim != 1 or vals.size == 0 or not np.all(np.isfinite(vals)) or np.any(vals < 0):
-            raise InputError("a voltage schedule needs finite voltages >= 0 [V]")
+        m = len(self.dampers)
+        if (vals.ndim != 1 or vals.size == 0 or m == 0 or vals.size % m
+                or not np.all(np.isfinite(vals)) or np.any(vals < 0)):  # fmt: skip
+            raise InputError(f"a voltage schedule needs finite voltages >= 0 [V], a whole "
+                             f"number per damper ({m} dampers)")  # fmt: skip
 
     def params(self) -> np.ndarray:
         return np.concatenate([[self.interval], np.asarray(self.values, dtype=float)])
 
     def check_vehicle(self, vehicle) -> None:
-        require_quarter_car(self, vehicle)
+        if tuple(vehicle.damper_names) != self.dampers:
+            raise InputError(f"this voltage schedule drives the dampers {self.dampers} and "
+                             f"cannot drive the {vehicle.name} car's "
+                             f"{tuple(vehicle.damper_names)}")  # fmt: skip
 
     def to_config(self) -> dict:
-        return {"controller": self.name, "interval": self.interval, "n_values": len(self.values)}
+        return {"controller": self.name, "interval": self.interval,
+                "n_values": len(self.values), "dampers": list(self.dampers)}  # fmt: skip
 
 
 # -- the optimiser ----------------------------------------------------------------------------
@@ -295,65 +386,101 @@ def require_casadi():
     return casadi
 
 
-def _interval_function(ca, car, damper, h: float, substeps: int, wk: bool, rho: float):
+def _interval_function(ca, car, dampers, h: float, substeps: int, wk: bool, rho: float,
+                       seat: SeatPoint, rotations: bool):  # fmt: skip
     """CasADi function ``(x, v, d_half) -> (x_next, integral of the cost)`` of one control
-    interval: ``substeps`` steps of ``h`` of the engine's split scheme, ``d_half`` the road at
-    the ``2 substeps + 1`` half steps."""
+    interval of ``car`` with its LuGre ``dampers``: ``substeps`` steps of ``h`` of the engine's
+    split scheme; ``x`` as :func:`bound_state_layout`, ``v`` one voltage per damper,
+    ``d_half`` every road input at the ``2 substeps + 1`` half steps (input by input)."""
     M, Cm, K, H, L = car.matrices()
+    n, m, r = car.n_dof, car.n_dampers, L.shape[1]
     Minv = np.linalg.inv(M)
-    p = damper
-    A_w, B_w, C_w, D_w = wk_state_space()
-    nw = A_w.shape[0] if wk else 0
-    nx = 5 + nw
-    x = ca.SX.sym("x", nx)
-    v = ca.SX.sym("v")
-    dh = ca.SX.sym("d", 2 * substeps + 1)
+    A_q, A_u = ca.DM(-Minv @ K), ca.DM(-Minv @ Cm)
+    B_f, B_d = ca.DM(-Minv @ H), ca.DM(-Minv @ L)
+    Ht = ca.DM(H.T)
+    row = ca.DM(seat_row(car, seat)).T
+    # each wheel's dynamic tyre load over its static one, times g (an acceleration)
+    wheels = [
+        (w, ri, GRAVITY * -L[w, ri] / load)
+        for w, ri, load in zip(
+            car.wheel_coordinates, car.wheel_inputs, car.corner_loads(), strict=True
+        )
+    ]
+    A_w, B_w, C_w, D_w = (ca.DM(x) for x in wk_state_space())
+    A_e, B_e, C_e, D_e = (ca.DM(x) for x in we_state_space())
+    rots = scored_rotations(car, rotations)
+    layout = bound_state_layout(car, wk, rotations)
+    ne = A_e.shape[0]
+    x = ca.SX.sym("x", layout.size)
+    v = ca.SX.sym("v", m)
+    dh = ca.SX.sym("d", r * (2 * substeps + 1))
+    road = ca.reshape(dh, 2 * substeps + 1, r)  # column i: road input i at the half steps
 
     def absolute(xd):
         return ca.sqrt(xd * xd + ABS_SMOOTHING**2)
 
     def parts(y, z, d):
         """Rates of the car (and the Wk filter) with ``z`` frozen, and the cost density."""
-        q = y[0:2]
-        u = y[2:4]
-        xd = u[1] - u[0]
-        f = lugre_force(p, z, xd, absolute(xd), v)  # (2) with (3), the smoothed |x'|
-        acc = ca.mtimes(ca.DM(-Minv @ Cm), u) + ca.mtimes(ca.DM(-Minv @ K), q)
-        acc = acc + ca.DM(-Minv @ H)[:, 0] * f + ca.DM(-Minv @ L)[:, 0] * d  # (1)
-        a2 = acc[1]
+        q, u = y[0:n], y[n : 2 * n]
+        xd = ca.mtimes(Ht, u)
+        f = ca.vertcat(*[lugre_force(p, z[j], xd[j], absolute(xd[j]), v[j])  # (2), (3)
+                         for j, p in enumerate(dampers)])  # fmt: skip
+        acc = ca.mtimes(A_u, u) + ca.mtimes(A_q, q) + ca.mtimes(B_f, f) + ca.mtimes(B_d, d)  # (1)
+        a_seat = ca.mtimes(row, acc)
         rate = [u, acc]
-        if wk:
-            xw = y[4:]
-            rate.append(ca.mtimes(ca.DM(A_w), xw) + ca.DM(B_w)[:, 0] * a2)
-            a_out = ca.mtimes(ca.DM(C_w), xw)[0] + float(D_w[0, 0]) * a2
+        if wk:  # the weighting filters' states follow q, q' (z is not in y)
+            xw = y[2 * n : 2 * n + A_w.shape[0]]
+            rate.append(ca.mtimes(A_w, xw) + B_w * a_seat)
+            a_out = ca.mtimes(C_w, xw) + D_w * a_seat
+            density = a_out * a_out
+            for i, (b, factor) in enumerate(rots):  # k We(rotation'')
+                o = 2 * n + A_w.shape[0] + i * ne
+                xe = y[o : o + ne]
+                rate.append(ca.mtimes(A_e, xe) + B_e * acc[b])
+                density = density + (factor * (ca.mtimes(C_e, xe) + D_e * acc[b])) ** 2
         else:
-            a_out = a2
-        load = car.k1 * (q[0] - d) / (car.m1 + car.m2)
-        return ca.vertcat(*rate), a_out * a_out + rho * load * load
+            density = a_seat * a_seat + sum((f * acc[b]) ** 2 for b, f in rots)
+        load = sum((g * (q[w] - d[ri])) ** 2 for w, ri, g in wheels) / len(wheels)
+        return ca.vertcat(*rate), density + rho * load
 
-    def relax(z, y, tau):
-        """The exact solution of (3) over ``tau`` with the rod velocity of ``y`` held (the
+    def relax(z, y):
+        """The exact solution of (3) over half a step with each rod velocity of ``y`` held (the
         engine's ``z_relax``, with the smoothed ``|x'|``)."""
-        xd = y[3] - y[2]
-        ax = absolute(xd)
-        return z_relax_to(z, xd / (p.a0 * ax), ca.exp(-p.a0 * ax * tau))
+        xd = ca.mtimes(Ht, y[n : 2 * n])
+        out = []
+        for j, p in enumerate(dampers):
+            ax = absolute(xd[j])
+            out.append(z_relax_to(z[j], xd[j] / (p.a0 * ax), ca.exp(-p.a0 * ax * 0.5 * h)))
+        return ca.vertcat(*out)
 
     # the engine's step: z half a step, the car by RK4 with z frozen, z the other half
-    y = ca.vertcat(x[0:4], x[5:])
-    z = x[4]
+    zs = layout.slice("z")
+    y = ca.vertcat(x[: 2 * n], x[zs.stop :])
+    z = x[zs]
     cost = 0.0
     for i in range(substeps):
-        d0, dm, d1 = dh[2 * i], dh[2 * i + 1], dh[2 * i + 2]
-        z = relax(z, y, 0.5 * h)
+        d0, dm, d1 = road[2 * i, :].T, road[2 * i + 1, :].T, road[2 * i + 2, :].T
+        z = relax(z, y)
         k1, c1 = parts(y, z, d0)
         k2, c2 = parts(y + 0.5 * h * k1, z, dm)
         k3, c3 = parts(y + 0.5 * h * k2, z, dm)
         k4, c4 = parts(y + h * k3, z, d1)
         y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         cost = cost + h / 6.0 * (c1 + 2 * c2 + 2 * c3 + c4)  # Simpson on the RK4 stages
-        z = relax(z, y, 0.5 * h)
-    y = ca.vertcat(y[0:4], z, y[4:])
-    return ca.Function("interval", [x, v, dh], [y, cost]), nx
+        z = relax(z, y)
+    y = ca.vertcat(y[: 2 * n], z, y[2 * n :])
+    return ca.Function("interval", [x, v, dh], [y, cost]), layout.size
+
+
+def bound_state_layout(car, wk: bool = True, rotations: bool = True) -> Layout:
+    """The state of the bound's model of ``car``: ``q``, ``q'``, one LuGre ``z`` per damper
+    and, with ``wk``, the eight states of the Wk filter (:func:`wk_state_space`) of the seat's
+    acceleration, then six of a We filter (:func:`we_state_space`) per scored rotation
+    (:func:`scored_rotations`: pitch, then roll)."""
+    nw = wk_state_space()[0].shape[0] if wk else 0
+    ne = we_state_space()[0].shape[0] if wk else 0
+    return Layout(q=car.n_dof, q_dot=car.n_dof, z=car.n_dampers, wk=nw,
+                  we=ne * len(scored_rotations(car, rotations)))  # fmt: skip
 
 
 @contextlib.contextmanager
@@ -382,12 +509,14 @@ def _interrupt_watch():
         signal.signal(signal.SIGINT, previous)
 
 
-def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 0.0,
+def _solve_window(ca, F, x0, d_half, box, v_guess, ipopt_options, t0: float = 0.0,
                   interval: float = DEFAULT_INTERVAL):  # fmt: skip
     """One window by single shooting: the voltages of the intervals of ``d_half`` (shape (N,
     2 s + 1)) are the only variables, the cost is the model run forward from ``x0`` (its
     gradient by reverse-mode AD through the steps), the Hessian IPOPT's limited-memory
-    approximation. Returns the voltages, the iterations, IPOPT's status and the window's
+    approximation. ``box`` is the voltages' ``(lower, upper)`` bounds and ``v_guess`` the
+    start, each per interval and damper (shape (N, m); equal bounds fix a voltage). Returns
+    the voltages (N, m), the iterations, IPOPT's status and the window's
     objective (the sum of the intervals' costs at the solution); a solve that ends
     without a solution is a :class:`SimulationError` (``SOLVER_FAILED``) naming the window
     (from ``t0`` [s], intervals of ``interval`` [s]) and IPOPT's status, a Ctrl-C a
@@ -395,14 +524,17 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
     N = d_half.shape[0]
     said = io.StringIO()  # CasADi's messages (through Python's streams)
     with _interrupt_watch() as interrupted:  # from the problem's construction on
-        V = ca.MX.sym("V", 1, N)
+        lo, hi = box
+        m = lo.shape[1]
+        V = ca.MX.sym("V", m, N)  # column k: every damper's voltage over interval k
         _, J = F.mapaccum(N)(ca.DM(x0), V, ca.DM(d_half.T))
         if ca.sum2(J).nnz() == 0:  # no road input and the car at rest: 0 for any voltage
-            return np.clip(np.asarray(v_guess, dtype=float), 0.0, v_max), 0, ZERO_OBJECTIVE, 0.0
-        solver = ca.nlpsol("bound", "ipopt", {"x": V.T, "f": ca.sum2(J)},
+            return np.clip(np.asarray(v_guess, dtype=float), lo, hi), 0, ZERO_OBJECTIVE, 0.0
+        solver = ca.nlpsol("bound", "ipopt", {"x": ca.vec(V), "f": ca.sum2(J)},
                            {"print_time": False, "ipopt": ipopt_options})  # fmt: skip
         with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
-            sol = solver(x0=v_guess, lbx=0.0, ubx=v_max)
+            sol = solver(x0=np.asarray(v_guess, dtype=float).ravel(), lbx=lo.ravel(),
+                         ubx=hi.ravel())  # fmt: skip
     if interrupted:  # (CasADi's "KeyboardInterruptException" warning is not repeated)
         raise KeyboardInterrupt
     sys.stderr.write(said.getvalue())
@@ -416,7 +548,7 @@ def _solve_window(ca, F, x0, d_half, v_max, v_guess, ipopt_options, t0: float = 
             f"iterations on the window {t0:g}-{t1:g} s of the road",
             t=t0,
         )
-    v = np.clip(np.asarray(sol["x"], dtype=float).ravel(), 0.0, v_max)  # (bound_push slack)
+    v = np.clip(np.asarray(sol["x"], dtype=float).reshape(N, m), lo, hi)  # (bound_push)
     return v, int(stats["iter_count"]), status, float(sol["f"])
 
 
@@ -424,20 +556,24 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
                     rho: float = 0.0, interval: float = DEFAULT_INTERVAL, substeps: int = 2,
                     window: float = DEFAULT_WINDOW, preview: float = DEFAULT_PREVIEW,
                     tol: float = 1e-6, starts: Mapping[str, Any] | None = None,
+                    seat: SeatPoint = DRIVER_SEAT, rotations: bool = True,
+                    tracks: str = "independent", fixed: Mapping[str, Any] | None = None,
                     progress=None) -> BoundResult:  # fmt: skip
     """The optimal voltage history on ``road`` over ``[0, duration]`` (see the module
     docstring), from rest.
 
     Parameters
     ----------
-    road : Road
-        Known in advance (``profile(t)`` [m]).
+    road : Road or sequence of Road
+        Known in advance (``profile(t)`` [m]); as :func:`~semiactive.sim.engine.simulate`
+        takes it (with ``tracks``), every wheel's road is known.
     duration : float
         [s], > 0.
     vehicle, damper
-        The quarter car and its damper (defaults as :func:`~semiactive.sim.engine.simulate`).
+        Any linear vehicle and its modified LuGre damper(s) without coil lag, one model or one
+        per damper (defaults as :func:`~semiactive.sim.engine.simulate`).
     wk : bool
-        Weight the body acceleration by ISO 2631-1 Wk.
+        Weight the seat's acceleration by ISO 2631-1 Wk.
     rho : float
         Road-holding weight, >= 0.
     interval : float
@@ -451,11 +587,28 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     tol : float
         IPOPT's tolerance.
     starts : mapping of str to float or array, optional
-        IPOPT's initial guesses, by name: a constant voltage [V] or a voltage per interval of
-        the whole run (e.g. a causal law's, averaged over each interval). Every window is
-        solved from each and keeps the lowest objective; a start that IPOPT does not solve is
-        reported in :attr:`BoundResult.window_log` and not used (default
-        :data:`DEFAULT_STARTS`: 0 V, passive, and ``v_max / 2``).
+        IPOPT's initial guesses, by name: a constant voltage [V], ``"half"`` (``v_max / 2``),
+        a voltage per interval of the whole run (every damper the same) or per interval and
+        damper (shape (intervals, dampers); e.g. a causal law's, averaged over each interval,
+        :func:`voltage_per_interval`). Every window is solved from each and keeps the lowest
+        objective; a start that IPOPT does not solve is reported in
+        :attr:`BoundResult.window_log` and not used (default :data:`DEFAULT_STARTS`: 0 V,
+        passive, and ``v_max / 2``).
+    seat : SeatPoint
+        Where the acceleration is scored on a half or full car (default the driver's seat;
+        the quarter car has only its body).
+    rotations : bool
+        Score the body's pitch and roll too (see the module docstring): the objective is then
+        the point vibration total value ``a_v`` at the seat. Without them the bound can buy
+        seat comfort with pitch (on 2 s of ISO C, seed 7, the half car's seat ``a_w`` 26 %
+        below passive's with 2.6 times its pitch ``a_w``).
+    tracks : {"independent", "identical"}
+        As :func:`~semiactive.sim.engine.simulate`, for a car on two tracks given one road.
+    fixed : mapping of str to float or array, optional
+        Dampers whose voltage is given, not optimised, by name
+        (:attr:`~semiactive.models.vehicles.Vehicle.damper_names`): a voltage [V] or one per
+        interval. E.g. the front dampers at a causal law's voltages, to bound what the rear
+        dampers alone can add.
     progress : callable, optional
         ``progress(seconds_done, duration)`` after each window.
 
@@ -466,15 +619,16 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     SimulationError
         IPOPT failed on a window (its return status).
     """
-    from semiactive.models.dampers import ModifiedLuGre, default_damper
-    from semiactive.models.vehicles import QuarterCar
+    from semiactive.models.dampers import ModifiedLuGre, vehicle_dampers
+    from semiactive.models.roads import road_inputs_at, vehicle_roads
+    from semiactive.models.vehicles import QuarterCar, Vehicle
 
     ca = require_casadi()
     car = QuarterCar() if vehicle is None else vehicle
-    if not isinstance(car, QuarterCar):
-        raise InputError("optimal-preview is formulated for the quarter car")
-    damper = default_damper() if damper is None else damper
-    if not isinstance(damper, ModifiedLuGre) or damper.coil_tau > 0:
+    if not isinstance(car, Vehicle):
+        raise InputError(f"optimal-preview: vehicle must be a Vehicle, got {car!r}"[:200])
+    dampers = vehicle_dampers(car, damper)
+    if not all(isinstance(d, ModifiedLuGre) and d.coil_tau == 0 for d in dampers):
         raise InputError("optimal-preview needs the modified LuGre damper without coil lag")
     duration = check_positive("duration", duration)
     interval = check_positive("interval", interval)
@@ -485,22 +639,27 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     substeps = int(substeps)
     h = interval / substeps
     n_total = math.ceil(duration / interval - 1e-9)
-    guesses = _start_guesses(starts, n_total, damper.v_max)
+    v_max = np.array([d.v_max for d in dampers])
+    box = _voltage_box(car, fixed, n_total, v_max)
+    guesses = {name: np.clip(g, *box) for name, g in
+               _start_guesses(starts, n_total, v_max).items()}  # fmt: skip
+    roads = vehicle_roads(road, car, tracks)
     # a Ctrl-C while CasADi runs C++ code (building the problem, simulating between windows)
     # is noted and re-raised: CasADi would otherwise swallow it and the run go on
     with _interrupt_watch() as interrupted:
-        F, nx = _interval_function(ca, car, damper, h, substeps, wk, rho)
+        F, nx = _interval_function(ca, car, dampers, h, substeps, wk, rho, seat, rotations)
         n_win = max(1, round(window / interval))
         n_prev = round(preview / interval)
-        # the road at every half step of the scored horizon (no preview past its end)
-        t_half = np.arange(2 * substeps * n_total + 1) * (0.5 * h)
-        d_all = np.asarray(road.profile(t_half), dtype=float)
-        if not np.all(np.isfinite(d_all)):
-            raise InputError("the road has non-finite values")
+        # every road input at every half step of the scored horizon (no preview past its
+        # end), then per interval: its 2 substeps + 1 half steps, input by input
+        half = 2 * substeps
+        d_all = road_inputs_at(car, roads, np.arange(half * n_total + 1) * (0.5 * h))
+        idx = np.arange(n_total)[:, None] * half + np.arange(half + 1)
+        d_int = d_all[:, idx].transpose(1, 0, 2).reshape(n_total, -1)
         opts = {"tol": tol, "print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS,
                 "hessian_approximation": "limited-memory", **ACCEPTABLE}  # fmt: skip
         x0 = np.zeros(nx)
-        v_all = np.empty(n_total)
+        v_all = np.empty((n_total, car.n_dampers))
         statuses: list[str] = []
         log: list[dict] = []
         iters = 0
@@ -510,12 +669,9 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         while k < n_total:
             n_keep = min(n_win, n_total - k)
             n_here = min(n_keep + n_prev, n_total - k)
-            idx = (np.arange(n_here)[:, None] * 2 * substeps + np.arange(2 * substeps + 1)) + (
-                2 * substeps * k
-            )
-            d_half = d_all[idx]
-            v, it, status, entry = _best_start(ca, F, x0, d_half, damper.v_max, guesses, k,
-                                               opts, interval)  # fmt: skip
+            d_half = d_int[k : k + n_here]
+            v, it, status, entry = _best_start(ca, F, x0, d_half, box, guesses, k, opts,
+                                               interval)  # fmt: skip
             statuses.append(status)
             log.append(entry)
             v_all[k : k + n_keep] = v[:n_keep]
@@ -529,53 +685,82 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
             if progress is not None:
                 progress(min(k * interval, duration), duration)
         # the cost of the whole history in the optimiser's model
-        idx = np.arange(n_total)[:, None] * 2 * substeps + np.arange(2 * substeps + 1)
         sim = F.mapaccum(n_total)
-        _, J = sim(ca.DM(np.zeros(nx)), ca.DM(v_all).T, ca.DM(d_all[idx].T))
+        _, J = sim(ca.DM(np.zeros(nx)), ca.DM(v_all).T, ca.DM(d_int.T))
         cost = math.sqrt(float(np.sum(np.asarray(J))) / (n_total * interval))
     if interrupted:
         raise KeyboardInterrupt
     return BoundResult(v_all, interval, cost, wk, rho, time.perf_counter() - start, iters,
-                       n_windows, tuple(statuses), tuple(guesses), tuple(log))  # fmt: skip
+                       n_windows, tuple(statuses), tuple(guesses), tuple(log),
+                       tuple(car.damper_names), rotations, tuple(fixed or ()))  # fmt: skip
 
 
 def voltage_per_interval(t: np.ndarray, v: np.ndarray, duration: float,
                          interval: float = DEFAULT_INTERVAL) -> np.ndarray:  # fmt: skip
     """A voltage history (``v`` [V] acting from each time ``t`` [s] on, e.g. a run's record
-    without its last sample) averaged over each of the bound's intervals of ``[0, duration]``
-    (the last one cut at ``duration``): a start for :func:`optimal_preview`."""
+    without its last sample; shape (samples,) or (samples, dampers)) averaged over each of the
+    bound's intervals of ``[0, duration]`` (the last one cut at ``duration``): a start for
+    :func:`optimal_preview`, shape (intervals,) or (intervals, dampers)."""
     n = math.ceil(duration / interval - 1e-9)
     which = np.minimum((np.asarray(t, dtype=float) / interval + 1e-9).astype(int), n - 1)
     counts = np.bincount(which, minlength=n)
     if np.any(counts == 0):
         raise InputError("voltage_per_interval: an interval holds no sample (record every step)")
-    return np.bincount(which, weights=np.asarray(v, dtype=float), minlength=n) / counts
+    v = np.asarray(v, dtype=float)
+    cols = v.reshape(v.shape[0], -1).T
+    out = np.stack([np.bincount(which, weights=c, minlength=n) / counts for c in cols], axis=1)
+    return out.reshape((n, *v.shape[1:]))
+
+
+def _voltage_box(car, fixed: Mapping[str, Any] | None, n: int,
+                 v_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The voltages' lower and upper bounds per interval and damper (shape (n, dampers)):
+    ``[0, v_max]``, both equal to the given voltage for the ``fixed`` dampers; a damper that
+    the car lacks or a voltage outside ``[0, v_max]`` is an :class:`InputError`."""
+    lo, hi = np.zeros((n, v_max.shape[0])), np.tile(v_max, (n, 1))
+    for name, value in (fixed or {}).items():
+        if name not in car.damper_names:
+            raise InputError(f"optimal-preview: fixed damper {name!r} is not one of the "
+                             f"{car.name} car's {tuple(car.damper_names)}")  # fmt: skip
+        j = car.damper_names.index(name)
+        x = np.asarray(value, dtype=float)
+        x = np.full(n, float(x)) if x.ndim == 0 else x
+        if x.shape != (n,) or not np.all((x >= 0) & (x <= v_max[j])):
+            raise InputError(f"optimal-preview: fixed damper {name!r} needs a voltage or {n} "
+                             f"voltages in [0, {v_max[j]:g}] V, got shape {x.shape}")  # fmt: skip
+        lo[:, j] = hi[:, j] = x
+    return lo, hi
 
 
 def _start_guesses(starts: Mapping[str, Any] | None, n: int,
-                   v_max: float) -> dict[str, np.ndarray]:  # fmt: skip
-    """Each start as ``n`` voltages in ``[0, v_max]`` (one per interval), or
-    :class:`InputError`: none given, a value that is neither a number nor ``n`` finite
-    numbers."""
+                   v_max: np.ndarray) -> dict[str, np.ndarray]:  # fmt: skip
+    """Each start as ``n`` voltages per damper (shape (n, dampers), each in ``[0, v_max]``), or
+    :class:`InputError`: none given, a value that is neither a number, ``"half"``, ``n``
+    finite numbers nor ``n`` per damper."""
     starts = DEFAULT_STARTS if starts is None else starts
     if not starts:
         raise InputError("optimal-preview: give at least one start")
+    m = v_max.shape[0]
     out = {}
     for name, value in starts.items():
         if isinstance(value, str) and value != "half":
             raise InputError(f"optimal-preview: start {name!r} must be a voltage, 'half' or "
                              f"{n} voltages, got {value!r}")  # fmt: skip
         x = np.asarray(v_max / 2 if isinstance(value, str) else value, dtype=float)
-        if x.ndim == 0:
-            x = np.full(n, float(x))
-        if x.shape != (n,) or not np.all(np.isfinite(x)):
-            raise InputError(f"optimal-preview: start {name!r} must be a voltage or {n} "
-                             f"voltages (one per interval), got shape {x.shape}")  # fmt: skip
+        given = x.shape
+        if x.ndim == 0 or x.shape == (m,) and isinstance(value, str):
+            x = np.broadcast_to(x, (n, m))
+        elif x.shape == (n,):
+            x = np.repeat(x[:, None], m, axis=1)
+        if x.shape != (n, m) or not np.all(np.isfinite(x)):
+            raise InputError(f"optimal-preview: start {name!r} must be a voltage, {n} finite "
+                             f"voltages (one per interval) or {n} x {m} (per interval and "
+                             f"damper), got shape {given}")  # fmt: skip
         out[str(name)] = np.clip(x, 0.0, v_max)
     return out
 
 
-def _best_start(ca, F, x0, d_half, v_max, guesses: dict[str, np.ndarray], k: int, opts,
+def _best_start(ca, F, x0, d_half, box, guesses: dict[str, np.ndarray], k: int, opts,
                 interval: float):  # fmt: skip
     """One window solved from every start (its intervals ``k ..`` of each guess): the best
     voltages, the iterations of every solve, the best one's status, and the window's log entry
@@ -584,6 +769,7 @@ def _best_start(ca, F, x0, d_half, v_max, guesses: dict[str, np.ndarray], k: int
     stop can end above its start, e.g. from 0 V on 0.8 s of the bump); a start IPOPT does not
     solve is not used as a solution; every one failing is a :class:`SimulationError`."""
     n = d_half.shape[0]
+    here = (box[0][k : k + n], box[1][k : k + n])
     entry: dict = {"t0": k * interval, "objective": {}, "status": {}, "iterations": {},
                    "start_objective": {}}  # fmt: skip
     best = None
@@ -597,7 +783,7 @@ def _best_start(ca, F, x0, d_half, v_max, guesses: dict[str, np.ndarray], k: int
         if best is None or f0 < best[3]:
             best = (g, "Start_Kept", f"{name} (as given)", f0)
         try:
-            v, it, status, f = _solve_window(ca, F, x0, d_half, v_max, g, opts, k * interval,
+            v, it, status, f = _solve_window(ca, F, x0, d_half, here, g, opts, k * interval,
                                              interval)  # fmt: skip
         except SimulationError as exc:
             entry["objective"][name], entry["status"][name] = None, str(exc)

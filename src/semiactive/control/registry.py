@@ -284,11 +284,14 @@ for _name, _target, _summary, _cars, _tags in (
      "mixed skyhook / ADD switched at alpha (Savaresi and Spelta, 2007)", None, _B),
     ("lqr-clipped", "semiactive.control.laws:LQRClipped",
      "LQR force of the linear car, clipped (Tseng and Hedrick, 1994)", None, _BL),
+    ("wheelbase-preview", "semiactive.control.preview:WheelbasePreview",
+     "lqr-clipped on road estimates, the rear dampers previewing the front wheels' road",
+     ("half", "full"), (LUGRE,)),
     ("modal-skyhook", "semiactive.control.laws:ModalSkyhook",
      "skyhook on heave, pitch and roll, shared out to the dampers by least squares", None,
      (LUGRE,)),
     (BOUND, "semiactive.control.optimal:optimal_preview_controller",
-     "the bound: offline optimal control knowing the whole road (CasADi, IPOPT)", _Q,
+     "the bound: offline optimal control knowing the whole road (CasADi, IPOPT)", None,
      ("bound", LUGRE)),
 ):  # fmt: skip
     CONTROLLERS.register(_name, _target, _summary, _cars, _tags)

@@ -76,6 +76,7 @@ __all__ = [
     "load_damper",
     "lugre_toml",
     "damper_for",
+    "vehicle_dampers",
     "with_parameters",
     "damper_record",
     "damper_from_record",
@@ -709,6 +710,20 @@ def default_damper() -> ModifiedLuGre:
         raise InputError(f"the package's {DEFAULT_DAMPER_FILE} is a {damper_label(damper)} "
                          "damper, not the modified LuGre model (2)-(3) it should hold")  # fmt: skip
     return damper
+
+
+def vehicle_dampers(vehicle, damper=None) -> tuple[DamperModel, ...]:
+    """One damper model per damper of ``vehicle``: ``damper`` on every corner if it is one
+    model (default :func:`default_damper`), else the sequence itself, one per damper."""
+    m = vehicle.n_dampers
+    if damper is None:
+        return (default_damper(),) * m
+    if isinstance(damper, DamperModel):
+        return (damper,) * m
+    dampers = tuple(damper)
+    if len(dampers) != m or not all(isinstance(d, DamperModel) for d in dampers):
+        raise InputError(f"the {vehicle.name} car needs {m} damper model(s), got {damper!r}"[:200])
+    return dampers
 
 
 def damper_from_dict(d: dict, source: str = "damper parameters") -> ModifiedLuGre:

@@ -208,12 +208,14 @@ class Vehicle:
         """Layout of the measurement vector a controller kernel receives at every step:
         ``q``, ``q'``, the road inputs ``d``, then per damper its stroke ``x``, rod velocity
         ``x'`` and the load cell's force reading ``f_meas``, then the body accelerometers'
-        readings ``q''`` of the body coordinates (SI units). Every element is what a sensor
-        reads at ``t_k``, before the controller's new command acts: the force and the
-        accelerations are those of the state at ``t_k`` with the previous voltages."""
+        readings ``q''`` of the body coordinates and the wheel accelerometers' of the wheels
+        (SI units). Every element is what a sensor reads at ``t_k``, before the controller's
+        new command acts: the force and the accelerations are those of the state at ``t_k``
+        with the previous voltages."""
         n, r, m = self.n_dof, len(self.road_inputs()), self.n_dampers
-        nb = len(self.body_coordinates)
-        return Layout(q=n, q_dot=n, d=r, stroke=m, stroke_dot=m, f_meas=m, body_ddot=nb)
+        nb, nw = len(self.body_coordinates), len(self.wheel_coordinates)
+        return Layout(q=n, q_dot=n, d=r, stroke=m, stroke_dot=m, f_meas=m, body_ddot=nb,
+                      wheel_ddot=nw)  # fmt: skip
 
     def measurement_names(self) -> list[str]:
         """One name per element of the measurement vector (see :meth:`measurement_layout`)."""
@@ -222,6 +224,7 @@ class Vehicle:
         for base in ("stroke", "stroke_dot", "f_meas"):
             names += [self.damper_signal(base, j) for j in range(self.n_dampers)]
         names += [f"{self.coordinates[b]}_ddot" for b in self.body_coordinates]
+        names += [f"{self.coordinates[w]}_ddot" for w in self.wheel_coordinates]
         return names
 
     def velocity_bounds(self) -> np.ndarray:

@@ -59,7 +59,8 @@ from semiactive.core.errors import (
 )
 from semiactive.core.jit import cacheable
 from semiactive.models.damper_formulas import MAX_DAMPER_STATE
-from semiactive.models.dampers import DamperModel, default_damper
+from semiactive.models.dampers import vehicle_dampers
+from semiactive.models.roads import road_inputs_at, vehicle_roads
 from semiactive.models.vehicles import QuarterCar, Vehicle
 from semiactive.sim.dispatch import compiled_chunk, seed_noise
 from semiactive.sim.failures import ST_OUTCOME, STATUS, describe_failure
@@ -98,34 +99,6 @@ def _noise_vector(vehicle, sensor_noise) -> np.ndarray:
                              f"({', '.join(names)})")  # fmt: skip
         out[names.index(name)] = check_nonnegative(f"sensor_noise[{name!r}]", std)
     return out
-
-
-def _as_dampers(damper, vehicle: Vehicle) -> tuple:
-    m = vehicle.n_dampers
-    if damper is None:
-        return (default_damper(),) * m
-    if isinstance(damper, DamperModel):
-        return (damper,) * m
-    dampers = tuple(damper)
-    if len(dampers) != m or not all(isinstance(d, DamperModel) for d in dampers):
-        raise InputError(f"the {vehicle.name} car needs {m} damper model(s), got {damper!r}"[:200])
-    return dampers
-
-
-def _track_roads(road, vehicle: Vehicle, tracks: str) -> tuple:
-    if isinstance(road, list | tuple):
-        roads = tuple(road)
-        if len(roads) != vehicle.n_tracks:
-            raise InputError(f"the {vehicle.name} car runs on {vehicle.n_tracks} track(s), "
-                             f"got {len(roads)} roads")  # fmt: skip
-        return roads
-    if tracks not in ("independent", "identical"):
-        raise InputError(f"tracks must be 'independent' or 'identical', got {tracks!r}")
-    if tracks == "identical" or vehicle.n_tracks == 1:
-        return (road,) * vehicle.n_tracks
-    from semiactive.models.roads import track_realization
-
-    return tuple(track_realization(road, i) for i in range(vehicle.n_tracks))
 
 
 def _window_steps(windows: dict, n: int, h: float) -> np.ndarray:
@@ -240,7 +213,7 @@ def simulate(
     vehicle = QuarterCar() if vehicle is None else vehicle
     if not isinstance(vehicle, Vehicle):
         raise InputError(f"vehicle must be a Vehicle, got {type(vehicle).__name__}")
-    dampers = _as_dampers(damper, vehicle)
+    dampers = vehicle_dampers(vehicle, damper)
     controller = Passive() if controller is None else controller
     check_controller(controller)
     controller.check_vehicle(vehicle)
@@ -249,7 +222,7 @@ def simulate(
     n_ctrl, n_delay = control_steps(dt, control_dt, delay, n * dt)
     noise = _noise_vector(vehicle, sensor_noise)
     noise_seed = check_seed("noise_seed", noise_seed)
-    roads = _track_roads(road, vehicle, tracks)
+    roads = vehicle_roads(road, vehicle, tracks)
     check_step(vehicle, dampers, dt)
     all_windows = _all_windows(roads[0], n * dt, windows)
     win = _window_steps(all_windows, n, dt)
@@ -379,7 +352,7 @@ def _chunk_args(vehicle: Vehicle, dampers: tuple, controller, token, dt: float, 
     eye_q, eye_r = np.eye(nq), np.eye(nr)
     z = (0.0,)
     dims = Dims(n=z * nq, r=z * nr, m=z * m, slots=z * (_NS * m), nn=z * (nq * nq),
-                nr=z * (nq * nr), nm=z * (nq * m), meas=z * (2 * nq + nr + 3 * m + len(body)),
+                nr=z * (nq * nr), nm=z * (nq * m), meas=z * vehicle.measurement_layout().size,
                 rec=z * len(rec.rec_names), coil=z * int(rec.has_coil),
                 noise=z * int(bool(np.any(noise > 0))))  # fmt: skip
     return ChunkArgs(
@@ -410,13 +383,4 @@ def _chunk_args(vehicle: Vehicle, dampers: tuple, controller, token, dt: float, 
 def _road_chunk(vehicle: Vehicle, roads: tuple, k_start: int, n_adv: int, dt: float):
     """The road inputs at the half steps of steps ``k_start .. k_start + n_adv``."""
     j = np.arange(2 * k_start, 2 * (k_start + n_adv) + 1, dtype=float) * (0.5 * dt)
-    inputs = vehicle.road_inputs()
-    road_chunk = np.empty((len(inputs), j.size))
-    for i, ri in enumerate(inputs):
-        d_i = roads[ri.track].profile(j - ri.delay if ri.delay else j)
-        d_i = np.asarray(d_i, dtype=float)
-        if d_i.shape != j.shape or not np.all(np.isfinite(d_i)):
-            name = getattr(roads[ri.track], "name", roads[ri.track])
-            raise InputError(f"road {name!r} returned non-finite values")
-        road_chunk[i] = d_i
-    return road_chunk
+    return road_inputs_at(vehicle, roads, j)

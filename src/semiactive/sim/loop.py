@@ -314,9 +314,15 @@ def run_chunk(dims, dampers, k_start, n_adv, final, h,
                 for i in range(n):
                     ab += body[b, i] * a[i]
                 meas[2 * n + r + 3 * m + b] = ab
+            for w in range(nwh):  # the wheel accelerometers
+                aw = 0.0
+                for i in range(n):
+                    aw += wheel[w, i] * a[i]
+                meas[2 * n + r + 3 * m + nb + w] = aw
             if noisy:  # what noisy sensors read: white Gaussian, standard deviation noise[i]
-                for i in range(nmeas):
-                    meas[i] += noise[i] * np.random.standard_normal()  # noqa: NPY002 (numba's)
+                for i in range(nmeas):  # (one draw per noisy sensor, in the layout's order)
+                    if noise[i] > 0.0:
+                        meas[i] += noise[i] * np.random.standard_normal()  # noqa: NPY002
             controller_step(ctrl, k // n_ctrl, t, hc, meas, cp, cs, vcmd, crow)
             for j in range(m):
                 vj = vcmd[j]

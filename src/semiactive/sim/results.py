@@ -90,6 +90,16 @@ class SimulationResult:
         """The road (of the first track)."""
         return self.roads[0]
 
+    @property
+    def voltages(self) -> np.ndarray:
+        """The commanded voltages [V], shape (samples, dampers) (the signals ``v`` or
+        ``v_<damper>``, in the order of the vehicle's dampers)."""
+        car = self.vehicle
+        if car is None:
+            raise AttributeError("this result has no vehicle: its voltages are not named")
+        return np.stack([self.signals[car.damper_signal("v", j)]
+                         for j in range(car.n_dampers)], axis=1)  # fmt: skip
+
     def all_signals(self) -> dict[str, np.ndarray]:
         """``t``, the recorded signals and the controller's records, by name."""
         return {"t": self.t, **self.signals, **self.record}

@@ -81,8 +81,9 @@ ROADS = ("paper", *RANDOM_ROADS, "bump")
 INDEX_UNITS = {"a_w": "m/s^2", "vdv": "m/s^1.75", "J4": "m/s^2", "tyre_load": "-",
                "susp_rms": "m", "susp_peak": "m", "power": "W", "bound_cost": "m/s^2"}  # fmt: skip
 """Every index of ``benchmark.json`` and its unit (``bound_cost`` = the bound's objective,
-``sqrt`` of the mean square Wk-weighted body acceleration over the whole run from rest; on the
-roads where the bound is computed)."""
+:func:`~semiactive.control.optimal.bound_cost`: ``sqrt`` of the mean square Wk-weighted body
+acceleration over the whole run from rest, on a half or full car the driver's seat's with the
+weighted pitch and roll; on the roads where the bound is computed)."""
 CONSTANT_LEVELS = 6
 """Constant voltages 0, v_max / 5, ..., v_max of the passive curve in the comfort plane."""
 DEFAULT_DT = 2.5e-5
@@ -99,13 +100,16 @@ largest error measured (0.15 % on 1 s of ISO B at dt = 1e-4 s; 0.10 % on 0.8 s o
 
 def default_controllers(vehicle: str = "quarter") -> tuple[str, ...]:
     """Passive, the standard laws, the paper's other controllers and the bound; on a half or
-    full car, passive, the standard laws and every other law of the registry for any car
-    (``modal-skyhook``)."""
+    full car, passive, the standard laws and every other law of the registry for that car
+    (``modal-skyhook``, ``wheelbase-preview``), and on the half car the bound (on the full
+    car it is left out by default: its four dampers make each solve several times longer;
+    name it to run it)."""
     names = ["passive", *CONTROLLERS.names(tag="benchmark")]
     if vehicle != "quarter":
-        names += [e.name for e in CONTROLLERS if e.vehicles is None and e.name not in names
-                  and e.name != "constant"]  # fmt: skip
-        return tuple(names)
+        names += [e.name for e in CONTROLLERS
+                  if (e.vehicles is None or vehicle in e.vehicles) and e.name not in names
+                  and e.name not in ("constant", BOUND)]  # fmt: skip
+        return (*names, BOUND) if vehicle == "half" else tuple(names)
     names += [n for n in CONTROLLERS.names(tag="paper") if n not in names]
     return (*names, BOUND)
 
@@ -126,7 +130,6 @@ def index_units(vehicle) -> dict[str, str]:
         return dict(INDEX_UNITS)
     body = {vehicle.coordinates[b] for b in vehicle.body_coordinates}
     out = dict(INDEX_UNITS)
-    out.pop("bound_cost")
     out.update({k: u for k, u in VEHICLE_UNITS.items() if k.split("_")[0] in body | {"a"}})
     out.update({vehicle.damper_signal("tyre_load", j): "-" for j in range(vehicle.n_dampers)})
     for base in ("stroke_rms", "stroke_peak"):
@@ -186,8 +189,9 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
     damper_file : str, optional
         The parameter file ``damper`` was read from (recorded in :meth:`to_dict`).
     vehicle : Vehicle, optional
-        The car of every run [default: the quarter car]. On a half or full car the bound is
-        not computed yet and the default controllers leave out the quarter-car designs; the
+        The car of every run [default: the quarter car]. On a half or full car the default
+        controllers leave out the quarter-car designs (and, on the full car, the bound), the
+        ranking and the bound score the driver's seat's ``a_v`` (:attr:`comfort`); the
         frequency responses are the seat's, the worst wheel's, heave, pitch and (full car)
         roll (:func:`~semiactive.studies.frequency.frequency_response`).
     """
@@ -221,11 +225,6 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
         quarter = self.car.name == "quarter"
         if not quarter and tuple(self.controllers) == default_controllers():
             self._set("controllers", default_controllers(self.car.name))  # the car's defaults
-        if not quarter and (BOUND in self.controllers or self.bound_roads):
-            raise InputError(f"benchmark: the bound {BOUND} is computed on the quarter car "
-                             f"only, not the {self.car.name} car")  # fmt: skip
-        if not quarter:
-            self._set("bound_roads", ())
         check_controllers(self.controllers, CONTROLLER_MESSAGES)
         roads = check_names([_canonical_road(r) for r in self.roads], ROAD_MESSAGES)
         self._set("roads", roads)
@@ -279,6 +278,15 @@ class BenchmarkConfig(StudyConfig, LoopSettings):
     def runs_bound(self) -> bool:
         """Whether the bound is computed (it is among the controllers, on some road)."""
         return BOUND in self.controllers and bool(self.bound_roads)
+
+    @property
+    def comfort(self) -> str:
+        """The index the controllers are ranked by and the bound minimises: ``a_w`` on the
+        quarter car; on a half or full car ``a_v``, the point vibration total value at the
+        driver's seat (its vertical ``a_w`` with the weighted pitch and roll: a bound scored on
+        the seat alone buys it with pitch, see :func:`~semiactive.control.optimal.
+        optimal_preview`)."""
+        return "a_w" if self.car.name == "quarter" else "a_v"
 
     @property
     def causal(self) -> tuple[str, ...]:
@@ -348,9 +356,10 @@ class BenchmarkResults:
                                "step_flag": flag}  # fmt: skip
         return out
 
-    def above_bound(self, ctrl: str, road: str, index: str = "a_w") -> float:
+    def above_bound(self, ctrl: str, road: str, index: str | None = None) -> float:
         """Mean over the seeds where both ran of ``index / bound's index - 1`` (NaN where
-        there is no common seed)."""
+        there is no common seed; ``index`` default :attr:`BenchmarkConfig.comfort`)."""
+        index = index or self.config.comfort
         bound = {r["seed"]: r[index] for r in self.runs.get(BOUND, {}).get(road, [])}
         mine = {r["seed"]: r[index] for r in self.runs.get(ctrl, {}).get(road, [])}
         common = sorted(set(bound) & set(mine))
@@ -358,9 +367,31 @@ class BenchmarkResults:
             return math.nan
         return float(np.mean([mine[s] / bound[s] - 1.0 for s in common]))
 
-    def ranking(self, road: str, index: str = "a_w") -> list[tuple[str, float, float]]:
+    def gap_closed(self, ctrl: str, road: str,
+                   index: str | None = None) -> tuple[str | None, dict[int, float]]:  # fmt: skip
+        """The best other causal law on ``road`` (the lowest mean ``index``; default
+        :attr:`BenchmarkConfig.comfort`) and, per seed where it, ``ctrl`` and the bound ran,
+        the fraction of the gap between that law and the bound that ``ctrl`` closes, ``(best -
+        ctrl) / (best - bound)`` (negative where ``ctrl`` is worse than it)."""
+        index = index or self.config.comfort
+
+        def by_seed(name: str) -> dict[int, float]:
+            return {r["seed"]: r[index] for r in self.runs.get(name, {}).get(road, [])}
+
+        others = [(c, r[1]) for c, *r in self.ranking(road, index)
+                  if c in self.config.causal and c != ctrl and not math.isnan(r[0])]  # fmt: skip
+        if not others:
+            return None, {}
+        best_name = others[0][0]
+        bound, mine, best = by_seed(BOUND), by_seed(ctrl), by_seed(best_name)
+        seeds = sorted(set(bound) & set(mine) & set(best))
+        out = {s: (best[s] - mine[s]) / (best[s] - bound[s]) for s in seeds if best[s] > bound[s]}
+        return best_name, out
+
+    def ranking(self, road: str, index: str | None = None) -> list[tuple[str, float, float]]:
         """``(controller, mean, std)`` on ``road`` by ascending mean ``index`` (failed ones
-        last)."""
+        last; default :attr:`BenchmarkConfig.comfort`)."""
+        index = index or self.config.comfort
         rows = []
         for ctrl, by_road in self.summary().items():
             if road in by_road and index in by_road[road]:
@@ -457,12 +488,13 @@ def _vehicle_row(car, row: dict[str, float]) -> dict[str, float]:
     return out
 
 
-def _bound_task(spec: str, seed: int, duration: float, damper, starts: dict) -> dict:
+def _bound_task(spec: str, seed: int, duration: float, car, damper, starts: dict) -> dict:
     """One bound solve (run in a worker process) from ``starts``: the voltages, what they
     cost, and each window's starts."""
     from semiactive.control.optimal import optimal_preview
 
-    b = optimal_preview(_make_road(spec, seed), duration, damper=damper, starts=starts)
+    b = optimal_preview(_make_road(spec, seed), duration, vehicle=car, damper=damper,
+                        starts=starts)  # fmt: skip
     return {"v": b.v, "interval": b.interval, "cost": b.cost, "seconds": b.solve_seconds,
             "iterations": b.iterations, "windows": b.windows, "starts": list(b.starts),
             "window_log": list(b.window_log)}  # fmt: skip
@@ -543,7 +575,7 @@ def _run(
     if voltages is not None and on_bound:
         from semiactive.control.optimal import voltage_per_interval
 
-        voltages[key] = voltage_per_interval(r.t[:-1], r.v[:-1], cfg.duration)
+        voltages[key] = voltage_per_interval(r.t[:-1], r.voltages[:-1], cfg.duration)
     return _indices(r, key.road, key.seed, on_bound)
 
 
@@ -611,7 +643,7 @@ def _collect(cfg: BenchmarkConfig, done: StudyRuns, levels: dict[str, float],
         for rn, row in what.items():
             if name in levels:  # the passive curve: constant voltages 0 .. v_max
                 res.curve.setdefault(rn, {}).setdefault(levels[name], []).append(
-                    (row["a_w"], row["tyre_load"]))  # fmt: skip
+                    (row[cfg.comfort], row["tyre_load"]))  # fmt: skip
             else:
                 res.runs.setdefault(name, {}).setdefault(rn, []).append(row)
             if spec in bound_roads:
@@ -668,7 +700,8 @@ def _bound_solves(cfg: BenchmarkConfig, say: Callable[[str], None]):
             # the workers leave Ctrl-C to this process, which ends them (below); they start
             # at the first submit
             with sigint_blocked(spawn=spawn):
-                fut = pool.submit(_bound_task, spec, seed, cfg.duration, cfg.model, starts)
+                fut = pool.submit(_bound_task, spec, seed, cfg.duration, cfg.car, cfg.model,
+                                  starts)  # fmt: skip
             futures[fut] = (spec, seed)
             say(f"the bound on {spec}, seed {seed}: IPOPT from {', '.join(starts)} in a worker "
                 f"process ({cfg.workers} in all)")  # fmt: skip
@@ -708,7 +741,8 @@ def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | st
         return
     try:
         replay = simulate(_make_road(spec, seed),
-                          VoltageSchedule(tuple(sol["v"].tolist()), sol["interval"]),
+                          VoltageSchedule(tuple(np.ravel(sol["v"]).tolist()), sol["interval"],
+                                          tuple(car.damper_names)),
                           duration=cfg.duration, dt=cfg.dt, vehicle=car,
                           damper=cfg.model)  # fmt: skip
     except SimulationError as exc:

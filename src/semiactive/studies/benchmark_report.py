@@ -38,6 +38,8 @@ VEHICLE_COLUMNS = (("pitch_a_w", "pitch a_w [m/s^2]", 3), ("roll_a_w", "roll a_w
 """The half and full car's further columns: the weighted pitch and roll (with their axis
 factors) and the point vibration total value."""
 _MM = {"susp_rms", "susp_peak"}
+PREVIEW = "wheelbase-preview"
+"""The law whose share of the gap to the bound the ranking reports (on a half or full car)."""
 
 
 def columns(results: BenchmarkResults) -> tuple[tuple[str, str, int], ...]:
@@ -87,17 +89,19 @@ def ranking_markdown(results: BenchmarkResults) -> str:
     cfg = results.config
     out = []
     for road in road_names(results):
-        ranked = results.ranking(road, "a_w")
-        bound = summ.get(BOUND, {}).get(road, {}).get("a_w")
-        n = max((summ[c][road]["a_w"]["n"] for c, _, _ in ranked), default=0)
+        index = cfg.comfort
+        ranked = results.ranking(road)
+        bound = summ.get(BOUND, {}).get(road, {}).get(index)
+        n = max((summ[c][road][index]["n"] for c, _, _ in ranked), default=0)
         head = f"### {road}" + (f" ({n} seeds, mean ± std)" if n > 1 else "")
         out.append(head + "\n")
         shown = columns(results)
         cols = [t for _, t, _ in shown]
-        # "above the bound": the mean over the seeds of a_w / the bound's a_w - 1
+        # "above the bound": the mean over the seeds of a_w / the bound's a_w - 1 (a_v on a
+        # half or full car)
         with_bound = bound is not None and not math.isnan(bound["mean"])
         if with_bound:
-            cols.insert(1, "a_w above the bound")
+            cols.insert(1, f"{index} above the bound")
         out.append("| rank | controller | " + " | ".join(cols) + " |")
         out.append("|---" * (len(cols) + 2) + "|")
         for i, (ctrl, _, _) in enumerate(ranked, 1):
@@ -108,6 +112,14 @@ def ranking_markdown(results: BenchmarkResults) -> str:
                     "failed" if math.isnan(above) else f"{100 * above:+.1f} %")  # fmt: skip
                 cells.insert(1, gap)
             out.append(f"| {i} | {ctrl} | " + " | ".join(cells) + " |")
+        if with_bound and PREVIEW in summ and road in summ[PREVIEW]:
+            best, gaps = results.gap_closed(PREVIEW, road)
+            if gaps:
+                each = ", ".join(f"seed {k}: {100 * g:+.1f} %" for k, g in gaps.items())
+                mean = 100 * float(np.mean(list(gaps.values())))
+                out.append(f"\n{PREVIEW} closes {mean:+.1f} % of the gap between the best other "
+                           f"causal law ({best}) and the bound ({index}, per seed: "
+                           f"{each}).")  # fmt: skip
         out.append("")
     if results.bound:
         out.append("### The bound's checks (optimal-preview)\n")
@@ -437,6 +449,7 @@ def _plane(results: BenchmarkResults) -> Figure:
     :data:`MAX_INSETS`; several are lettered, with their frames)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    comfort = results.config.comfort
     summ = results.summary()
     roads = road_names(results)
     cols = min(3, len(roads))
@@ -451,9 +464,9 @@ def _plane(results: BenchmarkResults) -> Figure:
         marks = []
         for ctrl, by_road in summ.items():
             c = by_road.get(road)
-            if not c or math.isnan(c["a_w"]["mean"]):
+            if not c or math.isnan(c[comfort]["mean"]):
                 continue
-            m = {"x": c["tyre_load"]["mean"], "y": c["a_w"]["mean"], "label": ctrl}
+            m = {"x": c["tyre_load"]["mean"], "y": c[comfort]["mean"], "label": ctrl}
             if ctrl == BOUND:
                 m.update(marker="*", color="gold", ms=_BOUND_MS, zorder=5,
                          label="the bound (optimal-preview)")  # fmt: skip
@@ -490,7 +503,7 @@ def _plane(results: BenchmarkResults) -> Figure:
         ax.set_xlabel("RMS dynamic tyre load / static load [-]" if quarter else
                       "worst wheel's RMS dynamic tyre load / static load [-]")  # fmt: skip
         ax.set_ylabel("a_w (ISO 2631-1) [m/s$^2$]" if quarter else
-                      "driver's seat a_w (ISO 2631-1) [m/s$^2$]")  # fmt: skip
+                      "driver's seat a_v (ISO 2631-1) [m/s$^2$]")  # fmt: skip
         ax.grid(alpha=0.3)
         panels.append((ax, marks, curve, points, labelled))
     for ax in axes[len(roads) :]:
@@ -613,12 +626,16 @@ def benchmark_captions(results: BenchmarkResults) -> dict[str, str]:
     quarter = results.config.car.name == "quarter"
     where = "body" if quarter else "vertical driver's seat"
     wheel = "" if quarter else " of the worst wheel"
+    comfort = ("frequency-weighted RMS body acceleration a_w [m/s^2]" if quarter else
+               "point vibration total value a_v [m/s^2] at the driver's seat (its vertical "
+               "Wk-weighted acceleration with the We-weighted pitch and roll times their axis "
+               "factors)")  # fmt: skip
     per = (f"on sinusoidal roads of road-velocity amplitude {ROAD_VELOCITY:g} m/s, against the "
            "road frequency [Hz] (log-log), one panel per controller (blue) with passive (grey, "
            "dashed)")  # fmt: skip
     return {
         "plane.png": "Comfort against road holding, one panel per road: the ISO 2631-1 "
-        f"frequency-weighted RMS {where} acceleration a_w [m/s^2] against the RMS dynamic tyre "
+        f"{comfort} against the RMS dynamic tyre "
         f"load over the static load [-]{wheel} of every controller ({over}{bump}). Lower left is "
         f"better; each law has its own colour and marker (legend).{curve}{bound} Where "
         "markers would overlap, an inset enlarges the framed region (several insets: named "

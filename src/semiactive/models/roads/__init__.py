@@ -39,7 +39,9 @@ from semiactive.models.roads.factory import (
     ROAD_NAMES,
     make_road,
     road_from_config,
+    road_inputs_at,
     track_realization,
+    vehicle_roads,
 )
 from semiactive.models.roads.paper import PAPER_DURATION, PaperRoad
 from semiactive.models.roads.random import (
@@ -58,6 +60,8 @@ __all__ = [
     "SineRoad",
     "PaperRoad",
     "CsvRoad",
+    "vehicle_roads",
+    "road_inputs_at",
     "make_road",
     "road_from_config",
     "track_realization",

@@ -87,6 +87,41 @@ def track_realization(road: Road, track: int) -> Road:
     return replace(road, seed=int(child))  # type: ignore[type-var]
 
 
+def vehicle_roads(road, vehicle, tracks: str = "independent") -> tuple:
+    """The road of each track of ``vehicle`` (:attr:`~semiactive.models.vehicles.Vehicle.n_tracks`
+    of them): ``road`` itself if it is a sequence of that many roads, else ``road`` on every
+    track (``tracks="identical"``) or its :func:`track_realization` per track
+    (``"independent"``)."""
+    if isinstance(road, list | tuple):
+        roads = tuple(road)
+        if len(roads) != vehicle.n_tracks:
+            raise InputError(f"the {vehicle.name} car runs on {vehicle.n_tracks} track(s), "
+                             f"got {len(roads)} roads")  # fmt: skip
+        return roads
+    if tracks not in ("independent", "identical"):
+        raise InputError(f"tracks must be 'independent' or 'identical', got {tracks!r}")
+    if tracks == "identical" or vehicle.n_tracks == 1:
+        return (road,) * vehicle.n_tracks
+    return tuple(track_realization(road, i) for i in range(vehicle.n_tracks))
+
+
+def road_inputs_at(vehicle, roads: tuple, t: np.ndarray) -> np.ndarray:
+    """Every road input of ``vehicle`` at the times ``t`` [s], shape ``(inputs, len(t))`` [m]:
+    input ``i`` is its track's road ``delay_i`` seconds earlier
+    (:meth:`~semiactive.models.vehicles.Vehicle.road_inputs`; ``roads`` from
+    :func:`vehicle_roads`). A road with non-finite values is an :class:`InputError`."""
+    t = np.asarray(t, dtype=float)
+    inputs = vehicle.road_inputs()
+    out = np.empty((len(inputs), t.size))
+    for i, ri in enumerate(inputs):
+        d_i = np.asarray(roads[ri.track].profile(t - ri.delay if ri.delay else t), dtype=float)
+        if d_i.shape != t.shape or not np.all(np.isfinite(d_i)):
+            name = getattr(roads[ri.track], "name", roads[ri.track])
+            raise InputError(f"road {name!r} returned non-finite values")
+        out[i] = d_i
+    return out
+
+
 def road_from_config(config: dict[str, Any]) -> Road:
     """Rebuild a road from :meth:`Road.to_config` output (the inverse of ``to_config``).
 
