@@ -28,23 +28,26 @@ ROAD, SEED = "iso-C", 5
 
 
 def test_road_estimate_is_the_front_wheels_force_balance_by_hand():
-    """Half car: d^_front = x_w + (m_w x_w'' - k_f x - c_f x' - f) / k_t with the stroke x =
-    heave + a pitch - x_w (and its rate), written out here; the rear row is empty."""
+    """Half car: d^_front = x_w + (m_w x_w'' - k_f x - c_f x' - f) / k_t, from the front
+    corner's sensors alone (its wheel, its damper's stroke, rod velocity and load cell, its
+    wheel accelerometer), written out here; no body coordinate and no road is read, and the
+    rear row is empty."""
     car = HalfCar()
     names = car.measurement_names()
     rng = np.random.default_rng(1)
     meas = rng.normal(size=len(names))
     m = dict(zip(names, meas, strict=True))
-    x = m["heave"] + car.a * m["pitch"] - m["x_front"]
-    xd = m["heave_dot"] + car.a * m["pitch_dot"] - m["x_front_dot"]
-    want = m["x_front"] + (car.m_front * m["x_front_ddot"] - car.k_front * x - car.c_front * xd
+    want = m["x_front"] + (car.m_front * m["x_front_ddot"] - car.k_front * m["stroke_front"]
+                           - car.c_front * m["stroke_dot_front"]
                            - m["f_meas_front"]) / car.k_tyre  # fmt: skip
     E = road_estimator(car)
     assert E[0] @ meas == pytest.approx(want, rel=1e-12)
+    read = {names[k] for k in np.flatnonzero(E[0])}
+    assert read == {"x_front", "x_front_ddot", "stroke_front", "stroke_dot_front", "f_meas_front"}
     assert np.all(E[1] == 0.0)
     # the noise: sqrt(sum of coefficient^2 sigma^2), here two sensors by hand
     noise = {"x_front": 1e-4, "f_meas_front": 10.0}
-    by_hand = math.hypot(1e-4 * (1 + car.k_front / car.k_tyre), 10.0 / car.k_tyre)
+    by_hand = math.hypot(1e-4, 10.0 / car.k_tyre)
     assert estimate_noise(car, noise)[0] == pytest.approx(by_hand, rel=1e-12)
 
 
@@ -102,7 +105,7 @@ def test_the_preview_gain_is_optimal_on_the_linear_car():
     road = make_road(ROAD, seed=SEED)
     W = preview_gains(car, dt, preview_weights())
     costs = {s: _closed_loop_cost(car, s * W, road, T, dt) for s in (0.0, 0.7, 1.0, 1.3, -1.0)}
-    assert costs[1.0] < 0.9 * costs[0.0], costs  # 24 % lower on ISO C at 1e-4 s
+    assert costs[1.0] < 0.9 * costs[0.0], costs  # (24 % lower on ISO C seeds 1, 2 at 1e-4 s)
     assert costs[1.0] < min(costs[0.7], costs[1.3]) and costs[-1.0] > costs[0.0], costs
 
 
@@ -135,9 +138,8 @@ def test_noisy_sensors_give_the_predicted_estimate_noise():
     closed-form standard deviation (within 5 %: 10 000 samples), at the front and, later, at
     the rear."""
     car = HalfCar()
-    noise = {"x_front": 1e-4, "heave": 1e-4, "pitch": 1e-4, "x_front_dot": 5e-3,
-             "heave_dot": 5e-3, "pitch_dot": 5e-3, "f_meas_front": 10.0,
-             "x_front_ddot": 0.05}  # fmt: skip
+    noise = {"x_front": 1e-4, "stroke_front": 1e-4, "x_front_dot": 5e-3,
+             "stroke_dot_front": 5e-3, "f_meas_front": 10.0, "x_front_ddot": 0.05}  # fmt: skip
     want = estimate_noise(car, noise)[0]
     res = simulate(make_road(ROAD, seed=SEED), make_controller("wheelbase-preview", vehicle=car),
                    duration=1.0, vehicle=car, sensor_noise=noise, noise_seed=3)  # fmt: skip

@@ -84,8 +84,10 @@ def test_decoupled_half_car_bound_is_the_front_quarter_cars():
     point above the front axle (rotations off), the rear damper changes nothing of the cost.
     So the half car's model gives the front quarter car's voltages the quarter car's own
     objective (to rounding), and the two optima agree to IPOPT's acceptable stop (0.5 %; 0.15 %
-    measured on this road). The quarter-car model is the formulation written for the quarter
-    car alone (unchanged since it was validated)."""
+    measured on this road). The quarter car's model gives the voltages and cost of the
+    formulation written for the quarter car alone, which was validated, bit for bit (checked
+    against the earlier code when the model was generalised), so this compares the half car's
+    model with a validated one."""
     car = _decoupled()
     road, T = make_road(ROAD, seed=SEED), 0.3
     seat = SeatPoint(x=car.a, y=0.0)

@@ -240,7 +240,7 @@ def simulate(controller, voltage, vehicle_name, road_spec, tracks, duration, dt,
         raise InputError(f"{given} {voltage:g} V exceeds the damper's v_max = "
                          f"{damper.v_max:g} V")  # fmt: skip
     CONTROLLERS.check_vehicle(controller, car)  # (before the bound says how long it takes)
-    options = {"voltage": voltage, "road": road, "duration": duration}
+    options = {"voltage": voltage, "road": road, "duration": duration, "tracks": tracks}
     ctrl = build(controller, car, damper, n_ctrl * dt, options, duration_from)
     from semiactive.sim.engine import simulate as run
 

@@ -12,8 +12,9 @@ same small interface:
   engine step, or ``control_dt``), the measurements ``meas`` (the
   vehicle's :meth:`~semiactive.models.vehicles.Vehicle.measurement_layout`: ``q``, ``q'``, the road
   inputs ``d``, then per damper its stroke, rod velocity and the force a load cell reads at
-  ``t_k`` while the previous voltage still acts, then the body accelerometers' readings; for
-  the quarter car ``[x1, x2, x1', x2', d, x, x', f_meas, x2'']``, :data:`QUARTER_MEAS`), the
+  ``t_k`` while the previous voltage still acts, then the body accelerometers' readings and the
+  wheel accelerometers'; for the quarter car ``[x1, x2, x1', x2', d, x, x', f_meas, x2'',
+  x1'']``, :data:`QUARTER_MEAS`), the
   controller's parameters
   ``p`` (read only), its state ``s`` (updated in place), the output ``v`` (one wanted voltage
   [V] per damper, to be written) and ``rec``, a row where it may store internal signals (the

@@ -829,14 +829,27 @@ def check_replay_step(interval: float, dt: float) -> None:
 def optimal_preview_controller(setup) -> Controller:
     """Registry builder of ``optimal-preview``: needs the options ``road`` and ``duration``
     [s] (it is offline: it knows the whole road), and takes ``wk``, ``rho``, ``interval``,
-    ``substeps``, ``window``, ``preview``, ``starts``, ``progress`` (see
-    :func:`optimal_preview`)."""
+    ``substeps``, ``window``, ``preview``, ``starts``, ``seat``, ``rotations``, ``tracks``
+    (as the run's), ``fixed``, ``progress`` (see :func:`optimal_preview`)."""
     opts = dict(setup.options)
     if opts.get("road") is None or opts.get("duration") is None:
         raise InputError("optimal-preview is an offline bound that knows the whole road: it is "
                          "built for a road and a duration (semiactive benchmark, or simulate "
                          "with --road and --duration)")  # fmt: skip
-    keys = ("wk", "rho", "interval", "substeps", "window", "preview", "starts", "progress")
+    keys = (
+        "wk",
+        "rho",
+        "interval",
+        "substeps",
+        "window",
+        "preview",
+        "starts",
+        "seat",
+        "rotations",
+        "tracks",
+        "fixed",
+        "progress",
+    )
     check_replay_step(float(opts.get("interval", DEFAULT_INTERVAL)), setup.dt)
     bound = optimal_preview(
         opts["road"],

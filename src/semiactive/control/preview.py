@@ -9,8 +9,9 @@ the road they are about to meet; the front dampers run ``lqr-clipped`` (the whol
 
 **The road estimate** (:func:`road_estimator`). The front wheel's row of (1),
 ``M_ww x_w'' + C_w q' + K_w q + H_w f + L_w,i d_i = 0``, gives the road under it from what its
-corner's sensors read: the wheel's accelerometer ``x_w''``, the displacements and velocities
-the car's other laws read, and the dampers' load cells ``f``:
+corner's sensors read: the wheel's accelerometer ``x_w''``, its displacement ``x_w`` and
+velocity (the wheel channels the standard laws read), the stroke and rod velocity and the load
+cell ``f`` of its damper:
 
 .. math::
 
@@ -46,10 +47,10 @@ turned into a voltage by the inverse model (34) with the observer ``z^`` (17), a
 ``lqr-clipped`` does. The law reads no road sensor.
 
 Measured on the default half car (the benchmark guide): the feed-forward lowers the driver's
-seat's ``a_v`` by 0.9-1.9 % against the same LQR without it on ISO C, and closes 3 % of the gap
-between the best other causal law and the bound; a rear damper that knew its road perfectly
-could close 21-30 % (the bound with the front voltages fixed, ``optimal_preview(...,
-fixed=...)``).
+seat's ``a_v`` by 0.4-1.5 % on ISO C against the same law without it (:func:`preview_weights`),
+and the law closes 3 % of the gap between the best other causal law and the bound; the rear
+dampers knowing their road perfectly, with the front ones run as this law runs them, closed
+21-30 % (the bound with the front voltages fixed, ``optimal_preview(..., fixed=...)``).
 """
 
 from __future__ import annotations
@@ -105,8 +106,13 @@ def preview_weights():
 def road_estimator(vehicle) -> np.ndarray:
     """``E`` (``inputs x measurements``): the estimate of road input ``i`` is ``E[i] @ meas``
     (:meth:`~semiactive.models.vehicles.Vehicle.measurement_layout`) for each input without
-    delay (the front wheels'), from its wheel's row of (1) (see the module docstring); rows of
-    the delayed inputs are 0 (they are the front estimates, later)."""
+    delay (the front wheels'), from its wheel's row of (1) (see the module docstring), written
+    in the corner's sensors: the wheel's displacement, velocity and accelerometer, the dampers'
+    strokes, rod velocities and load cells (``K_w q = sum_j a_j x_j + b x_w`` and likewise
+    ``C_w q'``, exact for these cars: their suspension forces on a wheel are its dampers'
+    spring and parasitic damping, the tyre's acting on the wheel alone). Rows of the delayed
+    inputs are 0 (they are the front estimates, later). A car whose wheel rows cannot be
+    written so is an :class:`InputError`."""
     M, C, K, H, L = vehicle.matrices()
     lay = vehicle.measurement_layout()
     inputs = vehicle.road_inputs()
@@ -121,8 +127,17 @@ def road_estimator(vehicle) -> np.ndarray:
                              f"{vehicle.coordinates[w]} is not driven by its road "
                              "alone")  # fmt: skip
         scale = -1.0 / L[w, i]
-        out[i, lay.slice("q")] = scale * K[w]
-        out[i, lay.slice("q_dot")] = scale * C[w]
+        basis = np.vstack([H.T, np.eye(vehicle.n_dof)[w]])  # the strokes, then x_w
+        for row, strokes, own in ((K[w], "stroke", "q"), (C[w], "stroke_dot", "q_dot")):
+            coef, *_ = np.linalg.lstsq(basis.T, row, rcond=None)
+            tol = 1e-9 * np.abs(row).max()
+            coef[np.abs(coef) < tol] = 0.0  # (least squares' rounding: no other sensor)
+            if not np.allclose(basis.T @ coef, row, rtol=0, atol=tol):
+                raise InputError(f"wheelbase-preview: the {vehicle.name} car's wheel "
+                                 f"{vehicle.coordinates[w]} row of K or C is not a sum of "
+                                 "its strokes and its own motion")  # fmt: skip
+            out[i, lay.slice(strokes)] = scale * coef[:-1]
+            out[i, lay.offset(own) + w] = scale * coef[-1]
         out[i, lay.slice("f_meas")] = scale * H[w]
         out[i, lay.offset("wheel_ddot") + k] = scale * M[w, w]
     return out

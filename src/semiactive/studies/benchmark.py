@@ -372,7 +372,8 @@ class BenchmarkResults:
         """The best other causal law on ``road`` (the lowest mean ``index``; default
         :attr:`BenchmarkConfig.comfort`) and, per seed where it, ``ctrl`` and the bound ran,
         the fraction of the gap between that law and the bound that ``ctrl`` closes, ``(best -
-        ctrl) / (best - bound)`` (negative where ``ctrl`` is worse than it)."""
+        ctrl) / (best - bound)`` (negative where ``ctrl`` is worse than it; NaN where that law
+        is not above the bound: no gap)."""
         index = index or self.config.comfort
 
         def by_seed(name: str) -> dict[int, float]:
@@ -385,7 +386,8 @@ class BenchmarkResults:
         best_name = others[0][0]
         bound, mine, best = by_seed(BOUND), by_seed(ctrl), by_seed(best_name)
         seeds = sorted(set(bound) & set(mine) & set(best))
-        out = {s: (best[s] - mine[s]) / (best[s] - bound[s]) for s in seeds if best[s] > bound[s]}
+        out = {s: (best[s] - mine[s]) / (best[s] - bound[s]) if best[s] > bound[s] else math.nan
+               for s in seeds}  # fmt: skip
         return best_name, out
 
     def ranking(self, road: str, index: str | None = None) -> list[tuple[str, float, float]]:
@@ -408,7 +410,9 @@ class BenchmarkResults:
                     "acc": fr.acc.tolist(), "tyre": fr.tyre.tolist(),
                     **{k: g.tolist() for k, g in fr.channels.items()}}
                 for c, fr in self.frequency.items()}  # fmt: skip
-        curve = {road: {f"{v:g}": {"a_w": [p[0] for p in pts], "tyre_load": [p[1] for p in pts]}
+        comfort = self.config.comfort
+        curve = {road: {f"{v:g}": {comfort: [p[0] for p in pts],
+                                   "tyre_load": [p[1] for p in pts]}
                         for v, pts in by_v.items()}
                  for road, by_v in self.curve.items()}  # fmt: skip
         return {

@@ -115,9 +115,13 @@ def ranking_markdown(results: BenchmarkResults) -> str:
         if with_bound and PREVIEW in summ and road in summ[PREVIEW]:
             best, gaps = results.gap_closed(PREVIEW, road)
             if gaps:
-                each = ", ".join(f"seed {k}: {100 * g:+.1f} %" for k, g in gaps.items())
-                mean = 100 * float(np.mean(list(gaps.values())))
-                out.append(f"\n{PREVIEW} closes {mean:+.1f} % of the gap between the best other "
+                each = ", ".join(f"seed {k}: " + ("undefined (no gap)" if math.isnan(g) else
+                                                  f"{100 * g:+.1f} %")
+                                 for k, g in gaps.items())  # fmt: skip
+                defined = [g for g in gaps.values() if not math.isnan(g)]
+                mean = (f"{100 * float(np.mean(defined)):+.1f} %" if defined
+                        else "an undefined share")  # fmt: skip
+                out.append(f"\n{PREVIEW} closes {mean} of the gap between the best other "
                            f"causal law ({best}) and the bound ({index}, per seed: "
                            f"{each}).")  # fmt: skip
         out.append("")
