@@ -169,7 +169,7 @@ MODELS = {
 """One damper of every model, of the order the UTFSM data give (inputs, not outputs)."""
 NEED_LUGRE = {"hinf", "hinf-offset", "adaptive", "adaptive-body", "adaptive-composite",
               "adaptive-smooth", "skyhook", "groundhook", "hybrid", "lqr-clipped",
-              "modal-skyhook", "optimal-preview"}  # fmt: skip
+              "modal-skyhook", "wheelbase-preview", "optimal-preview"}  # fmt: skip
 """Read from the builders: hinf's observer and inverse (34), the hook laws and clipped LQR pack
 ``damper.as_array()`` (the six LuGre parameters, so a lugre-stiffness damper's ``k_acc`` would
 be silently left out); hinf-offset and the adaptive ones rebuild a ``ModifiedLuGre`` from the
@@ -285,16 +285,17 @@ def test_the_refused_controllers_are_those_whose_builders_cannot_use_the_model()
     bound: an IPOPT solve) built for a tanh damper, and its parameters packed; those that fail
     are exactly the ones :func:`check_damper_for` refuses."""
     from semiactive.control.registry import BOUND, CONTROLLERS, ControllerSetup
-    from semiactive.models.vehicles import QuarterCar
+    from semiactive.models.vehicles import HalfCar, QuarterCar
 
     for entry in CONTROLLERS:
         if entry.name == BOUND:
             continue
+        car = QuarterCar() if entry.vehicles is None or "quarter" in entry.vehicles else HalfCar()
         try:
             # sh-add's alpha: its crossing frequency [rad/s], which a study measures for a
             # new damper (studies.frequency.build_controller)
             opts = {"alpha": 15.0} if entry.name == "sh-add" else {}
-            CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), MODELS["tanh"], 1e-4,
+            CONTROLLERS.build(ControllerSetup(entry.name, car, MODELS["tanh"], 1e-4,
                                               opts)).params()  # fmt: skip
             builds = True
         except (AttributeError, TypeError):

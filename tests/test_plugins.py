@@ -14,6 +14,7 @@ from semiactive import InputError, QuarterCar, simulate
 from semiactive.cli.main import main
 from semiactive.control.registry import CONTROLLERS, ControllerSetup, Registry, make_controller
 from semiactive.models.roads import BumpRoad
+from semiactive.models.vehicles import HalfCar
 
 README = Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "own-controller.md"
 
@@ -109,8 +110,9 @@ def test_every_part_reads_the_one_registry():
         PaperConfig(controllers=("passive", "nope"))
     from semiactive.models.roads import make_road
 
-    # every registered controller builds for the quarter car (the bound needs its road ahead;
-    # the others ignore those options)
+    # every registered controller builds for the quarter car, or the half car if it is built
+    # for the half and full car only (the bound needs its road ahead; the others ignore those
+    # options)
     opts = {"road": make_road("iso-C", seed=1), "duration": 0.1}
     import importlib.util
 
@@ -118,7 +120,8 @@ def test_every_part_reads_the_one_registry():
     for entry in CONTROLLERS:
         if "bound" in entry.tags and not have_casadi:  # an optional extra
             continue
-        ctrl = CONTROLLERS.build(ControllerSetup(entry.name, QuarterCar(), _damper(), 1e-4, opts))
+        car = QuarterCar() if entry.vehicles is None or "quarter" in entry.vehicles else HalfCar()
+        ctrl = CONTROLLERS.build(ControllerSetup(entry.name, car, _damper(), 1e-4, opts))
         assert ctrl.name == entry.name
 
 
@@ -129,8 +132,6 @@ def _damper():
 
 
 def test_quarter_car_designs_refuse_other_vehicles():
-    from semiactive.models.vehicles import HalfCar
-
     for name in ("hinf", "adaptive"):
         with pytest.raises(InputError, match=f"'{name}' is designed for the quarter car, not "
                            "the half car"):  # fmt: skip
