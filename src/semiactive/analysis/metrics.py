@@ -375,16 +375,9 @@ wheels of its 1.51 m track)."""
 
 
 def seat_row(vehicle, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
-    """The seat's vertical motion as a row over the coordinates ``q``: ``heave + x pitch + y
-    roll`` (1 on the heave, ``seat.x`` on the pitch, ``seat.y`` on the roll, of the body
-    coordinates the car has; the quarter car's ``x2``)."""
-    lever = {"pitch": seat.x, "roll": seat.y}
-    row = np.zeros(vehicle.n_dof)
-    body = vehicle.body_coordinates
-    row[body[0]] = 1.0
-    for b in body[1:]:
-        row[b] = lever[vehicle.coordinates[b]]
-    return row
+    """The seat's vertical motion as a row over the coordinates ``q``
+    (:meth:`~semiactive.models.vehicles.Vehicle.body_point` at the seat)."""
+    return vehicle.body_point(seat.x, seat.y)
 
 
 def seat_acceleration(vehicle, signals, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:

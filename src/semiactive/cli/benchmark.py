@@ -38,8 +38,8 @@ from semiactive.control.registry import BOUND
               help="Frequencies of the frequency responses over 0.5-25 Hz (0: none).")  # fmt: skip
 @click.option("--vehicle", "vehicle_name", type=click.Choice(["quarter", "half", "full"]),
               default="quarter", show_default=True,
-              help="The car of every run (half, full: the laws for any car, ranked at the "
-              "driver's seat; no bound yet).")  # fmt: skip
+              help="The car of every run (half, full: the laws for that car, ranked by a_v at "
+              "the driver's seat; the bound by default on the half car).")  # fmt: skip
 @loop_options("2.5e-5 with --control-dt 1e-4")
 @click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
               help="The " + DAMPER_HELP)  # fmt: skip

@@ -399,13 +399,7 @@ def _interval_function(ca, car, dampers, h: float, substeps: int, wk: bool, rho:
     B_f, B_d = ca.DM(-Minv @ H), ca.DM(-Minv @ L)
     Ht = ca.DM(H.T)
     row = ca.DM(seat_row(car, seat)).T
-    # each wheel's dynamic tyre load over its static one, times g (an acceleration)
-    wheels = [
-        (w, ri, GRAVITY * -L[w, ri] / load)
-        for w, ri, load in zip(
-            car.wheel_coordinates, car.wheel_inputs, car.corner_loads(), strict=True
-        )
-    ]
+    road_names = [ri.name for ri in car.road_inputs()]
     A_w, B_w, C_w, D_w = (ca.DM(x) for x in wk_state_space())
     A_e, B_e, C_e, D_e = (ca.DM(x) for x in we_state_space())
     rots = scored_rotations(car, rotations)
@@ -440,7 +434,11 @@ def _interval_function(ca, car, dampers, h: float, substeps: int, wk: bool, rho:
                 density = density + (factor * (ca.mtimes(C_e, xe) + D_e * acc[b])) ** 2
         else:
             density = a_seat * a_seat + sum((f * acc[b]) ** 2 for b, f in rots)
-        load = sum((g * (q[w] - d[ri])) ** 2 for w, ri, g in wheels) / len(wheels)
+        # each wheel's dynamic tyre load over its static one, times g (an acceleration)
+        now = {**dict(zip(car.coordinates, ca.vertsplit(q), strict=True)),
+               **dict(zip(road_names, ca.vertsplit(d), strict=True))}  # fmt: skip
+        loads = tyre_loads(car, now)
+        load = sum((GRAVITY * x) ** 2 for x in loads) / len(loads)
         return ca.vertcat(*rate), density + rho * load
 
     def relax(z, y):

@@ -200,13 +200,8 @@ def preview_gains(vehicle, dt: float, weights=None, front: bool = False) -> np.n
         vec[0] -= G[0]  # - G(0) d(t)
         # node k (s = k dt) reads the source's estimate of lag l = n_lag - k
         W[:, i, : n_lag + 1] = (vec @ gain.T).T[:, ::-1]
-    if not front:
-        _, _, _, H, _ = vehicle.matrices()
-        inputs = vehicle.road_inputs()
-        for j in range(m):
-            wheel = next(k for k, w in enumerate(vehicle.wheel_coordinates) if H[w, j] == -1.0)
-            if inputs[vehicle.wheel_inputs[wheel]].delay == 0.0:
-                W[j] = 0.0
+    if not front:  # the dampers over a front wheel (whose road is not delayed)
+        W[lag[corner_wiring(vehicle).roads()] == 0] = 0.0
     return W
 
 

@@ -157,8 +157,8 @@ def plot_signals(result, title: str = "", seat: tuple[float, float] | None = Non
         _legend_outside(a)
     a = panel["accel"]
     x, y = (0.0, 0.0) if seat is None else seat
-    lever = {"pitch": x, "roll": y}
-    acc = sig[f"{body}_ddot"] + sum(lever.get(n, 0.0) * sig[f"{n}_ddot"] for n in angles)
+    row = veh.body_point(x, y)
+    acc = sum(row[b] * sig[f"{veh.coordinates[b]}_ddot"] for b in veh.body_coordinates)
     where = (f"seat at\nx = {x:+.2f} m" + (f"\ny = {y:+.2f} m" if "roll" in angles else "")
              if angles else f"body {body}")  # fmt: skip
     a.plot(*envelope(t, acc), lw=0.6, color="k", label=where)

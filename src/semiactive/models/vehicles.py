@@ -199,6 +199,19 @@ class Vehicle:
         """Parameters by name (SI units)."""
         return asdict(self)
 
+    def body_point(self, x: float = 0.0, y: float = 0.0) -> np.ndarray:
+        """The vertical displacement of the body's point ``x`` [m] ahead of and ``y`` [m] left
+        of the centre of gravity as a row over the coordinates ``q``: ``heave + x pitch + y
+        roll`` (1 on the heave, ``x`` on the pitch, ``y`` on the roll, of the body coordinates
+        the car has; the quarter car's ``x2``)."""
+        lever = {"pitch": x, "roll": y}
+        row = np.zeros(self.n_dof)
+        body = self.body_coordinates
+        row[body[0]] = 1.0
+        for b in body[1:]:
+            row[b] = lever[self.coordinates[b]]
+        return row
+
     def damper_signal(self, base: str, j: int) -> str:
         """Signal name of damper ``j``: ``base`` for a single damper, else ``base_<name>``."""
         name = self.damper_names[j]
