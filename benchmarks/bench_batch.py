@@ -8,10 +8,16 @@ windows.
     python benchmarks/bench_batch.py [--runs 10000] [--dask]
     python benchmarks/bench_batch.py --laws all [--runs 2000]
     python benchmarks/bench_batch.py --laws skyhook,hinf
+    python benchmarks/bench_batch.py --vehicle half [--runs 256] [--laws passive,skyhook]
 
 ``--laws`` prints, per law (every run that law, as the registry builds it), the batch's runs/s
 on 1 and 2 cores and ``simulate``'s run by run on 1 core, measured side by side in one process,
 and their ratio per core.
+
+``--vehicle half|full`` times the vehicle batch engine (``semiactive.sim.vehicle_batch``) the
+same way on that car (the body mass drawn within +-20 %; default the issue-12 mix of passive
+and ``skyhook-onoff``; ``--laws all``: every law it runs), side by side with ``simulate`` run by
+run (2 cars) in one process, per core.
 
 ``--dask`` also runs the same workload as a study (``semiactive.studies.sweep``: chunks of 64 runs
 on an
@@ -85,6 +91,46 @@ def law_table(names, runs: int, road, samples, windows, rounds: int = 5) -> None
               f"{ratio:.1f} |", flush=True)  # fmt: skip
 
 
+VEHICLE_LAWS = ("passive", "constant", "skyhook-onoff", "add", "sh-add", "skyhook", "groundhook",
+                "hybrid", "modal-skyhook", "lqr-clipped")  # fmt: skip
+
+
+def vehicle_table(kind: str, names, runs: int, road) -> None:
+    """Per law (or the passive/skyhook-onoff mix): the vehicle batch engine on 1 and 2 cores and
+    ``simulate`` run by run on 1 core, runs/s, and their ratio per core."""
+    from semiactive.control.registry import ControllerSetup
+    from semiactive.models.roads import road_inputs_at, vehicle_roads
+    from semiactive.models.vehicles import make_vehicle
+    from semiactive.sim.vehicle_batch import run_vehicle_batch, vehicle_run_row
+    from semiactive.studies.frequency import build_controller
+
+    car, d = make_vehicle(kind), default_damper()
+    n = round(DURATION / DT)
+    samples = road_inputs_at(car, vehicle_roads(road, car), np.arange(2 * n + 1) * DT / 2)
+    rng = np.random.default_rng(0)
+    cars = [type(car)(m_body=float(m)) for m in rng.uniform(0.8, 1.2, runs) * car.m_body]
+    print(f"| {kind} car, law | batch, 1 core [runs/s] | batch, 2 cores | simulate, 1 core | "
+          "batch / simulate per core |\n|---|---|---|---|---|")  # fmt: skip
+    for group in names:
+        ctrls = [build_controller(ControllerSetup(x, car, d, DT, {})) for x in group.split("+")]
+        rows = np.array([vehicle_run_row(c, d, ctrls[i % len(ctrls)]) for i, c in enumerate(cars)])
+        run_vehicle_batch(car, rows[:2], samples[:, :201], DT, {"all": (0, 100)})  # compile
+        rate = {}
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            t0 = time.perf_counter()
+            run_vehicle_batch(car, rows, samples, DT, {"all": (0, n)})
+            rate[threads] = runs / (time.perf_counter() - t0)
+        simulate(road, ctrls[0], duration=0.1, dt=DT, vehicle=car)  # compile
+        t0 = time.perf_counter()
+        for i in range(2):
+            simulate(road, ctrls[i % len(ctrls)], duration=DURATION, dt=DT, vehicle=cars[i],
+                     record_dt=DURATION / 2)  # fmt: skip
+        sim = 2 / (time.perf_counter() - t0)
+        print(f"| {group} | {rate[1]:.0f} | {rate[2]:.0f} | {sim:.1f} | {rate[1] / sim:.0f} |",
+              flush=True)  # fmt: skip
+
+
 def scipy_run(road, car, d, duration):
     """One passive run by ``solve_ivp`` (RK45, rtol 1e-6) of (1)-(3): the straightforward way."""
     m1, m2, c, k1, k2 = car.m1, car.m2, car.c, car.k1, car.k2
@@ -107,8 +153,15 @@ def main() -> None:
     ap.add_argument("--dask", action="store_true", help="also time the sweep on a LocalCluster")
     ap.add_argument("--laws", default=None, metavar="A,B,...|all",
                     help=f"a table per law instead (all: {', '.join(LAWS)})")  # fmt: skip
+    ap.add_argument("--vehicle", choices=("half", "full"), default=None,
+                    help="time the vehicle batch engine on this car instead")  # fmt: skip
     args = ap.parse_args()
     road = PaperRoad(seed=0)
+    if args.vehicle:
+        names = VEHICLE_LAWS if args.laws == "all" else (
+            args.laws.split(",") if args.laws else ["passive+skyhook-onoff"])  # fmt: skip
+        vehicle_table(args.vehicle, names, min(args.runs, 10_000), road)
+        return
     n = round(DURATION / DT)
     t0 = time.perf_counter()
     samples = road.profile(np.arange(2 * n + 1) * DT / 2)

@@ -19,7 +19,7 @@ LAYERS = ("core", "io", "models", "analysis", "control", "sim", "ident", "studie
 """Bottom to top, as pyproject's import-linter contract orders them (``sim`` and ``ident`` side
 by side)."""
 
-COMPILED = {"sim/loop.py::run_chunk", "sim/batch.py::_block"}
+COMPILED = {"sim/loop.py::run_chunk", "sim/batch.py::_block", "sim/vehicle_batch.py::_block"}
 """Compiled kernels exempt from the length limit (one loop each, kept whole for numba)."""
 
 

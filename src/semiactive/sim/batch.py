@@ -20,9 +20,8 @@ Speed comes from running :data:`LANES` runs side by side in one loop: every per-
 a row of ``LANES`` numbers in one work vector (layout :data:`LANE_ROWS`), so LLVM turns the loop
 over the lanes into SIMD instructions, and the blocks of ``LANES`` runs are spread over the
 cores by threads that each call the one compiled kernel, which releases the GIL
-(:func:`run_batch_kernel`). ``exp`` has no SIMD form in numba, so the ``z`` half step uses its
-Taylor polynomial of degree 15 wherever every lane's exponent is at most :data:`EXP_POLY_MAX` (error
-below 1e-18) and ``math.exp`` otherwise.
+(:func:`run_batch_kernel`); the lanes, the ``z`` decay and the indices are
+:mod:`semiactive.sim.lanes`'.
 
 A run that leaves its bounds (a non-finite state, checked at every step; a velocity beyond 50
 m/s, a stroke or tyre deflection beyond 1 m, checked every
@@ -33,10 +32,8 @@ m/s, a stroke or tyre deflection beyond 1 m, checked every
 
 from __future__ import annotations
 
-import math
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
-from typing import Literal, TypedDict
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -51,9 +48,15 @@ from semiactive.control.controllers import (
 )
 from semiactive.control.corners import QUARTER_WIRING
 from semiactive.control.laws import ADD as AddLaw
-from semiactive.control.laws import SHADD, HookController, LQRClipped, SkyhookOnOff
+from semiactive.control.laws import (
+    SHADD,
+    HookController,
+    LQRClipped,
+    ModalSkyhook,
+    SkyhookOnOff,
+)
 from semiactive.core.errors import InputError, Outcome
-from semiactive.core.jit import FASTMATH, njit_cached, stack_like
+from semiactive.core.jit import njit_cached, stack_like
 from semiactive.core.layout import Layout
 from semiactive.models.damper_kernels import LUGRE_ARRAY
 from semiactive.models.vehicles import (
@@ -62,6 +65,7 @@ from semiactive.models.vehicles import (
     STROKE_BOUND,
     TYRE_DEFLECTION_BOUND,
     QuarterCar,
+    Vehicle,
 )
 from semiactive.sim.failures import (
     ST_INDEX,
@@ -72,7 +76,8 @@ from semiactive.sim.failures import (
     classify_state,
     describe_failure,
 )
-from semiactive.sim.loop import CHECK_EVERY
+from semiactive.sim.lanes import KERNEL_OPTIONS, LANES, N_CHANNELS, decay_rows, lane_indices
+from semiactive.sim.loop import ACC, CHECK_EVERY
 
 __all__ = [
     "RUN",
@@ -89,6 +94,7 @@ __all__ = [
     "batch_law",
     "run_batch",
     "run_batch_kernel",
+    "run_lanes",
     "run_row",
     "runs_in_batch",
     "warm_up",
@@ -134,11 +140,6 @@ CONSTANT, SKYHOOK_ONOFF, ADD, SH_ADD, HOOK, LQR, FORCE_TRACKING = (float(i) for 
 The last three turn their force into a voltage with the inverse model (34) at the observer's
 ``z^`` (17), which advances over the control period. Every voltage is clipped to [0,
 ``v_max``]."""
-LANES = 32
-"""Runs integrated side by side in one block (the SIMD loop's length; 16 is 20 % slower)."""
-EXP_POLY_MAX = 0.5
-"""Largest exponent ``a0 |x'| dt / 2`` of the ``z`` half step evaluated by the polynomial
-(about 2.5 m/s of stroke velocity at dt = 1e-4 s with the identified ``a0``)."""
 
 _NH = HINF_ORDER
 LANE_ROWS = Layout(sa=1, s0=1, s1=1, s2=1, sb=1, c=1, k1=1, k2=1, vc=1, code=1, alpha2=1,
@@ -180,11 +181,12 @@ _MZA, _ARGO, _DECO = _R["mza"], _R["argo"], _R["deco"]
 _MSA, _MS0, _MS1, _MS2, _MSB, _MA0 = (_MODEL + i * LANES for i in range(LUGRE_ARRAY.size))
 _E0, _E1, _E2, _E3, _E4, _E5 = (_E + i * LANES for i in range(6))
 _C0, _C1, _C2, _C3, _C4, _C5 = (_CH + i * LANES for i in range(6))
-_NC = 8
-"""Index channels per segment: d^2, the six per-run ones (``e``), the step count; the per-run
-channel ``c`` is segment channel ``_CHANNEL[c]``."""
-_CHANNEL = (1, 2, 3, 4, 5, 7)
-_CNT = 6
+_NC = N_CHANNELS
+"""Index channels per segment (:data:`~semiactive.sim.loop.ACC`): d^2, the six per-run ones
+(``e``), the step count; the per-run channel ``c`` is segment channel ``_CHANNEL[c]``."""
+_CHANNEL = tuple(ACC.offset(k) for k in ("body2", "stroke2", "wheel2", "acc2", "v2",
+                                         "force_ratio_max"))  # fmt: skip
+_CNT = ACC.offset("count")
 
 _P_M1, _P_M2, _P_C, _P_K1, _P_K2 = (RUN.offset(k) for k in ("m1", "m2", "c", "k1", "k2"))
 _P_SA, _P_S0, _P_S1, _P_S2, _P_SB, _P_A0 = (
@@ -200,54 +202,7 @@ assert [LANE_ROWS.offset(k) - LANE_ROWS.offset("model") for k in ("mvmax", "dd",
     RUN.offset(k) - _P_LAW for k in ("model_v_max", "Dd")] + [_N_LAW]  # fmt: skip
 
 
-class _Options(TypedDict):
-    """The numba options of every kernel here (typed, so that ``**_KW`` matches ``njit``)."""
-
-    fastmath: set[str]
-    error_model: Literal["numpy"]
-
-
-_KW: _Options = {"fastmath": FASTMATH, "error_model": "numpy"}
-
-
-@njit(inline="always", **_KW)
-def _exp_neg(x):
-    """``exp(-x)`` for ``0 <= x <=`` :data:`EXP_POLY_MAX`: Taylor to degree 15 by Horner
-    (truncation below 0.5^16/16! = 7e-19), written out so that the lane loop vectorises."""
-    y = -x
-    p = 1.0 + y * (1.0 / 15.0)
-    p = 1.0 + y * (1.0 / 14.0) * p
-    p = 1.0 + y * (1.0 / 13.0) * p
-    p = 1.0 + y * (1.0 / 12.0) * p
-    p = 1.0 + y * (1.0 / 11.0) * p
-    p = 1.0 + y * (1.0 / 10.0) * p
-    p = 1.0 + y * (1.0 / 9.0) * p
-    p = 1.0 + y * (1.0 / 8.0) * p
-    p = 1.0 + y * (1.0 / 7.0) * p
-    p = 1.0 + y * (1.0 / 6.0) * p
-    p = 1.0 + y * (1.0 / 5.0) * p
-    p = 1.0 + y * (1.0 / 4.0) * p
-    p = 1.0 + y * (1.0 / 3.0) * p
-    p = 1.0 + y * (1.0 / 2.0) * p
-    return 1.0 + y * p
-
-
-@njit(inline="always", **_KW)
-def _decay(w, arg, dec):
-    """``w[dec + j] = exp(-w[arg + j])`` for every lane: the polynomial if no exponent is beyond
-    its range (a test that vectorises, where a running maximum would not: without ``nnan`` a
-    ``max`` cannot be reordered; a NaN exponent, a failed lane's, passes it, as it passed the
-    maximum, so that it does not change the other lanes' last bits), else ``math.exp``."""
-    small = True
-    for j in range(LANES):
-        x = w[arg + j]
-        small &= (x <= EXP_POLY_MAX) | (x != x)
-    if small:
-        for j in range(LANES):
-            w[dec + j] = _exp_neg(w[arg + j])
-    else:
-        for j in range(LANES):
-            w[dec + j] = math.exp(-w[arg + j])
+_KW = KERNEL_OPTIONS
 
 
 @njit(inline="always", **_KW)
@@ -336,7 +291,7 @@ def _force_laws(w, d, hc, hook, lqr, lin):
         vv = w[_VMAX + j] if vv > w[_VMAX + j] else vv  # the amplifier
         w[_CMD + j] = vv if code >= HOOK else w[_CMD + j]
         w[_ARGO + j] = a0 * axd * hc
-    _decay(w, _ARGO, _DECO)
+    decay_rows(w, _ARGO, _DECO, LANES)
     for j in range(LANES):  # (17) over the period, exactly (z^ kept where x' = 0)
         xd = w[_U2 + j] - w[_U1 + j]
         zh, za = w[_ZH + j], w[_MZA + j]
@@ -556,7 +511,7 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
         if k == 0:  # later, the last step's second half step left exp(-a0 |x'| dt/2) here
             for j in range(LANES):
                 w[_ARG + j] = w[_A0H + j] * abs(w[_U2 + j] - w[_U1 + j])
-            _decay(w, _ARG, _DEC)
+            decay_rows(w, _ARG, _DEC, LANES)
         dm, de = road[2 * k + 1], road[2 * k + 2]
         for j in range(LANES):
             x1, x2, u1, u2 = w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j]
@@ -578,30 +533,13 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             u2 += h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
             w[_X1 + j], w[_X2 + j], w[_U1 + j], w[_U2 + j], w[_Z + j] = x1, x2, u1, u2, z
             w[_ARG + j] = w[_A0H + j] * abs(u2 - u1)
-        _decay(w, _ARG, _DEC)
+        decay_rows(w, _ARG, _DEC, LANES)
         for j in range(LANES):
             w[_Z + j] = _z_half_step(w, j, w[_U1 + j], w[_U2 + j], w[_Z + j])
-    tot = np.zeros(_NC)
     for j in range(p.shape[0]):
         status[j, ST_OUTCOME], status[j, ST_STEP] = w[_ST + j], w[_STK + j]
         status[j, ST_INDEX], status[j, ST_VALUE] = w[_SIX + j], w[_SVAL + j]
-        for iw in range(wi.shape[0]):
-            i0, i1 = wi[iw, 0], wi[iw, 1]
-            for c in range(_NC):
-                tot[c] = pt[i1, c, j]
-            for sgi in range(i0, i1):
-                for c in range(_NC - 1):
-                    tot[c] += seg[sgi, c, j]
-                tot[_NC - 1] = max(tot[_NC - 1], seg[sgi, _NC - 1, j])
-            for c in range(4):  # trapezoid: the two end steps count half
-                tot[c] -= 0.5 * (pt[i0, c, j] + pt[i1, c, j])
-            nd = math.sqrt(tot[0] * dt)
-            out[j, iw, 0] = math.sqrt(tot[1] * dt) / nd
-            out[j, iw, 1] = math.sqrt(tot[2] * dt) / nd
-            out[j, iw, 2] = math.sqrt(tot[3] * dt) / nd
-            out[j, iw, 3] = math.sqrt(tot[4] / tot[_CNT])
-            out[j, iw, 4] = tot[_NC - 1]
-            out[j, iw, 5] = math.sqrt(tot[5] / tot[_CNT])
+    lane_indices(seg, pt, wi, p.shape[0], dt, out)
 
 
 @njit_cached(nogil=True, **_KW)
@@ -631,7 +569,8 @@ def batch_law(controller) -> dict[str, object]:
     :class:`~semiactive.control.controllers.ConstantVoltage`,
     :class:`~semiactive.control.laws.SkyhookOnOff`, :class:`~semiactive.control.laws.ADD`,
     :class:`~semiactive.control.laws.SHADD`, :class:`~semiactive.control.laws.HookController`
-    (``skyhook``, ``groundhook``, ``hybrid``), :class:`~semiactive.control.laws.LQRClipped` and
+    (``skyhook``, ``groundhook``, ``hybrid``), :class:`~semiactive.control.laws.ModalSkyhook` (on
+    the quarter car, where it is ``skyhook``), :class:`~semiactive.control.laws.LQRClipped` and
     :class:`~semiactive.control.controllers.ForceTrackingController` up to order
     :data:`HINF_ORDER` (``hinf``, ``hinf-offset``).
 
@@ -658,6 +597,10 @@ def batch_law(controller) -> dict[str, object]:
     if kind in two_state:
         return {**law, "controller": two_state[kind], "voltage": controller.v_on,
                 "alpha": float(getattr(controller, "alpha", 0.0))}  # fmt: skip
+    if kind is ModalSkyhook and np.array_equal(controller.distribution, np.ones((1, 1))):
+        kind = HookController  # on the quarter car modal-skyhook is skyhook, term for term
+        controller = HookController(controller.damper, alpha=1.0, c_sky=controller.gains[0],
+                                    c_gnd=0.0)  # fmt: skip
     if kind not in (HookController, LQRClipped, ForceTrackingController):
         raise InputError(f"the batch engine does not run {kind.__name__} "
                          f"({getattr(controller, 'name', '?')!r})")  # fmt: skip
@@ -746,13 +689,15 @@ class BatchResult:
     windows: tuple[str, ...]
     status: np.ndarray
     dt: float
+    vehicle: Vehicle = field(default_factory=QuarterCar)
+    """The kind of car the runs drove (for the failures' messages)."""
 
     def reason(self, i: int) -> str:
         """One line on how run ``i`` ended ("" for a success): the engine's message
         (:func:`~semiactive.sim.failures.describe_failure`)."""
         if self.outcome[i] == Outcome.SUCCESS:
             return ""
-        return describe_failure(QuarterCar(), self.status[i], self.dt)[2]
+        return describe_failure(self.vehicle, self.status[i], self.dt)[2]
 
 
 def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
@@ -792,14 +737,30 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
     if params.ndim != 2 or params.shape[1] != RUN.size:
         raise ValueError(f"params must have shape (runs, {RUN.size}), got {params.shape}")
     roads = np.atleast_2d(np.asarray(road_samples, dtype=float))
-    if np.ndim(road_samples) == 1:
+
+    def kernel(p, road, n, bnd, wi, o, st):
+        run_batch_kernel(p, road, dt, n, n_ctrl, n_delay, bnd, wi, o, st)
+
+    return run_lanes(kernel, params, roads, np.ndim(road_samples) == 1, road_of_run, dt,
+                     windows, parallel, n_ctrl, n_delay)  # fmt: skip
+
+
+def run_lanes(kernel, params: np.ndarray, roads: np.ndarray, one_road: bool, road_of_run,
+              dt: float, windows: dict[str, tuple[int, int]], parallel: bool, n_ctrl: int,
+              n_delay: int, vehicle: Vehicle | None = None) -> BatchResult:  # fmt: skip
+    """The driver of both batch engines: check the roads, the windows and the control loop,
+    run the rows of ``params`` road by road through ``kernel(p, road, n, bnd, wi, out,
+    status)`` in blocks of :data:`LANES` spread over the threads, and collect the
+    :class:`BatchResult` (``roads``: one road's samples per row, the last axis the half steps;
+    ``one_road``: every run drives ``roads[0]``)."""
+    if one_road:
         road_of_run = np.zeros(params.shape[0], dtype=np.int64)
     if road_of_run is None or np.shape(road_of_run) != (params.shape[0],):
         raise ValueError("several roads need road_of_run, one road index per run")
     road_of_run = np.asarray(road_of_run, dtype=np.int64)
     if params.shape[0] and not 0 <= road_of_run.min() <= road_of_run.max() < roads.shape[0]:
         raise ValueError(f"road_of_run must index the {roads.shape[0]} roads")
-    n = (roads.shape[1] - 1) // 2
+    n = (roads.shape[-1] - 1) // 2
     spans = list(windows.values())
     if not spans or any(not 0 <= a < b <= n for a, b in spans):
         raise ValueError(f"windows must be step ranges 0 <= k0 < k1 <= {n}, got {windows}")
@@ -819,8 +780,7 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
             p, road = np.ascontiguousarray(params[sel]), np.ascontiguousarray(roads[r])
 
             def blocks(lo, hi, p=p, road=road, o=o, st=st):  # runs lo .. hi - 1, in this thread
-                run_batch_kernel(p[lo:hi], road, dt, n, int(n_ctrl), int(n_delay), bnd, wi,
-                                 o[lo:hi], st[lo:hi])  # fmt: skip
+                kernel(p[lo:hi], road, n, bnd, wi, o[lo:hi], st[lo:hi])
 
             starts = range(0, sel.size, LANES)
             if threads == 1 or len(starts) == 1:
@@ -832,4 +792,5 @@ def run_batch(params: np.ndarray, road_samples: np.ndarray, dt: float,
     failed = outcome != Outcome.SUCCESS
     out[failed] = np.nan
     t_fail = np.where(failed, status[:, ST_STEP] * dt, np.nan)
-    return BatchResult(out, outcome, t_fail, tuple(windows), status, dt)
+    return BatchResult(out, outcome, t_fail, tuple(windows), status, dt,
+                       QuarterCar() if vehicle is None else vehicle)  # fmt: skip

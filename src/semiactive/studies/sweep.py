@@ -36,12 +36,15 @@ drives the drawn one: a robustness study, not a redesign per vehicle.
 
 Runs are grouped into chunks (one controller, ``chunk`` consecutive vehicles). A chunk of
 every standard law, ``hinf`` and ``hinf-offset`` (:data:`BATCH_CONTROLLERS`; not the adaptive
-controllers, not the bound) on the quarter car with a lag-free LuGre damper goes through the
-batch engine (:mod:`semiactive.sim.batch`); any other controller, and every controller on a
-half or full car, through :func:`semiactive.simulate`, run by run. Both give the same indices
-(tested). Chunks run on an embedded Dask ``LocalCluster`` (one single-threaded worker process
-per core), on an existing cluster (``scheduler="tcp://HOST:PORT"``), or in this process
-(``scheduler="inline"``). The table does not depend on which.
+controllers, not the bound, not the wheelbase preview) with lag-free LuGre dampers goes through
+a batch engine (:mod:`semiactive.sim.batch` on the quarter car,
+:mod:`semiactive.sim.vehicle_batch` on the half and the full car, one call per set of road
+inputs: varying ``a``, ``b`` or ``speed`` gives each car its own rear inputs, and its own
+block of lanes); any other controller through :func:`semiactive.simulate`, run by run. Both
+give the same indices (tested). Chunks run on an embedded Dask ``LocalCluster`` (one
+single-threaded worker process per core), on an existing cluster
+(``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The table
+does not depend on which.
 
 The step check (:mod:`semiactive.studies.step_error`): once every chunk is in, the first
 :data:`STEP_RUNS` vehicles of every controller run again at ``dt / 2`` with the same control
@@ -105,12 +108,15 @@ __all__ = [
 ]
 
 BATCH_CONTROLLERS = ("passive", "constant", "skyhook-onoff", "add", "sh-add", "skyhook",
-                     "groundhook", "hybrid", "lqr-clipped", "hinf", "hinf-offset")  # fmt: skip
-"""The registry's controllers the sweep gives to the batch engine (on the quarter car with a
-lag-free LuGre damper, and only as the registry builds them:
-:func:`semiactive.sim.batch.runs_in_batch` of the built controller must hold too; a builder of
-one's own, ``module:function``, goes through :func:`semiactive.simulate`, since it may design
-its controller per road)."""
+                     "groundhook", "hybrid", "lqr-clipped", "hinf", "hinf-offset",
+                     "modal-skyhook")  # fmt: skip
+"""The registry's controllers the sweep gives to a batch engine, with lag-free LuGre dampers,
+and only as the registry builds them: on the quarter car :mod:`semiactive.sim.batch`
+(:func:`~semiactive.sim.batch.runs_in_batch` of the built controller must hold), on the half
+and the full car :mod:`semiactive.sim.vehicle_batch` (every one but ``hinf`` and
+``hinf-offset``, which are quarter-car laws; :func:`~semiactive.sim.vehicle_batch.
+vehicle_runs_in_batch`). A builder of one's own, ``module:function``, goes through
+:func:`semiactive.simulate`, since it may design its controller per road."""
 STUDY_FILE = STUDY
 """The normalised study, written first: it marks the folder as this study's."""
 CHUNK_DIR = "chunks"
@@ -164,6 +170,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     from semiactive.sim.batch import run_batch, run_row, runs_in_batch
     from semiactive.sim.engine import simulate, step_is_stable
     from semiactive.sim.timegrid import control_steps
+    from semiactive.sim.vehicle_batch import vehicle_runs_in_batch
 
     study = Study.from_json(study_json)
     windows = study.windows()
@@ -195,28 +202,32 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         return built[k]
 
     law = controller_for(int(realisation[0]))  # a controller that cannot be built fails the chunk
+    lugre = all(type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo)
     # a registry law the batch engine runs (a builder of one's own may design per road) and a
     # damper model it knows
-    batchable = (
-        nominal_car.name == "quarter"
-        and controller in BATCH_CONTROLLERS
-        and runs_in_batch(law)
-        and all(type(plants[r][1]) is ModifiedLuGre and plants[r][1].coil_tau == 0.0 for r in todo)
-    )
-    if batchable and todo:
+    batchable = controller in BATCH_CONTROLLERS and lugre and (
+        runs_in_batch(law) if nominal_car.name == "quarter"
+        else vehicle_runs_in_batch(law, nominal_car))  # fmt: skip
+    n_ctrl, n_delay = control_steps(study.dt, study.control_dt, study.delay, study.duration)
+    steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
+    if batchable and todo and nominal_car.name == "quarter":
         rows = np.array([run_row(plants[r][0], plants[r][1], law) for r in todo])
-        steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
         used = sorted({int(realisation[r]) for r in todo})
         roads = np.array([_road_samples(study, k) for k in used])
         which = np.array([used.index(int(realisation[r])) for r in todo])
-        n_ctrl, n_delay = control_steps(study.dt, study.control_dt, study.delay, study.duration)
         res = run_batch(rows, roads, study.dt, steps, parallel=parallel, road_of_run=which,
                         n_ctrl=n_ctrl, n_delay=n_delay)  # fmt: skip
-        for q, r in enumerate(todo):
-            indices[r] = res.indices[q]
-            if res.outcome[q] != Outcome.SUCCESS:
-                status[r] = Outcome(int(res.outcome[q])).name.lower()
-                reason[r] = res.reason(q)
+        groups = [(list(todo), res)]
+    elif batchable and todo:
+        groups = _vehicle_groups(study, plants, todo, realisation, law, steps, parallel, n_ctrl,
+                                 n_delay)  # fmt: skip
+    if batchable and todo:
+        for runs, res in groups:
+            for q, r in enumerate(runs):
+                indices[r] = res.indices[q]
+                if res.outcome[q] != Outcome.SUCCESS:
+                    status[r] = Outcome(int(res.outcome[q])).name.lower()
+                    reason[r] = res.reason(q)
     else:
         half = study.duration / 2  # record next to nothing
         record_dt = half if _multiple(half, study.dt) else None
@@ -243,6 +254,31 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     for c, col in enumerate(study.index_columns()):
         cols[col] = [float(x) for x in flat[:, c]]
     return cols
+
+
+def _vehicle_groups(study: Study, plants, todo, realisation, law, steps, parallel, n_ctrl,
+                    n_delay) -> list:  # fmt: skip
+    """The runs ``todo`` of a half- or full-car chunk through the vehicle batch engine, one call
+    per set of road inputs (a road realisation and the rear inputs' delays, which the
+    wheelbase and the speed set): ``[(runs, BatchResult), ...]``."""
+    from semiactive.models.roads import road_inputs_at, vehicle_roads
+    from semiactive.sim.vehicle_batch import run_vehicle_batch, vehicle_run_row
+
+    n = round(study.duration / study.dt)
+    t = np.arange(2 * n + 1) * study.dt / 2
+    sets: dict = {}
+    for r in todo:
+        car = plants[r][0]
+        key = (int(realisation[r]), tuple(ri.delay for ri in car.road_inputs()))
+        sets.setdefault(key, []).append(r)
+    out = []
+    for (k, _), runs in sets.items():
+        car = plants[runs[0]][0]
+        samples = road_inputs_at(car, vehicle_roads(study.make_road(k), car), t)
+        rows = np.array([vehicle_run_row(plants[r][0], plants[r][1], law) for r in runs])
+        out.append((runs, run_vehicle_batch(car, rows, samples, study.dt, steps, parallel=parallel,
+                                            n_ctrl=n_ctrl, n_delay=n_delay)))  # fmt: skip
+    return out
 
 
 def _multiple(x: float, dt: float) -> bool:
