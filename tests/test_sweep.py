@@ -236,32 +236,38 @@ def test_every_batch_controller_goes_through_the_batch_engine(monkeypatch):
 def test_half_and_full_car_chunks_go_through_the_vehicle_batch_engine(monkeypatch):
     """A half- and a full-car chunk of every batch law but the quarter car's hinf runs without
     simulate and gives the indices simulate gives (the chunk again with the vehicle batch
-    engine refused); a varied wheelbase gives each car its own rear road inputs."""
+    engine refused), two road realisations of 8 cars each in one chunk; a varied wheelbase
+    (each car its own rear road inputs) goes through simulate."""
     import semiactive.sim.engine as engine
     import semiactive.sim.vehicle_batch as vb
     from semiactive.studies.sweep import BATCH_CONTROLLERS, run_chunk
 
     names = [c for c in BATCH_CONTROLLERS if not c.startswith("hinf")]
-    for vehicle, vary in (("half", {"m_body": ("uniform", 600.0, 800.0),
-                                    "a": ("uniform", 1.0, 1.3)}),
-                          ("full", {"k_front": ("uniform", 1.6e4, 2.2e4)})):  # fmt: skip
-        study = Study(controllers=tuple(names), duration=0.3, runs=3, chunk=3, road="iso-C",
-                      vehicle=vehicle, vary=vary, voltage=1.5)  # fmt: skip
-        real = engine.simulate
-        with monkeypatch.context() as mp:
+    real = engine.simulate
+    calls: list[float] = []
 
-            def guard(*a, real=real, study=study, **k):  # sh-add measures its crossing so
-                assert k["duration"] != study.duration, "a run went through simulate"
-                return real(*a, **k)
+    def guard(*a, **k):  # sh-add's design measures its crossing by simulate: runs of 0.3 s
+        calls.append(k["duration"])
+        return real(*a, **k)
 
-            mp.setattr(engine, "simulate", guard)
-            batch = {c: run_chunk(study.to_dict(), c, 0, 3) for c in names}
+    monkeypatch.setattr(engine, "simulate", guard)
+    for vehicle, vary, runs in (("half", {"m_body": ("uniform", 600.0, 800.0)}, 16),
+                                ("full", {"k_front": ("uniform", 1.6e4, 2.2e4)}, 16),
+                                ("half", {"a": ("uniform", 1.0, 1.3)}, 2)):  # fmt: skip
+        study = Study(controllers=tuple(names), duration=0.3, runs=runs, chunk=runs,
+                      road="iso-C", vehicle=vehicle, vary=vary, voltage=1.5,
+                      road_seeds=2 if runs == 16 else 1)  # fmt: skip
+        batch = {}
+        for c in names:
+            calls.clear()
+            batch[c] = run_chunk(study.to_dict(), c, 0, runs)
+            through_simulate = calls.count(study.duration)
+            assert through_simulate == (runs if "a" in vary else 0), (vehicle, c, calls)
         with monkeypatch.context() as mp:
             mp.setattr(vb, "vehicle_runs_in_batch", lambda *a: False)
-            mp.setattr(engine, "simulate", real)
             for c in names:
-                ref = run_chunk(study.to_dict(), c, 0, 3)
-                assert batch[c]["status"] == ref["status"] == ["ok"] * 3, (vehicle, c)
+                ref = run_chunk(study.to_dict(), c, 0, runs)
+                assert batch[c]["status"] == ref["status"] == ["ok"] * runs, (vehicle, c)
                 for col in study.index_columns():
                     assert np.allclose(batch[c][col], ref[col], rtol=1e-10, atol=1e-14), (c, col)
 

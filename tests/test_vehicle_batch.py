@@ -66,6 +66,30 @@ def test_a_car_of_another_form_and_other_laws_are_refused():
 
     with pytest.raises(InputError, match="diagonal mass matrix"):
         corner_form(Coupled())
+
+    def altered(change):
+        @dataclasses.dataclass(frozen=True)
+        class Altered(HalfCar):
+            def matrices(self):
+                M, C, K, H, L = (x.copy() for x in super().matrices())
+                change(C, K, L)
+                return M, C, K, H, L
+
+        return Altered()
+
+    def ground_spring(C, K, L):  # a spring from the body to the ground
+        K[0, 0] += 1.0e3
+
+    def tyre_damping(C, K, L):
+        C[2, 2] += 100.0
+
+    def road_on_the_body(C, K, L):
+        L[0, 0] = -1.0e3
+
+    for change, what in ((ground_spring, "K is not"), (tyre_damping, "C is not"),
+                         (road_on_the_body, "road acts")):  # fmt: skip
+        with pytest.raises(InputError, match=what):
+            corner_form(altered(change))
     half, full = HalfCar(), FullCar()
     full_law = make_controller("skyhook", vehicle=full, dt=DT)
     with pytest.raises(InputError, match="full car"):
@@ -84,15 +108,22 @@ def test_a_car_of_another_form_and_other_laws_are_refused():
 @pytest.mark.parametrize("kind", [HalfCar, FullCar])
 def test_every_law_equals_simulate_run_by_run(kind):
     """Every law the vehicle batch engine runs, on three cars of the kind in one block, gives
-    simulate's J1-J6 in two windows to 1e-10."""
+    simulate's J1-J6 in two windows to 1e-10: the nominal car, a heavier one, and one with
+    another geometry (the same wheelbase, so the same road inputs; the law reads its body
+    points by the nominal car's) and, on the full car,
+    anti-roll bars (strokes coupled through ``Ks``) and a narrower rear track; ``constant`` at
+    7.5 V, above the damper's 5 V."""
     d = default_damper()
     n = 4000
     road = PaperRoad(seed=4)
     samples = _samples(kind(), road, n)
     windows = {"all": (0, n), "part": (150, 2900)}
-    cars = [kind(), kind(m_body=kind().m_body * 1.15), kind(k_rear=kind().k_rear * 0.8)]
+    other = (FullCar(k_arb_front=1.5e4, k_arb_rear=5.0e3, track_rear=1.45, k_rear=1.6e4)
+             if kind is FullCar else HalfCar(a=1.2, b=HalfCar().a + HalfCar().b - 1.2,
+                                             k_rear=HalfCar().k_rear * 0.8))  # fmt: skip
+    cars = [kind(), kind(m_body=kind().m_body * 1.15), other]
     for name in LAWS:
-        ctrl = build_controller(ControllerSetup(name, kind(), d, DT, {"voltage": 2.0}))
+        ctrl = build_controller(ControllerSetup(name, kind(), d, DT, {"voltage": 7.5}))
         res = run_vehicle_batch(kind(), np.array([vehicle_run_row(c, d, ctrl) for c in cars]),
                                 samples, DT, windows)  # fmt: skip
         assert (res.outcome == 0).all(), name
@@ -102,20 +133,23 @@ def test_every_law_equals_simulate_run_by_run(kind):
 
 
 @pytest.mark.slow
-def test_the_control_period_and_delay_are_the_engines():
-    """A decision every 2 ms reaching the dampers 1 ms later, and the same road on both tracks
-    of the full car: simulate's indices, and a symmetric car that does not roll (its J-values
-    for the left and right dampers agree, seen through J5 and J2 against simulate)."""
-    car, d = FullCar(), default_damper()
+@pytest.mark.parametrize(("kind", "name", "n_ctrl", "n_delay"),
+                         [(FullCar, "lqr-clipped", 20, 10), (HalfCar, "add", 4, 6),
+                          (HalfCar, "hybrid", 3, 1), (FullCar, "modal-skyhook", 5, 0)])  # fmt: skip
+def test_the_control_period_and_delay_are_the_engines(kind, name, n_ctrl, n_delay):
+    """A decision every ``n_ctrl`` steps reaching the dampers ``n_delay`` steps later (a delay
+    not a multiple of the period too; ADD's accelerometer and the observers over the period):
+    simulate's indices, on the same road on both tracks."""
+    car, d = kind(), default_damper()
     n = 3000
     road = BumpRoad(t_start=0.05)
-    ctrl = make_controller("lqr-clipped", vehicle=car, dt=2e-3)
+    ctrl = make_controller(name, vehicle=car, dt=n_ctrl * DT)
     samples = road_inputs_at(car, vehicle_roads(road, car, "identical"),
                              np.arange(2 * n + 1) * DT / 2)  # fmt: skip
     res = run_vehicle_batch(car, vehicle_run_row(car, d, ctrl)[None], samples, DT,
-                            {"all": (0, n)}, n_ctrl=20, n_delay=10)  # fmt: skip
+                            {"all": (0, n)}, n_ctrl=n_ctrl, n_delay=n_delay)  # fmt: skip
     out = simulate(road, ctrl, duration=n * DT, dt=DT, vehicle=car, tracks="identical",
-                   control_dt=2e-3, delay=1e-3, record_dt=n * DT / 2)  # fmt: skip
+                   control_dt=n_ctrl * DT, delay=n_delay * DT, record_dt=n * DT / 2)  # fmt: skip
     ref = [out.indices["all"][j] for j in INDEX_NAMES]
     assert np.allclose(res.indices[0, 0], ref, rtol=1e-10, atol=1e-14)
 

@@ -42,6 +42,7 @@ from numba import njit
 from semiactive.analysis.metrics import INDEX_NAMES
 from semiactive.control.controllers import (
     FT_INPUTS,
+    QUARTER_MEAS,
     ConstantVoltage,
     ForceTrackingController,
     Passive,
@@ -597,7 +598,8 @@ def batch_law(controller) -> dict[str, object]:
     if kind in two_state:
         return {**law, "controller": two_state[kind], "voltage": controller.v_on,
                 "alpha": float(getattr(controller, "alpha", 0.0))}  # fmt: skip
-    if kind is ModalSkyhook and np.array_equal(controller.distribution, np.ones((1, 1))):
+    if (kind is ModalSkyhook and np.array_equal(controller.distribution, np.ones((1, 1)))
+            and tuple(controller.body) == (QUARTER_MEAS.offset("x2_dot"),)):  # fmt: skip
         kind = HookController  # on the quarter car modal-skyhook is skyhook, term for term
         controller = HookController(controller.damper, alpha=1.0, c_sky=controller.gains[0],
                                     c_gnd=0.0)  # fmt: skip

@@ -20,8 +20,8 @@ under wheel ``k`` (the half and the full car of :mod:`semiactive.models.vehicles
 * strokes ``x = Hb^T q_body - q_wheel`` (``Hb``: the body rows of ``H``) and ``x' `` likewise;
 * corner forces ``F = Ks x + Cs x' + f`` (``Ks``, ``Cs``: the suspension's stiffness and
   damping between the strokes, anti-roll bars included; ``f`` the dampers' forces (2));
-* ``M_b q_b'' = -(Hb F)_b`` on the body, ``m_k x_k'' = F_k - k_t,k (x_k - d_k)`` on wheel
-  ``k``;
+* ``M_b q_b'' = -(Hb F)_b`` on the body, ``m_k w_k'' = F_k - k_t,k (w_k - d_k)`` on wheel
+  ``k`` (``w_k = q_wheel,k``);
 
 :func:`corner_form` derives ``Hb, Ks, Cs, k_t`` and the masses from the car's matrices and
 refuses a car for which this is not (1) exactly (to 1e-12 of its largest entry). A stage costs
@@ -226,7 +226,7 @@ def _stage(dims, w, j, o, yq, yu, d, z, kz, cv, a, f, x, xd, fs):
         row = (dmp + 9 * k) * L + j
         s1, s1a0 = w[row + 2 * L], w[row + 5 * L]
         f[k] = kz[k] * z[k] + s1 * sv - s1a0 * abs(sv) * z[k] + cv[k] * sv  # (2), z' from (3)
-    for k in range(m):  # F = Ks x + Cs x' + f; the wheel: m_k x_k'' = F_k - k_t (x_k - d_k)
+    for k in range(m):  # F = Ks x + Cs x' + f; the wheel: m_k w_k'' = F_k - k_t (w_k - d_k)
         g = f[k]
         for c in range(m):
             g += w[(ks + k * m + c) * L + j] * x[c] + w[(cs + k * m + c) * L + j] * xd[c]

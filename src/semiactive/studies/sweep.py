@@ -39,8 +39,9 @@ every standard law, ``hinf`` and ``hinf-offset`` (:data:`BATCH_CONTROLLERS`; not
 controllers, not the bound, not the wheelbase preview) with lag-free LuGre dampers goes through
 a batch engine (:mod:`semiactive.sim.batch` on the quarter car,
 :mod:`semiactive.sim.vehicle_batch` on the half and the full car, one call per set of road
-inputs: varying ``a``, ``b`` or ``speed`` gives each car its own rear inputs, and its own
-block of lanes); any other controller through :func:`semiactive.simulate`, run by run. Both
+inputs of at least :data:`MIN_VEHICLE_BATCH` runs: varying ``a``, ``b`` or ``speed`` gives
+each car its own rear inputs, and such runs go through :func:`semiactive.simulate`); any
+other controller through :func:`semiactive.simulate`, run by run. Both
 give the same indices (tested). Chunks run on an embedded Dask ``LocalCluster`` (one
 single-threaded worker process per core), on an existing cluster
 (``scheduler="tcp://HOST:PORT"``), or in this process (``scheduler="inline"``). The table
@@ -210,6 +211,7 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         else vehicle_runs_in_batch(law, nominal_car))  # fmt: skip
     n_ctrl, n_delay = control_steps(study.dt, study.control_dt, study.delay, study.duration)
     steps = {k: (round(a / study.dt), round(b / study.dt)) for k, (a, b) in windows.items()}
+    groups, rest = [], list(todo)  # the batch engines' calls; the runs left for simulate
     if batchable and todo and nominal_car.name == "quarter":
         rows = np.array([run_row(plants[r][0], plants[r][1], law) for r in todo])
         used = sorted({int(realisation[r]) for r in todo})
@@ -217,21 +219,20 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
         which = np.array([used.index(int(realisation[r])) for r in todo])
         res = run_batch(rows, roads, study.dt, steps, parallel=parallel, road_of_run=which,
                         n_ctrl=n_ctrl, n_delay=n_delay)  # fmt: skip
-        groups = [(list(todo), res)]
+        groups, rest = [(list(todo), res)], []
     elif batchable and todo:
-        groups = _vehicle_groups(study, plants, todo, realisation, law, steps, parallel, n_ctrl,
-                                 n_delay)  # fmt: skip
-    if batchable and todo:
-        for runs, res in groups:
-            for q, r in enumerate(runs):
-                indices[r] = res.indices[q]
-                if res.outcome[q] != Outcome.SUCCESS:
-                    status[r] = Outcome(int(res.outcome[q])).name.lower()
-                    reason[r] = res.reason(q)
-    else:
+        groups, rest = _vehicle_groups(study, plants, todo, realisation, law, steps, parallel,
+                                       n_ctrl, n_delay)  # fmt: skip
+    for runs, res in groups:
+        for q, r in enumerate(runs):
+            indices[r] = res.indices[q]
+            if res.outcome[q] != Outcome.SUCCESS:
+                status[r] = Outcome(int(res.outcome[q])).name.lower()
+                reason[r] = res.reason(q)
+    if rest:
         half = study.duration / 2  # record next to nothing
         record_dt = half if _multiple(half, study.dt) else None
-        for r in todo:
+        for r in rest:
             car, damper = plants[r]
             k = int(realisation[r])
             try:
@@ -256,11 +257,18 @@ def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
     return cols
 
 
+MIN_VEHICLE_BATCH = 8
+"""Fewest runs of one set of road inputs that go through the vehicle batch engine together: a
+block computes all 32 lanes, so a smaller group runs faster through :func:`semiactive.simulate`
+(measured: one half-car run alone in a block at 3.9 runs/s against simulate's 16.9)."""
+
+
 def _vehicle_groups(study: Study, plants, todo, realisation, law, steps, parallel, n_ctrl,
-                    n_delay) -> list:  # fmt: skip
+                    n_delay) -> tuple[list, list]:  # fmt: skip
     """The runs ``todo`` of a half- or full-car chunk through the vehicle batch engine, one call
     per set of road inputs (a road realisation and the rear inputs' delays, which the
-    wheelbase and the speed set): ``[(runs, BatchResult), ...]``."""
+    wheelbase and the speed set) of at least :data:`MIN_VEHICLE_BATCH` runs: ``([(runs,
+    BatchResult), ...], the runs left for simulate)``."""
     from semiactive.models.roads import road_inputs_at, vehicle_roads
     from semiactive.sim.vehicle_batch import run_vehicle_batch, vehicle_run_row
 
@@ -271,14 +279,17 @@ def _vehicle_groups(study: Study, plants, todo, realisation, law, steps, paralle
         car = plants[r][0]
         key = (int(realisation[r]), tuple(ri.delay for ri in car.road_inputs()))
         sets.setdefault(key, []).append(r)
-    out = []
+    out, rest = [], []
     for (k, _), runs in sets.items():
+        if len(runs) < min(MIN_VEHICLE_BATCH, len(todo)):
+            rest += runs
+            continue
         car = plants[runs[0]][0]
         samples = road_inputs_at(car, vehicle_roads(study.make_road(k), car), t)
         rows = np.array([vehicle_run_row(plants[r][0], plants[r][1], law) for r in runs])
         out.append((runs, run_vehicle_batch(car, rows, samples, study.dt, steps, parallel=parallel,
                                             n_ctrl=n_ctrl, n_delay=n_delay)))  # fmt: skip
-    return out
+    return out, sorted(rest)
 
 
 def _multiple(x: float, dt: float) -> bool:
