@@ -340,13 +340,39 @@ def test_bad_starts(starts, needle):
 
 def test_a_window_without_road_input_keeps_its_start():
     """0.1 s of the bump (it starts at 0.5 s): the car stays at rest whatever the voltages, so
-    the objective is 0 (CasADi sees it is constant) and the start is kept without IPOPT."""
+    the objective is 0 (no road input over the window and the car at rest) and the start is
+    kept without IPOPT."""
     from semiactive.control.optimal import ZERO_OBJECTIVE
 
     b = optimal_preview(make_road("bump"), 0.1, starts={"passive": 0.0})
     (log,) = b.window_log
     assert b.cost == 0.0 and log["status"]["passive"] == ZERO_OBJECTIVE and np.all(b.v == 0.0)
     assert b.iterations == 0 and log["best"] == "passive (as given)"
+
+
+def test_the_compiled_model_gives_the_bound_of_casadis_virtual_machine(monkeypatch, tmp_path):
+    """The cost and gradient compiled to C (the default, with a C compiler) against CasADi's
+    virtual machine (``compile=False``): the same bound, each solver built once per window
+    length and reused by a later bound of the same model, nothing written where the user works;
+    without a compiler a warning says the bound runs the virtual machine."""
+    import semiactive.control.optimal as opt
+
+    if opt.c_compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    monkeypatch.chdir(tmp_path)
+    road, T = make_road("bump"), 0.8
+    fast = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5)  # a model of its own
+    assert list(tmp_path.iterdir()) == []
+    slow = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5, compile=False)
+    assert fast.cost == pytest.approx(slow.cost, rel=1e-9)
+    np.testing.assert_allclose(fast.v, slow.v, atol=1e-6)
+    built = len(opt._SOLVERS)
+    again = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5)
+    assert len(opt._SOLVERS) == built and again.cost == fast.cost
+    monkeypatch.setattr(opt, "c_compiler", lambda: None)
+    with pytest.warns(RuntimeWarning, match="no C compiler"):
+        plain = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5)
+    assert plain.cost == pytest.approx(slow.cost, rel=1e-9)
 
 
 def test_voltage_per_interval_by_hand():

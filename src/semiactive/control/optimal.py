@@ -39,7 +39,11 @@ rod velocity. The state is :func:`bound_state_layout`: ``[q, q', z]`` (one ``z``
 and, with ``wk=True``, the eight states of the Wk filter driven by the seat's acceleration and
 six of a We filter per scored rotation. The voltages (one per damper and interval) are the
 only variables; the cost and its gradient (reverse-mode AD) come from the model run
-forward, and IPOPT works with a limited-memory Hessian inside the box ``[0, v_max]``. The car is
+forward, and IPOPT works with a limited-memory Hessian inside the box ``[0, v_max]``. With a C
+compiler on the machine the cost and its gradient are generated as C and compiled
+(:class:`WindowSolver`: 12 times faster to evaluate than in CasADi's virtual machine, the same
+numbers), and each window length's NLP is built once, with the window's initial state and road
+as parameters, and reused by every window, start and later bound of the same model. The car is
 stable, so single shooting is well conditioned over windows of seconds; on 1 s of ISO C it
 reached the optimum of multiple shooting (13 states per interval as variables, exact Hessian)
 to 3e-5 of the cost, 30 times faster. ``|x'|`` in (3) is smoothed to ``sqrt(x'^2 + eps^2)``
@@ -79,6 +83,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -113,7 +118,9 @@ __all__ = [
     "ABS_SMOOTHING",
     "BoundResult",
     "VoltageSchedule",
+    "WindowSolver",
     "bound_cost",
+    "c_compiler",
     "bound_horizon",
     "bound_state_layout",
     "check_replay_step",
@@ -137,10 +144,12 @@ cost changing by less than 1e-6 of itself. On rough roads many voltages sit at a
 limited-memory Hessian then creeps towards ``tol`` for thousands of iterations: on 1.5 s of the
 paper road it stops at 307 iterations (10 s) within 0.19 % of the cost after 5000 iterations
 (162 s, still not at ``tol``); see the module docstring for the other roads."""
-SECONDS_PER_ROAD_SECOND = 15.0
-"""Typical wall time [s] of the bound per second of road on one core: 8-13 s on ISO C (2.5 s
-windows, seeds 0 and 1), 17-22 s on ISO C and the paper road while other jobs shared the two
-cores of the machine it was measured on; a bump or a rough road can take several times more."""
+SECONDS_PER_ROAD_SECOND = 4.0
+"""Typical wall time [s] of the bound per second of road on one core, with the default starts
+and the model compiled to C: 3.6 s on 4.5 s of ISO C (seed 1, one start of one window running
+into IPOPT's iteration limit) and 3.7 s on the bump, measured here; a rough road can take
+several times more, and CasADi's virtual machine (no C compiler) three to eight times more
+(``benchmarks/bench_bound.py``)."""
 DEFAULT_WINDOW, DEFAULT_PREVIEW = 2.0, 0.5
 """[s] Each receding window of the bound keeps ``DEFAULT_WINDOW`` seconds of road and looks
 ``DEFAULT_PREVIEW`` seconds further ahead."""
@@ -507,32 +516,117 @@ def _interrupt_watch():
         signal.signal(signal.SIGINT, previous)
 
 
-def _solve_window(ca, F, x0, d_half, box, v_guess, ipopt_options, t0: float = 0.0,
+class WindowSolver:
+    """IPOPT on the windows of a bound, one NLP per window length: built once for ``N``
+    intervals, with the window's initial state and road as its parameters, and reused for every
+    window of that length, every start and every later bound of the same model in this process
+    (the last :data:`SOLVERS_KEPT` are kept).
+
+    With a C compiler (:func:`c_compiler`) CasADi generates C code of the cost and its gradient
+    and compiles it (``-O2``, about 1 s, in a temporary folder removed when the process ends;
+    the solver is built with that folder as the working directory, for a second, since CasADi
+    writes the C source there: not from several threads at once):
+    3.1 ms per cost and gradient of a 2.5 s window of the quarter car against 37 ms in CasADi's
+    virtual machine, the same numbers to the last bit (no ``-march``, so no fused
+    multiply-adds)."""
+
+    def __init__(self, ca, F, m: int, ipopt_options: dict, compile: bool) -> None:
+        import hashlib
+
+        self.ca, self.F, self.m, self.opts = ca, F, m, dict(ipopt_options)
+        self.compiler = c_compiler() if compile else None
+        model = hashlib.sha256(F.serialize().encode()).hexdigest()
+        self.key = (model, m, repr(sorted(self.opts.items())), self.compiler)
+
+    def solver(self, N: int):
+        """The NLP of ``N`` intervals: variables the voltages ``V`` (``m x N``), parameters
+        ``[x0; vec(D)]`` (the initial state and the road, column ``k`` interval ``k``'s)."""
+        key = (*self.key, N)
+        if key not in _SOLVERS:
+            if len(_SOLVERS) >= SOLVERS_KEPT:
+                del _SOLVERS[next(iter(_SOLVERS))]
+            _SOLVERS[key] = self._build(N)
+        return _SOLVERS[key]
+
+    def _build(self, N: int):
+        ca = self.ca
+        nx, nd = self.F.size1_in(0), self.F.size1_in(2)
+        V = ca.MX.sym("V", self.m, N)
+        P = ca.MX.sym("P", nx + nd * N)
+        _, J = self.F.mapaccum(N)(P[:nx], V, ca.reshape(P[nx:], nd, N))
+        opts: dict[str, Any] = {"print_time": False, "ipopt": self.opts}
+        nlp = {"x": ca.vec(V), "p": P, "f": ca.sum2(J)}
+        if self.compiler is None:
+            return ca.nlpsol("bound", "ipopt", nlp, opts)
+        folder = _jit_folder()
+        jit = {"compiler": self.compiler, "flags": ["-O2"], "directory": folder,
+               "verbose": False, "cleanup": False}  # fmt: skip
+        opts.update(jit=True, compiler="shell", jit_temp_suffix=True, jit_cleanup=False,
+                    jit_options=jit)  # fmt: skip
+        # CasADi writes the generated C source into the working directory (and a copy into
+        # ``folder``): build the solver there, so that nothing is left where the user works
+        with contextlib.chdir(folder):
+            return ca.nlpsol("bound", "ipopt", nlp, opts)
+
+
+SOLVERS_KEPT = 16
+"""Window solvers kept per process (:class:`WindowSolver`)."""
+_SOLVERS: dict[tuple, Any] = {}
+_JIT: list = []
+
+
+def _jit_folder() -> str:
+    """The process's folder of compiled bound models (removed when the process ends; a folder
+    of a process that ended without removing its own, e.g. killed, is removed by the next
+    process that compiles, once a day old)."""
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    if not _JIT:
+        for old in Path(tempfile.gettempdir()).glob("semiactive-bound-*"):
+            with contextlib.suppress(OSError):
+                if time.time() - old.stat().st_mtime > 86_400:
+                    shutil.rmtree(old)
+        _JIT.append(tempfile.TemporaryDirectory(prefix="semiactive-bound-"))
+    return _JIT[0].name
+
+
+def c_compiler() -> str | None:
+    """The C compiler CasADi can compile the bound's model with (``gcc``, ``cc`` or ``clang`` on
+    the ``PATH``), or None."""
+    import shutil
+
+    for name in ("gcc", "cc", "clang"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def _solve_window(ca, nlp: WindowSolver, x0, d_half, box, v_guess, t0: float = 0.0,
                   interval: float = DEFAULT_INTERVAL):  # fmt: skip
     """One window by single shooting: the voltages of the intervals of ``d_half`` (shape (N,
     2 s + 1)) are the only variables, the cost is the model run forward from ``x0`` (its
     gradient by reverse-mode AD through the steps), the Hessian IPOPT's limited-memory
-    approximation. ``box`` is the voltages' ``(lower, upper)`` bounds and ``v_guess`` the
-    start, each per interval and damper (shape (N, m); equal bounds fix a voltage). Returns
-    the voltages (N, m), the iterations, IPOPT's status and the window's
-    objective (the sum of the intervals' costs at the solution); a solve that ends
-    without a solution is a :class:`SimulationError` (``SOLVER_FAILED``) naming the window
+    approximation (``nlp``'s solver of N intervals). ``box`` is the voltages' ``(lower,
+    upper)`` bounds and ``v_guess`` the start, each per interval and damper (shape (N, m);
+    equal bounds fix a voltage). Returns the voltages (N, m), the iterations, IPOPT's status
+    and the window's objective (the sum of the intervals' costs at the solution); a solve that
+    ends without a solution is a :class:`SimulationError` (``SOLVER_FAILED``) naming the window
     (from ``t0`` [s], intervals of ``interval`` [s]) and IPOPT's status, a Ctrl-C a
     ``KeyboardInterrupt``."""
     N = d_half.shape[0]
+    lo, hi = box
+    m = lo.shape[1]
+    if not np.any(d_half) and not np.any(x0):  # no road input and the car at rest: 0 for any v
+        return np.clip(np.asarray(v_guess, dtype=float), lo, hi), 0, ZERO_OBJECTIVE, 0.0
     said = io.StringIO()  # CasADi's messages (through Python's streams)
     with _interrupt_watch() as interrupted:  # from the problem's construction on
-        lo, hi = box
-        m = lo.shape[1]
-        V = ca.MX.sym("V", m, N)  # column k: every damper's voltage over interval k
-        _, J = F.mapaccum(N)(ca.DM(x0), V, ca.DM(d_half.T))
-        if ca.sum2(J).nnz() == 0:  # no road input and the car at rest: 0 for any voltage
-            return np.clip(np.asarray(v_guess, dtype=float), lo, hi), 0, ZERO_OBJECTIVE, 0.0
-        solver = ca.nlpsol("bound", "ipopt", {"x": ca.vec(V), "f": ca.sum2(J)},
-                           {"print_time": False, "ipopt": ipopt_options})  # fmt: skip
+        solver = nlp.solver(N)
         with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
             sol = solver(x0=np.asarray(v_guess, dtype=float).ravel(), lbx=lo.ravel(),
-                         ubx=hi.ravel())  # fmt: skip
+                         ubx=hi.ravel(), p=np.concatenate([x0, d_half.ravel()]))  # fmt: skip
     if interrupted:  # (CasADi's "KeyboardInterruptException" warning is not repeated)
         raise KeyboardInterrupt
     sys.stderr.write(said.getvalue())
@@ -556,7 +650,7 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
                     tol: float = 1e-6, starts: Mapping[str, Any] | None = None,
                     seat: SeatPoint = DRIVER_SEAT, rotations: bool = True,
                     tracks: str = "independent", fixed: Mapping[str, Any] | None = None,
-                    progress=None) -> BoundResult:  # fmt: skip
+                    progress=None, compile: bool = True) -> BoundResult:  # fmt: skip
     """The optimal voltage history on ``road`` over ``[0, duration]`` (see the module
     docstring), from rest.
 
@@ -609,6 +703,10 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         dampers alone can add.
     progress : callable, optional
         ``progress(seconds_done, duration)`` after each window.
+    compile : bool
+        Compile the model's cost and gradient to C with the machine's C compiler
+        (:class:`WindowSolver`; the same numbers, about 10 times faster); without a compiler
+        the bound runs CasADi's virtual machine, with a warning. False: the virtual machine.
 
     Raises
     ------
@@ -656,6 +754,12 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         d_int = d_all[:, idx].transpose(1, 0, 2).reshape(n_total, -1)
         opts = {"tol": tol, "print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS,
                 "hessian_approximation": "limited-memory", **ACCEPTABLE}  # fmt: skip
+        nlp = WindowSolver(ca, F, car.n_dampers, opts, compile)
+        if compile and nlp.compiler is None:
+            warnings.warn("optimal-preview: no C compiler (gcc, cc, clang) on the PATH, so the "
+                          "bound's model runs in CasADi's virtual machine, about 10 times "
+                          "slower; install gcc to compile it", RuntimeWarning,
+                          stacklevel=2)  # fmt: skip
         x0 = np.zeros(nx)
         v_all = np.empty((n_total, car.n_dampers))
         statuses: list[str] = []
@@ -668,7 +772,7 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
             n_keep = min(n_win, n_total - k)
             n_here = min(n_keep + n_prev, n_total - k)
             d_half = d_int[k : k + n_here]
-            v, it, status, entry = _best_start(ca, F, x0, d_half, box, guesses, k, opts,
+            v, it, status, entry = _best_start(ca, F, nlp, x0, d_half, box, guesses, k,
                                                interval)  # fmt: skip
             statuses.append(status)
             log.append(entry)
@@ -758,8 +862,8 @@ def _start_guesses(starts: Mapping[str, Any] | None, n: int,
     return out
 
 
-def _best_start(ca, F, x0, d_half, box, guesses: dict[str, np.ndarray], k: int, opts,
-                interval: float):  # fmt: skip
+def _best_start(ca, F, nlp: WindowSolver, x0, d_half, box, guesses: dict[str, np.ndarray],
+                k: int, interval: float):  # fmt: skip
     """One window solved from every start (its intervals ``k ..`` of each guess): the best
     voltages, the iterations of every solve, the best one's status, and the window's log entry
     (each start's objective as given and after IPOPT, or its failure). The candidates are
@@ -781,7 +885,7 @@ def _best_start(ca, F, x0, d_half, box, guesses: dict[str, np.ndarray], k: int, 
         if best is None or f0 < best[3]:
             best = (g, "Start_Kept", f"{name} (as given)", f0)
         try:
-            v, it, status, f = _solve_window(ca, F, x0, d_half, here, g, opts, k * interval,
+            v, it, status, f = _solve_window(ca, nlp, x0, d_half, here, g, k * interval,
                                              interval)  # fmt: skip
         except SimulationError as exc:
             entry["objective"][name], entry["status"][name] = None, str(exc)
