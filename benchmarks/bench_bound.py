@@ -16,9 +16,10 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 from pathlib import Path
+
+from bench_engine import extract_revision  # (this folder is on the path of its scripts)
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = r"""
@@ -40,18 +41,6 @@ print(json.dumps({"wall": wall, "cost": b.cost, "iterations": log["iterations"],
 """
 
 
-def extract(rev: str, into: Path) -> Path:
-    """``src/semiactive`` of ``rev`` under ``into``."""
-    into.mkdir(parents=True, exist_ok=True)
-    tar = into / "src.tar"
-    with open(tar, "wb") as fh:
-        subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src/semiactive"], stdout=fh,
-                       check=True)  # fmt: skip
-    with tarfile.open(tar) as tf:
-        tf.extractall(into, filter="data")
-    return into / "src"
-
-
 def solve(src: Path, spec: str, seed: int, cache: Path) -> dict:
     env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache),
            "OMP_NUM_THREADS": "1"}  # fmt: skip
@@ -67,7 +56,10 @@ def main() -> None:
     args = ap.parse_args()
     cases = [(c.split(":")[0], int(c.split(":")[1])) for c in args.cases.split(",")]
     with tempfile.TemporaryDirectory() as tmp:
-        trees = {args.before: extract(args.before, Path(tmp) / "before"), "now": ROOT / "src"}
+        trees = {
+            args.before: extract_revision(args.before, Path(tmp) / "before"),
+            "now": ROOT / "src",
+        }
         print(f"| road | {args.before} [s] | now [s] | before / now | a_w before | a_w now | "
               "best start (before, now) |\n|---|---|---|---|---|---|---|")  # fmt: skip
         for spec, seed in cases:
