@@ -352,27 +352,41 @@ def test_a_window_without_road_input_keeps_its_start():
 
 def test_the_compiled_model_gives_the_bound_of_casadis_virtual_machine(monkeypatch, tmp_path):
     """The cost and gradient compiled to C (the default, with a C compiler) against CasADi's
-    virtual machine (``compile=False``): the same bound, each solver built once per window
-    length and reused by a later bound of the same model, nothing written where the user works;
-    without a compiler a warning says the bound runs the virtual machine."""
+    virtual machine (``compile=False``), over several windows (each from the state the last
+    left): the same bound; each window length's solver built once and reused by a later bound
+    of the same model, nothing written where the user works; without a compiler, or with one
+    that fails, a warning says the bound runs the virtual machine."""
     import semiactive.control.optimal as opt
 
     if opt.c_compiler() is None:
         pytest.skip("no C compiler on this machine")
     monkeypatch.chdir(tmp_path)
+    builds = []
+    real_build = opt.WindowSolver._build
+
+    def counted(self, N):
+        builds.append((self.compiler is not None, N))
+        return real_build(self, N)
+
+    monkeypatch.setattr(opt.WindowSolver, "_build", counted)
     road, T = make_road("bump"), 0.8
-    fast = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5)  # a model of its own
-    assert list(tmp_path.iterdir()) == []
-    slow = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5, compile=False)
+    kw = {"starts": {"passive": 0.0}, "rho": 0.5, "window": 0.3, "preview": 0.1}  # 3 windows
+    fast = optimal_preview(road, T, **kw)
+    assert list(tmp_path.iterdir()) == [] and fast.windows == 3
+    assert sorted(builds) == [(True, 100), (True, 200)]  # 0.3 + 0.1 s twice, then 0.2 s
+    slow = optimal_preview(road, T, compile=False, **kw)
     assert fast.cost == pytest.approx(slow.cost, rel=1e-9)
     np.testing.assert_allclose(fast.v, slow.v, atol=1e-6)
-    built = len(opt._SOLVERS)
-    again = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5)
-    assert len(opt._SOLVERS) == built and again.cost == fast.cost
-    monkeypatch.setattr(opt, "c_compiler", lambda: None)
-    with pytest.warns(RuntimeWarning, match="no C compiler"):
-        plain = optimal_preview(road, T, starts={"passive": 0.0}, rho=0.5)
-    assert plain.cost == pytest.approx(slow.cost, rel=1e-9)
+    builds.clear()
+    again = optimal_preview(road, T, **kw)
+    assert builds == [] and again.cost == fast.cost
+    for compiler, message in ((None, "no C compiler"), ("/bin/false", "failed")):
+        monkeypatch.setattr(opt, "c_compiler", lambda compiler=compiler: compiler)
+        with pytest.warns(RuntimeWarning, match=message):
+            plain = optimal_preview(road, T, **{**kw, "rho": 0.25})  # a model not yet built
+        assert plain.cost == pytest.approx(
+            optimal_preview(road, T, compile=False, **{**kw, "rho": 0.25}).cost, rel=1e-9
+        )
 
 
 def test_voltage_per_interval_by_hand():

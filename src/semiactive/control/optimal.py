@@ -121,6 +121,7 @@ __all__ = [
     "WindowSolver",
     "bound_cost",
     "c_compiler",
+    "jit_folder",
     "bound_horizon",
     "bound_state_layout",
     "check_replay_step",
@@ -523,29 +524,43 @@ class WindowSolver:
     (the last :data:`SOLVERS_KEPT` are kept).
 
     With a C compiler (:func:`c_compiler`) CasADi generates C code of the cost and its gradient
-    and compiles it (``-O2``, about 1 s, in a temporary folder removed when the process ends;
-    the solver is built with that folder as the working directory, for a second, since CasADi
-    writes the C source there: not from several threads at once):
-    3.1 ms per cost and gradient of a 2.5 s window of the quarter car against 37 ms in CasADi's
-    virtual machine, the same numbers to the last bit (no ``-march``, so no fused
-    multiply-adds)."""
+    and compiles it (``-O2``, about 1 s per window length): 3.1 ms per cost and gradient of a
+    2.5 s window of the quarter car against 37 ms in CasADi's virtual machine, the same numbers
+    to the last bit here (no ``-march``, so no fused multiply-adds). The code is written to
+    :func:`jit_folder`, and the solver built with that folder as the working directory for that
+    second, since CasADi writes its C source there (so not from several threads at once). A
+    compilation that fails is a warning, and that bound runs the virtual machine."""
 
     def __init__(self, ca, F, m: int, ipopt_options: dict, compile: bool) -> None:
         import hashlib
 
         self.ca, self.F, self.m, self.opts = ca, F, m, dict(ipopt_options)
         self.compiler = c_compiler() if compile else None
-        model = hashlib.sha256(F.serialize().encode()).hexdigest()
-        self.key = (model, m, repr(sorted(self.opts.items())), self.compiler)
+        self.model = hashlib.sha256(F.serialize().encode()).hexdigest()
 
-    def solver(self, N: int):
+    def solver(self, N: int, interrupted=()):
         """The NLP of ``N`` intervals: variables the voltages ``V`` (``m x N``), parameters
-        ``[x0; vec(D)]`` (the initial state and the road, column ``k`` interval ``k``'s)."""
-        key = (*self.key, N)
+        ``[x0; vec(D)]`` (the initial state and the road, column ``k`` interval ``k``'s).
+        ``interrupted``: the Ctrl-Cs seen while it was built (:func:`_interrupt_watch`), which
+        make a failed build a ``KeyboardInterrupt``."""
+        key = (self.model, self.m, repr(sorted(self.opts.items())), self.compiler, N)
         if key not in _SOLVERS:
+            try:
+                built = self._build(N)
+            except (RuntimeError, OSError) as exc:
+                if interrupted:
+                    raise KeyboardInterrupt from None
+                if self.compiler is None:
+                    raise
+                warnings.warn(f"optimal-preview: compiling the bound's model with "
+                              f"{self.compiler} failed ({str(exc).splitlines()[-1][:160]}); "
+                              "this bound runs CasADi's virtual machine, about 10 times "
+                              "slower", RuntimeWarning, stacklevel=2)  # fmt: skip
+                self.compiler = None
+                return self.solver(N, interrupted)
             if len(_SOLVERS) >= SOLVERS_KEPT:
                 del _SOLVERS[next(iter(_SOLVERS))]
-            _SOLVERS[key] = self._build(N)
+            _SOLVERS[key] = built
         return _SOLVERS[key]
 
     def _build(self, N: int):
@@ -558,7 +573,7 @@ class WindowSolver:
         nlp = {"x": ca.vec(V), "p": P, "f": ca.sum2(J)}
         if self.compiler is None:
             return ca.nlpsol("bound", "ipopt", nlp, opts)
-        folder = _jit_folder()
+        folder = jit_folder()
         jit = {"compiler": self.compiler, "flags": ["-O2"], "directory": folder,
                "verbose": False, "cleanup": False}  # fmt: skip
         opts.update(jit=True, compiler="shell", jit_temp_suffix=True, jit_cleanup=False,
@@ -572,24 +587,32 @@ class WindowSolver:
 SOLVERS_KEPT = 16
 """Window solvers kept per process (:class:`WindowSolver`)."""
 _SOLVERS: dict[tuple, Any] = {}
-_JIT: list = []
+JIT_KEEP_SECONDS = 86_400.0
+"""Compiled bound models older than this are removed from :func:`jit_folder` by the next
+process that compiles one (a loaded model no longer needs its file)."""
 
 
-def _jit_folder() -> str:
-    """The process's folder of compiled bound models (removed when the process ends; a folder
-    of a process that ended without removing its own, e.g. killed, is removed by the next
-    process that compiles, once a day old)."""
-    import shutil
+def jit_folder() -> str:
+    """The folder of this user's compiled bound models, ``semiactive-bound-USER`` in the
+    system's temporary folder, shared by the user's processes (every file name is unique), with
+    the files older than :data:`JIT_KEEP_SECONDS` removed the first time a process uses it; so
+    it holds what the user's bounds of the last day compiled (about 0.4 MB each)."""
+    import getpass
     import tempfile
     from pathlib import Path
 
-    if not _JIT:
-        for old in Path(tempfile.gettempdir()).glob("semiactive-bound-*"):
+    folder = Path(tempfile.gettempdir()) / f"semiactive-bound-{getpass.getuser()}"
+    if not _JIT_SWEPT:
+        folder.mkdir(mode=0o700, exist_ok=True)
+        for old in folder.iterdir():
             with contextlib.suppress(OSError):
-                if time.time() - old.stat().st_mtime > 86_400:
-                    shutil.rmtree(old)
-        _JIT.append(tempfile.TemporaryDirectory(prefix="semiactive-bound-"))
-    return _JIT[0].name
+                if time.time() - old.stat().st_mtime > JIT_KEEP_SECONDS:
+                    old.unlink()
+        _JIT_SWEPT.append(True)
+    return str(folder)
+
+
+_JIT_SWEPT: list = []
 
 
 def c_compiler() -> str | None:
@@ -623,7 +646,7 @@ def _solve_window(ca, nlp: WindowSolver, x0, d_half, box, v_guess, t0: float = 0
         return np.clip(np.asarray(v_guess, dtype=float), lo, hi), 0, ZERO_OBJECTIVE, 0.0
     said = io.StringIO()  # CasADi's messages (through Python's streams)
     with _interrupt_watch() as interrupted:  # from the problem's construction on
-        solver = nlp.solver(N)
+        solver = nlp.solver(N, interrupted)
         with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
             sol = solver(x0=np.asarray(v_guess, dtype=float).ravel(), lbx=lo.ravel(),
                          ubx=hi.ravel(), p=np.concatenate([x0, d_half.ravel()]))  # fmt: skip
