@@ -350,6 +350,7 @@ def test_a_window_without_road_input_keeps_its_start():
     assert b.iterations == 0 and log["best"] == "passive (as given)"
 
 
+@pytest.mark.slow
 def test_the_compiled_model_gives_the_bound_of_casadis_virtual_machine(monkeypatch, tmp_path):
     """The cost and gradient compiled to C (the default, with a C compiler) against CasADi's
     virtual machine (``compile=False``), over several windows (each from the state the last
