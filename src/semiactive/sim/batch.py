@@ -77,8 +77,16 @@ from semiactive.sim.failures import (
     classify_state,
     describe_failure,
 )
-from semiactive.sim.lanes import KERNEL_OPTIONS, LANES, N_CHANNELS, decay_rows, lane_indices
-from semiactive.sim.loop import ACC, CHECK_EVERY
+from semiactive.sim.lanes import (
+    KERNEL_OPTIONS,
+    LANES,
+    N_CHANNELS,
+    close_segment,
+    decay_rows,
+    keep_boundary,
+    lane_indices,
+)
+from semiactive.sim.loop import CHECK_EVERY
 
 __all__ = [
     "RUN",
@@ -183,11 +191,7 @@ _MSA, _MS0, _MS1, _MS2, _MSB, _MA0 = (_MODEL + i * LANES for i in range(LUGRE_AR
 _E0, _E1, _E2, _E3, _E4, _E5 = (_E + i * LANES for i in range(6))
 _C0, _C1, _C2, _C3, _C4, _C5 = (_CH + i * LANES for i in range(6))
 _NC = N_CHANNELS
-"""Index channels per segment (:data:`~semiactive.sim.loop.ACC`): d^2, the six per-run ones
-(``e``), the step count; the per-run channel ``c`` is segment channel ``_CHANNEL[c]``."""
-_CHANNEL = tuple(ACC.offset(k) for k in ("body2", "stroke2", "wheel2", "acc2", "v2",
-                                         "force_ratio_max"))  # fmt: skip
-_CNT = ACC.offset("count")
+"""Index channels per segment (:data:`~semiactive.sim.loop.ACC`)."""
 
 _P_M1, _P_M2, _P_C, _P_K1, _P_K2 = (RUN.offset(k) for k in ("m1", "m2", "c", "k1", "k2"))
 _P_SA, _P_S0, _P_S1, _P_S2, _P_SB, _P_A0 = (
@@ -387,16 +391,6 @@ def _check(w, d, k, bounds):
 
 
 @njit(inline="always", **_KW)
-def _close(seg, cur, ed, cnt, w):
-    """Store the current segment's sums."""
-    for j in range(LANES):
-        seg[cur, 0, j] = ed
-        seg[cur, _CNT, j] = cnt
-        for c in range(6):
-            seg[cur, _CHANNEL[c], j] = w[_E + c * LANES + j]
-
-
-@njit(inline="always", **_KW)
 def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
     """Up to :data:`LANES` runs (rows ``p``) of ``n`` steps on ``road`` (samples at half steps).
 
@@ -435,7 +429,7 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
         boundary = ib < nb and k == bnd[ib]
         if boundary:
             if cur >= 0:
-                _close(seg, cur, ed, cnt, w)
+                close_segment(seg, cur, ed, cnt, w, _E)
             ed, cnt = 0.0, 0.0
             for i in range(6 * LANES):
                 w[_E + i] = 0.0
@@ -493,10 +487,7 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
         ed += d * d
         cnt += 1.0
         if boundary:
-            for j in range(LANES):
-                pt[ib, 0, j], pt[ib, _CNT, j] = d * d, 1.0
-                for c in range(6):
-                    pt[ib, _CHANNEL[c], j] = w[_CH + c * LANES + j]
+            keep_boundary(pt, ib, d * d, w, _CH)
             cur = ib
             ib += 1
         if k % CHECK_EVERY == 0:  # the bounds as the engine (NaN at every step)
@@ -506,7 +497,7 @@ def _block(p, road, dt, n, n_ctrl, n_delay, bnd, wi, out, status):
             _check(w, d, k, False)
         if k == n:
             if cur >= 0:
-                _close(seg, cur, ed, cnt, w)
+                close_segment(seg, cur, ed, cnt, w, _E)
             break
         # 1. half step of z (exact); 2. RK4 of (1) with z frozen; 3. half step of z
         if k == 0:  # later, the last step's second half step left exp(-a0 |x'| dt/2) here

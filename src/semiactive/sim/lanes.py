@@ -30,10 +30,13 @@ __all__ = [
     "EXP_POLY_MAX",
     "KERNEL_OPTIONS",
     "LANES",
+    "LANE_CHANNELS",
     "N_CHANNELS",
     "KernelOptions",
+    "close_segment",
     "decay_rows",
     "exp_neg",
+    "keep_boundary",
     "lane_indices",
 ]
 
@@ -58,6 +61,11 @@ N_CHANNELS = ACC.size
 _COUNT, _FMAX = ACC.offset("count"), ACC.offset("force_ratio_max")
 _D2, _BODY2, _STROKE2, _WHEEL2 = (ACC.offset(k) for k in ("d2", "body2", "stroke2", "wheel2"))
 _ACC2, _V2 = ACC.offset("acc2"), ACC.offset("v2")
+LANE_CHANNELS = (_BODY2, _STROKE2, _WHEEL2, _ACC2, _V2, _FMAX)
+"""The segment channel of each of the six per-lane index channels (the body's, the strokes',
+the wheels', the body acceleration's and the voltages' squares, the largest ``|f| / weight``),
+which a block keeps as six rows of lanes: their sums over the current segment and their values
+at this step."""
 
 
 @njit(inline="always", fastmath=FASTMATH, error_model="numpy")
@@ -98,6 +106,27 @@ def decay_rows(w, arg, dec, size):
     else:
         for i in range(size):
             w[dec + i] = math.exp(-w[arg + i])
+
+
+@njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def close_segment(seg, cur, d2, count, w, sums):
+    """Store segment ``cur``'s sums: the road's ``d2`` and step ``count`` (the same in every
+    lane) and the per-lane channels, whose six rows of sums start at ``w[sums]``."""
+    for j in range(LANES):
+        seg[cur, _D2, j] = d2
+        seg[cur, _COUNT, j] = count
+        for c in range(6):
+            seg[cur, LANE_CHANNELS[c], j] = w[sums + c * LANES + j]
+
+
+@njit(inline="always", fastmath=FASTMATH, error_model="numpy")
+def keep_boundary(pt, b, d2, w, values):
+    """Keep boundary step ``b``'s channels: the road's ``d2``, a count of 1 and the per-lane
+    channels' values at this step, six rows starting at ``w[values]``."""
+    for j in range(LANES):
+        pt[b, _D2, j], pt[b, _COUNT, j] = d2, 1.0
+        for c in range(6):
+            pt[b, LANE_CHANNELS[c], j] = w[values + c * LANES + j]
 
 
 @njit(inline="always", fastmath=FASTMATH, error_model="numpy")

@@ -46,6 +46,7 @@ from semiactive.control.laws import (
     LQRClipped,
     ModalSkyhook,
     SkyhookOnOff,
+    lqr_layout,
 )
 from semiactive.core.errors import InputError, Outcome
 from semiactive.core.jit import njit_cached, stack_like
@@ -67,8 +68,16 @@ from semiactive.sim.failures import (
     ST_VALUE,
     classify_state,
 )
-from semiactive.sim.lanes import KERNEL_OPTIONS, LANES, N_CHANNELS, decay_rows, lane_indices
-from semiactive.sim.loop import ACC, CHECK_EVERY
+from semiactive.sim.lanes import (
+    KERNEL_OPTIONS,
+    LANES,
+    N_CHANNELS,
+    close_segment,
+    decay_rows,
+    keep_boundary,
+    lane_indices,
+)
+from semiactive.sim.loop import CHECK_EVERY
 
 __all__ = [
     "ADD",
@@ -206,6 +215,17 @@ _KW = KERNEL_OPTIONS
 
 
 @njit(inline="always", **_KW)
+def _stroke(dims, w, o, j, k, y):
+    """Damper ``k``'s stroke in lane ``j`` for the coordinates ``y`` (or its rate for their
+    velocities): ``Hb[:, k] . y_body - y_wheel,k``."""
+    nb, m = len(dims.b), len(dims.m)
+    s = -y[nb + k]
+    for b in range(nb):
+        s += w[(o.hb + b * m + k) * LANES + j] * y[b]
+    return s
+
+
+@njit(inline="always", **_KW)
 def _stage(dims, w, j, o, yq, yu, d, z, kz, cv, a, f, x, xd, fs):
     """The accelerations ``a = q''`` of (1) in corner form for lane ``j`` at ``(yq, yu)`` with
     the damper states ``z`` frozen and the road ``d``; ``kz = sigma_a + sigma_0 v``, ``cv =
@@ -215,14 +235,8 @@ def _stage(dims, w, j, o, yq, yu, d, z, kz, cv, a, f, x, xd, fs):
     L = LANES
     hb, ks, cs, kt, imb, imw, dmp = o.hb, o.ks, o.cs, o.kt, o.imb, o.imw, o.dmp
     for k in range(m):
-        sx = -yq[nb + k]
-        sv = -yu[nb + k]
-        for b in range(nb):
-            h = w[(hb + b * m + k) * L + j]
-            sx += h * yq[b]
-            sv += h * yu[b]
-        x[k] = sx
-        xd[k] = sv
+        x[k] = _stroke(dims, w, o, j, k, yq)
+        sv = xd[k] = _stroke(dims, w, o, j, k, yu)
         row = (dmp + 9 * k) * L + j
         s1, s1a0 = w[row + 2 * L], w[row + 5 * L]
         f[k] = kz[k] * z[k] + s1 * sv - s1a0 * abs(sv) * z[k] + cv[k] * sv  # (2), z' from (3)
@@ -442,10 +456,7 @@ def _check(dims, w, o, d, k, bounds):
         if not bounds and np.all(np.isfinite(q)) and np.all(np.isfinite(u)):
             continue
         for c in range(m):
-            sx = -q[nb + c]
-            for b in range(nb):
-                sx += w[(o.hb + b * m + c) * L + j] * q[b]
-            stroke[c], tyre[c] = sx, q[nb + c] - d[c]
+            stroke[c], tyre[c] = _stroke(dims, w, o, j, c, q), q[nb + c] - d[c]
         code, where, value = classify_state(q, u, stroke, tyre, vel)
         if code != Outcome.SUCCESS.value:
             w[o.st * L + j], w[(o.st + 1) * L + j] = code, k
@@ -519,7 +530,7 @@ def _block(dims, p, po, road, dt, n_steps, n_ctrl, n_delay, bnd, wi, out, status
         boundary = ib < nbd and k == bnd[ib]
         if boundary:
             if cur >= 0:
-                _close(seg, cur, ed, cnt, w, o)
+                close_segment(seg, cur, ed, cnt, w, o.e * L)
             ed, cnt = 0.0, 0.0
             for i in range(6 * L):
                 w[o.e * L + i] = 0.0
@@ -573,10 +584,7 @@ def _block(dims, p, po, road, dt, n_steps, n_ctrl, n_delay, bnd, wi, out, status
         ed += d2 / m
         cnt += 1.0
         if boundary:
-            for j in range(L):
-                pt[ib, 0, j], pt[ib, _CNT, j] = d2 / m, 1.0
-                for c in range(6):
-                    pt[ib, _CHANNEL[c], j] = w[(o.ch + c) * L + j]
+            keep_boundary(pt, ib, d2 / m, w, o.ch * L)
             cur = ib
             ib += 1
         every = k % CHECK_EVERY == 0  # the bounds as the engine (NaN at every step)
@@ -584,7 +592,7 @@ def _block(dims, p, po, road, dt, n_steps, n_ctrl, n_delay, bnd, wi, out, status
             _check(dims, w, o, d0, k, every)
         if k == n_steps:
             if cur >= 0:
-                _close(seg, cur, ed, cnt, w, o)
+                close_segment(seg, cur, ed, cnt, w, o.e * L)
             break
         # 1. half step of z (exact); 2. RK4 of (1) with z frozen; 3. half step of z
         if k == 0:  # later, the last step's second half step left exp(-a0 |x'| dt/2) here
@@ -618,9 +626,7 @@ def _block(dims, p, po, road, dt, n_steps, n_ctrl, n_delay, bnd, wi, out, status
                 u[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                 w[(o.q + i) * L + j], w[(o.u + i) * L + j] = q[i], u[i]
             for c in range(m):  # the new rod velocities, for the second half step
-                sv = -u[nb + c]
-                for b in range(nb):
-                    sv += w[(o.hb + b * m + c) * L + j] * u[b]
+                sv = _stroke(dims, w, o, j, c, u)
                 w[(o.xd + c) * L + j] = sv
                 w[(o.arg + c) * L + j] = w[(o.dmp + 9 * c + 7) * L + j] * abs(sv)
                 w[(o.z + c) * L + j] = z[c]
@@ -635,23 +641,6 @@ def _block(dims, p, po, road, dt, n_steps, n_ctrl, n_delay, bnd, wi, out, status
         status[j, ST_OUTCOME], status[j, ST_STEP] = w[o.st * L + j], w[(o.st + 1) * L + j]
         status[j, ST_INDEX], status[j, ST_VALUE] = w[(o.st + 2) * L + j], w[(o.st + 3) * L + j]
     lane_indices(seg, pt, wi, p.shape[0], dt, out)
-
-
-_CNT = ACC.offset("count")
-_CHANNEL = tuple(ACC.offset(k) for k in ("body2", "stroke2", "wheel2", "acc2", "v2",
-                                         "force_ratio_max"))  # fmt: skip
-"""The segment channel of each per-lane channel ``e`` / ``ch``."""
-
-
-@njit(inline="always", **_KW)
-def _close(seg, cur, ed, cnt, w, o):
-    """Store the current segment's sums."""
-    L = LANES
-    for j in range(L):
-        seg[cur, 0, j] = ed
-        seg[cur, _CNT, j] = cnt
-        for c in range(6):
-            seg[cur, _CHANNEL[c], j] = w[(o.e + c) * L + j]
 
 
 @njit_cached(nogil=True, **_KW)
@@ -776,16 +765,10 @@ def vehicle_law(controller, vehicle: Vehicle) -> dict[str, object]:
             raise InputError(f"{name!r} reads body velocities other than its car's")
     else:
         params = controller.params()  # the gain and the shift, checked by the law itself
-        lay = _lqr_fields(m, n, controller.wiring.size)
+        lay = lqr_layout(m, n, m, controller.wiring.size)
         law.update(controller=LQR, K=params[lay.slice("K")].reshape(m, 2 * n),
                    S=params[lay.slice("S")].reshape(n, m))  # fmt: skip
     return law
-
-
-def _lqr_fields(m: int, n: int, wiring_size: int) -> Layout:
-    from semiactive.control.laws import lqr_layout
-
-    return lqr_layout(m, n, m, wiring_size)
 
 
 def _body_points(wiring, vehicle: Vehicle) -> np.ndarray:
