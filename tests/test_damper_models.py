@@ -2,6 +2,7 @@
 recovery of known parameters, model files, model selection by cross-validation."""
 
 import math
+import tomllib
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from semiactive.models.dampers import (
     damper_toml,
     load_damper,
     model_name,
+    with_parameters,
 )
 from semiactive.models.roads import PaperRoad
 
@@ -76,6 +78,39 @@ def test_kernels_match_their_numpy_twins(name):
     np.testing.assert_allclose(f, twin, rtol=0, atol=tol)
 
 
+@pytest.mark.parametrize("n", [2.0, 1.5, 1.0])
+def test_bouc_wen_sensitivities_are_the_derivatives_of_its_force(n):
+    """The identification's Jacobian: its force is the rig force bit for bit, and each column
+    equals the central difference of the rig force by that parameter (the substeps' number
+    does not change over these steps), across a voltage step and for other exponents."""
+    from semiactive.models.damper_kernels import (
+        BOUC_WEN_SENSITIVITIES,
+        bouc_wen_response,
+        bouc_wen_sensitivity,
+    )
+
+    base = {**TRUE["bouc-wen"].to_dict(), "n": n, "k0": 300.0, "beta": 2.0e4}
+    dt = 1e-3
+    t = np.arange(0.0, 1.0, dt)
+    x, xd = 0.01 * np.sin(4 * np.pi * t), 0.04 * np.pi * np.cos(4 * np.pi * t)
+    v = np.where(t < 0.5, 1.0, 3.0)
+
+    def force(**change):
+        d = BoucWen(**{**base, **change})
+        return bouc_wen_response(x, xd, v, dt, d.kernel_params(), d.f_offset)
+
+    d = BoucWen(**base)
+    f, J = bouc_wen_sensitivity(x, xd, v, dt, d.kernel_params(), d.f_offset)
+    assert np.array_equal(f, force())
+    assert J.shape == (t.size, len(BOUC_WEN_SENSITIVITIES))
+    for i, k in enumerate(BOUC_WEN_SENSITIVITIES):
+        h = 1e-6 * max(abs(base[k]), 1.0)
+        fd = (force(**{k: base[k] + h}) - force(**{k: base[k] - h})) / (2 * h)
+        assert np.max(np.abs(fd)) > 0.0, k
+        np.testing.assert_allclose(J[:, i], fd, rtol=0, atol=1e-6 * np.max(np.abs(fd)),
+                                   err_msg=k)  # fmt: skip
+
+
 @pytest.mark.parametrize("name", list(TRUE))
 @settings(max_examples=15, deadline=None)
 @given(amp=st.floats(1e-4, 0.03), freq=st.floats(0.1, 10.0), volt=st.floats(0.0, 5.0))
@@ -97,19 +132,32 @@ def test_every_model_dissipates_over_a_closed_cycle(name, amp, freq, volt):
     "name", [pytest.param(n, marks=pytest.mark.slow) if n == "bouc-wen" else n for n in TRUE]
 )  # Bouc-Wen's fit takes about 10 s
 def test_recovery_without_noise_within_1_percent(name):
+    """And the prediction interval's Jacobian is the derivative of the model force: each column
+    against the central difference of the rig force with that one parameter moved."""
     d = TRUE[name]
     fit = DamperIdentifier(name).fit(rig_tests(d))
     for k in fit.ci_:
         true, got = getattr(d, k), getattr(fit.params_, k)
         assert got == pytest.approx(true, rel=0.01), (k, got, true)
     assert fit.mean_nrmse_ < 1e-3
+    test = rig_tests(d, cycles=1.0)[4]
+    J = fit.force_jacobian(test)
+    assert J.shape == (test.t.size, len(fit.ci_))
+    for i, k in enumerate(fit.ci_):
+        value = getattr(fit.params_, k)
+        h = 1e-6 * abs(value) if value else 1e-6
+        fp, fm = (with_parameters(fit.params_, {k: value + s}).rig_force(
+            test.x, test.x_dot, test.voltage, test.dt) for s in (h, -h))  # fmt: skip
+        fd = (fp - fm) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd, rtol=0, atol=1e-4 * np.max(np.abs(fd)) + 1e-12,
+                                   err_msg=k)  # fmt: skip
 
 
 @pytest.mark.slow
 def test_recovery_with_noise_within_the_95_percent_intervals():
     """With 2 % white force noise the intervals cover the true values: over every model and
     two noise seeds, at least 85 % of the (parameter, seed) pairs (95 % expected)."""
-    inside, total, misses = 0, 0, []
+    inside, total, misses, covered = 0, 0, [], []
     for name, d in TRUE.items():
         for seed in (1, 2):
             fit = DamperIdentifier(name).fit(rig_tests(d, noise=0.02, seed=seed))
@@ -119,7 +167,13 @@ def test_recovery_with_noise_within_the_95_percent_intervals():
                 total += 1
                 if not ok:
                     misses.append((name, seed, k))
+            # the interval of the model force covers the noise-free force of a new test
+            test = rig_tests(d, seed=seed + 10, cycles=1.0)[7]
+            f, lo, hi = fit.predict_interval(test)
+            every = slice(0, None, max(1, test.t.size // 40))
+            covered.append(np.mean((lo <= test.force)[every] & (test.force <= hi)[every]))
     assert inside / total >= 0.85, (inside, total, misses)
+    assert np.mean(covered) >= 0.8, covered
 
 
 def test_model_files_round_trip(tmp_path):
@@ -189,6 +243,49 @@ def test_selection_picks_the_model_that_made_the_data():
         assert scores[0].folds[f.name]["test"] < min(s.folds[f.name]["test"] for s in scores[1:])
 
 
+def test_selection_in_worker_processes_is_the_one_in_this_process():
+    """The fits in two worker processes give the scores of the fits one after the other here,
+    and the per-amplitude errors are the means of the per-test ones (written out)."""
+    tests = rig_tests(TRUE["tanh"], noise=0.01, seed=4, cycles=1.0)
+    here, fs = select_model(tests, ["lugre", "tanh"], workers=1)
+    there, _ = select_model(tests, ["lugre", "tanh"], workers=2)
+    assert [s.model for s in here] == [s.model for s in there]
+    for a, b in zip(here, there, strict=True):
+        assert a.fit.params_.to_dict() == pytest.approx(b.fit.params_.to_dict(), rel=1e-9)
+        for name, fold in a.folds.items():
+            assert fold["tests"] == pytest.approx(b.folds[name]["tests"], rel=1e-9)
+        small = [t.name for t in tests if t.name.startswith("10mm")]
+        fold = next(f for f in fs if set(f.test) == set(small))
+        assert a.amplitudes[10.0]["fit"] == pytest.approx(np.mean([a.fit.nrmse_[n] for n in small]))
+        assert a.amplitudes[10.0]["heldout"] == pytest.approx(
+            np.mean([a.folds[fold.name]["tests"][n] for n in small]))  # fmt: skip
+
+
+def test_the_extrapolation_rule_penalises_growth_to_smaller_strokes():
+    """Two made-up scores: the model that is better on average but whose error grows 1.5x
+    when extrapolating to the small strokes loses under the ``extrapolation`` rule."""
+    from semiactive.ident.model_selection import ModelScore, ranked
+
+    def score(model, heldout, fit_small, out_small):
+        sc = ModelScore(model, None, folds={"a": {"test": heldout}, "b": {"test": heldout}})
+        sc.amplitudes = {10.0: {"fit": fit_small, "heldout": out_small},
+                         25.0: {"fit": 0.05, "heldout": 0.06}}  # fmt: skip
+        return sc
+
+    grows = score("grows", 0.060, 0.040, 0.060)  # 1.5x: penalised 0.090
+    steady = score("steady", 0.070, 0.050, 0.045)  # 0.9x: not rewarded, 0.070
+    assert grows.growth_to_smaller == pytest.approx(1.5)
+    assert grows.extrapolation_score == pytest.approx(0.090)
+    assert steady.extrapolation_score == pytest.approx(0.070)
+    assert [s.model for s in ranked([steady, grows])] == ["grows", "steady"]
+    assert [s.model for s in ranked([grows, steady], "extrapolation")] == ["steady", "grows"]
+    one = ModelScore("one", None, folds={"a": {"test": 0.1}})
+    assert math.isnan(one.growth_to_smaller) and math.isnan(one.extrapolation_score)
+    assert [s.model for s in ranked([one, steady], "extrapolation")] == ["steady", "one"]
+    with pytest.raises(InputError, match="unknown selection rule"):
+        ranked([one], "aic")
+
+
 def test_the_lugre_entry_is_table_1s_identifier_with_every_attribute():
     """``DamperIdentifier("lugre")`` is :class:`LuGreIdentifier` (the same parameters) and has
     what the command line and the selection read of any model."""
@@ -239,13 +336,25 @@ def test_identify_cli_models(tmp_path, capsys):
     plots = tmp_path / "plots"
     code = main(["identify", *files, "--model", "all", "--out", str(best), "--plots", str(plots)])
     text = capsys.readouterr().out
-    assert code == 0 and "mean held-out" in text and "best by mean held-out NRMSE" in text
-    chosen = text.split("best by mean held-out NRMSE: ")[1].split()[0]
+    assert code == 0 and "mean held-out" in text and "growth to smaller strokes" in text
+    chosen = text.split("best by lowest mean held-out NRMSE: ")[1].split()[0]
+    assert f"kept (--select heldout): {chosen}" in text
     assert model_name(load_damper(best)) == chosen
+    written = tomllib.loads(best.read_text())
+    assert written["selection"]["rule"] == "heldout"
+    assert all(written["selection"][m]["growth_to_smaller"] > 0 for m in DAMPER_MODELS)
+    # the envelope of the files, written out: half the stroke's range, the largest |velocity|
+    env = written["envelope"]
+    amps = [np.ptp(t.x[t.t - t.t[0] <= 5.0]) / 2 for t in tests]
+    vels = [np.max(np.abs(t.x_dot[t.t - t.t[0] <= 5.0])) for t in tests]
+    assert env["amplitude_m"] == pytest.approx([min(amps), max(amps)], rel=1e-6)
+    assert env["velocity_m_s"] == pytest.approx([min(vels), max(vels)], rel=1e-6)
+    assert env["voltage_v"] == [0.0, 5.0] and env["tests"] == 4
     assert sorted(p.name for p in plots.glob("loops_*.png")) == sorted(
         f"loops_{m}.png" for m in DAMPER_MODELS
     )
     assert (plots / "selection.md").read_text().startswith("| model |")
-    for bad in (["--model", "spring"], ["--model", "tanh", "--offset"]):
+    for bad in (["--model", "spring"], ["--model", "tanh", "--offset"],
+                ["--model", "tanh", "--select", "extrapolation"]):  # fmt: skip
         assert main(["identify", *files, *bad, "--out", str(tmp_path / "x.toml")]) == 2
         assert not (tmp_path / "x.toml").exists()

@@ -73,8 +73,9 @@ _counter = itertools.count()
 
 
 def _run(argv, command):
-    """Exit status, stderr and its ``semiactive:`` lines of ``main(argv)``, which must be 0, 2
-    or 3 and print no traceback (an exception escaping ``main`` is one for the user)."""
+    """Exit status, stderr and its ``semiactive:`` lines (but the one-line warnings, e.g. of a
+    damper driven outside its fit envelope) of ``main(argv)``, which must be 0, 2 or 3 and
+    print no traceback (an exception escaping ``main`` is one for the user)."""
     err, std = io.StringIO(), io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
         code = main(argv)
@@ -82,7 +83,9 @@ def _run(argv, command):
     event(f"{command}: exit {code}")
     assert code in (0, 2, 3), (argv, text)
     assert "Traceback" not in text + std.getvalue(), (argv, text)
-    return code, text, [ln for ln in text.splitlines() if ln.startswith("semiactive:")]
+    lines = [ln for ln in text.splitlines() if ln.startswith("semiactive:")]
+    envelope = "semiactive: warning: simulate: the damper is driven outside the range it was"
+    return code, text, [ln for ln in lines if not ln.startswith(envelope)]
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

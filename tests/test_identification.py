@@ -305,3 +305,21 @@ def test_bad_identifier_options():
         LuGreIdentifier(weighting="l1").fit([test])
     with pytest.raises(InputError, match="at least one test"):
         LuGreIdentifier().fit([])
+
+
+def test_bounded_least_squares_is_scipys_on_the_whole_problem():
+    """The reduced problem (the QR triangle) has the tall problem's bounded minimiser: SciPy's
+    BVLS on the whole matrix gives the same, with some bounds active and a free column."""
+    from scipy.optimize import lsq_linear
+
+    from semiactive.ident.identification import bounded_lstsq
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((5000, 6)) * np.array([1.0, 1e3, 1e-3, 10.0, 1.0, 1.0])
+    c_true = np.array([1.0, -2e-3, 500.0, -0.3, 0.7, -4.0])
+    y = A @ c_true + 0.1 * rng.standard_normal(5000)
+    lower = np.array([0.0, 0.0, 0.0, 0.0, 0.0, -np.inf])
+    got = bounded_lstsq(A, y, lower)
+    ref = lsq_linear(A, y, bounds=(lower, np.inf), method="bvls", tol=1e-14).x
+    assert got[1] == 0.0 and got[3] == 0.0  # the true values are below their bound 0
+    np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-12)

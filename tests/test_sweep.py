@@ -852,7 +852,9 @@ def test_ctrl_c_is_one_line_and_keeps_the_chunks(tmp_path, where):
         pytest.fail("three sweeps wrote every chunk before the poll saw four")
     kept = sorted(chunks.iterdir())
     assert code == 130, lines
-    assert all(x.startswith("sweep: ") for x in lines[:-1]), lines
+    # progress, and the one-line warning that the runs leave the damper's fit envelope
+    envelope = "semiactive: warning: simulate: the damper is driven outside the range it was"
+    assert all(x.startswith(("sweep: ", envelope)) for x in lines[:-1]), lines
     assert lines[-1] == (f"semiactive: interrupted; {len(kept)} of 8 chunks are kept in "
                          f"{chunks}; run again with --resume to finish the sweep")  # fmt: skip
     assert group_ends(cmd.proc.pid), "a worker process outlived the command"

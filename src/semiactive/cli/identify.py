@@ -48,9 +48,14 @@ def _load_tests(files, dataset, current, resistance):
 @click.option("--source", default="", help="Free text on where the data come from (provenance).")
 @click.option("--model", default="lugre", show_default=True, metavar="NAME",
               help="Damper model: lugre, lugre-stiffness, dahl, tanh, bouc-wen, or all (fit "
-              "every model, cross-validate, keep the best by held-out NRMSE).")  # fmt: skip
+              "every model, cross-validate, keep the best by --select).")  # fmt: skip
+@click.option("--select", "rule", type=click.Choice(["heldout", "extrapolation"]),
+              default="heldout", show_default=True,
+              help="With --model all: keep the model of lowest mean held-out NRMSE, or of "
+              "lowest mean held-out NRMSE times its error's growth when extrapolating to the "
+              "smallest strokes.")  # fmt: skip
 def identify(files, dataset, current, resistance, offset, out_file, plot_dir, source,
-             model) -> None:  # fmt: skip
+             model, rule) -> None:  # fmt: skip
     """Identify a damper model (default: the modified LuGre model (2)-(3)) from rig tests FILES
     (UTFSM .txt or .csv) and/or a shipped --dataset."""
     from semiactive.io.files import check_output_dir, check_output_file
@@ -58,6 +63,8 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
 
     if model != "all" and model not in DAMPER_MODELS:
         raise InputError(f"--model {model!r}: choose one of {', '.join(DAMPER_MODELS)} or all")
+    if rule != "heldout" and model != "all":
+        raise InputError("--select chooses among the models of --model all")
     if offset and model != "lugre":
         raise InputError("--offset is for --model lugre; the other models fit their own "
                          "f_offset")  # fmt: skip
@@ -71,7 +78,17 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
                              "whole; write it elsewhere")  # fmt: skip
     tests = _load_tests(files, dataset, current, resistance)
     if model != "lugre":
-        return _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir)
+        return _identify_zoo(
+            tests,
+            model,
+            dataset,
+            resistance,
+            source,
+            out_file,
+            plot_dir,
+            _data_label(files, dataset),
+            rule,
+        )
     from semiactive.ident.identification import LuGreIdentifier, provenance_tables
     from semiactive.models.dampers import LUGRE_UNITS, lugre_toml
 
@@ -82,7 +99,7 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
         tables["provenance"]["dataset"] = dataset
     if source:
         tables["provenance"]["data_source"] = source
-    text = lugre_toml(ident.params_, **tables)
+    text = lugre_toml(_enveloped(ident.params_, _data_label(files, dataset)), **tables)
     figs = {}
     if plot_dir:
         from semiactive.io.plotting import (
@@ -97,6 +114,27 @@ def identify(files, dataset, current, resistance, offset, out_file, plot_dir, so
         figs["loops.png"] = figure_png(plot_loops_by_current(tests, forces))
     _echo_fit(ident, LUGRE_UNITS, "interval not meaningful")
     _write(out_file, text, plot_dir, figs)
+
+
+def _data_label(files, dataset) -> str:
+    """What the tests are, for the fit envelope: ``dataset NAME``, ``N files`` or both."""
+    parts = [f"{len(files)} file(s)"] if files else []
+    return " and ".join(parts + ([f"dataset {dataset}"] if dataset else []))
+
+
+def _enveloped(damper, label: str):
+    """``damper`` with its fit envelope named ``label``, and that envelope printed."""
+    from dataclasses import replace
+
+    from semiactive.models.envelope import ENVELOPE_QUANTITIES
+
+    env = replace(damper.envelope, source=label)
+    parts = []
+    for q, (name, unit, k) in ENVELOPE_QUANTITIES.items():
+        lo, hi = env.range_of(q)
+        parts.append(f"{name} unknown" if lo != lo else f"{name} {k * lo:.3g}-{k * hi:.3g} {unit}")
+    click.echo(f"fitted on {label}: " + ", ".join(parts))
+    return replace(damper, envelope=env)
 
 
 def _echo_fit(ident, units: dict, bound_note: str) -> None:
@@ -114,14 +152,16 @@ def _echo_fit(ident, units: dict, bound_note: str) -> None:
     click.echo(f"{'mean':28s} {ident.mean_nrmse_:.4f}")
 
 
-def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir) -> None:
+def _identify_zoo(
+    tests, model, dataset, resistance, source, out_file, plot_dir, label: str, rule: str
+) -> None:
     """``identify --model NAME`` for the models other than lugre, and ``--model all``."""
     import json
 
     import numpy as np
 
     from semiactive.ident.identification import DamperIdentifier
-    from semiactive.ident.model_selection import select_model, selection_markdown
+    from semiactive.ident.model_selection import RULES, ranked, select_model, selection_markdown
     from semiactive.io.files import strict_json
     from semiactive.models.dampers import DAMPER_MODELS, damper_toml
 
@@ -133,18 +173,26 @@ def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir)
         scores, fs = select_model(tests, list(DAMPER_MODELS), progress=echo)
         table = selection_markdown(scores, fs)
         click.echo(table)
-        best = scores[0]
+        for name, meaning in RULES.items():
+            top = ranked(scores, name)[0]
+            value = top.heldout if name == "heldout" else top.extrapolation_score
+            click.echo(f"best by {meaning}: {top.model} ({value:.4f})")
+        best = ranked(scores, rule)[0]
         if best.fit is None or not np.isfinite(best.heldout):
             raise InputError(
                 "no model could be fitted and cross-validated: "
                 + "; ".join(f"{s.model}: {s.failures}" for s in scores)
             )
-        click.echo(f"\nbest by mean held-out NRMSE: {best.model} ({best.heldout:.4f})")
+        click.echo(f"kept (--select {rule}): {best.model}")
         ident, model = best.fit, best.model
         selection = {
             "table": table,
+            "rule": rule,
             "folds": [f.__dict__ for f in fs],
             "scores": {s.model: {"heldout": s.heldout, "folds": s.folds, "failures": s.failures,
+                                 "amplitudes": {f"{a:g} mm": e for a, e in s.amplitudes.items()},
+                                 "growth_to_smaller": s.growth_to_smaller,
+                                 "extrapolation_score": s.extrapolation_score,
                                  "train": None if s.fit is None else s.fit.mean_nrmse_,
                                  "aic": None if s.fit is None else s.fit.aic_,
                                  "bic": None if s.fit is None else s.fit.bic_}
@@ -155,6 +203,9 @@ def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir)
         echo(f"identifying {model} from {len(tests)} test(s), {n} samples ...")
         ident = DamperIdentifier(model).fit(tests)
     _echo_fit(ident, getattr(type(ident.params_), "units", {}), "no interval")
+    half = np.concatenate([np.diff(ident.predict_interval(t)[1:], axis=0)[0] / 2 for t in tests])
+    click.echo(f"95 % interval of the model force from the parameters' uncertainty: median "
+               f"+-{np.median(half):.3g} N, largest +-{np.max(half):.3g} N")  # fmt: skip
     provenance = {
         "method": f"{model}: DamperIdentifier (variable projection where linear, bounded "
         "least squares from several starts)",
@@ -170,9 +221,11 @@ def _identify_zoo(tests, model, dataset, resistance, source, out_file, plot_dir)
     tables = {"ci95": {k: list(v) for k, v in ident.ci_.items()},
               "stderr": dict(ident.stderr_), "provenance": provenance}  # fmt: skip
     if selection is not None:
-        tables["selection"] = {m: {"mean_heldout_nrmse": v["heldout"]}
-                               for m, v in selection["scores"].items()}  # fmt: skip
-    text = damper_toml(ident.params_, **tables)
+        tables["selection"] = {"rule": rule, **{
+            m: {"mean_heldout_nrmse": v["heldout"], "growth_to_smaller": v["growth_to_smaller"],
+                "extrapolation_score": v["extrapolation_score"]}
+            for m, v in selection["scores"].items()}}  # fmt: skip
+    text = damper_toml(_enveloped(ident.params_, label), **tables)
     figs = {}
     if plot_dir:
         from semiactive.io.plotting import figure_png, plot_loops_by_current

@@ -18,7 +18,9 @@ matplotlib and python-control are imported by the command that needs them.
 
 from __future__ import annotations
 
+import os
 import sys
+import warnings
 
 import click
 
@@ -75,10 +77,31 @@ for command in (list_controllers, simulate, paper, benchmark, mismatch, identify
     cli.add_command(command)
 
 
+def _one_line_warnings(previous):
+    """A ``warnings.showwarning`` that prints this package's warnings (its categories, or
+    raised from its code) as one line ``semiactive: warning: ...`` and passes the others to
+    ``previous``."""
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        ours = os.path.abspath(filename).startswith(package + os.sep)
+        if category.__module__.startswith("semiactive") or ours:
+            echo(f"semiactive: warning: {message}".replace("\n", " "))
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console entry point: returns the exit status (2 for any bad input, one line)."""
+    from semiactive.models.envelope import forget_envelope_warnings
+
+    forget_envelope_warnings()  # each command warns once of a damper outside its fit
     try:
-        rv = cli.main(args=argv, prog_name="semiactive", standalone_mode=False)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warnings(warnings.showwarning)
+            rv = cli.main(args=argv, prog_name="semiactive", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return exc.exit_code
     except NO_ARGS_IS_HELP as exc:  # `semiactive` alone: its help, as --help prints it

@@ -57,7 +57,7 @@ are then "tested using reached parameters" (frozen estimates; ``z^`` and the fil
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NotRequired, TypedDict
+from typing import Any, NotRequired, TypedDict
 
 import numpy as np
 
@@ -151,7 +151,7 @@ def offset_models(car: QuarterCar, damper: ModifiedLuGre, car_offset: float = 0.
     ``hinf-offset`` is designed on them."""
     fc, fd = 1.0 + car_offset, 1.0 + damper_offset
     car0 = QuarterCar(*(fc * car.as_array()))
-    d = damper.to_dict()
+    d: dict[str, Any] = damper.to_dict()
     damper0 = ModifiedLuGre(**{k: (fd * v if k.startswith("sigma") else v) for k, v in d.items()})
     return car0, damper0
 

@@ -13,6 +13,7 @@ from enum import IntEnum
 
 __all__ = [
     "CacheWarning",
+    "EnvelopeWarning",
     "InputError",
     "Outcome",
     "SimulationError",
@@ -30,6 +31,11 @@ class InputError(ValueError):
 class CacheWarning(UserWarning):
     """The on-disk cache of compiled code could not be read or written (the code is compiled
     in memory instead: slower, never wrong)."""
+
+
+class EnvelopeWarning(UserWarning):
+    """A run drives a damper model outside the range of the rig tests it was fitted on (its
+    force there is an extrapolation): see :mod:`semiactive.models.envelope`."""
 
 
 class Outcome(IntEnum):

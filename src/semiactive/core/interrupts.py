@@ -9,10 +9,12 @@ pool's initializer); the command gets the Ctrl-C and ends them.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
+import multiprocessing
 import signal
 
-__all__ = ["ignore_sigint", "sigint_blocked"]
+__all__ = ["WorkerPool", "end_workers", "ignore_sigint", "sigint_blocked", "worker_pool"]
 
 
 @contextlib.contextmanager
@@ -43,3 +45,55 @@ def ignore_sigint() -> None:
     """Ignore SIGINT in this process (a worker process's initializer: a SIGINT left pending by
     :func:`sigint_blocked` is then discarded too)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _start_worker(initializer, initargs) -> None:
+    ignore_sigint()
+    if initializer is not None:
+        initializer(*initargs)
+
+
+class WorkerPool:
+    """A process pool whose workers leave Ctrl-C to this process (see :func:`worker_pool`)."""
+
+    def __init__(self, pool: cf.ProcessPoolExecutor, spawn: bool) -> None:
+        self.pool, self.spawn = pool, spawn
+
+    def submit(self, fn, /, *args) -> cf.Future:
+        """``pool.submit(fn, *args)``; a worker it starts ignores SIGINT from its start."""
+        with sigint_blocked(spawn=self.spawn):
+            return self.pool.submit(fn, *args)
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int, initializer=None, initargs: tuple = ()):
+    """A :class:`WorkerPool` of ``workers`` processes (``fork`` where there is one, so that a
+    script without a ``__main__`` guard works; else ``spawn``), each running
+    ``initializer(*initargs)`` first. Leave it when every task's result is in; left by an
+    exception or an interrupt, its workers are ended in the middle of their tasks
+    (:func:`end_workers`) and reaped."""
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                  initializer=_start_worker,
+                                  initargs=(initializer, initargs))  # fmt: skip
+    finished = False
+    try:
+        yield WorkerPool(pool, ctx.get_start_method() != "fork")
+        finished = True
+    finally:
+        if not finished:  # interrupted or failed: tasks may still be running
+            end_workers(pool)
+        pool.shutdown(wait=not finished, cancel_futures=True)
+
+
+def end_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes (SIGTERM) in the middle of their tasks: they
+    ignore SIGINT, and a task may last a minute. (``terminate_workers`` from Python 3.14 on;
+    before, the pool's own table of its processes.)"""
+    stop = getattr(pool, "terminate_workers", None)
+    if stop is not None:
+        stop()
+        return
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()

@@ -32,15 +32,23 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, replace
 
+import numba
 import numpy as np
+from scipy.linalg import qr
 from scipy.optimize import lsq_linear, minimize_scalar
 
 from semiactive.core.errors import InputError, check_nonnegative, check_positive
 from semiactive.ident.rigdata import RigTest
 from semiactive.models.damper_formulas import LuGreCoefficients, lugre_force
+from semiactive.models.damper_kernels import (
+    BOUC_WEN_SENSITIVITIES,
+    bouc_wen_sensitivity,
+)
 from semiactive.models.dampers import DamperModel, ModifiedLuGre, lugre_state
+from semiactive.models.envelope import FitEnvelope, envelope_of, motion_of, warn_outside_envelope
 
 __all__ = [
     "LuGreIdentifier",
@@ -49,7 +57,9 @@ __all__ = [
     "ModelSpec",
     "nrmse",
     "evaluate",
-    "gauss_newton_errors",
+    "rig_envelope",
+    "gauss_newton_covariance",
+    "bounded_lstsq",
     "PARAM_NAMES",
 ]
 
@@ -91,15 +101,42 @@ def _regressors(test: RigTest, a0: float) -> np.ndarray:
                             for sa, s0, s1, s2, sb in np.eye(5).tolist()])  # fmt: skip
 
 
+def rig_envelope(tests, source: str = "") -> FitEnvelope:
+    """The :class:`~semiactive.models.envelope.FitEnvelope` of rig tests (every sample): the
+    range of their stroke amplitudes, peak rod velocities, stroke frequencies and voltages."""
+    return envelope_of([motion_of(t.x, t.x_dot, t.t, t.voltage) for t in tests], source)
+
+
 def evaluate(damper, tests, burn_in: float = 0.5) -> dict[str, float]:
     """NRMSE of ``damper`` (any model of :data:`~semiactive.models.dampers.DAMPER_MODELS`) on each
-    test (after the burn-in), by test name."""
+    test (after the burn-in), by test name; warns once
+    (:class:`~semiactive.core.errors.EnvelopeWarning`) when a test leaves the range the damper
+    was fitted on."""
+    tests = list(tests)
+    if damper.envelope is not None:
+        warn_outside_envelope(damper.envelope, [motion_of(t.x, t.x_dot, t.t, t.voltage)
+                                                for t in tests], "evaluate")  # fmt: skip
     out = {}
     for test in tests:
         f = damper.rig_force(test.x, test.x_dot, test.voltage, test.dt)
         m = fit_mask(test, burn_in)
         out[test.name] = nrmse(f[m], test.force[m])
     return out
+
+
+def bounded_lstsq(A: np.ndarray, y: np.ndarray, lower) -> np.ndarray:
+    """``argmin |A c - y|`` subject to ``c >= lower`` (``-inf``: free), by SciPy's BVLS on the
+    columns scaled to unit norm, after the reduction of the tall ``A`` to the triangle of the QR
+    factorisation of ``[A, y]``: its first ``p`` columns are ``R`` and its last is ``Q^T y``
+    (``|A c - y|^2 = |R c - Q^T y|^2 + const``, the same minimiser)."""
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    p = A.shape[1]
+    Rb = qr(np.column_stack([A / scale, y]), mode="r", check_finite=False)[0]
+    lo = np.asarray(lower, dtype=float) * scale
+    sol = lsq_linear(Rb[:p, :p], Rb[:p, p], bounds=(lo, np.full(lo.shape, np.inf)),
+                     method="bvls")  # fmt: skip
+    return sol.x / scale
 
 
 @dataclass
@@ -183,10 +220,7 @@ class LuGreIdentifier:
 
     @staticmethod
     def _solve(prob: _Problem):
-        scale = np.linalg.norm(prob.A, axis=0)
-        scale[scale == 0] = 1.0
-        sol = lsq_linear(prob.A / scale, prob.y, bounds=(0.0, np.inf), method="bvls")
-        theta = sol.x / scale
+        theta = bounded_lstsq(prob.A, prob.y, np.zeros(prob.A.shape[1]))
         r = prob.A @ theta - prob.y
         return theta, float(r @ r)
 
@@ -244,6 +278,7 @@ class LuGreIdentifier:
         self.mean_nrmse_ = float(np.mean(list(self.nrmse_.values())))
         self.tests_ = [t.name for t in tests]
         self.cost_ = sse
+        self.params_ = replace(self.params_, envelope=rig_envelope(tests))
         return self
 
     def _uncertainty(self, tests, masks, prob, theta, a0) -> None:
@@ -252,7 +287,8 @@ class LuGreIdentifier:
         dn = self._problem(tests, masks, a0 * math.exp(-h)).A @ theta
         J = np.column_stack([prob.A, (up - dn) / (2 * h) / a0])  # d model / d a0
         r = prob.A @ theta - prob.y
-        se, self.condition_, n_eff, rho = gauss_newton_errors(J, r)
+        self.cov_, self.condition_, n_eff, rho = gauss_newton_covariance(J, r)
+        se = _errors(self.cov_)
         names = PARAM_NAMES
         values = list(theta) + [a0]
         self.stderr_ = {k: float(s) for k, s in zip(names, se, strict=True)}
@@ -303,11 +339,12 @@ def provenance_tables(ident: LuGreIdentifier, *, files, resistance: float) -> di
 
 
 # -- every damper model: variable projection over the nonlinear parameters ---------
-def gauss_newton_errors(J: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, float, float, float]:
-    """Standard errors of a least-squares fit from its Jacobian ``J`` (n x p) and residuals
-    ``r``: ``s^2 (J^T J)^-1`` with ``s^2`` over the effective sample count ``n (1 - rho) / (1 +
-    rho)`` (``rho`` the residuals' lag-one autocorrelation). Returns ``(se, condition number
-    of the column-scaled J, n_eff, rho)``; an ill-conditioned ``J`` raises
+def gauss_newton_covariance(J: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, float, float,
+                                                                   float]:  # fmt: skip
+    """The parameters' covariance of a least-squares fit from its Jacobian ``J`` (n x p) and
+    residuals ``r``: ``s^2 (J^T J)^-1`` with ``s^2`` over the effective sample count ``n (1 -
+    rho) / (1 + rho)`` (``rho`` the residuals' lag-one autocorrelation). Returns ``(cov,
+    condition number of the column-scaled J, n_eff, rho)``; an ill-conditioned ``J`` raises
     :class:`IdentificationError`."""
     n, p = J.shape
     rho = float(np.corrcoef(r[:-1], r[1:])[0, 1]) if n > 3 else 0.0
@@ -323,8 +360,12 @@ def gauss_newton_errors(J: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, float
             f"ill-conditioned fit (condition number {cond:.3g}): the tests do not excite every "
             "term of the model; add tests at other currents, amplitudes or frequencies"
         )
-    cov = s2 * np.linalg.inv(Js.T @ Js) / np.outer(scale, scale)
-    return np.sqrt(np.clip(np.diag(cov), 0.0, None)), cond, n_eff, rho
+    return s2 * np.linalg.inv(Js.T @ Js) / np.outer(scale, scale), cond, n_eff, rho
+
+
+def _errors(cov: np.ndarray) -> np.ndarray:
+    """The standard errors of a covariance."""
+    return np.sqrt(np.clip(np.diag(cov), 0.0, None))
 
 
 @dataclass(frozen=True)
@@ -388,8 +429,7 @@ def _model_specs() -> dict[str, ModelSpec]:
     }  # fmt: skip
 
 
-BOUC_WEN_FITTED = ("alpha_a", "alpha_b", "c0_a", "c0_b", "c1_a", "c1_b", "k0", "k1", "gamma",
-                   "beta", "f_offset")  # fmt: skip
+BOUC_WEN_FITTED = BOUC_WEN_SENSITIVITIES
 """The Bouc-Wen parameters the identification fits (``A``, ``n``, ``eta`` are held)."""
 BOUC_WEN_STARTS = (
     # Spencer et al. (1997), SI, the voltage slopes scaled from their 2.25 V to our 5 V
@@ -427,6 +467,8 @@ class DamperIdentifier:
     params_ : DamperModel
     ci_, stderr_ : dict
         95 % interval and standard error of each fitted parameter.
+    cov_ : ndarray
+        Covariance of the parameters of ``ci_`` (in that order, SI units).
     nrmse_, mean_nrmse_ : dict, float
         NRMSE per training test and their mean.
     n_params_, n_samples_, sse_ : int, int, float
@@ -471,6 +513,7 @@ class DamperIdentifier:
         elif self.model == "lugre":
             lug = LuGreIdentifier(burn_in=self.burn_in, v_max=self.v_max).fit(tests)
             self.params_, self.ci_, self.stderr_ = lug.params_, lug.ci_, lug.stderr_
+            self.cov_ = lug.cov_
             self.condition_, self.at_bound_ = lug.condition_, lug.at_bound_
             self.n_params_ = len(PARAM_NAMES)
             self.sse_ = lug.cost_
@@ -485,6 +528,7 @@ class DamperIdentifier:
         self.aic_ = n * math.log(self.sse_ / n) + 2 * k
         self.bic_ = n * math.log(self.sse_ / n) + k * math.log(n)
         self.tests_ = [t.name for t in tests]
+        self.params_ = replace(self.params_, envelope=rig_envelope(tests))
         return self
 
     @staticmethod
@@ -495,14 +539,6 @@ class DamperIdentifier:
             blocks.append(spec.columns(test, theta)[m] * w)
             ys.append(test.force[m] * w)
         return np.vstack(blocks), np.concatenate(ys)
-
-    @staticmethod
-    def _linear(A, y, lower):
-        scale = np.linalg.norm(A, axis=0)
-        scale[scale == 0] = 1.0
-        lo = np.array(lower, dtype=float) * scale
-        sol = lsq_linear(A / scale, y, bounds=(lo, np.full(lo.shape, np.inf)), method="bvls")
-        return sol.x / scale
 
     def _fit_spec(self, spec: ModelSpec, tests, masks) -> None:
         from scipy.optimize import least_squares
@@ -518,7 +554,7 @@ class DamperIdentifier:
 
         def residual(u):
             A, y = self._weighted(spec, tests, masks, theta_of(u))
-            return A @ self._linear(A, y, spec.lower) - y
+            return A @ bounded_lstsq(A, y, spec.lower) - y
 
         best = None
         for start in spec.starts:
@@ -531,7 +567,7 @@ class DamperIdentifier:
             raise IdentificationError(f"the {spec.name} fit failed")
         theta = theta_of(best.x)
         A, y = self._weighted(spec, tests, masks, theta)
-        c = self._linear(A, y, spec.lower)
+        c = bounded_lstsq(A, y, spec.lower)
         r = A @ c - y
         # Jacobian over all parameters: A for the linear ones, central differences for theta
         cols = [A]
@@ -544,7 +580,8 @@ class DamperIdentifier:
             fm = self._weighted(spec, tests, masks, tm)[0] @ c
             cols.append(((fp - fm) / (2 * h))[:, None])
         J = np.hstack(cols)
-        se, self.condition_, self.effective_samples_, _ = gauss_newton_errors(J, r)
+        self.cov_, self.condition_, self.effective_samples_, _ = gauss_newton_covariance(J, r)
+        se = _errors(self.cov_)
         names = spec.linear + spec.nonlinear
         values = np.concatenate([c, theta])
         self.stderr_ = {k: float(s) for k, s in zip(names, se, strict=True)}
@@ -558,36 +595,26 @@ class DamperIdentifier:
     def _fit_bouc_wen(self, tests, masks) -> None:
         """Spencer's model has no linear structure: bounded nonlinear least squares on all
         fitted parameters (in units of their starting values), from each of
-        :data:`BOUC_WEN_STARTS`; ``A``, ``n`` and ``eta`` are held (see
+        :data:`BOUC_WEN_STARTS`, with the exact Jacobian of the force
+        (:func:`~semiactive.models.damper_kernels.bouc_wen_sensitivity`), the tests spread over
+        numba's threads; ``A``, ``n`` and ``eta`` are held (see
         :class:`~semiactive.models.dampers.BoucWen`)."""
         from scipy.optimize import least_squares
 
         from semiactive.models.dampers import BoucWen
 
         names = BOUC_WEN_FITTED
-        weights = [1.0 / (np.ptp(t.force[m]) * math.sqrt(int(m.sum())))
-                   for t, m in zip(tests, masks, strict=True)]  # fmt: skip
-
-        def model_of(values):
-            return BoucWen(**dict(zip(names, values, strict=True)), v_max=self.v_max)
-
-        def residual_of(values):
-            d = model_of(values)
-            return np.concatenate(
-                [
-                    (d.rig_force(t.x, t.x_dot, t.voltage, t.dt)[m] - t.force[m]) * w
-                    for t, m, w in zip(tests, masks, weights, strict=True)
-                ]
-            )
+        fit = _BoucWenResidual(tests, masks, self.v_max)
 
         best = None
         for start in BOUC_WEN_STARTS:
             x0 = np.array([start[k] for k in names], dtype=float)
             scale = np.where(x0 != 0.0, np.abs(x0), 1.0)
             lo = np.array([-np.inf if k == "f_offset" else 0.0 for k in names]) / scale
-            res = least_squares(lambda u, sc=scale: residual_of(u * sc), x0 / scale,
-                                bounds=(lo, np.full(lo.shape, np.inf)), diff_step=1e-4,
-                                xtol=1e-8, ftol=1e-10, max_nfev=200)  # fmt: skip
+            res = least_squares(lambda u, sc=scale: fit.residual(u * sc), x0 / scale,
+                                jac=lambda u, sc=scale: fit.jacobian(u * sc) * sc,
+                                bounds=(lo, np.full(lo.shape, np.inf)), xtol=1e-8,
+                                ftol=1e-10, max_nfev=200)  # fmt: skip
             if best is None or res.cost < best[0].cost:
                 best = (res, scale)
         if best is None:
@@ -596,18 +623,21 @@ class DamperIdentifier:
         values = res.x * scale
         if not np.all(np.isfinite(values)):
             raise IdentificationError("the bouc-wen fit failed (non-finite parameters)")
-        r = residual_of(values)
+        r = fit.residual(values)
         J = res.jac / scale  # d r / d value
         # a parameter driven to its bound 0 is reported as such, without an interval (its
         # column carries no information about a value it cannot go below)
         free = np.array([k == "f_offset" or v > 1e-6 * sc
                          for k, v, sc in zip(names, values, scale, strict=True)])  # fmt: skip
-        se, self.condition_, self.effective_samples_, _ = gauss_newton_errors(J[:, free], r)
+        self.cov_, self.condition_, self.effective_samples_, _ = gauss_newton_covariance(
+            J[:, free], r
+        )
+        se = _errors(self.cov_)
         kept = [(k, v) for k, v, f in zip(names, values, free, strict=True) if f]
         self.stderr_ = {k: float(e) for (k, _), e in zip(kept, se, strict=True)}
         self.ci_ = {k: (float(v - 1.96 * e), float(v + 1.96 * e))
                     for (k, v), e in zip(kept, se, strict=True)}  # fmt: skip
-        self.params_ = model_of(values)
+        self.params_ = BoucWen(**dict(zip(names, values, strict=True)), v_max=self.v_max)
         self.at_bound_ = [k for k, f in zip(names, free, strict=True) if not f]
         self.n_params_ = len(names)
         self.sse_ = float(r @ r)
@@ -616,3 +646,104 @@ class DamperIdentifier:
     def predict(self, test: RigTest) -> np.ndarray:
         """Model force [N] of a test from rest."""
         return self.params_.rig_force(test.x, test.x_dot, test.voltage, test.dt)
+
+    def force_jacobian(self, test: RigTest) -> np.ndarray:
+        """``d f / d theta`` [N per unit of each parameter] of the model force of a test, one
+        column per parameter of :attr:`ci_` (the fitted parameters off their bounds), in that
+        order: the model's own columns for the parameters it is linear in, the exact
+        sensitivities for Bouc-Wen, central differences for the others."""
+        values = self.params_.to_dict()
+        if self.model == "bouc-wen":
+            d = self.params_
+            v = np.ascontiguousarray(np.broadcast_to(np.asarray(test.voltage, dtype=float),
+                                                     test.x.shape))  # fmt: skip
+            J = bouc_wen_sensitivity(np.ascontiguousarray(test.x, dtype=float),
+                                     np.ascontiguousarray(test.x_dot, dtype=float), v, test.dt,
+                                     d.kernel_params(), float(values["f_offset"]))[1]  # fmt: skip
+            cols = {k: J[:, i] for i, k in enumerate(BOUC_WEN_SENSITIVITIES)}
+        elif self.model == "lugre":
+            a0, h = values["a0"], 1e-4  # a central difference in log a0, as the fit's
+            sig = np.array([values[k] for k in PARAM_NAMES[:5]])
+            up, dn = (_regressors(test, a0 * math.exp(s)) @ sig for s in (h, -h))
+            cols = dict(zip(PARAM_NAMES[:5], _regressors(test, a0).T, strict=True))
+            cols["a0"] = (up - dn) / (2 * h) / a0
+        else:
+            spec = _model_specs()[self.model]
+            theta = np.array([values[k] for k in spec.nonlinear])
+            c = np.array([values[k] for k in spec.linear])
+            cols = dict(zip(spec.linear, spec.columns(test, theta).T, strict=True))
+            for i, k in enumerate(spec.nonlinear):  # the steps of the fit's Jacobian
+                step = 1e-5 * max(abs(theta[i]), 1e-3)
+                tp, tm = theta.copy(), theta.copy()
+                tp[i] += step
+                tm[i] -= step
+                cols[k] = (spec.columns(test, tp) @ c - spec.columns(test, tm) @ c) / (2 * step)
+        return np.column_stack([cols[k] for k in self.ci_])
+
+    def predict_interval(self, test: RigTest, level: float = 0.95):
+        """The model force [N] of a test with its interval from the parameters' uncertainty:
+        ``(f, lo, hi)``, ``f -+ z sqrt(diag(J C J^T))`` with ``J`` :meth:`force_jacobian`,
+        ``C`` the parameters' covariance (:attr:`cov_`, residual correlation included) and
+        ``z`` the normal quantile of ``level`` (the delta method: the interval of the model's
+        force, not of a new measurement, whose model error it leaves out)."""
+        from scipy.stats import norm
+
+        if not 0.0 < level < 1.0:
+            raise InputError(f"level must be in (0, 1), got {level!r}")
+        f = self.predict(test)
+        J = self.force_jacobian(test)
+        var = np.einsum("ij,jk,ik->i", J, self.cov_, J)
+        half = norm.ppf(0.5 + level / 2) * np.sqrt(np.clip(var, 0.0, None))
+        return f, f - half, f + half
+
+
+class _BoucWenResidual:
+    """The weighted residual of Spencer's model over rig tests and its exact Jacobian by
+    :data:`BOUC_WEN_FITTED`, the tests computed in parallel (the kernels release the GIL)."""
+
+    def __init__(self, tests, masks, v_max: float) -> None:
+        self.v_max = v_max
+        self.runs = []
+        for t, m in zip(tests, masks, strict=True):
+            v = np.ascontiguousarray(np.broadcast_to(np.asarray(t.voltage, dtype=float),
+                                                     t.x.shape))  # fmt: skip
+            w = 1.0 / (np.ptp(t.force[m]) * math.sqrt(int(m.sum())))
+            self.runs.append((np.ascontiguousarray(t.x, dtype=float),
+                              np.ascontiguousarray(t.x_dot, dtype=float), v, t.dt, m,
+                              t.force[m] * w, w))  # fmt: skip
+        self.threads = numba.get_num_threads()
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _map(self, fn):
+        if self.threads == 1:
+            return [fn(run) for run in self.runs]
+        with ThreadPoolExecutor(self.threads) as pool:
+            return list(pool.map(fn, self.runs))
+
+    def _damper(self, values):
+        from semiactive.models.dampers import BoucWen
+
+        d = BoucWen(**dict(zip(BOUC_WEN_FITTED, values, strict=True)), v_max=self.v_max)
+        return d.kernel_params(), float(d.f_offset)
+
+    def residual(self, values) -> np.ndarray:
+        """``(model - measured) w`` over every test's samples after its burn-in; its Jacobian
+        is computed with it and kept for :meth:`jacobian` at the same values (SciPy asks for
+        the Jacobian where it last asked for the residual)."""
+        p, off = self._damper(values)
+
+        def one(run):
+            x, xd, v, dt, m, y, w = run
+            f, J = bouc_wen_sensitivity(x, xd, v, dt, p, off)
+            return f[m] * w - y, J[m] * w
+
+        parts = self._map(one)
+        self._last = (np.array(values, dtype=float), np.vstack([J for _, J in parts]))
+        return np.concatenate([r for r, _ in parts])
+
+    def jacobian(self, values) -> np.ndarray:
+        """``d residual / d values`` (columns in the order of :data:`BOUC_WEN_FITTED`)."""
+        if self._last is None or not np.array_equal(self._last[0], values):
+            self.residual(values)
+        assert self._last is not None
+        return self._last[1]

@@ -38,7 +38,9 @@ __all__ = [
     "LUGRE_ARRAY",
     "LuGreParams",
     "lugre_params_at",
+    "BOUC_WEN_SENSITIVITIES",
     "bouc_wen_response",
+    "bouc_wen_sensitivity",
     "damper_force",
     "damper_update",
     "inverse_array",
@@ -297,6 +299,13 @@ _BW_SUBSTEP = 1.0
 
 
 @njit(inline="always", error_model="numpy")
+def _abs_pow_n1(z, n):
+    """``|z|^(n-1)``; the held ``n = 2`` without ``pow`` (the same number: ``pow(a, 1) = a``)."""
+    az = abs(z)
+    return az if n == 2.0 else az ** (n - 1.0)
+
+
+@njit(inline="always", error_model="numpy")
 def _bw_rates(p, x, xd, u, y, z):
     """``(y', z', u'-free)`` of Spencer's model at the effective voltage ``u``: ``y' = (alpha z
     + c0 x' + k0 (x - y)) / (c0 + c1)``, ``z' = -gamma |x' - y'| z |z|^(n-1) - beta (x' - y')
@@ -307,9 +316,21 @@ def _bw_rates(p, x, xd, u, y, z):
     yd = (alpha * z + c0 * xd + p.k0 * (x - y)) / (c0 + c1)
     w = xd - yd
     az = abs(z)
-    zn1 = az ** (p.n - 1.0)
+    zn1 = _abs_pow_n1(z, p.n)
     zd = -p.gamma * abs(w) * z * zn1 - p.beta * w * zn1 * az + p.A * w
     return yd, zd
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_substeps(p, xd, u, z, h):
+    """The number of RK4 substeps over ``h``: enough for (fastest rate x substep) <= 1."""
+    alpha = p.alpha_a + p.alpha_b * u
+    c01 = (p.c0_a + p.c0_b * u) + (p.c1_a + p.c1_b * u)
+    zmax = (p.A / (p.gamma + p.beta)) ** (1.0 / p.n) if p.gamma + p.beta > 0.0 else 1.0
+    zc = max(abs(z), zmax)
+    rate = ((p.gamma + p.beta) * (abs(xd) + abs(alpha * zc) / c01) * p.n * _abs_pow_n1(zc, p.n)
+            + (p.A * alpha + p.k0) / c01)  # fmt: skip
+    return int(h * rate / _BW_SUBSTEP) + 1
 
 
 @njit(inline="always", error_model="numpy")
@@ -327,13 +348,7 @@ def _bw_update(p, s, o, x, xd, v, h):
     substeps short enough for the fastest rate; ``u`` relaxes exactly to ``v`` (``u' = -eta (u
     - v)``)."""
     y, z, u = s[o], s[o + 1], s[o + 2]
-    alpha = p.alpha_a + p.alpha_b * u
-    c01 = (p.c0_a + p.c0_b * u) + (p.c1_a + p.c1_b * u)
-    zmax = (p.A / (p.gamma + p.beta)) ** (1.0 / p.n) if p.gamma + p.beta > 0.0 else 1.0
-    zc = max(abs(z), zmax)
-    rate = ((p.gamma + p.beta) * (abs(xd) + abs(alpha * zc) / c01) * p.n * zc ** (p.n - 1.0)
-            + (p.A * alpha + p.k0) / c01)  # fmt: skip
-    m = int(h * rate / _BW_SUBSTEP) + 1
+    m = _bw_substeps(p, xd, u, z, h)
     dt = h / m
     for i in range(m):
         xi = x + xd * (i * dt)
@@ -354,7 +369,7 @@ BOUC_WEN_KERNEL = register_damper_kernel(
 )  # fmt: skip
 
 
-@njit_cached()
+@njit_cached(nogil=True)
 def bouc_wen_response(x, x_dot, v, dt, p, f_offset):
     """Rig force of Spencer's model for sampled ``x``, ``x'`` and ``v`` from rest at the first
     sample (``y = x[0]``, ``z = 0``, ``u = v[0]``); the velocity of each interval is its mid
@@ -369,6 +384,118 @@ def bouc_wen_response(x, x_dot, v, dt, p, f_offset):
         if k + 1 < n:
             _bw_update(p, s, 0, x[k], 0.5 * (x_dot[k] + x_dot[k + 1]), v[k], dt)
     return f
+
+
+BOUC_WEN_SENSITIVITIES = ("alpha_a", "alpha_b", "c0_a", "c0_b", "c1_a", "c1_b", "k0", "k1",
+                          "gamma", "beta", "f_offset")  # fmt: skip
+"""The columns of :func:`bouc_wen_sensitivity`'s Jacobian, in order: the parameters of the
+rig force other than ``A``, ``n`` and ``eta``."""
+_BW_MOVING = (0, 1, 2, 3, 4, 5, 6, 8, 9)
+"""The columns of :data:`BOUC_WEN_SENSITIVITIES` that move ``(y, z)`` (``k1`` and ``f_offset``
+enter the force only); tangent ``j`` is column ``_BW_MOVING[j]``."""
+_BW_NT = len(_BW_MOVING)
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_tangent(p, x, xd, u, y, z, ty, tz, oy, oz):
+    """The tangents of :func:`_bw_rates` at ``(y, z)``: ``oy[j], oz[j]`` = the derivatives of
+    ``(y', z')`` along the state's tangents ``(ty[j], tz[j])`` plus their direct derivatives by
+    moving parameter ``j`` (:data:`_BW_MOVING`); returns ``y'``."""
+    alpha = p.alpha_a + p.alpha_b * u
+    c0 = p.c0_a + p.c0_b * u
+    c1 = p.c1_a + p.c1_b * u
+    S = c0 + c1
+    yd = (alpha * z + c0 * xd + p.k0 * (x - y)) / S
+    w = xd - yd
+    az = abs(z)
+    zn1 = _abs_pow_n1(z, p.n)
+    sw = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
+    sz = 1.0 if z > 0.0 else (-1.0 if z < 0.0 else 0.0)
+    # z' = g(w, z): its partial derivatives, and y''s by y and z
+    g_w = -p.gamma * sw * z * zn1 - p.beta * zn1 * az + p.A
+    g_z = -p.n * zn1 * (p.gamma * abs(w) + p.beta * w * sz)
+    yd_y = -p.k0 / S
+    yd_z = alpha / S
+    for j in range(_BW_NT):
+        dyd = yd_y * ty[j] + yd_z * tz[j]
+        oy[j] = dyd
+        oz[j] = g_z * tz[j] - g_w * dyd
+    # y' by alpha_a, alpha_b, c0_a, c0_b, c1_a, c1_b, k0 (w = x' - y', so z' moves with -g_w)
+    for j, d in enumerate((z / S, u * z / S, w / S, u * w / S, -yd / S, -u * yd / S,
+                           (x - y) / S)):  # fmt: skip
+        oy[j] += d
+        oz[j] -= g_w * d
+    oz[7] -= abs(w) * z * zn1  # gamma
+    oz[8] -= w * zn1 * az  # beta
+    return yd
+
+
+@njit(inline="always", error_model="numpy")
+def _bw_stage(p, x, xd, u, y, z, c, k, ty, tz, ky, kz, ay, az, oy, oz):
+    """A later RK4 stage of :func:`bouc_wen_sensitivity`: the rates at ``(y, z) + c k`` (``k``
+    the previous stage's rates), returned, and their tangents in ``oy, oz`` from the state's
+    tangents ``(ty, tz) + c (ky, kz)`` (formed in ``ay, az``)."""
+    for j in range(_BW_NT):
+        ay[j] = ty[j] + c * ky[j]
+        az[j] = tz[j] + c * kz[j]
+    ys, zs = y + c * k[0], z + c * k[1]
+    _bw_tangent(p, x, xd, u, ys, zs, ay, az, oy, oz)
+    return _bw_rates(p, x, xd, u, ys, zs)
+
+
+@njit_cached(error_model="numpy", nogil=True)
+def bouc_wen_sensitivity(x, x_dot, v, dt, p, f_offset):
+    """:func:`bouc_wen_response`'s force and its exact derivatives by the parameters of
+    :data:`BOUC_WEN_SENSITIVITIES` (forward sensitivities of the same RK4 substeps, whose
+    number is held: a step changes it only where ``p`` crosses a threshold of
+    :func:`_bw_substeps`). Returns ``(f, J)``, ``f`` bit for bit :func:`bouc_wen_response`'s and
+    ``J[k, i] = d f[k] / d p_i``."""
+    n = x.shape[0]
+    f = np.empty(n)
+    J = np.zeros((n, len(BOUC_WEN_SENSITIVITIES)))
+    # the state's tangents, the four stages' tangents and a stage's start
+    t = np.zeros((12, _BW_NT))
+    ty, tz, ay, az_, k1y, k1z, k2y, k2z, k3y, k3z, k4y, k4z = (t[0], t[1], t[2], t[3], t[4],
+                                                               t[5], t[6], t[7], t[8], t[9],
+                                                               t[10], t[11])  # fmt: skip
+    s = np.zeros(3)
+    s[0] = x[0]
+    s[2] = v[0]
+    for k in range(n):
+        y, z, u = s[0], s[1], s[2]
+        f[k] = _bw_force(p, s, 0, x[k], x_dot[k], v[k]) + f_offset
+        yd = _bw_tangent(p, x[k], x_dot[k], u, y, z, ty, tz, k1y, k1z)
+        c1 = p.c1_a + p.c1_b * u
+        for j in range(_BW_NT):
+            J[k, _BW_MOVING[j]] = c1 * k1y[j]
+        J[k, 4] += yd  # f = c1 y' + k1 x + f_offset
+        J[k, 5] += u * yd
+        J[k, 7] = x[k]
+        J[k, 10] = 1.0
+        if k + 1 == n:
+            break
+        xd = 0.5 * (x_dot[k] + x_dot[k + 1])
+        m = _bw_substeps(p, xd, u, z, dt)
+        h = dt / m
+        for i in range(m):
+            xi = x[k] + xd * (i * h)
+            k1 = _bw_rates(p, xi, xd, u, y, z)
+            _bw_tangent(p, xi, xd, u, y, z, ty, tz, k1y, k1z)
+            k2 = _bw_stage(p, xi + 0.5 * h * xd, xd, u, y, z, 0.5 * h, k1, ty, tz, k1y, k1z, ay,
+                           az_, k2y, k2z)  # fmt: skip
+            k3 = _bw_stage(p, xi + 0.5 * h * xd, xd, u, y, z, 0.5 * h, k2, ty, tz, k2y, k2z, ay,
+                           az_, k3y, k3z)  # fmt: skip
+            k4 = _bw_stage(p, xi + h * xd, xd, u, y, z, h, k3, ty, tz, k3y, k3z, ay, az_, k4y,
+                           k4z)  # fmt: skip
+            y += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+            z += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+            for j in range(_BW_NT):
+                ty[j] += h / 6.0 * (k1y[j] + 2.0 * k2y[j] + 2.0 * k3y[j] + k4y[j])
+                tz[j] += h / 6.0 * (k1z[j] + 2.0 * k2z[j] + 2.0 * k3z[j] + k4z[j])
+        s[0] = y
+        s[1] = z
+        s[2] = v[k] + (u - v[k]) * math.exp(-p.eta * dt)
+    return f, J
 
 
 # -- linear viscous damper ----------------------------------------------------------------------

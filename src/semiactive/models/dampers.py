@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, overload
 
@@ -53,6 +53,7 @@ import numpy as np
 
 from semiactive.core.errors import InputError, check_finite, check_nonnegative, check_positive
 from semiactive.models.damper_formulas import LUGRE_FIELDS, MAX_DAMPER_STATE, lugre_force
+from semiactive.models.envelope import FitEnvelope
 
 if TYPE_CHECKING:
     from semiactive.models.damper_kernels import DamperKernel
@@ -69,6 +70,7 @@ __all__ = [
     "DAMPER_MODELS",
     "PLACEHOLDER_LUGRE",
     "damper_from_dict",
+    "damper_parameters",
     "damper_toml",
     "lugre_state",
     "model_name",
@@ -125,13 +127,19 @@ class DamperModel:
     coil_tau : float, keyword-only
         Time constant [s] of the coil's first-order lag, >= 0 (0: the effective voltage is the
         command).
+    envelope : FitEnvelope, keyword-only, optional
+        The range of the rig tests the model was fitted on (:mod:`semiactive.models.envelope`;
+        a parameter file's ``[envelope]``); not a parameter: equal dampers may differ in it.
     """
 
     coil_tau: float = field(default=0.0, kw_only=True)
+    envelope: FitEnvelope | None = field(default=None, kw_only=True, compare=False, repr=False)
     kernel: ClassVar[DamperKernel]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "coil_tau", check_nonnegative("coil_tau", self.coil_tau))
+        if self.envelope is not None and not isinstance(self.envelope, FitEnvelope):
+            raise InputError(f"envelope must be a FitEnvelope, got {type(self.envelope).__name__}")
 
     @property
     def v_max(self) -> float:  # overridden by controllable models
@@ -159,8 +167,14 @@ class DamperModel:
         raise NotImplementedError
 
     def to_dict(self) -> dict[str, float]:
-        """Parameters by name (SI units)."""
-        return asdict(self)
+        """Parameters by name (SI units; not the envelope)."""
+        return {k: getattr(self, k) for k in damper_parameters(self)}
+
+
+def damper_parameters(damper: DamperModel | type[DamperModel]) -> list[str]:
+    """The parameter names of a damper model (instance or class) in declaration order: its
+    fields but the :attr:`~DamperModel.envelope`."""
+    return [f.name for f in fields(damper) if f.name != "envelope"]
 
 
 # -- modified LuGre (2)-(3) ---------------------------------------------------------------------
@@ -772,16 +786,22 @@ def load_damper(path) -> DamperModel:
         what = "no model table" if not found else f"several model tables {found}"
         raise InputError(f"{path}: {what} (one of [{'], ['.join(DAMPER_MODELS)}])")
     name = found[0]
+    envelope = None
+    if "envelope" in data:
+        if not isinstance(data["envelope"], dict):
+            raise InputError(f"{path}: [envelope] must be a table")
+        envelope = FitEnvelope.from_dict(data["envelope"], source=f"{path} [envelope]")
     if name == "lugre":
-        return damper_from_dict(data["lugre"], source=f"{path} [lugre]")
+        return replace(damper_from_dict(data["lugre"], source=f"{path} [lugre]"),
+                       envelope=envelope)  # fmt: skip
     cls = DAMPER_MODELS[name]
     values = data[name]
-    names = {f.name for f in fields(cls)}
+    names = set(damper_parameters(cls))
     bad = set(values) - names
     if bad:
         raise InputError(f"{path} [{name}]: unknown key(s) {sorted(bad)}")
     try:
-        return cls(**values)
+        return cls(**values, envelope=envelope)
     except TypeError as exc:
         raise InputError(f"{path} [{name}]: {exc}") from None
     except InputError as exc:
@@ -797,15 +817,23 @@ def damper_toml(damper: DamperModel, **tables) -> str:
     if name == "lugre" and isinstance(damper, ModifiedLuGre):  # ("lugre" is that class only)
         return lugre_toml(damper, **tables)
     head = f"# {type(damper).__name__} MR damper model ({name}); SI units, per volt\n"
-    return head + dumps_toml({name: damper.to_dict(), **tables})
+    return head + dumps_toml({name: damper.to_dict(), **_with_envelope(damper, tables)})
 
 
 def lugre_toml(damper: ModifiedLuGre, **tables) -> str:
-    """TOML text of a damper file: ``[lugre]`` with units as comments, then other tables."""
+    """TOML text of a damper file: ``[lugre]`` with units as comments, then other tables (and
+    ``[envelope]``, the damper's :attr:`~DamperModel.envelope`, when it has one)."""
     from semiactive.io.files import dumps_toml
 
     head = "# Modified LuGre MR damper, equations (2)-(3); SI units, sigma_0 and sigma_b per volt\n"
-    return head + dumps_toml({"lugre": damper.to_dict(), **tables}, comments=LUGRE_UNITS)
+    return head + dumps_toml({"lugre": damper.to_dict(), **_with_envelope(damper, tables)},
+                             comments=LUGRE_UNITS)  # fmt: skip
+
+
+def _with_envelope(damper: DamperModel, tables: dict) -> dict:
+    if damper.envelope is None or "envelope" in tables:
+        return tables
+    return {**tables, "envelope": damper.envelope.to_dict()}
 
 
 # -- the damper of a command --------------------------------------------------------------------
@@ -835,13 +863,14 @@ def with_parameters(damper: DamperModel, values: Mapping[str, float],
                     source: str = "the damper") -> DamperModel:  # fmt: skip
     """``damper`` with some of its parameters replaced (name -> value, SI units; checked as
     the model checks them); an unknown name is an :class:`InputError` listing the model's."""
-    names = [f.name for f in fields(damper)]
+    names = damper_parameters(damper)
     bad = sorted(set(values) - set(names))
     if bad:
         raise InputError(f"{source}: the {damper_label(damper)} damper has no parameter "
                          f"{', '.join(bad)} (its parameters: {', '.join(names)})")  # fmt: skip
     try:
-        return replace(damper, **{k: float(v) for k, v in values.items()})
+        new: dict[str, Any] = {k: float(v) for k, v in values.items()}
+        return replace(damper, **new)
     except (TypeError, ValueError) as exc:  # (InputError, a model's own check, included)
         raise InputError(f"{source}: {exc}") from None
 

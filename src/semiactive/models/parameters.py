@@ -11,7 +11,7 @@ from dataclasses import fields, replace
 from typing import TypeVar
 
 from semiactive.core.errors import InputError
-from semiactive.models.dampers import DamperModel, with_parameters
+from semiactive.models.dampers import DamperModel, damper_parameters, with_parameters
 from semiactive.models.vehicles import Vehicle
 
 V = TypeVar("V", bound=Vehicle)
@@ -23,7 +23,7 @@ def parameter_names(vehicle: Vehicle | type[Vehicle],
                     ) -> tuple[list[str], list[str]]:  # fmt: skip
     """The parameter names of ``vehicle`` and of ``damper`` (instances or classes), each in
     declaration order."""
-    return [f.name for f in fields(vehicle)], [f.name for f in fields(damper)]
+    return [f.name for f in fields(vehicle)], damper_parameters(damper)
 
 
 def with_plant_parameters(vehicle: V, damper: D, values: Mapping[str, float],

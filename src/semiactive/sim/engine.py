@@ -60,6 +60,7 @@ from semiactive.core.errors import (
 from semiactive.core.jit import cacheable
 from semiactive.models.damper_formulas import MAX_DAMPER_STATE
 from semiactive.models.dampers import vehicle_dampers
+from semiactive.models.envelope import warn_outside_envelope
 from semiactive.models.roads import road_inputs_at, vehicle_roads
 from semiactive.models.vehicles import QuarterCar, Vehicle
 from semiactive.sim.dispatch import compiled_chunk, seed_noise
@@ -259,7 +260,20 @@ def simulate(
         raise SimulationError(outcome, message, t=t_fail, result=result)
     sums = window_indices(win, args.bounds, args.seg, args.specials, args.spec, dt)
     result.indices = dict(zip(all_windows, sums, strict=True))
+    _check_envelopes(result)
     return result
+
+
+def _check_envelopes(result: SimulationResult) -> None:
+    """Warn once when the run drove a damper outside the range it was fitted on
+    (:func:`~semiactive.models.envelope.warn_outside_envelope`)."""
+    envelopes = {d.envelope for d in result.dampers if d.envelope is not None}
+    if not envelopes or result.t.size < 2:
+        return
+    motions = result.damper_motions()
+    for env in envelopes:
+        warn_outside_envelope(env, [m for m, d in zip(motions, result.dampers, strict=True)
+                                    if d.envelope == env], "simulate", stacklevel=3)  # fmt: skip
 
 
 def _all_windows(road, t_end: float, windows) -> dict[str, tuple[float, float]]:

@@ -100,6 +100,24 @@ class SimulationResult:
         return np.stack([self.signals[car.damper_signal("v", j)]
                          for j in range(car.n_dampers)], axis=1)  # fmt: skip
 
+    def damper_motions(self) -> list:
+        """The :class:`~semiactive.models.envelope.Motion` of each damper over the recorded
+        samples (its stroke ``H[:, j]^T q``, rod velocity and voltage at the coil), in the
+        order of the vehicle's dampers. A thinned record (``record_dt > dt``) sees the peaks
+        of its samples only."""
+        from semiactive.models.envelope import motion_of
+
+        car = self.vehicle
+        if car is None:
+            raise AttributeError("this result has no vehicle: its dampers are not named")
+        H = car.matrices()[3]
+        q = np.stack([self.signals[c] for c in car.coordinates], axis=1)
+        q_dot = np.stack([self.signals[f"{c}_dot"] for c in car.coordinates], axis=1)
+        coil = car.damper_signal("v_eff", 0) in self.signals
+        return [motion_of(q @ H[:, j], q_dot @ H[:, j], self.t,
+                          self.signals[car.damper_signal("v_eff" if coil else "v", j)])
+                for j in range(car.n_dampers)]  # fmt: skip
+
     def all_signals(self) -> dict[str, np.ndarray]:
         """``t``, the recorded signals and the controller's records, by name."""
         return {"t": self.t, **self.signals, **self.record}

@@ -23,7 +23,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import math
-import multiprocessing
 import os
 import time
 from collections.abc import Callable, Mapping
@@ -685,27 +684,19 @@ def _bound_solves(cfg: BenchmarkConfig, say: Callable[[str], None]):
     ``submit(road, seed, starts)`` starting a solve and ``solved()`` giving ``(road, seed,
     solve)`` as each ends (``solve`` the reason as text where it failed). On the way out by an
     exception or an interrupt, the workers are ended in the middle of their solves."""
-    pool, futures, finished, spawn = None, {}, False, False
-    try:  # the pool is made inside: a Ctrl-C as its workers start ends them too
+    futures: dict = {}
+    with contextlib.ExitStack() as stack:
+        pool = None
         if cfg.runs_bound:
             from semiactive.control.optimal import require_casadi
-            from semiactive.core.interrupts import ignore_sigint, sigint_blocked
+            from semiactive.core.interrupts import worker_pool
 
             require_casadi()
-            # fork where there is one (a script without a __main__ guard works), spawn elsewhere
-            methods = multiprocessing.get_all_start_methods()
-            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-            spawn = ctx.get_start_method() != "fork"
-            pool = cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx,
-                                          initializer=ignore_sigint)  # fmt: skip
+            pool = stack.enter_context(worker_pool(cfg.workers))
 
         def submit(spec: str, seed: int, starts: dict) -> None:
-            assert pool is not None
-            # the workers leave Ctrl-C to this process, which ends them (below); they start
-            # at the first submit
-            with sigint_blocked(spawn=spawn):
-                fut = pool.submit(_bound_task, spec, seed, cfg.duration, cfg.car, cfg.model,
-                                  starts)  # fmt: skip
+            assert pool is not None  # the workers start at the first submit
+            fut = pool.submit(_bound_task, spec, seed, cfg.duration, cfg.car, cfg.model, starts)
             futures[fut] = (spec, seed)
             say(f"the bound on {spec}, seed {seed}: IPOPT from {', '.join(starts)} in a worker "
                 f"process ({cfg.workers} in all)")  # fmt: skip
@@ -719,12 +710,6 @@ def _bound_solves(cfg: BenchmarkConfig, say: Callable[[str], None]):
                     yield spec, seed, str(exc)
 
         yield submit, solved
-        finished = True
-    finally:
-        if pool is not None:
-            if not finished:  # interrupted or failed: solves may still be running
-                _end_workers(pool)
-            pool.shutdown(wait=not finished, cancel_futures=True)
 
 
 def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | str,
@@ -784,18 +769,6 @@ def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | st
              "m/s^2): IPOPT stopped at a poorer local optimum")  # fmt: skip
     else:
         res.runs[BOUND][spec].append(row)
-
-
-def _end_workers(pool: cf.ProcessPoolExecutor) -> None:
-    """Terminate the pool's worker processes (SIGTERM) in the middle of their solves: they
-    ignore SIGINT, and a solve may last a minute. (``terminate_workers`` from Python 3.14 on;
-    before, the pool's own table of its processes.)"""
-    stop = getattr(pool, "terminate_workers", None)
-    if stop is not None:
-        stop()
-        return
-    for proc in list((getattr(pool, "_processes", None) or {}).values()):
-        proc.terminate()
 
 
 def undefined_reason(place: str) -> str | None:

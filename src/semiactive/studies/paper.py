@@ -27,7 +27,7 @@ from semiactive.control.adaptive import (
 from semiactive.control.hinf import HinfWeights
 from semiactive.control.registry import CONTROLLERS, ControllerSetup
 from semiactive.core.errors import InputError, check_nonnegative, check_positive, check_seed
-from semiactive.models.dampers import ModifiedLuGre, damper_for, default_damper
+from semiactive.models.dampers import ModifiedLuGre, damper_for, damper_parameters, default_damper
 from semiactive.models.roads import PaperRoad
 from semiactive.models.vehicles import QuarterCar
 from semiactive.sim.engine import SimulationResult, check_step, simulate
@@ -198,7 +198,7 @@ class PaperConfig(StudyConfig, LoopSettings):
                     kw[key] = damper_for(file, more, prefix=f"{path}: [damper] file:")
                     kw["damper_file"] = file
                 else:
-                    names = {f.name for f in fields(ModifiedLuGre)}
+                    names = set(damper_parameters(ModifiedLuGre))
                     bad = set(value) - names
                     if bad:
                         raise InputError(f"{path}: [damper] has unknown key(s) {sorted(bad)}")
