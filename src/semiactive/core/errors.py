@@ -35,7 +35,10 @@ class CacheWarning(UserWarning):
 
 class EnvelopeWarning(UserWarning):
     """A run drives a damper model outside the range of the rig tests it was fitted on (its
-    force there is an extrapolation): see :mod:`semiactive.models.envelope`."""
+    force there is an extrapolation): see :mod:`semiactive.models.envelope`. ``quantities``
+    names what is outside (``"velocity"``, ...)."""
+
+    quantities: tuple[str, ...] = ()
 
 
 class Outcome(IntEnum):

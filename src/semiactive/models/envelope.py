@@ -253,12 +253,12 @@ def warn_outside_envelope(envelope: FitEnvelope | None, motions, what: str,
     if new:
         _WARNED.update((envelope, q) for q in new)
         src = f" ({envelope.source})" if envelope.source else ""
-        warnings.warn(
+        w = EnvelopeWarning(
             f"{what}: the damper is driven outside the range it was fitted on{src}: "
             + "; ".join(new.values())
             + f"; more than {100 * (ENVELOPE_MARGIN - 1):.0f} % outside the tests' range its "
-            "force is an extrapolation",
-            EnvelopeWarning,
-            stacklevel=stacklevel + 1,
+            "force is an extrapolation"
         )
+        w.quantities = tuple(new)
+        warnings.warn(w, stacklevel=stacklevel + 1)
     return found

@@ -73,6 +73,7 @@ import logging
 import os
 import tempfile
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -155,6 +156,33 @@ def _plants(draws: dict[str, np.ndarray], lo: int, hi: int, car, base):
         except InputError as exc:
             out.append(exc)
     return out
+
+
+def _remote_chunk(study_json: dict, controller: str, lo: int, hi: int):
+    """:func:`run_chunk` in a Dask worker: its columns and the warnings it gave, for the
+    client to give once (a worker's own would reach only its log, in Python's two-line
+    form)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        cols = run_chunk(study_json, controller, lo, hi)
+    return cols, [w.message for w in caught]
+
+
+class _Warnings:
+    """The warnings of a sweep's remote chunks, each given once in this process: an
+    :class:`~semiactive.core.errors.EnvelopeWarning` once per quantity it names, another once
+    per text."""
+
+    def __init__(self) -> None:
+        self.seen: set = set()
+
+    def give(self, said) -> None:
+        for w in said:
+            keys: set[tuple[str, str]] = {("envelope", q) for q in getattr(w, "quantities", ())}
+            keys = keys or {(type(w).__name__, str(w))}
+            if keys - self.seen:
+                self.seen |= keys
+                warnings.warn(w, stacklevel=2)
 
 
 def run_chunk(study_json: dict, controller: str, lo: int, hi: int,
@@ -562,12 +590,15 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
             _prepare(study, out, resume, create=True)  # the folder once the cluster answers
             client.register_plugin(_worker_plugin())
             tag = study.fingerprint()
-            futures = {client.submit(run_chunk, sj, *tasks[i], pure=False,
+            futures = {client.submit(_remote_chunk, sj, *tasks[i], pure=False,
                                      key=f"semiactive-{tag}-{i}"): i for i in pending}  # fmt: skip
+            said = _Warnings()
             for fut in as_completed(futures):
                 i = futures[fut]
                 if fut.status == "finished":
-                    _write_chunk(_chunk_path(out, i), fut.result())
+                    cols, caught = fut.result()
+                    said.give(caught)
+                    _write_chunk(_chunk_path(out, i), cols)
                     done += sizes[i]
                 elif fut.status == "error":
                     exc = fut.exception()
