@@ -540,6 +540,30 @@ m2 = { uniform = [250.0, 450.0] }
 
 
 @pytest.mark.slow
+def test_a_cluster_sweep_gives_its_workers_warnings_once_in_one_line(tmp_path):
+    """A sweep whose runs go through simulate on 2 workers, with the shipped damper (fitted on
+    slow rig tests): the envelope's warning reaches the command once per quantity, as one
+    line, however many chunks and workers gave it."""
+    p = _study(tmp_path, KILL.replace("runs = 12", "runs = 4"))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get(
+        "PYTHONPATH", "")])}  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", "import sys; from semiactive.cli.main import "
+                          "main; sys.exit(main(sys.argv[1:]))", "sweep", str(p), "--out",
+                          str(tmp_path / "out"), "--workers", "2"], env=env,
+                         capture_output=True, text=True, timeout=280)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    said = [ln for ln in out.stderr.splitlines() if "warning" in ln.lower()]
+    assert said and all(
+        ln.startswith(
+            "semiactive: warning: simulate: the damper is driven outside the range it was fitted on"
+        )
+        for ln in said
+    ), said
+    for phrase in ("peak rod velocity", "stroke amplitude", "stroke frequency"):
+        assert sum(phrase in ln for ln in said) <= 1, (phrase, said)
+
+
+@pytest.mark.slow
 def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path):
     """A sweep killed (SIGKILL) after some chunks keeps them; --resume runs the rest, and the
     table equals an uninterrupted sweep's."""

@@ -35,10 +35,13 @@ class CacheWarning(UserWarning):
 
 class EnvelopeWarning(UserWarning):
     """A run drives a damper model outside the range of the rig tests it was fitted on (its
-    force there is an extrapolation): see :mod:`semiactive.models.envelope`. ``quantities``
-    names what is outside (``"velocity"``, ...)."""
+    force there is an extrapolation): see :mod:`semiactive.models.envelope`. ``phrases`` says
+    what is outside, by quantity (``"velocity"``, ...); ``what`` names the run and ``source``
+    the fitted tests."""
 
-    quantities: tuple[str, ...] = ()
+    what: str = ""
+    source: str = ""
+    phrases: dict[str, str] = {}
 
 
 class Outcome(IntEnum):

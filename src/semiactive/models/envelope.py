@@ -40,6 +40,7 @@ __all__ = [
     "FitEnvelope",
     "Motion",
     "envelope_of",
+    "envelope_warning",
     "forget_envelope_warnings",
     "motion_of",
     "outside_envelope",
@@ -252,13 +253,21 @@ def warn_outside_envelope(envelope: FitEnvelope | None, motions, what: str,
     new = {q: p for q, p in found.items() if (envelope, q) not in _WARNED}
     if new:
         _WARNED.update((envelope, q) for q in new)
-        src = f" ({envelope.source})" if envelope.source else ""
-        w = EnvelopeWarning(
-            f"{what}: the damper is driven outside the range it was fitted on{src}: "
-            + "; ".join(new.values())
-            + f"; more than {100 * (ENVELOPE_MARGIN - 1):.0f} % outside the tests' range its "
-            "force is an extrapolation"
-        )
-        w.quantities = tuple(new)
-        warnings.warn(w, stacklevel=stacklevel + 1)
+        warnings.warn(envelope_warning(what, envelope.source, new), stacklevel=stacklevel + 1)
     return found
+
+
+def envelope_warning(what: str, source: str, phrases: dict[str, str]) -> EnvelopeWarning:
+    """The :class:`~semiactive.core.errors.EnvelopeWarning` of :func:`warn_outside_envelope`
+    for the quantities of ``phrases`` (quantity -> phrase; kept on the warning as
+    ``phrases``, with ``what`` and ``source``, so that a sweep's client can give again the
+    part of a worker's warning it has not given yet)."""
+    src = f" ({source})" if source else ""
+    w = EnvelopeWarning(
+        f"{what}: the damper is driven outside the range it was fitted on{src}: "
+        + "; ".join(phrases.values())
+        + f"; more than {100 * (ENVELOPE_MARGIN - 1):.0f} % outside the tests' range its "
+        "force is an extrapolation"
+    )
+    w.what, w.source, w.phrases = what, source, dict(phrases)
+    return w

@@ -169,19 +169,25 @@ def _remote_chunk(study_json: dict, controller: str, lo: int, hi: int):
 
 
 class _Warnings:
-    """The warnings of a sweep's remote chunks, each given once in this process: an
-    :class:`~semiactive.core.errors.EnvelopeWarning` once per quantity it names, another once
-    per text."""
+    """The warnings of a sweep's remote chunks, given once in this process: of an
+    :class:`~semiactive.core.errors.EnvelopeWarning`, the quantities not given yet; another
+    once per text."""
 
     def __init__(self) -> None:
-        self.seen: set = set()
+        self.seen: set[tuple[str, str]] = set()
 
     def give(self, said) -> None:
+        from semiactive.core.errors import EnvelopeWarning
+        from semiactive.models.envelope import envelope_warning
+
         for w in said:
-            keys: set[tuple[str, str]] = {("envelope", q) for q in getattr(w, "quantities", ())}
-            keys = keys or {(type(w).__name__, str(w))}
-            if keys - self.seen:
-                self.seen |= keys
+            if isinstance(w, EnvelopeWarning) and w.phrases:
+                new = {q: p for q, p in w.phrases.items() if ("envelope", q) not in self.seen}
+                self.seen |= {("envelope", q) for q in new}
+                if new:
+                    warnings.warn(envelope_warning(w.what, w.source, new), stacklevel=2)
+            elif (type(w).__name__, str(w)) not in self.seen:
+                self.seen.add((type(w).__name__, str(w)))
                 warnings.warn(w, stacklevel=2)
 
 
@@ -575,6 +581,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
     if progress:
         progress(done, total, resumed)
     sj = study.to_dict()
+    said = _Warnings()
     if scheduler == "inline":
         _prepare(study, out, resume, create=True)
         for i in pending:
@@ -592,7 +599,6 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
             tag = study.fingerprint()
             futures = {client.submit(_remote_chunk, sj, *tasks[i], pure=False,
                                      key=f"semiactive-{tag}-{i}"): i for i in pending}  # fmt: skip
-            said = _Warnings()
             for fut in as_completed(futures):
                 i = futures[fut]
                 if fut.status == "finished":
@@ -611,7 +617,10 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         _prepare(study, out, resume, create=True)
     rep = SweepReport(len(tasks), len(done_before), failed, 0.0, [])
     if not failed:
-        rep.files, rep.runs_ok, rep.failed_runs = _finish(study, out)
+        with warnings.catch_warnings(record=True) as caught:  # the step check's, once with
+            warnings.simplefilter("always")  # the chunks'
+            rep.files, rep.runs_ok, rep.failed_runs = _finish(study, out)
+        said.give([w.message for w in caught])
         rep.runs = total
     rep.seconds = time.perf_counter() - t0
     return rep
