@@ -64,6 +64,9 @@ __all__ = [
 ]
 
 PARAM_NAMES = ("sigma_a", "sigma_0", "sigma_1", "sigma_2", "sigma_b", "a0")
+LOG_A0_STEP = 1e-4
+"""The step in ``log a0`` of the central difference that gives the LuGre force's ``a0``
+column (the fit's Jacobian and :meth:`DamperIdentifier.force_jacobian`)."""
 
 
 class IdentificationError(InputError):
@@ -282,7 +285,7 @@ class LuGreIdentifier:
         return self
 
     def _uncertainty(self, tests, masks, prob, theta, a0) -> None:
-        h = 1e-4  # central difference in log a0
+        h = LOG_A0_STEP
         up = self._problem(tests, masks, a0 * math.exp(h)).A @ theta
         dn = self._problem(tests, masks, a0 * math.exp(-h)).A @ theta
         J = np.column_stack([prob.A, (up - dn) / (2 * h) / a0])  # d model / d a0
@@ -405,6 +408,20 @@ def _tanh_columns(test: RigTest, theta) -> np.ndarray:
     x, xd, v = test.x, test.x_dot, test.voltage
     h = np.tanh(beta * xd + delta * np.sign(x))
     return np.column_stack([xd, v * xd, x, v * x, h, v * h, np.ones_like(x)])
+
+
+def _theta_derivatives(force_of, theta: np.ndarray) -> list[np.ndarray]:
+    """Central differences of ``force_of(theta)`` by each nonlinear parameter of a
+    :class:`ModelSpec` (step ``1e-5 max(|theta_i|, 1e-3)``): the fit's Jacobian columns and
+    :meth:`DamperIdentifier.force_jacobian`'s."""
+    out = []
+    for i in range(theta.size):
+        h = 1e-5 * max(abs(theta[i]), 1e-3)
+        tp, tm = theta.copy(), theta.copy()
+        tp[i] += h
+        tm[i] -= h
+        out.append((force_of(tp) - force_of(tm)) / (2 * h))
+    return out
 
 
 def _model_specs() -> dict[str, ModelSpec]:
@@ -570,16 +587,8 @@ class DamperIdentifier:
         c = bounded_lstsq(A, y, spec.lower)
         r = A @ c - y
         # Jacobian over all parameters: A for the linear ones, central differences for theta
-        cols = [A]
-        for i in range(theta.size):
-            h = 1e-5 * max(abs(theta[i]), 1e-3)
-            tp, tm = theta.copy(), theta.copy()
-            tp[i] += h
-            tm[i] -= h
-            fp = self._weighted(spec, tests, masks, tp)[0] @ c
-            fm = self._weighted(spec, tests, masks, tm)[0] @ c
-            cols.append(((fp - fm) / (2 * h))[:, None])
-        J = np.hstack(cols)
+        dtheta = _theta_derivatives(lambda t: self._weighted(spec, tests, masks, t)[0] @ c, theta)
+        J = np.column_stack([A, *dtheta])
         self.cov_, self.condition_, self.effective_samples_, _ = gauss_newton_covariance(J, r)
         se = _errors(self.cov_)
         names = spec.linear + spec.nonlinear
@@ -662,7 +671,7 @@ class DamperIdentifier:
                                      d.kernel_params(), float(values["f_offset"]))[1]  # fmt: skip
             cols = {k: J[:, i] for i, k in enumerate(BOUC_WEN_SENSITIVITIES)}
         elif self.model == "lugre":
-            a0, h = values["a0"], 1e-4  # a central difference in log a0, as the fit's
+            a0, h = values["a0"], LOG_A0_STEP
             sig = np.array([values[k] for k in PARAM_NAMES[:5]])
             up, dn = (_regressors(test, a0 * math.exp(s)) @ sig for s in (h, -h))
             cols = dict(zip(PARAM_NAMES[:5], _regressors(test, a0).T, strict=True))
@@ -672,12 +681,8 @@ class DamperIdentifier:
             theta = np.array([values[k] for k in spec.nonlinear])
             c = np.array([values[k] for k in spec.linear])
             cols = dict(zip(spec.linear, spec.columns(test, theta).T, strict=True))
-            for i, k in enumerate(spec.nonlinear):  # the steps of the fit's Jacobian
-                step = 1e-5 * max(abs(theta[i]), 1e-3)
-                tp, tm = theta.copy(), theta.copy()
-                tp[i] += step
-                tm[i] -= step
-                cols[k] = (spec.columns(test, tp) @ c - spec.columns(test, tm) @ c) / (2 * step)
+            dtheta = _theta_derivatives(lambda t: spec.columns(test, t) @ c, theta)
+            cols.update(zip(spec.nonlinear, dtheta, strict=True))
         return np.column_stack([cols[k] for k in self.ci_])
 
     def predict_interval(self, test: RigTest, level: float = 0.95):
