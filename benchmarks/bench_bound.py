@@ -6,7 +6,10 @@ roads) solved from the benchmark's starts: 0 V, ``v_max / 2`` and two-state skyh
 averaged over each interval. Each version runs in its own process (``git archive`` of the
 revision into a temporary folder), one case after the other, on one core.
 
-    python benchmarks/bench_bound.py --before 05b99de [--cases iso-C:0,bump:0]
+    python benchmarks/bench_bound.py --before 05b99de [--after REV] [--cases iso-C:0,bump:0]
+
+``--after`` times a revision instead of the working tree (so that the tree can change while the
+benchmark runs).
 """
 
 from __future__ import annotations
@@ -52,14 +55,16 @@ def solve(src: Path, spec: str, seed: int, cache: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", required=True, help="git revision to time side by side")
+    ap.add_argument("--after", default=None, help="git revision to time instead of this tree")
     ap.add_argument("--cases", default="iso-C:0,iso-C:1,iso-C:2,bump:0")
     args = ap.parse_args()
     cases = [(c.split(":")[0], int(c.split(":")[1])) for c in args.cases.split(",")]
     with tempfile.TemporaryDirectory() as tmp:
         trees = {
             args.before: extract_revision(args.before, Path(tmp) / "before"),
-            "now": ROOT / "src",
-        }
+            "now": (ROOT / "src" if args.after is None
+                    else extract_revision(args.after, Path(tmp) / "after")),
+        }  # fmt: skip
         print(f"| road | {args.before} [s] | now [s] | before / now | a_w before | a_w now | "
               "best start (before, now) |\n|---|---|---|---|---|---|---|")  # fmt: skip
         for spec, seed in cases:

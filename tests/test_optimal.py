@@ -104,6 +104,25 @@ def test_weighted_variant_trades_comfort_for_road_holding(bound):
 
 
 @pytest.mark.slow
+@ONE_WORKER
+def test_displacement_weighted_variant_trades_comfort_for_body_displacement(bound):
+    """The comfort / body-displacement weighted variant (mu > 0): the replay's cost is the
+    comfort cost plus mu times the mean square of x2 (written out), it reproduces the model's
+    cost, and its body displacement is lower than the comfort bound's with a_w not lower."""
+    road = make_road(ROAD, seed=SEED)
+    mu = 400.0  # [1/s^4]: about the comfort bound's a_w^2 over its mean x2^2 here
+    weighted = optimal_preview(road, T, mu=mu)
+    assert weighted.mu == mu
+    res_c = simulate(road, bound.controller(), duration=T)
+    res_m = simulate(road, weighted.controller(), duration=T)
+    by_hand = math.sqrt(bound_cost(res_m) ** 2 + mu * np.mean(res_m.x2**2))
+    assert bound_cost(res_m, mu=mu) == pytest.approx(by_hand, rel=1e-12)
+    assert bound_cost(res_m, mu=mu) == pytest.approx(weighted.cost, rel=5e-3)
+    assert np.mean(res_m.x2**2) < np.mean(res_c.x2**2)
+    assert bound_cost(res_m) >= bound_cost(res_c) * (1 - 1e-3)
+
+
+@pytest.mark.slow
 def test_literal_objective_integral_of_body_acceleration_squared():
     """wk=False minimises the integral of x2''^2 itself (J4^2): below every causal law's J4."""
     road = make_road(ROAD, seed=SEED)
@@ -121,6 +140,8 @@ def test_bad_input():
         optimal_preview(road, -1.0)
     with pytest.raises(InputError, match="substeps"):
         optimal_preview(road, 1.0, substeps=0)
+    with pytest.raises(InputError, match="mu"):
+        optimal_preview(road, 1.0, mu=-1.0)
     with pytest.raises(InputError, match="offline bound"):
         make_controller("optimal-preview")
 

@@ -51,6 +51,7 @@ __all__ = [
     "DRIVER_SEAT",
     "SeatPoint",
     "seat_acceleration",
+    "seat_displacement",
     "seat_row",
     "tyre_loads",
     "vehicle_indices",
@@ -383,10 +384,21 @@ def seat_row(vehicle, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
 def seat_acceleration(vehicle, signals, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
     """The vertical acceleration [m/s^2] at ``seat`` on the body (:func:`seat_row` times the
     body's accelerations), from a result's ``signals``."""
+    return _at_seat(vehicle, signals, seat, "_ddot")
+
+
+def seat_displacement(vehicle, signals, seat: SeatPoint = DRIVER_SEAT) -> np.ndarray:
+    """The vertical displacement [m] at ``seat`` from static equilibrium (:func:`seat_row`
+    times the body's coordinates; the quarter car's ``x2``), from a result's ``signals``."""
+    return _at_seat(vehicle, signals, seat, "")
+
+
+def _at_seat(vehicle, signals, seat: SeatPoint, suffix: str) -> np.ndarray:
+    """:func:`seat_row` times the body's signals ``<coordinate><suffix>``."""
     row = seat_row(vehicle, seat)
     body = vehicle.body_coordinates
-    acc = signals[f"{vehicle.coordinates[body[0]]}_ddot"] * row[body[0]]
-    return acc + sum(row[b] * signals[f"{vehicle.coordinates[b]}_ddot"] for b in body[1:])
+    out = signals[f"{vehicle.coordinates[body[0]]}{suffix}"] * row[body[0]]
+    return out + sum(row[b] * signals[f"{vehicle.coordinates[b]}{suffix}"] for b in body[1:])
 
 
 def tyre_loads(vehicle, signals) -> list[np.ndarray]:

@@ -12,7 +12,8 @@ ones ``wheelbase / speed`` later):
 
     \\min_{0 \\le v_j(t) \\le v_{max}} \\; J = \\frac{1}{T} \\int_0^T \\Big( a(t)^2
         + \\sum_b \\big(k_b \\, \\alpha_b(t)\\big)^2
-        + \\frac{\\rho}{n_w} \\sum_w \\big(g \\, \\tfrac{k_t (x_w - d_w)}{W_w}\\big)^2 \\Big) dt
+        + \\frac{\\rho}{n_w} \\sum_w \\big(g \\, \\tfrac{k_t (x_w - d_w)}{W_w}\\big)^2
+        + \\mu \\, x_s(t)^2 \\Big) dt
 
 subject to the vehicle (1) and one modified LuGre damper (2)-(3) per corner, where ``a`` is
 the vertical acceleration at the seat (:func:`~semiactive.analysis.metrics.seat_row`; the
@@ -21,7 +22,11 @@ quarter car's body ``x2''``), Wk-weighted (ISO 2631-1,
 pitch and roll accelerations, We-weighted, times their axis factors ``k_b`` (0.40 and 0.63
 m/rad, :func:`scored_rotations`; the quarter car has none; ``rotations=False`` leaves them
 out); ``rho`` weighs road holding (each wheel's dynamic tyre load over its static load ``W_w``,
-times ``g`` so that every term is an acceleration). With ``wk=True, rho=0`` (the default)
+times ``g`` so that every term is an acceleration) and ``mu`` [1/s^4] the seat's vertical
+displacement ``x_s`` (the quarter car's body ``x2``, whose L2 norm is J1's numerator (30)):
+with ``rho`` or ``mu`` the bound traces the front of comfort against road holding or body
+displacement by weighted sums (:mod:`semiactive.studies.front`). With ``wk=True, rho=mu=0``
+(the default)
 ``sqrt(J)`` is the ISO ``a_w`` of the quarter car's run and the point vibration total value
 ``a_v`` at the seat of a half or full car's, so the bound is directly the best comfort any
 semi-active law can reach; with ``wk=False`` it is the literal ``integral of a^2``. Scored at
@@ -97,6 +102,7 @@ from semiactive.analysis.metrics import (
     WK,
     SeatPoint,
     seat_acceleration,
+    seat_displacement,
     seat_row,
     tyre_loads,
     we_weighted,
@@ -137,14 +143,21 @@ __all__ = [
 
 ABS_SMOOTHING = 1e-3
 """``eps`` [m/s] of the smoothed ``|x'| = sqrt(x'^2 + eps^2)`` in the optimiser's model of (3)."""
-MAX_ITERATIONS = 5000
-"""IPOPT's iteration limit per window (a window that reaches it is ``SOLVER_FAILED``)."""
-ACCEPTABLE = {"acceptable_tol": 1e-3, "acceptable_obj_change_tol": 1e-6, "acceptable_iter": 15}
-"""IPOPT's "acceptable" stop: 15 iterations in a row with the NLP error below 1e-3 and the
-cost changing by less than 1e-6 of itself. On rough roads many voltages sit at a bound and the
+MAX_ITERATIONS = 1500
+"""IPOPT's iteration limit per start and window (a start that reaches it is not used; a window
+whose every start reaches it is ``SOLVER_FAILED``). The largest count of a start that ended at a
+solution on the benchmark's roads was 374; a start that runs to the limit costs its time and
+gives nothing (the 2.5 V start on ISO C seed 0 ran to the former limit of 5000 in 20 of the
+window's 28 s)."""
+ACCEPTABLE = {"acceptable_tol": 1e-3, "acceptable_obj_change_tol": 1e-5, "acceptable_iter": 5}
+"""IPOPT's "acceptable" stop: 5 iterations in a row with the NLP error below 1e-3 and the cost
+changing by less than 1e-5 of itself. On rough roads many voltages sit at a bound and the
 limited-memory Hessian then creeps towards ``tol`` for thousands of iterations: on 1.5 s of the
-paper road it stops at 307 iterations (10 s) within 0.19 % of the cost after 5000 iterations
-(162 s, still not at ``tol``); see the module docstring for the other roads."""
+paper road the former stop (15 iterations, 1e-6) ended at 307 iterations (10 s) within 0.19 %
+of the cost after 5000 iterations (162 s, still not at ``tol``). Against that former stop,
+this one ends 1.3-2.5 times sooner per 2 s window of the benchmark's roads, with ``a_w`` at
+most 0.042 % higher on ISO C seeds 0-2 and the bump and 0.056 % on seeds 3-4 (not used to
+choose it); see ``benchmarks/bench_bound.py``."""
 SECONDS_PER_ROAD_SECOND = 4.0
 """Typical wall time [s] of the bound per second of road on one core, with the default starts
 and the model compiled to C: 3.6 s on 4.5 s of ISO C (seed 1, one start of one window running
@@ -245,7 +258,7 @@ class BoundResult:
     cost : float
         ``sqrt(J)`` [m/s^2] predicted by the optimiser's model (``a_w`` with ``wk=True, rho=0``).
     wk, rho : bool, float
-        The objective (see the module docstring).
+        The objective (see the module docstring; and :attr:`mu`).
     solve_seconds : float
         Wall time of the solves [s].
     iterations : int
@@ -280,6 +293,8 @@ class BoundResult:
     """Whether the body's pitch and roll were scored (:func:`scored_rotations`)."""
     fixed: tuple[str, ...] = ()
     """The dampers whose voltages were given, not optimised."""
+    mu: float = 0.0
+    """The body-displacement weight [1/s^4] of the objective (see the module docstring)."""
 
     def controller(self) -> VoltageSchedule:
         """The controller that replays this voltage history in the engine."""
@@ -289,13 +304,13 @@ class BoundResult:
 
 def bound_cost(result, *, wk: bool = True, rho: float = 0.0, t0: float = 0.0,
                t1: float = math.inf, seat: SeatPoint = DRIVER_SEAT,
-               rotations: bool = True) -> float:  # fmt: skip
+               rotations: bool = True, mu: float = 0.0) -> float:  # fmt: skip
     """``sqrt(J)`` [m/s^2] of an engine run (the objective of the module docstring) over ``t0 <=
     t <= t1``, so that any controller is scored exactly as the bound is: the acceleration at
     ``seat`` (the quarter car's ``x2''``), Wk-weighted with ``wk``, with ``rotations`` the
     body's pitch and roll accelerations We-weighted times their axis factors, each weighted
     from rest at the start of the record; plus ``rho`` times the mean over the wheels of ``(g
-    tyre load / static load)^2``."""
+    tyre load / static load)^2``, and ``mu`` [1/s^4] times the seat's displacement squared."""
     car = result.vehicle
     sig = result.signals
     dt = float(result.record_dt)
@@ -307,7 +322,8 @@ def bound_cost(result, *, wk: bool = True, rho: float = 0.0, t0: float = 0.0,
     t = np.asarray(result.t)
     m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
     load = np.mean([(GRAVITY * x[m]) ** 2 for x in tyre_loads(car, sig)], axis=0)
-    return math.sqrt(float(np.mean(density[m] + rho * load)))
+    place = seat_displacement(car, sig, seat)[m] ** 2 if mu else 0.0
+    return math.sqrt(float(np.mean(density[m] + rho * load + mu * place)))
 
 
 # -- the replay controller --------------------------------------------------------------------
@@ -397,7 +413,7 @@ def require_casadi():
 
 
 def _interval_function(ca, car, dampers, h: float, substeps: int, wk: bool, rho: float,
-                       seat: SeatPoint, rotations: bool):  # fmt: skip
+                       seat: SeatPoint, rotations: bool, mu: float = 0.0):  # fmt: skip
     """CasADi function ``(x, v, d_half) -> (x_next, integral of the cost)`` of one control
     interval of ``car`` with its LuGre ``dampers``: ``substeps`` steps of ``h`` of the engine's
     split scheme; ``x`` as :func:`bound_state_layout`, ``v`` one voltage per damper,
@@ -449,6 +465,8 @@ def _interval_function(ca, car, dampers, h: float, substeps: int, wk: bool, rho:
                **dict(zip(road_names, ca.vertsplit(d), strict=True))}  # fmt: skip
         loads = tyre_loads(car, now)
         load = sum((GRAVITY * x) ** 2 for x in loads) / len(loads)
+        if mu:  # the seat's displacement, the row of its acceleration times q
+            density = density + mu * ca.mtimes(row, q) ** 2
         return ca.vertcat(*rate), density + rho * load
 
     def relax(z, y):
@@ -668,7 +686,8 @@ def _solve_window(ca, nlp: WindowSolver, x0, d_half, box, v_guess, t0: float = 0
 
 
 def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: bool = True,
-                    rho: float = 0.0, interval: float = DEFAULT_INTERVAL, substeps: int = 2,
+                    rho: float = 0.0, mu: float = 0.0, interval: float = DEFAULT_INTERVAL,
+                    substeps: int = 2,
                     window: float = DEFAULT_WINDOW, preview: float = DEFAULT_PREVIEW,
                     tol: float = 1e-6, starts: Mapping[str, Any] | None = None,
                     seat: SeatPoint = DRIVER_SEAT, rotations: bool = True,
@@ -691,6 +710,9 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         Weight the seat's acceleration by ISO 2631-1 Wk.
     rho : float
         Road-holding weight, >= 0.
+    mu : float
+        Body-displacement weight [1/s^4], >= 0: the seat's displacement squared times ``mu``
+        is added to the cost density (an acceleration squared).
     interval : float
         Control interval [s] (voltage held over it).
     substeps : int
@@ -752,6 +774,7 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     duration = check_positive("duration", duration)
     interval = check_positive("interval", interval)
     rho = check_nonnegative("rho", rho)
+    mu = check_nonnegative("mu", mu)
     window, preview = check_positive("window", window), check_nonnegative("preview", preview)
     if int(substeps) != substeps or substeps < 1:
         raise InputError(f"substeps must be a whole number >= 1, got {substeps}")
@@ -766,7 +789,7 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
     # a Ctrl-C while CasADi runs C++ code (building the problem, simulating between windows)
     # is noted and re-raised: CasADi would otherwise swallow it and the run go on
     with _interrupt_watch() as interrupted:
-        F, nx = _interval_function(ca, car, dampers, h, substeps, wk, rho, seat, rotations)
+        F, nx = _interval_function(ca, car, dampers, h, substeps, wk, rho, seat, rotations, mu)
         n_win = max(1, round(window / interval))
         n_prev = round(preview / interval)
         # every road input at every half step of the scored horizon (no preview past its
@@ -817,7 +840,7 @@ def optimal_preview(road, duration: float, *, vehicle=None, damper=None, wk: boo
         raise KeyboardInterrupt
     return BoundResult(v_all, interval, cost, wk, rho, time.perf_counter() - start, iters,
                        n_windows, tuple(statuses), tuple(guesses), tuple(log),
-                       tuple(car.damper_names), rotations, tuple(fixed or ()))  # fmt: skip
+                       tuple(car.damper_names), rotations, tuple(fixed or ()), mu)  # fmt: skip
 
 
 def voltage_per_interval(t: np.ndarray, v: np.ndarray, duration: float,
@@ -953,7 +976,7 @@ def check_replay_step(interval: float, dt: float) -> None:
 
 def optimal_preview_controller(setup) -> Controller:
     """Registry builder of ``optimal-preview``: needs the options ``road`` and ``duration``
-    [s] (it is offline: it knows the whole road), and takes ``wk``, ``rho``, ``interval``,
+    [s] (it is offline: it knows the whole road), and takes ``wk``, ``rho``, ``mu``, ``interval``,
     ``substeps``, ``window``, ``preview``, ``starts``, ``seat``, ``rotations``, ``tracks``
     (as the run's), ``fixed``, ``progress`` (see :func:`optimal_preview`)."""
     opts = dict(setup.options)
@@ -964,6 +987,7 @@ def optimal_preview_controller(setup) -> Controller:
     keys = (
         "wk",
         "rho",
+        "mu",
         "interval",
         "substeps",
         "window",

@@ -789,5 +789,5 @@ def _bound_settings() -> dict:
     from semiactive.control.optimal import optimal_preview
 
     sig = inspect.signature(optimal_preview)
-    keys = ("wk", "rho", "interval", "substeps", "window", "preview", "tol")
+    keys = ("wk", "rho", "mu", "interval", "substeps", "window", "preview", "tol")
     return {k: sig.parameters[k].default for k in keys}
