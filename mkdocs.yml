@@ -60,6 +60,7 @@ nav:
       - Damper identification: guide/identification.md
       - The paper's experiment: guide/paper.md
       - Benchmark and the bound: guide/benchmark.md
+      - "Fronts and gain maps: the paper's question": guide/front.md
       - Plant mismatch: guide/mismatch.md
       - Monte Carlo studies: guide/sweep.md
       - Compiled code and its cache: guide/compiled-code.md

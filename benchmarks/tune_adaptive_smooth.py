@@ -11,7 +11,8 @@ Rule (fixed before the held-out seeds were run): the ``delta`` of the grid that 
 (target, seed) pairs on the tuning seeds (ties: the larger ``delta``). J4 falls as ``delta``
 grows and J1 rises, so no ``delta`` meets every target.
 
-Run: ``python benchmarks/tune_adaptive_smooth.py [--deltas 150,200,300,400,600,1000]``.
+Run: ``python benchmarks/tune_adaptive_smooth.py [--deltas 150,200,300,400,600,1000]
+[--config FILE]`` (``--config``: a ``semiactive paper --config`` file, e.g. another damper).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--deltas", default="150,200,300,400,600,1000")
     ap.add_argument("--seeds", default=",".join(map(str, TUNING_SEEDS)))
+    ap.add_argument("--config", default=None, help="a semiactive paper --config file")
     args = ap.parse_args()
     deltas = [float(x) for x in args.deltas.split(",")]
     seeds = [int(x) for x in args.seeds.split(",")]
@@ -37,7 +39,11 @@ def main() -> None:
         " | TV bump [V/s] | met | seeds meeting " + " ".join(ids)
     )
     for delta in deltas:
-        base = PaperConfig(controllers=("passive", "hinf", "adaptive-smooth"))
+        # the tuning seeds only: no held-out seeds, no step check, no settled repeat
+        only = {"controllers": ("passive", "hinf", "adaptive-smooth"), "heldout_seeds": (),
+                "step_check": False, "settle": 0.0}  # fmt: skip
+        base = (PaperConfig(**only) if args.config is None
+                else PaperConfig.from_toml(args.config, **only))  # fmt: skip
         counts = dict.fromkeys(ids, 0)
         rows = []
         for seed in seeds:

@@ -88,6 +88,9 @@ def _sweep_table(**keys):
         (_sweep_table() + "[vary]\nm2 = { normal = [300.0, -1.0] }\n", "m2"),
         (_sweep_table() + "[vary]\nm2 = { uniform = [1.0] }\n", "m2"),
         (_sweep_table() + "[vary]\nm2 = 300.0\n", "m2"),
+        (_sweep_table() + "[vary]\nm2 = { values = [300.0, 310.0] }\n", "2 values for 3 runs"),
+        (_sweep_table() + "[vary]\nm2 = { values = [300.0, 'a', 1.0] }\n", "finite numbers"),
+        (_sweep_table() + "[vary]\nm2 = { values = [] }\n", "m2: values"),
         (_sweep_table() + "[study]\nx = 1\n", "study"),
         ("not = toml = at all\n", "study.toml"),
         # a study names what it runs: nothing is taken from defaults
@@ -120,6 +123,22 @@ def test_the_needed_keys_make_a_study():
                                                                            0.5, 3)  # fmt: skip
     rest = (study.dt, study.seed, study.road_seeds, study.chunk, study.voltage, study.vary)
     assert rest == (1e-4, 0, 1, 64, 2.5, {})
+
+
+def test_values_give_each_run_its_value_and_survive_the_record():
+    """``{ values = [...] }``: run i takes values[i] (a design given in full, beside a drawn
+    parameter whose draws do not change); the study's record reads back the same study."""
+    import tomllib
+
+    text = _sweep_table() + "[vary]\nm2 = { values = [250.0, 300.0, 350.0] }\n"
+    study = Study.from_dict(tomllib.loads(text))
+    np.testing.assert_array_equal(study.draws()["m2"], [250.0, 300.0, 350.0])
+    both = Study.from_dict(tomllib.loads(text + "k2 = { uniform = [1.5e4, 2.5e4] }\n"))
+    drawn = Study.from_dict(tomllib.loads(_sweep_table() + "[vary]\nk2 = { uniform = [1.5e4, "
+                                          "2.5e4] }\n"))  # fmt: skip
+    np.testing.assert_array_equal(both.draws()["k2"], drawn.draws()["k2"])
+    again = Study.from_json(json.loads(json.dumps(study.to_dict())))
+    assert again == study and again.fingerprint() == study.fingerprint()
 
 
 @pytest.mark.slow

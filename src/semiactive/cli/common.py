@@ -24,6 +24,8 @@ LEGACY = {
                         *(f"fig{i}.png" for i in range(3, 10))}),
     "benchmark": frozenset(),
     "mismatch": frozenset(),
+    "front": frozenset(),
+    "maps": frozenset(),
 }  # fmt: skip
 """What each command wrote before result folders had a manifest (such a folder is replaced)."""
 ROAD_HELP = ("paper, paper-random, bump, sine, iso-A..iso-H, or FILE.csv (columns t and d, "

@@ -32,7 +32,9 @@ from semiactive.cli.common import (
     echo,
 )
 from semiactive.cli.controllers import list_controllers
+from semiactive.cli.front import front
 from semiactive.cli.identify import evaluate, identify
+from semiactive.cli.maps import maps
 from semiactive.cli.mismatch import mismatch
 from semiactive.cli.paper import paper
 from semiactive.cli.simulate import simulate
@@ -73,7 +75,18 @@ def cli() -> None:
     """Semi-active MR-damper vehicle suspensions: simulate, identify, control."""
 
 
-for command in (list_controllers, simulate, paper, benchmark, mismatch, identify, evaluate, sweep):
+for command in (
+    list_controllers,
+    simulate,
+    paper,
+    benchmark,
+    mismatch,
+    front,
+    maps,
+    identify,
+    evaluate,
+    sweep,
+):
     cli.add_command(command)
 
 

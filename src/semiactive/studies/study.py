@@ -33,8 +33,10 @@ __all__ = [
     "read_keys",
 ]
 
-DISTRIBUTIONS = {"uniform": "low, high", "normal": "mean, standard deviation"}
-"""The distributions of ``[vary]`` and their two numbers."""
+DISTRIBUTIONS = {"uniform": "low, high", "normal": "mean, standard deviation",
+                 "values": "one value per run"}  # fmt: skip
+"""The distributions of ``[vary]`` and their numbers: two, or ``values``, a list with one value
+per run (a design given in full, e.g. a grid: run ``i`` takes ``values[i]``)."""
 STATUS_OK = "ok"
 """The status of a run that succeeded (a failed one's: its outcome in lower case)."""
 
@@ -138,16 +140,25 @@ def read_keys(table: Mapping[str, Any], keys: Mapping[str, Key], where: str) -> 
     return out
 
 
-def read_draw(spec: Any, where: str) -> tuple[str, float, float]:
-    """One ``[vary]`` entry (``{ uniform = [low, high] }`` or ``{ normal = [mean, std] }``) as
-    ``(distribution, a, b)``; ``where`` names it in a message."""
+def read_draw(spec: Any, where: str) -> tuple:
+    """One ``[vary]`` entry (``{ uniform = [low, high] }``, ``{ normal = [mean, std] }`` or
+    ``{ values = [v0, v1, ...] }``) as ``(distribution, a, b)`` or ``("values", (v0, v1,
+    ...))``; ``where`` names it in a message (that ``values`` has one value per run is
+    checked by :meth:`Study.check`)."""
     if not isinstance(spec, dict) or len(spec) != 1:
-        raise InputError(f"{where}: expected {{ uniform = [low, high] }} or "
-                         f"{{ normal = [mean, std] }}, got {spec!r}")  # fmt: skip
+        raise InputError(f"{where}: expected {{ uniform = [low, high] }}, "
+                         f"{{ normal = [mean, std] }} or {{ values = [one per run] }}, got "
+                         f"{spec!r}")  # fmt: skip
     ((dist, args),) = spec.items()
     if dist not in DISTRIBUTIONS:
         raise InputError(f"{where}: unknown distribution {dist!r} (choose "
                          f"{', '.join(DISTRIBUTIONS)})")  # fmt: skip
+    if dist == "values":
+        if not isinstance(args, list | tuple) or not args or not all(
+                _number(a) and math.isfinite(a) for a in args):  # fmt: skip
+            raise InputError(f"{where}: values takes a list of finite numbers (one per run), "
+                             f"got {args!r}")  # fmt: skip
+        return "values", tuple(float(a) for a in args)
     if not isinstance(args, list) or len(args) != 2 or not all(
             _number(a) and math.isfinite(a) for a in args):  # fmt: skip
         raise InputError(f"{where}: {dist} takes two finite numbers "
@@ -187,8 +198,9 @@ class Study(LoopSettings):
         Runs per task and per chunk file.
     voltage : float
         [V] of the ``constant`` controller.
-    vary : dict of name -> (distribution, a, b)
-        ``("uniform", low, high)`` or ``("normal", mean, std)``, in SI units.
+    vary : dict of name -> tuple
+        ``("uniform", low, high)``, ``("normal", mean, std)`` or ``("values", (v_0, ...,
+        v_{runs-1}))`` (run ``i`` takes ``v_i``), in SI units.
     damper : dict, optional
         The nominal damper, as :func:`~semiactive.models.dampers.damper_record` records it (its
         file,
@@ -208,7 +220,7 @@ class Study(LoopSettings):
     road_seeds: int = 1
     chunk: int = 64
     voltage: float = 2.5
-    vary: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+    vary: dict[str, tuple] = field(default_factory=dict)
     damper: dict | None = None
     vehicle: str = "quarter"
 
@@ -265,6 +277,10 @@ class Study(LoopSettings):
         from semiactive.models.roads import check_road_covers
         from semiactive.sim.timegrid import check_whole_steps, time_grid
 
+        for name, spec in self.vary.items():
+            if spec[0] == "values" and len(spec[1]) != self.runs:
+                raise InputError(f"[vary] {name}: values has {len(spec[1])} values for "
+                                 f"{self.runs} runs (give one per run)")  # fmt: skip
         check_road_covers(self.make_road(), self.duration, "[sweep] duration")
         time_grid(self.duration, self.dt, None)
         check_whole_steps("[sweep] duration", self.duration, self.dt)
@@ -311,7 +327,8 @@ class Study(LoopSettings):
     def to_dict(self) -> dict:
         d = asdict(self)
         d["controllers"] = list(self.controllers)
-        d["vary"] = {k: list(v) for k, v in self.vary.items()}
+        d["vary"] = {k: [v[0], list(v[1])] if v[0] == "values" else list(v)
+                     for k, v in self.vary.items()}  # fmt: skip
         if self.damper is None:  # the package's damper (and the study's fingerprint as before)
             del d["damper"]
         if self.vehicle == "quarter":  # the same: as before
@@ -330,7 +347,8 @@ class Study(LoopSettings):
     def from_json(cls, d: dict) -> Study:
         d = dict(d)
         d["controllers"] = tuple(d["controllers"])
-        d["vary"] = {k: (v[0], float(v[1]), float(v[2])) for k, v in d["vary"].items()}
+        d["vary"] = {k: ("values", tuple(float(x) for x in v[1])) if v[0] == "values" else
+                     (v[0], float(v[1]), float(v[2])) for k, v in d["vary"].items()}  # fmt: skip
         return cls(**d)
 
     def fingerprint(self) -> str:
@@ -340,7 +358,11 @@ class Study(LoopSettings):
     def draws(self) -> dict[str, np.ndarray]:
         """Every varied parameter's value for each vehicle (``runs`` values each)."""
         out = {}
-        for name, (dist, a, b) in self.vary.items():
+        for name, spec in self.vary.items():
+            if spec[0] == "values":
+                out[name] = np.array(spec[1], dtype=float)
+                continue
+            dist, a, b = spec
             rng = np.random.default_rng([self.seed, zlib.crc32(name.encode())])
             out[name] = (
                 rng.uniform(a, b, self.runs) if dist == "uniform" else rng.normal(a, b, self.runs)

@@ -27,6 +27,9 @@ other keys have the defaults shown::
     m2 = { uniform = [250.0, 450.0] }         # low, high
     sigma_0 = { normal = [5.49e5, 5.49e4] }   # mean, standard deviation
 
+A parameter may also be given run by run, ``k2 = { values = [1.6e4, 2.0e4, ...] }`` with one
+value per run (a design given in full, e.g. a grid over two parameters).
+
 Vehicle ``i`` is the same for every controller, on the same road (paired comparisons: "the
 probability of beating passive" compares each controller with passive on the same vehicles).
 Each parameter has its own random stream (from ``seed`` and its name), so adding a parameter

@@ -167,8 +167,9 @@ def report_html(study: Study, md: str, pngs: dict[str, bytes], failures: list[st
     parameters, the summary ``md`` of :func:`summary_markdown`, the failed runs."""
     import html
 
-    vary = table([(k, d, f"{a:.6g}", f"{b:.6g}") for k, (d, a, b) in study.vary.items()]
-                 or [("nothing varied",)],
+    vary = table([(k, "values", f"{min(v[1]):.6g} (least)", f"{max(v[1]):.6g} (greatest)")
+                  if v[0] == "values" else (k, v[0], f"{v[1]:.6g}", f"{v[2]:.6g}")
+                  for k, v in study.vary.items()] or [("nothing varied",)],
                  head=("parameter", "distribution", "low / mean", "high / std"))  # fmt: skip
     fail = "".join(f"<li>{html.escape(f)}</li>" for f in failures) or "<li>none</li>"
     intro = html.escape(

@@ -125,6 +125,26 @@ class PaperRoad(Road):
             "cgrade": (self.T_CGRADE, self.PAPER_DURATION),
         }
 
+    def stage_road(self, stage: str) -> Road:
+        """The road of one test stage of (27) on its own, from ``t = 0`` (the stage's start)
+        and from rest: ``"bump"`` (:class:`BumpRoad` at 0 s), ``"sine"`` (:class:`SineRoad`
+        on 0-2.5 s) or ``"cgrade"`` (this timeline's C-grade realisation, started at 0 s
+        instead of :attr:`T_CGRADE`: ``stage_road("cgrade").profile(t)`` is ``profile(19 +
+        t)``). Run it for the stage's length (:meth:`stages`)."""
+        from dataclasses import replace
+
+        from semiactive.models.roads.deterministic import BumpRoad, SineRoad
+
+        if stage == "bump":
+            return BumpRoad(height=0.02, duration=self.T_BUMP_END - self.T_ADAPT_END, t_start=0.0)
+        if stage == "sine":
+            return SineRoad(amplitude=0.006, frequency=2.0, t_start=0.0,
+                            t_end=self.T_SINE_END - self.T_SINE)  # fmt: skip
+        if stage == "cgrade":
+            return replace(self._cgrade, t_start=0.0)
+        raise InputError(f"stage_road: the test stages are 'bump', 'sine' and 'cgrade', got "
+                         f"{stage!r}")  # fmt: skip
+
     def profile(self, t: ArrayLike) -> np.ndarray:
         """The paper's road (27) [m] at the times ``t`` [s]; 0 for ``t <= 0``."""
         t = road_times(t)

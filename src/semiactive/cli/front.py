@@ -1,0 +1,72 @@
+"""``semiactive front``: the bound's fronts of comfort against body displacement and tyre load,
+with every controller placed against them."""
+
+from __future__ import annotations
+
+import click
+
+from semiactive.cli.common import EXIT_SIMULATION_FAILED, LEGACY, echo, name_options
+
+
+@click.command()
+@click.option("--roads", default=None, metavar="A,B,...",
+              help="paper-bump, paper-sine, paper-cgrade (the paper's stages, from rest) and "
+              "any road of simulate [default: the three stages, iso-C, bump].")  # fmt: skip
+@click.option("--fronts", default=None, metavar="A,B",
+              help="displacement (comfort against J1) and/or tyre (against the tyre load) "
+              "[default: both].")  # fmt: skip
+@click.option("--controllers", "names", default=None, metavar="A,B,...",
+              help="The controllers placed against the fronts (needs passive and hinf) "
+              "[default: the benchmark's].")  # fmt: skip
+@click.option("--seed", type=int, default=1, show_default=True,
+              help="Seed of the random roads and of the paper's C-grade stage.")  # fmt: skip
+@click.option("--duration", type=float, default=2.0, show_default=True,
+              help="[s] of the roads other than the paper's stages.")  # fmt: skip
+@click.option("--factors", default=None, metavar="W,W,...",
+              help="The weights of the points, in units of passive's comfort^2 / other^2, "
+              "increasing [default: 0,0.1,0.3,1,3,10,30,100].")  # fmt: skip
+@click.option(
+    "--refine/--no-refine",
+    default=True,
+    show_default=True,
+    help="Check every point with the interval and the step halved (doubles it).",
+)
+@click.option(
+    "--workers",
+    type=int,
+    default=None,
+    help="Processes the fronts are traced in [default: one per core].",
+)
+@click.option("--out", "out_dir", default="semiactive-front", show_default=True,
+              type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
+def front(roads, fronts, names, seed, duration, factors, refine, workers, out_dir) -> int:
+    """The bound's Pareto fronts, comfort (J4 on the paper's stages, a_w elsewhere) against body
+    displacement J1 and against tyre load, every point a checked bound solve, with every
+    controller as a point and the paper's target region: front.json, front.md, front.png."""
+    from semiactive.core.errors import InputError
+    from semiactive.io.files import ResultFolder, check_output_dir
+
+    check_output_dir(out_dir, legacy=LEGACY["front"])
+    over = name_options(("roads", "--roads", roads), ("fronts", "--fronts", fronts),
+                        ("controllers", "--controllers", names),
+                        ("factors", "--factors", factors))  # fmt: skip
+    if "factors" in over:
+        try:
+            over["factors"] = tuple(float(x) for x in over["factors"])
+        except ValueError:
+            raise InputError(f"--factors: numbers, got {factors!r}") from None
+    from semiactive.io.plotting import figure_png
+    from semiactive.studies.front import FrontConfig, run_fronts
+    from semiactive.studies.front_report import front_figure, front_markdown
+
+    cfg = FrontConfig(seed=seed, duration=duration, refine=refine, workers=workers, **over)
+    res = run_fronts(cfg, progress=echo)
+    md = front_markdown(res)
+    with ResultFolder(out_dir, "front", legacy=LEGACY["front"]) as folder:
+        folder.write_json("front.json", res.to_json())
+        folder.write_text("front.md", md)
+        folder.write_bytes("front.png", figure_png(front_figure(res)))
+    click.echo(md)
+    click.echo(f"wrote {folder.path}/: front.json, front.md, front.png, manifest.json in "
+               f"{res.seconds:.0f} s")  # fmt: skip
+    return EXIT_SIMULATION_FAILED if res.failures else 0
