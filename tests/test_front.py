@@ -34,6 +34,14 @@ def test_stage_roads_are_the_timeline_shifted_to_zero(random):
         paper.stage_road("adaptation")
 
 
+def test_a_step_that_does_not_divide_the_bounds_interval_is_refused_before_any_work():
+    pytest.importorskip("casadi")
+    from semiactive.studies.front import run_fronts
+
+    with pytest.raises(InputError, match="whole number of engine steps"):
+        run_fronts(FrontConfig(dt=3e-4))
+
+
 def test_case_roads_and_their_comfort_index():
     road, duration, wk, comfort = case_road("paper-sine", 0, 2.0)
     assert (duration, wk, comfort) == (5.0, False, "J4") and road.name == "sine"
@@ -53,7 +61,8 @@ def test_case_roads_and_their_comfort_index():
         ({"factors": (0.0, math.nan)}, "increasing"),
         ({"factors": (0.0, -1.0)}, "increasing"),
         ({"controllers": ("passive", "skyhook")}, "passive and hinf"),
-        ({"dt": 3e-4}, "whole number of engine steps"),
+        ({"controllers": ("passive", "hinf", "nope")}, "nope"),
+        ({"controllers": ("passive", "hinf", "hinf")}, "repeated"),
         ({"workers": 0}, "workers"),
         ({"seed": -1}, "seed"),
     ],
@@ -167,12 +176,16 @@ def test_the_figure_and_the_report_of_a_hand_made_front():
     fig = front_figure(res)
     (ax,) = fig.axes
     assert "[m/s^2]" in ax.get_xlabel() and "[-]" in ax.get_ylabel()
-    assert "off the view: constant 5 V" in ax.get_title()
+    assert "1 controllers off the view" in ax.get_title()  # constant 5 V, at 3 x passive
     assert fig.legends and ax.get_legend() is None  # one legend, outside the panels
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "a front point that failed a check" in labels and "passive" in labels
+    (zoomed,) = front_figure(res, corner=True).axes
+    assert zoomed.get_xlim()[1] == pytest.approx(1.06)  # CORNER_VIEW x passive's 1.0
     md = front_markdown(res)
     assert "| 1 | 1 | 0.9950 | 0.8500 |" in md and "| NO |" in md
+    assert "| constant 5 V | 3.0000 | 2.0000 | 5.000 |" in md  # off the view, listed here
+    assert "| passive (paper's timeline) | 1.0000 | 1.2000 | 0.000 |" in md
     assert "does not reach" in md  # the one point inside failed a check
 
 
@@ -191,24 +204,36 @@ def test_cli_bad_input_is_one_line(tmp_path, capsys):
         assert "Traceback" not in err and not (tmp_path / "o").exists()
 
 
-@pytest.mark.slow  # eight IPOPT solves and their replays
-def test_a_real_front_is_checked_and_ordered():
-    """0.8 s of the bump, three weights: every point passes the three checks; along the front
-    J1 falls and a_w rises (weighted-sum optima, to IPOPT's acceptable stop); the comfort end
-    is at or below every controller's a_w; the JSON is whole."""
+@pytest.mark.slow  # about ten IPOPT solves and their replays
+def test_a_real_front_is_checked_ordered_and_refined_at_passives_comfort():
+    """0.8 s of the bump, three weights and one corner point: every point passes the three
+    checks; along the front (by weight) J1 falls and a_w rises (weighted-sum optima, to IPOPT's
+    acceptable stop); the comfort end is at or below every controller's a_w; the corner point
+    lies between the two points that straddle passive's a_w; the JSON is whole."""
     pytest.importorskip("casadi")
     from semiactive.studies.front import run_fronts
 
     cfg = FrontConfig(roads=("bump",), fronts=("displacement",), duration=0.8,
-                      factors=(0.0, 1.0, 10.0), controllers=CTRLS, workers=1)  # fmt: skip
+                      factors=(0.0, 1.0, 10.0), controllers=CTRLS, workers=1,
+                      corner_points=1)  # fmt: skip
     res = run_fronts(cfg)
     assert not res.failures
-    pts = res.fronts[("bump", "displacement")]["points"]
+    tr = res.fronts[("bump", "displacement")]
+    pts = tr["points"]
     assert all(p["ok"] and p["replay_ok"] and p["below_every_causal"] and p["refine_ok"]
                for p in pts), pts  # fmt: skip
     j1, aw = [p["J1"] for p in pts], [p["comfort"] for p in pts]
-    assert j1[0] > j1[1] > j1[2] and aw[0] < aw[1] < aw[2]
-    ctl = res.fronts[("bump", "displacement")]["controllers"]
+    assert all(a > b * (1 - 1e-3) for a, b in zip(j1, j1[1:], strict=False)), j1
+    assert all(a < b * (1 + 1e-3) for a, b in zip(aw, aw[1:], strict=False)), aw
+    assert j1[0] > j1[-1] and aw[0] < aw[-1]
+    ctl = tr["controllers"]
     assert aw[0] <= min(r["a_w"] for r in ctl.values()) * (1 + 1e-3)
+    limit = ctl["passive"]["comfort"]
+    (corner,) = [p for p in pts if p.get("corner")]
+    i = pts.index(corner)
+    assert pts[i - 1]["comfort"] <= limit < pts[i + 1]["comfort"]
+    assert corner["factor"] == pytest.approx(pts[i + 1]["factor"] / 4 if pts[i - 1]["factor"] == 0
+                                             else math.sqrt(pts[i - 1]["factor"]
+                                                            * pts[i + 1]["factor"]))  # fmt: skip
     doc = res.to_json()
-    assert doc["fronts"][0]["verdict"]["points"] == 3 and doc["solve_seconds"] > 0
+    assert doc["fronts"][0]["verdict"]["points"] == 4 and doc["solve_seconds"] > 0

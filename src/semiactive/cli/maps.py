@@ -77,12 +77,13 @@ def maps(names, roads, seed, duration, damper_scales, car_scales, controllers, b
         got = _scales(option, text)
         if got is not None:
             over[key] = got
-    from semiactive.io.plotting import figure_png
     from semiactive.studies.gain_map import GainMapConfig, run_gain_maps
-    from semiactive.studies.gain_map_report import gain_map_figure, gain_map_markdown
 
     cfg = GainMapConfig(seed=seed, duration=duration, bound=bound, scheduler=scheduler,
                         workers=workers, **over)  # fmt: skip
+    from semiactive.io.plotting import figure_png
+    from semiactive.studies.gain_map_report import gain_map_figure, gain_map_markdown
+
     res = run_gain_maps(cfg, progress=echo)
     md = gain_map_markdown(res)
     with ResultFolder(out_dir, "maps", legacy=LEGACY["maps"]) as folder:

@@ -21,6 +21,9 @@ drawn hollow and never used for a statement):
 3. halving the control interval and the step changes its weighted cost by less than
    :data:`REFINE_TOLERANCE` (1 %), the finer problem solved from the coarse voltages.
 
+After the grid, up to :data:`CORNER_POINTS` points are added one at a time between the two
+checked points on either side of passive's comfort, where the targets are decided.
+
 Each point after the first starts from 0 V, from the previous point's voltages (a warm start
 along the front) and from the voltage of the causal law with the lowest weighted cost; the
 first from 0 V, ``v_max / 2`` and that law's.
@@ -55,7 +58,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from semiactive.core.errors import InputError, SimulationError, check_positive, check_seed
-from semiactive.studies.scaffold import StudyConfig, check_count
+from semiactive.studies.scaffold import NameMessages, StudyConfig, check_controllers, check_count
 
 __all__ = [
     "FRONTS",
@@ -79,6 +82,8 @@ WEIGHT_FACTORS = (0.0, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
 """The weights of a front's points, in units of passive's ``comfort^2 / other^2``."""
 REFINE_TOLERANCE = 0.01
 """Check 3: halving the interval and the step may change a point's cost by less than 1 %."""
+CORNER_POINTS = 3
+"""Points added where a front crosses passive's comfort (:attr:`FrontConfig.corner_points`)."""
 CONSTANT_VOLTAGES = (0.5, 1.0, 2.5, 5.0)
 """[V] The constant voltages every point is checked against (0 V is passive)."""
 TARGET_FACTORS = {"paper-bump": 0.9, "paper-sine": 1.0, "paper-cgrade": 0.9}
@@ -86,6 +91,11 @@ TARGET_FACTORS = {"paper-bump": 0.9, "paper-sine": 1.0, "paper-cgrade": 0.9}
 TARGETS`); 0.9 on every other road."""
 TIMELINE = ("adaptive", "adaptive-smooth")
 """The controllers also placed from the paper's whole timeline (they adapt on its first stage)."""
+
+
+CONTROLLER_MESSAGES = NameMessages(
+    empty="controllers: give at least one", repeated="controllers: a name is repeated in {names}"
+)
 
 
 def _default_controllers() -> tuple[str, ...]:
@@ -118,6 +128,10 @@ class FrontConfig(StudyConfig):
         bound); every point is also checked against them.
     refine : bool
         Check 3 at every point (it doubles the solve).
+    corner_points : int
+        Points added, one at a time, between the checked points on either side of passive's
+        comfort (the geometric mean of their factors; a quarter of the next factor after 0),
+        where the front's targets are decided (default :data:`CORNER_POINTS`).
     workers : int or None
         Processes the fronts are traced in (default: one per core, at most the fronts).
     dt : float
@@ -132,18 +146,19 @@ class FrontConfig(StudyConfig):
     settle: float = 2.0
     controllers: tuple[str, ...] = field(default_factory=_default_controllers)
     refine: bool = True
+    corner_points: int = CORNER_POINTS
     workers: int | None = None
     dt: float = 1e-4
     RECORDED: ClassVar[tuple[str, ...]] = ("roads", "fronts", "seed", "duration", "factors",
-                                           "settle", "controllers", "refine", "dt")  # fmt: skip
+                                           "settle", "controllers", "refine", "corner_points",
+                                           "dt")  # fmt: skip
 
     def __post_init__(self) -> None:
-        from semiactive.control.optimal import DEFAULT_INTERVAL, check_replay_step
         from semiactive.models.roads import make_road
 
         self._set("seed", check_seed("seed", self.seed))
         check_positive("duration", self.duration)
-        check_replay_step(DEFAULT_INTERVAL, check_positive("dt", self.dt))
+        check_positive("dt", self.dt)  # a divisor of the bound's interval: run_fronts checks
         for spec in self.roads:
             if spec.startswith("paper-"):
                 if spec not in PAPER_CASES:
@@ -162,10 +177,13 @@ class FrontConfig(StudyConfig):
             raise InputError(f"factors: at least two distinct weights >= 0 in increasing order, "
                              f"got {list(self.factors)}")  # fmt: skip
         self._set("factors", factors)
+        self._set("controllers", check_controllers(self.controllers, CONTROLLER_MESSAGES))
         if "passive" not in self.controllers or "hinf" not in self.controllers:
             raise InputError("controllers: the fronts' targets need passive and hinf among them")
         if self.workers is not None:
             self._set("workers", check_count(self.workers, 1, "workers: a whole number >= 1"))
+        self._set("corner_points", check_count(self.corner_points, 0,
+                                               "corner_points: a whole number >= 0"))  # fmt: skip
 
 
 def case_road(spec: str, seed: int, duration: float):
@@ -240,14 +258,15 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
                 raise
             failures[name] = str(exc)
     ref = _cost(runs["passive"], wk, key, 0.0) ** 2 / _other_term(runs["passive"], wk, key)
-    points: list[dict] = []
-    previous = None
-    for factor in cfg.factors:
+    causal = [n for n in runs if not n.startswith("constant") and n != "passive"
+              and np.any(runs[n].voltages > 0)]  # fmt: skip
+
+    def solve(factor: float, previous: np.ndarray | None) -> tuple[dict, np.ndarray | None]:
+        """One checked point at ``factor``, warm-started from ``previous`` (None: from
+        ``v_max / 2``): the point and its voltages (None where the solve failed)."""
         weight = factor * ref
         costs = {n: _cost(r, wk, key, weight) for n, r in runs.items()}
         w = _weights(key, weight)
-        causal = [n for n in runs if not n.startswith("constant") and n != "passive"
-                  and np.any(runs[n].voltages > 0)]  # fmt: skip
         best = min(causal, key=costs.__getitem__) if causal else None
         starts: dict[str, Any] = {"passive": 0.0}
         starts.update({"half": "half"} if previous is None else {"previous": previous})
@@ -262,9 +281,8 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
                               damper=damper, dt=cfg.dt)  # fmt: skip
         except SimulationError as exc:
             point.update(ok=False, failure=str(exc))
-            points.append(point)
             say(f"{spec}, {front}: factor {factor:g} failed: {exc}")
-            continue
+            return point, None
         replayed = _cost(replay, wk, key, weight)
         error = replayed / b.cost - 1.0 if b.cost > 0 else 0.0
         point.update(_indices(replay, wk), cost_model=b.cost, cost_replayed=replayed,
@@ -286,11 +304,35 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
                 point.update(refine_ok=False, refine_failure=str(exc))
         point["ok"] = bool(point["replay_ok"] and point["below_every_causal"]
                            and point.get("refine_ok", True))  # fmt: skip
-        previous = b.v
-        points.append(point)
         say(f"{spec}, {front}: factor {factor:g}: {comfort} {point['comfort']:.4g} m/s^2, "
             f"{index} {point[index]:.4g} ({'checked' if point['ok'] else 'FAILED a check'}, "
             f"{b.solve_seconds:.0f} s)")  # fmt: skip
+        return point, b.v
+
+    points: list[dict] = []
+    voltages: dict[float, np.ndarray] = {}
+    previous = None
+    for factor in cfg.factors:
+        point, v = solve(factor, previous)
+        points.append(point)
+        if v is not None:
+            voltages[factor] = previous = v
+    # then towards where the front crosses passive's comfort: the factor between the last
+    # checked point at or below it and the next one above it (where the targets are decided)
+    limit = _indices(runs["passive"], wk)["comfort"]
+    for _ in range(cfg.corner_points):
+        ok = sorted((p for p in points if p.get("ok")), key=lambda p: p["factor"])
+        pair = next(((a, b) for a, b in zip(ok, ok[1:], strict=False)
+                     if a["comfort"] <= limit < b["comfort"]), None)  # fmt: skip
+        if pair is None:
+            break
+        fa, fb = pair[0]["factor"], pair[1]["factor"]
+        point, v = solve(math.sqrt(fa * fb) if fa > 0 else fb / 4, voltages[fa])
+        point["corner"] = True
+        points.append(point)
+        if v is not None:
+            voltages[point["factor"]] = v
+    points.sort(key=lambda p: p["factor"])
     return {"road": spec, "front": front, "duration": duration, "wk": wk, "comfort": comfort,
             "index": index, "weight": key, "reference_weight": ref, "points": points,
             "controllers": {n: _indices(r, wk) for n, r in runs.items()},
@@ -479,11 +521,12 @@ def run_fronts(cfg: FrontConfig | None = None,
     import os
     import queue as queues
 
-    from semiactive.control.optimal import require_casadi
+    from semiactive.control.optimal import DEFAULT_INTERVAL, check_replay_step, require_casadi
     from semiactive.core.interrupts import worker_pool
 
     cfg = cfg or FrontConfig()
     require_casadi()
+    check_replay_step(DEFAULT_INTERVAL, cfg.dt)
     say = progress or (lambda _m: None)
     start = time.perf_counter()
     res = FrontResults(cfg)

@@ -17,7 +17,9 @@ __all__ = ["front_figure", "front_markdown", "VIEW_FACTOR"]
 
 VIEW_FACTOR = 1.5
 """A panel shows the controllers whose comfort is at most this many times passive's; the
-others are listed under the figure's panel title as off the view."""
+others are counted in its title (and listed in the report)."""
+CORNER_VIEW = 1.06
+"""The zoomed panels (``corner=True``) end at this many times the region's comfort limit."""
 _COMFORT_LABEL = {"J4": "J4 = rms x2'' [m/s^2]", "a_w": "a_w (Wk-weighted) [m/s^2]"}
 _INDEX_LABEL = {"J1": "J1 = ||x2|| / ||d|| [-]",
                 "tyre_load": "tyre load, rms dynamic / static [-]"}  # fmt: skip
@@ -31,10 +33,12 @@ def _title(spec: str, seed: int) -> str:
     return f"{spec} (seed {seed})" if spec.startswith("iso-") else spec
 
 
-def front_figure(results: FrontResults) -> Figure:
+def front_figure(results: FrontResults, corner: bool = False) -> Figure:
     """One panel per road (columns) and front (rows): the bound's front (checked points
     filled, a point that failed a check hollow), every controller from rest as a point, the
-    adaptive ones also from the paper's timeline (star), and the target region shaded."""
+    adaptive ones also from the paper's timeline (star), and the target region shaded.
+    ``corner``: each panel zoomed on the target region's corner (comfort from the front's
+    least to :data:`CORNER_VIEW` times the region's limit)."""
     cfg = results.config
     roads = [s for s in cfg.roads if any((s, f) in results.fronts for f in cfg.fronts)]
     fronts = [f for f in cfg.fronts if any((s, f) in results.fronts for s in roads)]
@@ -56,10 +60,12 @@ def front_figure(results: FrontResults) -> Figure:
                 continue
             index = FRONTS[front][0]
             passive = tr["controllers"]["passive"]["comfort"]
+            reg = results.region(spec, front)
+            right = CORNER_VIEW * reg["comfort_limit"] if corner else VIEW_FACTOR * passive
             shown: list[tuple[float, float]] = []
             off = []
             for name, row in tr["controllers"].items():
-                if row["comfort"] > VIEW_FACTOR * passive:
+                if row["comfort"] > right:
                     off.append(name)
                     continue
                 shown.append((row["comfort"], row[index]))
@@ -72,7 +78,7 @@ def front_figure(results: FrontResults) -> Figure:
                             mew=0.5, zorder=3)[0]  # fmt: skip
                 handles.setdefault(name, h)
             for name, row in results.timeline.get(spec, {}).items():
-                if name not in style or row["comfort"] > VIEW_FACTOR * passive:
+                if name not in style or row["comfort"] > right:
                     continue
                 shown.append((row["comfort"], row[index]))
                 h = ax.plot(row["comfort"], row[index], "*", color=style[name][0], ms=11,
@@ -92,12 +98,15 @@ def front_figure(results: FrontResults) -> Figure:
                 h = ax.plot([p["comfort"] for p in bad], [p[index] for p in bad], "o",
                             mfc="none", mec="r", ms=7, zorder=5)[0]  # fmt: skip
                 handles.setdefault("a front point that failed a check", h)
-            shown += [(p["comfort"], p[index]) for p in pts]
+            shown += [(p["comfort"], p[index]) for p in pts if p["comfort"] <= right or not corner]
             xs, ys = np.array([p[0] for p in shown]), np.array([p[1] for p in shown])
             pad_x, pad_y = 0.06 * np.ptp(xs) + 1e-9, 0.06 * np.ptp(ys) + 1e-9
             ax.set_xlim(xs.min() - pad_x, xs.max() + pad_x)
             ax.set_ylim(ys.min() - pad_y, ys.max() + pad_y)
-            reg = results.region(spec, front)
+            if corner:  # the region's corner, and the front's points near it
+                near = [y for x, y in shown if x <= right] + [reg["index_limit"]]
+                ax.set_xlim(min(x for x, _ in shown) - pad_x / 3, right)
+                ax.set_ylim(0.95 * min(near), 1.05 * max(near))
             x0, y0 = ax.get_xlim()[0], ax.get_ylim()[0]
             ax.add_patch(Rectangle((x0, y0), reg["comfort_limit"] - x0, reg["index_limit"] - y0,
                                    color="tab:green", alpha=0.15, zorder=0, lw=0))  # fmt: skip
@@ -109,14 +118,15 @@ def front_figure(results: FrontResults) -> Figure:
             ax.set_ylabel(_INDEX_LABEL[index])
             title = _title(spec, cfg.seed)
             if off:
-                title += "\noff the view: " + ", ".join(off)
+                title += f"\n{len(off)} controllers off the view (front.md lists them)"
             ax.set_title(title, fontsize=8)
             ax.grid(alpha=0.3)
     fig.legend(list(handles.values()), list(handles), loc="outside lower center",
                ncol=4, fontsize=7, frameon=False)  # fmt: skip
     rows_said = " and ".join({"displacement": "body displacement", "tyre": "tyre load"}[f]
                              for f in fronts)  # fmt: skip
-    fig.suptitle(f"The bound's fronts of comfort against {rows_said} (rows), road seed "
+    zoom = " (zoomed on the target region's corner)" if corner else ""
+    fig.suptitle(f"The bound's fronts{zoom} of comfort against {rows_said} (rows), road seed "
                  f"{cfg.seed}: weighted sums, every point replayed in the engine and checked;\n"
                  "each controller a point (from rest; a star: from the paper's timeline with "
                  f"{cfg.settle:g} s of settling before the bump)", fontsize=9)  # fmt: skip
@@ -154,6 +164,13 @@ def front_markdown(results: FrontResults) -> str:
                        f"{_num(p.get('refine_error', math.nan), '+.2e')} | {p['best_causal']} "
                        f"({p['best_causal_cost']:.4g}) | {'yes' if p['ok'] else 'NO'} | "
                        f"{p['seconds'] + p.get('refine_seconds', 0.0):.0f} |")  # fmt: skip
+        out += ["", f"| controller, from rest | {tr['comfort']} [m/s^2] | {index} | J6 [V] |",
+                "|---|---|---|---|"]  # fmt: skip
+        for name, row in sorted(tr["controllers"].items(), key=lambda kv: kv[1]["comfort"]):
+            out.append(f"| {name} | {row['comfort']:.4f} | {row[index]:.4f} | {row['J6']:.3f} |")
+        for name, row in results.timeline.get(spec, {}).items():
+            out.append(f"| {name} (paper's timeline) | {row['comfort']:.4f} | {row[index]:.4f} | "
+                       f"{row['J6']:.3f} |")  # fmt: skip
         lim = (
             f"{tr['comfort']} <= {v['comfort_limit']:.4f} ({v['comfort_of']}), {index} "
             f"{'<' if v['strict'] else '<='} {v['index_limit']:.4f} ({v['index_of']})"
