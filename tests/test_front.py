@@ -34,6 +34,20 @@ def test_stage_roads_are_the_timeline_shifted_to_zero(random):
         paper.stage_road("adaptation")
 
 
+def test_the_damper_is_the_one_given_and_must_suit_the_bound():
+    from dataclasses import replace
+
+    from semiactive.models.dampers import default_damper
+
+    soft = replace(default_damper(), sigma_2=100.0)
+    cfg = FrontConfig(damper=soft, damper_file="soft.toml")
+    assert cfg.paper_config().damper == soft and cfg.paper_config(settle=1.0).settle == 1.0
+    assert cfg.to_dict()["damper"]["sigma_2"] == 100.0
+    assert FrontConfig().paper_config().damper == default_damper()
+    with pytest.raises(InputError, match="soft.toml: .* without coil lag"):
+        FrontConfig(damper=replace(soft, coil_tau=0.01), damper_file="soft.toml")
+
+
 def test_a_step_that_does_not_divide_the_bounds_interval_is_refused_before_any_work():
     pytest.importorskip("casadi")
     from semiactive.studies.front import run_fronts
@@ -196,7 +210,8 @@ def test_cli_bad_input_is_one_line(tmp_path, capsys):
                          (["--roads", "paper-adaptation"], "paper's stages"),
                          (["--fronts", "speed"], "fronts"),
                          (["--controllers", "passive,skyhook"], "passive and hinf"),
-                         (["--seed", "-2"], "seed")):  # fmt: skip
+                         (["--seed", "-2"], "seed"),
+                         (["--damper", str(tmp_path / "none.toml")], "none.toml")):  # fmt: skip
         code = main(["front", *args, "--out", str(tmp_path / "o")])
         out, err = capsys.readouterr()
         lines = [ln for ln in err.splitlines() if ln.strip()]

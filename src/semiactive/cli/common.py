@@ -65,6 +65,36 @@ def names(option: str, value: str | None) -> tuple[str, ...] | None:
     return got
 
 
+def numbers(option: str, value: str | None) -> tuple[float, ...] | None:
+    """A comma-separated option of numbers as a tuple (None if not given)."""
+    got = names(option, value)
+    if got is None:
+        return None
+    try:
+        return tuple(float(x) for x in got)
+    except ValueError:
+        raise InputError(f"{option}: numbers, got {value!r}") from None
+
+
+def write_study(out_dir: str, command: str, files: dict[str, Any], md: str,
+                seconds: float) -> None:  # fmt: skip
+    """A study's result folder (:class:`~semiactive.io.files.ResultFolder`, replaced whole):
+    ``files`` by name (a dict: strict JSON; str: text; bytes), then the report ``md`` on
+    stdout and one line naming what was written."""
+    from semiactive.io.files import ResultFolder
+
+    with ResultFolder(out_dir, command, legacy=LEGACY[command]) as folder:
+        for name, content in files.items():
+            if isinstance(content, dict):
+                folder.write_json(name, content)
+            elif isinstance(content, str):
+                folder.write_text(name, content)
+            else:
+                folder.write_bytes(name, content)
+    click.echo(md)
+    click.echo(f"wrote {folder.path}/: {', '.join(files)}, manifest.json in {seconds:.0f} s")
+
+
 def name_options(*options: tuple[str, str, str | None]) -> dict[str, Any]:
     """``{key: names}`` of the comma-separated options given, from ``(key, option, value)``
     triples (an option not given is left out: the configuration's default)."""

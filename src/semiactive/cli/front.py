@@ -5,7 +5,15 @@ from __future__ import annotations
 
 import click
 
-from semiactive.cli.common import EXIT_SIMULATION_FAILED, LEGACY, echo, name_options
+from semiactive.cli.common import (
+    EXIT_SIMULATION_FAILED,
+    LEGACY,
+    damper_option,
+    echo,
+    name_options,
+    numbers,
+    write_study,
+)
 
 
 @click.command()
@@ -31,30 +39,29 @@ from semiactive.cli.common import EXIT_SIMULATION_FAILED, LEGACY, echo, name_opt
     show_default=True,
     help="Check every point with the interval and the step halved (doubles it).",
 )
+@click.option("--damper", "damper_file", default=None, type=click.Path(), metavar="FILE.toml",
+              help="A lugre damper parameter file (semiactive identify --out) [default: the "
+              "identified damper].")  # fmt: skip
 @click.option("--corner-points", type=int, default=3, show_default=True,
               help="Points added where a front crosses passive's comfort.")  # fmt: skip
 @click.option("--workers", type=int, default=None,
               help="Processes the fronts are traced in [default: one per core].")  # fmt: skip
 @click.option("--out", "out_dir", default="semiactive-front", show_default=True,
               type=click.Path(), help="Result folder (replaced whole).")  # fmt: skip
-def front(roads, fronts, names, seed, duration, factors, refine, corner_points, workers,
-          out_dir) -> int:  # fmt: skip
+def front(roads, fronts, names, seed, duration, factors, refine, damper_file, corner_points,
+          workers, out_dir) -> int:  # fmt: skip
     """The bound's Pareto fronts, comfort (J4 on the paper's stages, a_w elsewhere) against body
     displacement J1 and against tyre load, every point a checked bound solve, with every
     controller as a point and the paper's target region: front.json, front.md, front.png (and
     front_corner.png, zoomed where the fronts cross passive's comfort)."""
-    from semiactive.core.errors import InputError
-    from semiactive.io.files import ResultFolder, check_output_dir
+    from semiactive.io.files import check_output_dir
 
     check_output_dir(out_dir, legacy=LEGACY["front"])
     over = name_options(("roads", "--roads", roads), ("fronts", "--fronts", fronts),
-                        ("controllers", "--controllers", names),
-                        ("factors", "--factors", factors))  # fmt: skip
-    if "factors" in over:
-        try:
-            over["factors"] = tuple(float(x) for x in over["factors"])
-        except ValueError:
-            raise InputError(f"--factors: numbers, got {factors!r}") from None
+                        ("controllers", "--controllers", names))  # fmt: skip
+    if factors is not None:
+        over["factors"] = numbers("--factors", factors)
+    over.update(damper_option(damper_file))
     from semiactive.studies.front import FrontConfig, run_fronts
 
     cfg = FrontConfig(seed=seed, duration=duration, refine=refine, corner_points=corner_points,
@@ -64,12 +71,8 @@ def front(roads, fronts, names, seed, duration, factors, refine, corner_points, 
 
     res = run_fronts(cfg, progress=echo)
     md = front_markdown(res)
-    with ResultFolder(out_dir, "front", legacy=LEGACY["front"]) as folder:
-        folder.write_json("front.json", res.to_json())
-        folder.write_text("front.md", md)
-        folder.write_bytes("front.png", figure_png(front_figure(res)))
-        folder.write_bytes("front_corner.png", figure_png(front_figure(res, corner=True)))
-    click.echo(md)
-    click.echo(f"wrote {folder.path}/: front.json, front.md, front.png, front_corner.png, "
-               f"manifest.json in {res.seconds:.0f} s")  # fmt: skip
+    files = {"front.json": res.to_json(), "front.md": md,
+             "front.png": figure_png(front_figure(res)),
+             "front_corner.png": figure_png(front_figure(res, corner=True))}  # fmt: skip
+    write_study(out_dir, "front", files, md, res.seconds)
     return EXIT_SIMULATION_FAILED if res.failures else 0

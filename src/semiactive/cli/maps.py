@@ -5,19 +5,14 @@ from __future__ import annotations
 
 import click
 
-from semiactive.cli.common import EXIT_SIMULATION_FAILED, LEGACY, echo, name_options
-
-
-def _scales(option: str, text: str | None) -> tuple[float, ...] | None:
-    from semiactive.core.errors import InputError
-
-    got = name_options(("x", option, text)).get("x")
-    if got is None:
-        return None
-    try:
-        return tuple(float(x) for x in got)
-    except ValueError:
-        raise InputError(f"{option}: numbers, got {text!r}") from None
+from semiactive.cli.common import (
+    EXIT_SIMULATION_FAILED,
+    LEGACY,
+    echo,
+    name_options,
+    numbers,
+    write_study,
+)
 
 
 @click.command()
@@ -67,14 +62,14 @@ def maps(names, roads, seed, duration, damper_scales, car_scales, controllers, b
     """When semi-active control pays: the bound's and the best causal law's J4 gain over passive
     on a grid of scale factors on the damper's 0 V friction and viscous force, its voltage
     authority, and the car's body mass and spring: maps.json, maps.md, maps.png."""
-    from semiactive.io.files import ResultFolder, check_output_dir
+    from semiactive.io.files import check_output_dir
 
     check_output_dir(out_dir, legacy=LEGACY["maps"])
     over = name_options(("maps", "--maps", names), ("roads", "--roads", roads),
                         ("controllers", "--controllers", controllers))  # fmt: skip
     for key, option, text in (("damper_scales", "--damper-scales", damper_scales),
                               ("car_scales", "--car-scales", car_scales)):  # fmt: skip
-        got = _scales(option, text)
+        got = numbers(option, text)
         if got is not None:
             over[key] = got
     from semiactive.studies.gain_map import GainMapConfig, run_gain_maps
@@ -86,12 +81,8 @@ def maps(names, roads, seed, duration, damper_scales, car_scales, controllers, b
 
     res = run_gain_maps(cfg, progress=echo)
     md = gain_map_markdown(res)
-    with ResultFolder(out_dir, "maps", legacy=LEGACY["maps"]) as folder:
-        folder.write_json("maps.json", res.to_json())
-        folder.write_text("maps.md", md)
-        folder.write_bytes("maps.png", figure_png(gain_map_figure(res)))
-    click.echo(md)
-    click.echo(f"wrote {folder.path}/: maps.json, maps.md, maps.png, manifest.json in "
-               f"{res.seconds:.0f} s")  # fmt: skip
+    write_study(out_dir, "maps", {"maps.json": res.to_json(), "maps.md": md,
+                                  "maps.png": figure_png(gain_map_figure(res))}, md,
+                res.seconds)  # fmt: skip
     failed = any(m["failures"] for m in res.maps.values())
     return EXIT_SIMULATION_FAILED if failed else 0

@@ -134,6 +134,10 @@ class FrontConfig(StudyConfig):
         where the front's targets are decided (default :data:`CORNER_POINTS`).
     workers : int or None
         Processes the fronts are traced in (default: one per core, at most the fronts).
+    damper : ModifiedLuGre or None
+        The damper (lag-free modified LuGre, as the bound needs; default: the identified one).
+    damper_file : str or None
+        The parameter file ``damper`` was read from (recorded).
     dt : float
         Engine step [s] of every run and replay (a divisor of the bound's 2 ms interval).
     """
@@ -148,10 +152,12 @@ class FrontConfig(StudyConfig):
     refine: bool = True
     corner_points: int = CORNER_POINTS
     workers: int | None = None
+    damper: Any = None
+    damper_file: str | None = None
     dt: float = 1e-4
     RECORDED: ClassVar[tuple[str, ...]] = ("roads", "fronts", "seed", "duration", "factors",
                                            "settle", "controllers", "refine", "corner_points",
-                                           "dt")  # fmt: skip
+                                           "damper", "dt")  # fmt: skip
 
     def __post_init__(self) -> None:
         from semiactive.models.roads import make_road
@@ -184,6 +190,21 @@ class FrontConfig(StudyConfig):
             self._set("workers", check_count(self.workers, 1, "workers: a whole number >= 1"))
         self._set("corner_points", check_count(self.corner_points, 0,
                                                "corner_points: a whole number >= 0"))  # fmt: skip
+        if self.damper is not None:
+            from semiactive.models.dampers import ModifiedLuGre
+
+            if not isinstance(self.damper, ModifiedLuGre) or self.damper.coil_tau != 0:
+                raise InputError(f"{self.damper_file or 'damper'}: the fronts' bound needs the "
+                                 "modified LuGre damper without coil lag")  # fmt: skip
+
+    def paper_config(self, **kw):
+        """The :class:`~semiactive.studies.paper.PaperConfig` the controllers are built with
+        (the paper's car, this damper, no held-out seeds), with ``kw`` on top."""
+        from semiactive.studies.paper import PaperConfig
+
+        more = {} if self.damper is None else {"damper": self.damper}
+        return PaperConfig(controllers=self.controllers, heldout_seeds=(), dt=self.dt,
+                           **more, **kw)  # fmt: skip
 
 
 def case_road(spec: str, seed: int, duration: float):
@@ -238,13 +259,13 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
     from semiactive.control.optimal import optimal_preview, voltage_per_interval
     from semiactive.sim.engine import simulate
     from semiactive.studies.benchmark import REPLAY_TOLERANCE
-    from semiactive.studies.paper import PaperConfig, build_controllers
+    from semiactive.studies.paper import build_controllers
 
     say = progress or (lambda _m: None)
     start = time.perf_counter()
     road, duration, wk, comfort = case_road(spec, cfg.seed, cfg.duration)
     index, key = FRONTS[front]
-    pcfg = PaperConfig(controllers=cfg.controllers, heldout_seeds=(), dt=cfg.dt)
+    pcfg = cfg.paper_config()
     car, damper = pcfg.car, pcfg.damper
     ctrls: dict[str, Any] = dict(build_controllers(pcfg)[0])
     ctrls.update({f"constant {v:g} V": ConstantVoltage(v) for v in CONSTANT_VOLTAGES})
@@ -347,10 +368,9 @@ def timeline_points(cfg: FrontConfig) -> tuple[dict, dict]:
     from semiactive.control.adaptive import AdaptiveController
     from semiactive.models.roads import PaperRoad
     from semiactive.sim.engine import simulate
-    from semiactive.studies.paper import PaperConfig, build_controllers
+    from semiactive.studies.paper import build_controllers
 
-    pcfg = PaperConfig(controllers=cfg.controllers, heldout_seeds=(), dt=cfg.dt,
-                       settle=cfg.settle)  # fmt: skip
+    pcfg = cfg.paper_config(settle=cfg.settle)
     ctrls = build_controllers(pcfg)[0]
     names = [n for n, c in ctrls.items()
              if isinstance(c, AdaptiveController) or n in ("passive", "hinf")]  # fmt: skip

@@ -140,8 +140,9 @@ class PaperRoad(Road):
         if stage == "sine":
             return SineRoad(amplitude=0.006, frequency=2.0, t_start=0.0,
                             t_end=self.T_SINE_END - self.T_SINE)  # fmt: skip
-        if stage == "cgrade":
-            return replace(self._cgrade, t_start=0.0)
+        if stage == "cgrade":  # (a frozen dataclass with a t_start field)
+            cgrade: Any = self._cgrade
+            return replace(cgrade, t_start=0.0)
         raise InputError(f"stage_road: the test stages are 'bump', 'sine' and 'cgrade', got "
                          f"{stage!r}")  # fmt: skip
 
