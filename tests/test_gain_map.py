@@ -48,6 +48,9 @@ def test_a_cell_scales_its_axes_parameters_and_nothing_else():
         ({"damper_scales": (1.0,)}, "damper_scales"),
         ({"car_scales": (0.0, 1.0)}, "car_scales"),
         ({"damper_scales": (math.inf, 1.0)}, "damper_scales"),
+        ({"damper_scales": (1.0, 1.0)}, "distinct"),
+        ({"roads": ("bump", "bump")}, "each once"),
+        ({"maps": ("authority", "authority")}, "each once"),
         ({"controllers": ("adaptive",)}, "batch engine"),
         ({"controllers": ("passive", "skyhook")}, "batch engine"),
         ({"scheduler": "nowhere"}, "scheduler"),
@@ -88,13 +91,20 @@ def test_the_sweep_gives_each_cell_what_simulate_gives_its_plant():
 
 
 def test_the_bounds_checks():
+    from semiactive.studies.gain_map import replay_error
+
     ok = {"bound": 0.99, "replay_error": 1e-3}
-    assert _bound_check(ok, 1.0, 1.0) is None
+    assert _bound_check(ok, 1.0, 1.0) is None and _bound_check(ok, 0.99, 0.99) is None
     assert "replay" in _bound_check({**ok, "replay_error": 6e-3}, 1.0, 1.0)
-    assert "above passive" in _bound_check({**ok, "bound": 1.01}, 1.0, 1.2)
-    assert "best causal" in _bound_check(ok, 1.2, 0.9)
+    assert "replay" in _bound_check({**ok, "replay_error": math.nan}, 1.0, 1.0)
+    assert "above passive" in _bound_check({**ok, "bound": 1.0001}, 1.0, 1.2)
+    assert "above passive" in _bound_check({**ok, "bound": math.nan}, 1.0, 1.2)
+    assert "best causal" in _bound_check(ok, 1.2, 0.9899)
     assert _bound_check({"failure": "IPOPT stopped"}, 1.0, 1.0) == "IPOPT stopped"
-    assert _bound_check(ok, math.nan, math.nan) is None  # nothing to compare with
+    assert "passive has no J4" in _bound_check(ok, math.nan, 1.0)
+    assert _bound_check(ok, 1.0, math.nan) is None  # no causal law ran: passive only
+    assert replay_error(1.01, 1.0) == pytest.approx(0.01) and replay_error(0.0, 0.0) == 0.0
+    assert replay_error(0.1, 0.0) == math.inf and math.isnan(replay_error(1.0, math.nan))
 
 
 def _fake() -> GainMaps:
@@ -137,7 +147,8 @@ def test_cli_bad_input_is_one_line(tmp_path, capsys):
 
     for args, needle in ((["--damper-scales", "1,x"], "--damper-scales"),
                          (["--maps", "speed"], "maps"), (["--car-scales", "1"], "car_scales"),
-                         (["--controllers", "adaptive"], "batch engine")):  # fmt: skip
+                         (["--controllers", "adaptive"], "batch engine"),
+                         (["--car-scales", " , "], "at least one number")):  # fmt: skip
         code = main(["maps", *args, "--out", str(tmp_path / "o")])
         err = capsys.readouterr().err
         lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -147,9 +158,9 @@ def test_cli_bad_input_is_one_line(tmp_path, capsys):
 
 @pytest.mark.slow  # four IPOPT solves in a worker process
 def test_a_real_map_with_the_bound():
-    """Every cell's bound passes its checks, lies at or below passive and the best causal law,
-    and its replay is what a fresh engine run of its voltages gives; a softer damper gains
-    more than the identified one (the bound and the laws, on the bump)."""
+    """Every cell's bound passes its checks (its replay in the engine within 0.5 % of its
+    cost, at or below passive and the best causal law); a softer damper gains more than the
+    identified one (the bound and the laws, on the bump)."""
     pytest.importorskip("casadi")
     cfg = GainMapConfig(maps=("friction-viscous",), roads=("bump",), damper_scales=(0.3, 1.0),
                         duration=0.8, controllers=("skyhook", "hinf"), scheduler="inline",

@@ -142,6 +142,11 @@ def test_bad_input():
         optimal_preview(road, 1.0, substeps=0)
     with pytest.raises(InputError, match="mu"):
         optimal_preview(road, 1.0, mu=-1.0)
+    from semiactive import simulate
+
+    run = simulate(road, make_controller("passive"), duration=0.1)
+    with pytest.raises(InputError, match="mu"):
+        bound_cost(run, mu=-1.0)
     with pytest.raises(InputError, match="offline bound"):
         make_controller("optimal-preview")
 

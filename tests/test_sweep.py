@@ -139,6 +139,9 @@ def test_values_give_each_run_its_value_and_survive_the_record():
     np.testing.assert_array_equal(both.draws()["k2"], drawn.draws()["k2"])
     again = Study.from_json(json.loads(json.dumps(study.to_dict())))
     assert again == study and again.fingerprint() == study.fingerprint()
+    short = replace(study, vary={"m2": ("values", (250.0, 300.0))})  # made in Python
+    with pytest.raises(InputError, match="2 values for 3 runs"):
+        short.draws()
 
 
 @pytest.mark.slow

@@ -66,10 +66,12 @@ def names(option: str, value: str | None) -> tuple[str, ...] | None:
 
 
 def numbers(option: str, value: str | None) -> tuple[float, ...] | None:
-    """A comma-separated option of numbers as a tuple (None if not given)."""
-    got = names(option, value)
-    if got is None:
+    """A comma-separated option of numbers as a tuple (None if not given; at least one)."""
+    if value is None:
         return None
+    got = tuple(n.strip() for n in value.split(",") if n.strip())
+    if not got:
+        raise InputError(f"{option}: give at least one number")
     try:
         return tuple(float(x) for x in got)
     except ValueError:

@@ -311,6 +311,7 @@ def bound_cost(result, *, wk: bool = True, rho: float = 0.0, t0: float = 0.0,
     body's pitch and roll accelerations We-weighted times their axis factors, each weighted
     from rest at the start of the record; plus ``rho`` times the mean over the wheels of ``(g
     tyre load / static load)^2``, and ``mu`` [1/s^4] times the seat's displacement squared."""
+    rho, mu = check_nonnegative("rho", rho), check_nonnegative("mu", mu)
     car = result.vehicle
     sig = result.signals
     dt = float(result.record_dt)

@@ -786,8 +786,9 @@ def _bound_settings() -> dict:
     :func:`~semiactive.control.optimal.optimal_preview`)."""
     import inspect
 
-    from semiactive.control.optimal import optimal_preview
+    from semiactive.control.optimal import ACCEPTABLE, MAX_ITERATIONS, optimal_preview
 
     sig = inspect.signature(optimal_preview)
     keys = ("wk", "rho", "mu", "interval", "substeps", "window", "preview", "tol")
-    return {k: sig.parameters[k].default for k in keys}
+    return {**{k: sig.parameters[k].default for k in keys}, "max_iterations": MAX_ITERATIONS,
+            **ACCEPTABLE}  # fmt: skip

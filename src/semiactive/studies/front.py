@@ -184,6 +184,13 @@ class FrontConfig(StudyConfig):
                              f"got {list(self.factors)}")  # fmt: skip
         self._set("factors", factors)
         self._set("controllers", check_controllers(self.controllers, CONTROLLER_MESSAGES))
+        if "optimal-preview" in self.controllers:
+            raise InputError("controllers: optimal-preview is the bound the fronts are made "
+                             "of, not a controller to place against them")  # fmt: skip
+        for name in ("roads", "fronts"):
+            got = getattr(self, name)
+            if len(set(got)) < len(got):
+                raise InputError(f"{name}: a name is repeated in {list(got)}")
         if "passive" not in self.controllers or "hinf" not in self.controllers:
             raise InputError("controllers: the fronts' targets need passive and hinf among them")
         if self.workers is not None:
@@ -259,6 +266,7 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
     from semiactive.control.optimal import optimal_preview, voltage_per_interval
     from semiactive.sim.engine import simulate
     from semiactive.studies.benchmark import REPLAY_TOLERANCE
+    from semiactive.studies.gain_map import replay_error
     from semiactive.studies.paper import build_controllers
 
     say = progress or (lambda _m: None)
@@ -275,8 +283,8 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
             runs[name] = simulate(road, ctrl, duration=duration, vehicle=car, damper=damper,
                                   **pcfg.loop())  # fmt: skip
         except SimulationError as exc:
-            if name == "passive":  # the weights' scale: no front without it
-                raise
+            if name in ("passive", "hinf"):  # the weights' scale, the regions: no front
+                raise SimulationError(exc.outcome, f"{name} on {spec}: {exc}", t=exc.t) from None
             failures[name] = str(exc)
     ref = _cost(runs["passive"], wk, key, 0.0) ** 2 / _other_term(runs["passive"], wk, key)
     causal = [n for n in runs if not n.startswith("constant") and n != "passive"
@@ -305,7 +313,7 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
             say(f"{spec}, {front}: factor {factor:g} failed: {exc}")
             return point, None
         replayed = _cost(replay, wk, key, weight)
-        error = replayed / b.cost - 1.0 if b.cost > 0 else 0.0
+        error = replay_error(replayed, b.cost)
         point.update(_indices(replay, wk), cost_model=b.cost, cost_replayed=replayed,
                      replay_error=error, replay_ok=abs(error) <= REPLAY_TOLERANCE,
                      best_causal=best, best_causal_cost=costs[best] if best else math.nan,
@@ -318,9 +326,9 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
                                        interval=b.interval / 2, substeps=2,
                                        starts={"coarse": np.repeat(b.v, 2, axis=0)},
                                        rho=w["rho"], mu=w["mu"])  # fmt: skip
-                point.update(refine_error=fine.cost / b.cost - 1.0 if b.cost > 0 else 0.0,
+                point.update(refine_error=replay_error(fine.cost, b.cost),
                              refine_seconds=fine.solve_seconds)  # fmt: skip
-                point["refine_ok"] = abs(point["refine_error"]) < REFINE_TOLERANCE
+                point["refine_ok"] = bool(abs(point["refine_error"]) < REFINE_TOLERANCE)
             except SimulationError as exc:
                 point.update(refine_ok=False, refine_failure=str(exc))
         point["ok"] = bool(point["replay_ok"] and point["below_every_causal"]
@@ -351,8 +359,9 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
         point, v = solve(math.sqrt(fa * fb) if fa > 0 else fb / 4, voltages[fa])
         point["corner"] = True
         points.append(point)
-        if v is not None:
-            voltages[point["factor"]] = v
+        if v is None or not point.get("ok"):  # the same pair again: the same point
+            break
+        voltages[point["factor"]] = v
     points.sort(key=lambda p: p["factor"])
     return {"road": spec, "front": front, "duration": duration, "wk": wk, "comfort": comfort,
             "index": index, "weight": key, "reference_weight": ref, "points": points,
@@ -578,14 +587,18 @@ def run_fronts(cfg: FrontConfig | None = None,
                 spec, front = futures[fut]
                 try:
                     tr = fut.result()
-                except (SimulationError, cf.process.BrokenProcessPool) as exc:
-                    res.failures[f"{front} front on {spec}"] = str(exc)
+                except (InputError, RuntimeError, cf.process.BrokenProcessPool) as exc:
+                    res.failures[f"{front} front on {spec}"] = str(exc)  # (SimulationError too)
                     say(f"the {front} front on {spec} failed: {exc}")
                     continue
                 res.fronts[(spec, front)] = tr
+                res.failures.update({f"{n} on {spec} ({front} front)": why
+                                     for n, why in tr["failures"].items()})  # fmt: skip
                 ok = sum(bool(p.get("ok")) for p in tr["points"])
                 say(f"the {front} front on {spec}: {ok} of {len(tr['points'])} points checked, "
                     f"{tr['seconds']:.0f} s")  # fmt: skip
+    tell()  # what the workers said last (their queue's feeders are flushed as they end)
+    said.close()
     res.fronts = {k: res.fronts[k] for k in tasks if k in res.fronts}
     res.seconds = time.perf_counter() - start
     return res

@@ -21,8 +21,8 @@ the identified car and damper and drive the cell's (so on the ``mass-spring`` ma
 model-based laws drive a car they were not designed for, and the force-tracking laws invert the
 identified damper everywhere). The bound is solved per cell in worker processes from 0 V and
 ``v_max / 2``, replayed in the engine and checked: its replay within 0.5 % of its cost and at
-or below passive and the best causal law of its cell; a cell that fails a check has no bound
-gain (NaN, with its reason).
+or below passive and the best causal law of its cell (passive only where no law ran); a cell
+that fails a check has no bound gain (NaN, with its reason).
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ class GainMapConfig(StudyConfig):
     seed : int
         Seed of a random road.
     duration : float
-        [s] of each run (the bound: one window up to 2.5 s).
+        [s] of each run (the bound in receding windows of 2 s with 0.5 s preview).
     damper_scales, car_scales : tuple of float
         The grid of a damper axis and of a car axis.
     controllers : tuple of str
@@ -112,16 +112,19 @@ class GainMapConfig(StudyConfig):
         check_positive("duration", self.duration)
         check_positive("dt", self.dt)
         bad = [m for m in self.maps if m not in MAPS]
-        if bad or not self.maps:
-            raise InputError(f"maps: give some of {', '.join(MAPS)}, got {list(self.maps)}")
-        if not self.roads:
-            raise InputError("roads: give at least one")
+        if bad or not self.maps or len(set(self.maps)) < len(self.maps):
+            raise InputError(f"maps: give some of {', '.join(MAPS)}, each once, got "
+                             f"{list(self.maps)}")  # fmt: skip
+        if not self.roads or len(set(self.roads)) < len(self.roads):
+            raise InputError(f"roads: give at least one, each once, got {list(self.roads)}")
         for spec in self.roads:
             make_road(spec, self.seed)
         for name in ("damper_scales", "car_scales"):
             got = tuple(float(x) for x in getattr(self, name))
-            if len(got) < 2 or not all(math.isfinite(x) and x > 0 for x in got):
-                raise InputError(f"{name}: at least two scale factors > 0, got {list(got)}")
+            if (len(got) < 2 or not all(math.isfinite(x) and x > 0 for x in got)
+                    or len(set(got)) < len(got)):  # fmt: skip
+                raise InputError(f"{name}: at least two distinct scale factors > 0, got "
+                                 f"{list(got)}")  # fmt: skip
             self._set(name, got)
         slow = [c for c in self.controllers if c not in BATCH_CONTROLLERS or c == "passive"]
         if slow or not self.controllers:
@@ -175,20 +178,30 @@ def _bound_cell(name: str, spec: str, sx: float, sy: float, cfg: GainMapConfig) 
     road = make_road(spec, cfg.seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the envelope's, said once by the calling process
-        passive = simulate(road, make_controller("passive"), duration=cfg.duration, dt=cfg.dt,
-                           vehicle=car, damper=damper)  # fmt: skip
         try:
+            passive = simulate(road, make_controller("passive"), duration=cfg.duration,
+                               dt=cfg.dt, vehicle=car, damper=damper)  # fmt: skip
             b = optimal_preview(road, cfg.duration, vehicle=car, damper=damper, wk=False,
                                 starts={"passive": 0.0, "half": "half"})  # fmt: skip
             replay = simulate(road, b.controller(), duration=cfg.duration, dt=cfg.dt,
                               vehicle=car, damper=damper)  # fmt: skip
         except SimulationError as exc:
-            return {"passive": float(passive.indices["all"]["J4"]), "failure": str(exc)}
+            return {"failure": str(exc)}
     j4 = bound_cost(replay, wk=False)
     return {"passive": float(passive.indices["all"]["J4"]), "bound_model": b.cost,
-            "bound": j4, "replay_error": j4 / b.cost - 1.0 if b.cost > 0 else 0.0,
+            "bound": j4, "replay_error": replay_error(j4, b.cost),
             "seconds": b.solve_seconds, "iterations": b.iterations,
             "best_start": b.window_log[0]["best"] if b.window_log else None}  # fmt: skip
+
+
+def replay_error(replayed: float, model: float) -> float:
+    """``replayed / model - 1``; 0 where both are 0 (no road input), inf where only the model's
+    is, NaN where either is not finite (so that no check passes)."""
+    if not (math.isfinite(replayed) and math.isfinite(model)):
+        return math.nan
+    if model > 0:
+        return replayed / model - 1.0
+    return 0.0 if replayed == 0 else math.inf
 
 
 def _sweep_cells(cfg: GainMapConfig, name: str, spec: str, folder: Path) -> dict:
@@ -279,6 +292,11 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
     from semiactive.core.interrupts import worker_pool
 
     cfg = cfg or GainMapConfig()
+    if cfg.bound:  # before any work
+        from semiactive.control.optimal import DEFAULT_INTERVAL, check_replay_step, require_casadi
+
+        require_casadi()
+        check_replay_step(DEFAULT_INTERVAL, cfg.dt)
     say = progress or (lambda _m: None)
     start = time.perf_counter()
     res = GainMaps(cfg)
@@ -300,9 +318,6 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
                     "best_law": best, "laws": laws, "bound": [math.nan] * len(cells),
                     "bound_cells": [{} for _ in cells], "failures": got["failures"]}  # fmt: skip
     if cfg.bound:
-        from semiactive.control.optimal import require_casadi
-
-        require_casadi()
         jobs = [(name, spec, i, sx, sy) for (name, spec) in res.maps
                 for i, (sx, sy) in enumerate(res.maps[(name, spec)]["cells"])]  # fmt: skip
         cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -318,6 +333,8 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
                     cell = fut.result()
                 except cf.process.BrokenProcessPool as exc:
                     cell = {"failure": f"its worker process ended: {exc}"}
+                except (InputError, RuntimeError) as exc:  # (SimulationError is one)
+                    cell = {"failure": f"{type(exc).__name__}: {exc}"}
                 m["bound_cells"][i] = cell
                 res.bound_seconds += cell.get("seconds", 0.0)
                 why = _bound_check(cell, m["passive"][i], m["best_causal"][i])
@@ -334,15 +351,18 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
 
 def _bound_check(cell: dict, passive: float, best_causal: float) -> str | None:
     """Why a cell's bound is not a result (None: it is): it failed, its replay is more than
-    :data:`REPLAY_TOLERANCE` off its cost, or it is above passive or the best causal law
-    (beyond that tolerance: IPOPT's poorer local optimum)."""
+    :data:`REPLAY_TOLERANCE` off its cost (or not finite), there is no passive run to compare
+    it with, or it is above passive's or the best causal law's J4 (IPOPT's poorer local
+    optimum). Where no causal law ran in the cell, it is compared with passive only."""
     if "failure" in cell:
         return cell["failure"]
-    if abs(cell["replay_error"]) > REPLAY_TOLERANCE:
+    if not abs(cell["replay_error"]) <= REPLAY_TOLERANCE:
         return (f"its replay is {100 * cell['replay_error']:+.2f} % off its cost (limit "
                 f"{100 * REPLAY_TOLERANCE:g} %)")  # fmt: skip
-    if math.isfinite(passive) and cell["bound"] > passive * (1 + REPLAY_TOLERANCE):
+    if not math.isfinite(passive):
+        return "passive has no J4 in this cell: nothing to compare the bound with"
+    if not cell["bound"] <= passive:
         return f"its J4 {cell['bound']:.4g} is above passive's {passive:.4g} m/s^2"
-    if math.isfinite(best_causal) and cell["bound"] > best_causal * (1 + REPLAY_TOLERANCE):
+    if math.isfinite(best_causal) and not cell["bound"] <= best_causal:
         return f"its J4 {cell['bound']:.4g} is above the best causal law's {best_causal:.4g}"
     return None

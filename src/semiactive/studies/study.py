@@ -277,10 +277,7 @@ class Study(LoopSettings):
         from semiactive.models.roads import check_road_covers
         from semiactive.sim.timegrid import check_whole_steps, time_grid
 
-        for name, spec in self.vary.items():
-            if spec[0] == "values" and len(spec[1]) != self.runs:
-                raise InputError(f"[vary] {name}: values has {len(spec[1])} values for "
-                                 f"{self.runs} runs (give one per run)")  # fmt: skip
+        self.check_values()
         check_road_covers(self.make_road(), self.duration, "[sweep] duration")
         time_grid(self.duration, self.dt, None)
         check_whole_steps("[sweep] duration", self.duration, self.dt)
@@ -300,6 +297,13 @@ class Study(LoopSettings):
             raise InputError(f"[sweep] voltage: {self.voltage:g} V of the constant controller is "
                              f"outside 0..v_max = {v_max:g} V of the damper (a [vary] v_max "
                              "below it is clipped in that run)")  # fmt: skip
+
+    def check_values(self) -> None:
+        """A ``values`` entry of ``[vary]`` has one value per run, or :class:`InputError`."""
+        for name, spec in self.vary.items():
+            if spec[0] == "values" and len(spec[1]) != self.runs:
+                raise InputError(f"[vary] {name}: values has {len(spec[1])} values for "
+                                 f"{self.runs} runs (give one per run)")  # fmt: skip
 
     def make_road(self, realisation: int = 0):
         """The study's road (a random one: realisation ``r`` drawn from ``seed + r``)."""
@@ -358,6 +362,7 @@ class Study(LoopSettings):
     def draws(self) -> dict[str, np.ndarray]:
         """Every varied parameter's value for each vehicle (``runs`` values each)."""
         out = {}
+        self.check_values()
         for name, spec in self.vary.items():
             if spec[0] == "values":
                 out[name] = np.array(spec[1], dtype=float)
