@@ -290,9 +290,11 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
     import os
 
     from semiactive.core.interrupts import worker_pool
+    from semiactive.studies.sweep import check_sweep_requirements
 
     cfg = cfg or GainMapConfig()
-    if cfg.bound:  # before any work
+    check_sweep_requirements(cfg.scheduler)  # before any work
+    if cfg.bound:
         from semiactive.control.optimal import DEFAULT_INTERVAL, check_replay_step, require_casadi
 
         require_casadi()

@@ -98,6 +98,7 @@ from semiactive.studies.study import (
 __all__ = [
     "DISTRIBUTIONS",
     "check_scheduler",
+    "check_sweep_requirements",
     "check_sweep_folder",
     "BATCH_CONTROLLERS",
     "REQUIRED_KEYS",
@@ -342,6 +343,15 @@ def _need(module: str) -> None:
         raise InputError(f"semiactive sweep needs {module}: pip install 'semiactive[sweep]'")
 
 
+def check_sweep_requirements(scheduler: str | None) -> None:
+    """What a sweep on ``scheduler`` needs, before any work: pyarrow, Dask's ``distributed``
+    (except ``"inline"``) and a scheduler of the right form, or :class:`InputError`."""
+    _need("pyarrow")
+    if scheduler != "inline":
+        _need("distributed")
+    check_scheduler(scheduler)
+
+
 def _chunk_path(out: Path, index: int) -> Path:
     return out / CHUNK_DIR / f"chunk-{index:05d}.parquet"
 
@@ -566,10 +576,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         chunk failed (``--resume`` runs the failed ones again), also when every run failed
         (``runs_ok`` 0; ``failed_runs`` counts them).
     """
-    _need("pyarrow")
-    if scheduler != "inline":
-        _need("distributed")
-    check_scheduler(scheduler)
+    check_sweep_requirements(scheduler)
     out = Path(out)
     _prepare(study, out, resume, create=False)
     tasks = study.chunks()
