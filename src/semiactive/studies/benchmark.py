@@ -71,9 +71,9 @@ __all__ = [
 
 DEFAULT_ROADS = ("paper", "iso-B", "iso-C", "bump")
 DEFAULT_BOUND_ROADS = ("iso-C", "bump")
-"""Where the bound is computed by default: its IPOPT solves take 20-40 s per start and 2 s of
-road (several minutes where a start reaches IPOPT's iteration limit), in worker processes while
-the causal runs go on: ISO C (every seed) and the bump."""
+"""Where the bound is computed by default: its IPOPT solves take 5-16 s per 2 s window from the
+benchmark's three starts, in worker processes while the causal runs go on: ISO C (every seed)
+and the bump."""
 PAPER_STAGES = ("adaptation", "bump", "sine", "cgrade")
 RANDOM_ROADS = tuple(f"iso-{c}" for c in "ABCDEFGH")
 ROADS = ("paper", *RANDOM_ROADS, "bump")
