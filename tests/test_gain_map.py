@@ -91,7 +91,7 @@ def test_the_sweep_gives_each_cell_what_simulate_gives_its_plant():
 
 
 def test_the_bounds_checks():
-    from semiactive.studies.gain_map import replay_error
+    from semiactive.control.optimal import replay_error
 
     ok = {"bound": 0.99, "replay_error": 1e-3}
     assert _bound_check(ok, 1.0, 1.0) is None and _bound_check(ok, 0.99, 0.99) is None

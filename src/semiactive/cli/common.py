@@ -55,23 +55,21 @@ def minutes(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
-def names(option: str, value: str | None) -> tuple[str, ...] | None:
-    """A comma-separated option as a tuple (None if not given; at least one name)."""
+def names(option: str, value: str | None, what: str = "name") -> tuple[str, ...] | None:
+    """A comma-separated option as a tuple (None if not given; at least one ``what``)."""
     if value is None:
         return None
     got = tuple(n.strip() for n in value.split(",") if n.strip())
     if not got:
-        raise InputError(f"{option}: give at least one name")
+        raise InputError(f"{option}: give at least one {what}")
     return got
 
 
 def numbers(option: str, value: str | None) -> tuple[float, ...] | None:
     """A comma-separated option of numbers as a tuple (None if not given; at least one)."""
-    if value is None:
+    got = names(option, value, "number")
+    if got is None:
         return None
-    got = tuple(n.strip() for n in value.split(",") if n.strip())
-    if not got:
-        raise InputError(f"{option}: give at least one number")
     try:
         return tuple(float(x) for x in got)
     except ValueError:

@@ -133,6 +133,7 @@ __all__ = [
     "check_replay_step",
     "optimal_preview",
     "optimal_preview_controller",
+    "replay_error",
     "require_casadi",
     "voltage_per_interval",
     "scored_rotations",
@@ -325,6 +326,17 @@ def bound_cost(result, *, wk: bool = True, rho: float = 0.0, t0: float = 0.0,
     load = np.mean([(GRAVITY * x[m]) ** 2 for x in tyre_loads(car, sig)], axis=0)
     place = seat_displacement(car, sig, seat)[m] ** 2 if mu else 0.0
     return math.sqrt(float(np.mean(density[m] + rho * load + mu * place)))
+
+
+def replay_error(replayed: float, model: float) -> float:
+    """How far a bound's cost replayed in the engine is from the optimiser's own, ``replayed /
+    model - 1``: 0 where both are 0 (no road input), inf where only the model's is, NaN where
+    either is not finite (so that no tolerance passes it)."""
+    if not (math.isfinite(replayed) and math.isfinite(model)):
+        return math.nan
+    if model > 0:
+        return replayed / model - 1.0
+    return 0.0 if replayed == 0 else math.inf
 
 
 # -- the replay controller --------------------------------------------------------------------

@@ -14,7 +14,18 @@ import contextlib
 import multiprocessing
 import signal
 
-__all__ = ["WorkerPool", "end_workers", "ignore_sigint", "sigint_blocked", "worker_pool"]
+__all__ = ["WorkerPool", "end_workers", "ignore_sigint", "sigint_blocked", "usable_cores",
+           "worker_pool"]  # fmt: skip
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system has one, else the
+    machine's count; at least 1): the default number of worker processes."""
+    import os
+
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
 
 
 @contextlib.contextmanager

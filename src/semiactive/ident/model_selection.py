@@ -17,7 +17,6 @@ The best model is the one with the lowest mean held-out NRMSE over all folds.
 from __future__ import annotations
 
 import math
-import os
 import re
 import time
 import warnings
@@ -27,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from semiactive.core.errors import InputError
+from semiactive.core.interrupts import usable_cores
 from semiactive.ident.identification import DamperIdentifier, IdentificationError, fit_mask, nrmse
 from semiactive.ident.rigdata import RigTest
 from semiactive.models.envelope import stroke_frequency
@@ -254,8 +254,7 @@ def select_model(tests, models, burn_in: float = 0.5,
             progress(f"[{len(results)}/{len(tasks)}] {model}: {what}: {status} in {out[3]:.0f} s")
 
     if workers is None:
-        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-        workers = min(cpus or 1, len(tasks))
+        workers = min(usable_cores(), len(tasks))
     if workers < 1:
         raise InputError(f"workers must be >= 1, got {workers}")
     if workers == 1:

@@ -717,7 +717,7 @@ def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | st
     """One bound solve (or why it failed) into ``res``: replayed in the engine and checked
     against the optimiser's cost and the causal controllers' (``causal``: their costs on
     this road and seed); a bound that fails a check is a failure with its reason."""
-    from semiactive.control.optimal import VoltageSchedule
+    from semiactive.control.optimal import VoltageSchedule, replay_error
     from semiactive.sim.engine import simulate
 
     res.runs.setdefault(BOUND, {}).setdefault(spec, [])
@@ -739,10 +739,7 @@ def _check_bound(cfg: BenchmarkConfig, car, spec: str, seed: int, sol: dict | st
         return
     row = _indices(replay, spec, seed, True)[spec]
     best = min(causal, key=lambda n: causal[n]) if causal else None
-    if sol["cost"] > 0:
-        error = row["bound_cost"] / sol["cost"] - 1.0
-    else:  # no road input over the run: 0 whatever the voltages
-        error = 0.0 if row["bound_cost"] == 0 else math.inf
+    error = replay_error(row["bound_cost"], sol["cost"])
     check = {
         "cost_model": sol["cost"],
         "cost_replayed": row["bound_cost"],

@@ -227,12 +227,14 @@ def case_road(spec: str, seed: int, duration: float):
     return make_road(spec, seed), duration, True, "a_w"
 
 
-def _indices(res, wk: bool) -> dict[str, float]:
-    """The indices a front is drawn in: ``comfort`` (J4 or ``a_w``), J1, ``tyre_load``, J6."""
+def _indices(res, wk: bool, window: str = "all",
+             span: tuple[float, float] = (-math.inf, math.inf)) -> dict[str, float]:  # fmt: skip
+    """The indices a front is drawn in: ``comfort`` (J4 or ``a_w``), J1, ``tyre_load``, J6 (and
+    J4 and ``a_w``), over the run's index window ``window``, which spans ``span`` [s]."""
     from semiactive.analysis.metrics import standard_indices
 
-    row = standard_indices(res)
-    js = res.indices["all"]
+    row = standard_indices(res, *span)
+    js = res.indices[window]
     return {"comfort": float(row["a_w"] if wk else js["J4"]), "J1": float(js["J1"]),
             "tyre_load": float(row["tyre_load"]), "J6": float(js["J6"]),
             "J4": float(js["J4"]), "a_w": float(row["a_w"])}  # fmt: skip
@@ -263,10 +265,9 @@ def trace_front(spec: str, front: str, cfg: FrontConfig,
     then the bound at each weight, replayed and checked. Returns a plain dict (what
     :class:`FrontResults` keeps under ``fronts[(road, front)]``)."""
     from semiactive.control.controllers import ConstantVoltage
-    from semiactive.control.optimal import optimal_preview, voltage_per_interval
+    from semiactive.control.optimal import optimal_preview, replay_error, voltage_per_interval
     from semiactive.sim.engine import simulate
     from semiactive.studies.benchmark import REPLAY_TOLERANCE
-    from semiactive.studies.gain_map import replay_error
     from semiactive.studies.paper import build_controllers
 
     say = progress or (lambda _m: None)
@@ -373,7 +374,6 @@ def timeline_points(cfg: FrontConfig) -> tuple[dict, dict]:
     """The adaptive controllers among ``cfg.controllers`` (and passive and H-infinity, to
     compare) on the paper's whole timeline with ``cfg.settle`` s of settling before the bump:
     ``({stage road: {name: indices}}, {name: failure})``, the indices over each stage."""
-    from semiactive.analysis.metrics import standard_indices
     from semiactive.control.adaptive import AdaptiveController
     from semiactive.models.roads import PaperRoad
     from semiactive.sim.engine import simulate
@@ -395,12 +395,7 @@ def timeline_points(cfg: FrontConfig) -> tuple[dict, dict]:
             continue
         for spec in out:
             stage = spec.removeprefix("paper-")
-            t0, t1 = road.stages()[stage]
-            js = res.indices[stage]
-            row = standard_indices(res, t0, t1)
-            out[spec][name] = {"comfort": float(js["J4"]), "J1": float(js["J1"]),
-                               "tyre_load": float(row["tyre_load"]), "J6": float(js["J6"]),
-                               "J4": float(js["J4"]), "a_w": float(row["a_w"])}  # fmt: skip
+            out[spec][name] = _indices(res, False, stage, road.stages()[stage])
     return out, failures
 
 
@@ -547,11 +542,10 @@ def run_fronts(cfg: FrontConfig | None = None,
     fails is recorded in ``failures`` with its reason."""
     import concurrent.futures as cf
     import multiprocessing
-    import os
     import queue as queues
 
     from semiactive.control.optimal import DEFAULT_INTERVAL, check_replay_step, require_casadi
-    from semiactive.core.interrupts import worker_pool
+    from semiactive.core.interrupts import usable_cores, worker_pool
 
     cfg = cfg or FrontConfig()
     require_casadi()
@@ -560,8 +554,7 @@ def run_fronts(cfg: FrontConfig | None = None,
     start = time.perf_counter()
     res = FrontResults(cfg)
     tasks = [(spec, front) for spec in cfg.roads for front in cfg.fronts]
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    workers = min(cfg.workers or cpus or 1, len(tasks))
+    workers = min(cfg.workers or usable_cores(), len(tasks))
     said: Any = multiprocessing.Queue()  # the workers' progress, one line per point
 
     def tell() -> None:

@@ -57,8 +57,6 @@ CAR_SCALES = (0.7, 0.85, 1.0, 1.15, 1.3)
 CAUSAL = ("skyhook-onoff", "skyhook", "groundhook", "hybrid", "add", "sh-add", "lqr-clipped",
           "hinf")  # fmt: skip
 """The causal laws of the maps (each runs in the sweep's batch engine)."""
-REPLAY_TOLERANCE = 5e-3
-"""A cell's bound replayed in the engine must reproduce its cost within 0.5 %."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +167,7 @@ def _bound_cell(name: str, spec: str, sx: float, sy: float, cfg: GainMapConfig) 
     """One cell's bound (in a worker process): solved, replayed, with passive's J4 there."""
     import warnings
 
-    from semiactive.control.optimal import bound_cost, optimal_preview
+    from semiactive.control.optimal import bound_cost, optimal_preview, replay_error
     from semiactive.control.registry import make_controller
     from semiactive.models.roads import make_road
     from semiactive.sim.engine import simulate
@@ -192,16 +190,6 @@ def _bound_cell(name: str, spec: str, sx: float, sy: float, cfg: GainMapConfig) 
             "bound": j4, "replay_error": replay_error(j4, b.cost),
             "seconds": b.solve_seconds, "iterations": b.iterations,
             "best_start": b.window_log[0]["best"] if b.window_log else None}  # fmt: skip
-
-
-def replay_error(replayed: float, model: float) -> float:
-    """``replayed / model - 1``; 0 where both are 0 (no road input), inf where only the model's
-    is, NaN where either is not finite (so that no check passes)."""
-    if not (math.isfinite(replayed) and math.isfinite(model)):
-        return math.nan
-    if model > 0:
-        return replayed / model - 1.0
-    return 0.0 if replayed == 0 else math.inf
 
 
 def _sweep_cells(cfg: GainMapConfig, name: str, spec: str, folder: Path) -> dict:
@@ -287,9 +275,8 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
     """Every map of ``cfg`` on every road (see the module docstring): the causal laws as one
     sweep per map and road, then the bound in every cell in worker processes."""
     import concurrent.futures as cf
-    import os
 
-    from semiactive.core.interrupts import worker_pool
+    from semiactive.core.interrupts import usable_cores, worker_pool
     from semiactive.studies.sweep import check_sweep_requirements
 
     cfg = cfg or GainMapConfig()
@@ -322,8 +309,7 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
     if cfg.bound:
         jobs = [(name, spec, i, sx, sy) for (name, spec) in res.maps
                 for i, (sx, sy) in enumerate(res.maps[(name, spec)]["cells"])]  # fmt: skip
-        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-        workers = min(cfg.workers or cpus or 1, len(jobs))
+        workers = min(cfg.workers or usable_cores(), len(jobs))
         say(f"the bound in {len(jobs)} cells, in {workers} worker processes ...")
         with worker_pool(workers) as pool:
             futures = {pool.submit(_bound_cell, name, spec, sx, sy, cfg): (name, spec, i)
@@ -353,9 +339,12 @@ def run_gain_maps(cfg: GainMapConfig | None = None,
 
 def _bound_check(cell: dict, passive: float, best_causal: float) -> str | None:
     """Why a cell's bound is not a result (None: it is): it failed, its replay is more than
-    :data:`REPLAY_TOLERANCE` off its cost (or not finite), there is no passive run to compare
+    :data:`~semiactive.studies.benchmark.REPLAY_TOLERANCE` (0.5 %) off its cost (or not
+    finite), there is no passive run to compare
     it with, or it is above passive's or the best causal law's J4 (IPOPT's poorer local
     optimum). Where no causal law ran in the cell, it is compared with passive only."""
+    from semiactive.studies.benchmark import REPLAY_TOLERANCE
+
     if "failure" in cell:
         return cell["failure"]
     if not abs(cell["replay_error"]) <= REPLAY_TOLERANCE:
